@@ -1,0 +1,108 @@
+//! PPO hyper-parameters (SPEC §4; the paper's Table 3). Every field has the SPEC's default, so a
+//! sweep's `ppo` overrides may name only what they change.
+
+use serde::{Deserialize, Serialize};
+
+/// Weight initialisation of the MLPs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum InitScheme {
+    /// Orthogonal weights (gain √2 hidden, 0.01 policy head, 1 value head), zero biases.
+    Orthogonal,
+    /// OpenAI Baselines' normalised-column init (std 1 hidden, 0.01 policy head, 1 value head).
+    #[default]
+    Normc,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PpoConfig {
+    /// Width of each of the two hidden tanh layers of both nets.
+    pub hidden: usize,
+    /// Discount γ.
+    pub gamma: f64,
+    /// GAE λ.
+    pub lambda: f64,
+    /// Optimisation epochs over each rollout.
+    pub epochs: u32,
+    /// Minibatch size.
+    pub minibatch: usize,
+    /// Clip range ε before scaling by the LR multiplier.
+    pub clip: f64,
+    /// Entropy bonus coefficient.
+    pub ent_coef: f64,
+    /// Value-loss coefficient.
+    pub vf_coef: f64,
+    /// Adam step size before scaling by the LR multiplier.
+    pub learning_rate: f64,
+    /// Adam ε.
+    pub adam_eps: f64,
+    /// Initial log standard deviation of the Gaussian policy.
+    pub log_std_init: f64,
+    pub init: InitScheme,
+    // CleanRL-style extras, off by default (SPEC §4 does not use them).
+    /// Normalise observations with running mean/variance.
+    pub obs_norm: bool,
+    /// Clip the global gradient norm to this value.
+    pub max_grad_norm: Option<f64>,
+    /// Normalise advantages per minibatch instead of per rollout.
+    pub minibatch_adv_norm: bool,
+    /// Clip value-function updates with the same range as the policy.
+    pub clip_value: bool,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        PpoConfig {
+            hidden: 64,
+            gamma: 0.99,
+            lambda: 0.85,
+            epochs: 8,
+            minibatch: 64,
+            clip: 0.2,
+            ent_coef: 0.02,
+            vf_coef: 1.0,
+            learning_rate: 1e-5,
+            adam_eps: 1e-5,
+            log_std_init: 0.0,
+            init: InitScheme::Normc,
+            obs_norm: false,
+            max_grad_norm: None,
+            minibatch_adv_norm: false,
+            clip_value: false,
+        }
+    }
+}
+
+impl PpoConfig {
+    /// Checks every value; returns (field, reason) pairs.
+    pub fn validate(&self) -> Vec<(&'static str, String)> {
+        let mut errors = Vec::new();
+        let mut range = |field: &'static str, v: f64, lo: f64, hi: f64| {
+            if !v.is_finite() || v < lo || v > hi {
+                errors.push((field, format!("must be a finite number in [{lo}, {hi}], got {v}")));
+            }
+        };
+        range("gamma", self.gamma, 0.0, 1.0);
+        range("lambda", self.lambda, 0.0, 1.0);
+        range("clip", self.clip, 0.0, 10.0);
+        range("ent_coef", self.ent_coef, 0.0, 10.0);
+        range("vf_coef", self.vf_coef, 0.0, 100.0);
+        range("learning_rate", self.learning_rate, 0.0, 1.0);
+        range("adam_eps", self.adam_eps, 1e-12, 1.0);
+        range("log_std_init", self.log_std_init, -10.0, 5.0);
+        if let Some(g) = self.max_grad_norm {
+            range("max_grad_norm", g, 1e-9, 1e6);
+        }
+        if !(1..=1024).contains(&self.hidden) {
+            errors.push(("hidden", format!("must be 1 to 1024, got {}", self.hidden)));
+        }
+        if !(1..=100).contains(&self.epochs) {
+            errors.push(("epochs", format!("must be 1 to 100, got {}", self.epochs)));
+        }
+        if !(1..=100_000).contains(&self.minibatch) {
+            errors.push(("minibatch", format!("must be 1 to 100000, got {}", self.minibatch)));
+        }
+        errors
+    }
+}

@@ -1,0 +1,101 @@
+//! Tactile modes and the specification of one trial: a curriculum over one ball, one tactile
+//! mode and one seed.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig};
+
+/// What the policy senses at the fingertips, beyond the 14 joint positions and velocities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum TactileMode {
+    /// No tactile sensing (14 observations).
+    #[serde(rename = "none")]
+    None,
+    /// The contact force on each pad in the pad's frame: two tangential, one normal (23).
+    #[serde(rename = "3d")]
+    Force3d,
+    /// Normal force only, per pad (17). A variant of the authors' code.
+    #[serde(rename = "normal")]
+    Normal,
+    /// 1 if the pad touches anything, else 0, per pad (17). A variant of the authors' code.
+    #[serde(rename = "binary")]
+    Binary,
+}
+
+impl TactileMode {
+    pub const ALL: [TactileMode; 4] = [TactileMode::None, TactileMode::Force3d, TactileMode::Normal, TactileMode::Binary];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TactileMode::None => "none",
+            TactileMode::Force3d => "3d",
+            TactileMode::Normal => "normal",
+            TactileMode::Binary => "binary",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.as_str().eq_ignore_ascii_case(s))
+    }
+
+    /// Tactile values per pad.
+    pub fn values_per_pad(self) -> usize {
+        match self {
+            TactileMode::None => 0,
+            TactileMode::Force3d => 3,
+            TactileMode::Normal | TactileMode::Binary => 1,
+        }
+    }
+
+    /// Length of the observation vector: 7 joint positions, 7 velocities, then 3 pads' values.
+    pub fn obs_dim(self) -> usize {
+        14 + 3 * self.values_per_pad()
+    }
+}
+
+/// Everything a worker needs to run one trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialSpec {
+    pub curriculum: Curriculum,
+    pub tactile: TactileMode,
+    pub object: ObjectSpec,
+    pub seed: u64,
+    /// Number of episodes (= the curriculum's total).
+    pub episodes: u32,
+    /// Control steps per episode (SPEC: 1,000 of 10 ms); one PPO rollout per episode.
+    pub steps_per_episode: u32,
+    pub ppo: PpoConfig,
+    pub lr_schedule: LrSchedule,
+    /// A checkpoint is taken after every this many episodes (0: never).
+    pub checkpoint_every: u32,
+}
+
+impl TrialSpec {
+    /// A paper trial: preset curriculum over `episodes`, 1,000 steps per episode, SPEC PPO.
+    pub fn paper(curriculum: &str, tactile: TactileMode, object: ObjectSpec, seed: u64, episodes: u32) -> Option<Self> {
+        Some(TrialSpec {
+            curriculum: Curriculum::preset(curriculum, episodes)?,
+            tactile,
+            object,
+            seed,
+            episodes,
+            steps_per_episode: 1000,
+            ppo: PpoConfig::default(),
+            lr_schedule: LrSchedule::Piecewise,
+            checkpoint_every: 10,
+        })
+    }
+
+    /// Cumulative sample counts at the end of each curriculum phase (T_1, …, T).
+    pub fn phase_end_samples(&self) -> Vec<u64> {
+        let mut end = 0u64;
+        self.curriculum
+            .phases
+            .iter()
+            .map(|p| {
+                end += p.episodes as u64 * self.steps_per_episode as u64;
+                end
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,115 @@
+//! The study's figures (SPEC §6) as SVG strings, drawn with plotters from plain data.
+//!
+//! **Architecture Invariant:** no I/O, no SQL, no HTTP. The server gathers a [`FigureData`]
+//! from its aggregates and asks for a figure by name; the dashboard shows the same SVGs.
+//!
+//! SKELETON: the input types below are the contract between the server and this crate; the
+//! drawing is being written.
+
+use thiserror::Error;
+
+/// One trial's metrics at one episode (a checkpoint episode, or its last episode).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialPoint {
+    pub trial_id: i64,
+    /// Curriculum id (C1–C5 or a user's own).
+    pub curriculum: String,
+    /// "none", "3d", "normal" or "binary".
+    pub tactile: String,
+    /// Object id (O1–O4 or a user's own).
+    pub object: String,
+    pub seed: u64,
+    /// "constant", "linear" or "piecewise".
+    pub lr_schedule: String,
+    /// 1-based episode.
+    pub episode: u32,
+    pub cumulative_reward: f64,
+    pub mean_lift_mm: f64,
+    pub lift_success_pct: f64,
+    pub rotations: f64,
+    /// The object's desired lift (mm), so lift distance from desired can be drawn.
+    pub desired_lift_mm: f64,
+}
+
+/// Mean and standard deviation of the mean lift over trials at one episode, for one group
+/// (used by the scheduler comparison, SPEC §6.5).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeBand {
+    pub curriculum: String,
+    pub tactile: String,
+    pub object: String,
+    pub lr_schedule: String,
+    pub episode: u32,
+    pub count: u64,
+    pub mean_lift_mm: f64,
+    pub sd_lift_mm: f64,
+    pub desired_lift_mm: f64,
+}
+
+/// Everything the figures of one sweep are drawn from.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FigureData {
+    pub sweep_name: String,
+    /// False while the sweep is still running: figures then say "data so far".
+    pub complete: bool,
+    /// Episodes per trial.
+    pub episodes_total: u32,
+    /// 1-based episodes after which the curriculum switches (e.g. [1000] → first episode of the
+    /// new phase is 1001).
+    pub switch_after_episodes: Vec<u32>,
+    /// Per trial, the metrics at each checkpoint episode reached (e.g. 250, 500, …), including
+    /// the trial's last episode.
+    pub checkpoints: Vec<TrialPoint>,
+    /// Per trial, the metrics at the latest episode it has reached.
+    pub finals: Vec<TrialPoint>,
+    /// Per-episode mean lift bands, per group (may be empty when the sweep has one schedule).
+    pub lift_bands: Vec<EpisodeBand>,
+}
+
+/// The figures of SPEC §6.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Figure {
+    /// Fig. 2: mean (rotations, lift success %) paths per curriculum, a panel per tactile mode.
+    Waddington,
+    /// Fig. 3: final mean lift vs rotations per trial, coloured by cumulative reward.
+    Joint,
+    /// Fig. 4: boxplots of cumulative reward at each checkpoint episode.
+    RewardBoxplots,
+    /// Fig. 5: violins of final lift distance from desired and final rotations, per object.
+    Violins,
+    /// Fig. 7: mean lift ± 1 s.d. per LR schedule.
+    Scheduler,
+}
+
+impl Figure {
+    pub const ALL: [Figure; 5] = [Figure::Waddington, Figure::Joint, Figure::RewardBoxplots, Figure::Violins, Figure::Scheduler];
+
+    /// The file stem used in URLs: `waddington`, `joint`, `reward-boxplots`, `violins`, `scheduler`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Figure::Waddington => "waddington",
+            Figure::Joint => "joint",
+            Figure::RewardBoxplots => "reward-boxplots",
+            Figure::Violins => "violins",
+            Figure::Scheduler => "scheduler",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Self> {
+        let stem = name.strip_suffix(".svg").unwrap_or(name);
+        Self::ALL.into_iter().find(|f| f.name() == stem)
+    }
+}
+
+#[derive(Debug, Error)]
+pub enum FigureError {
+    #[error("no data to draw yet")]
+    NoData,
+    #[error("drawing failed: {0}")]
+    Draw(String),
+}
+
+/// Draws one figure as an SVG document.
+pub fn render(_figure: Figure, _data: &FigureData) -> Result<String, FigureError> {
+    Err(FigureError::Draw("figures skeleton".to_string()))
+}

@@ -1,0 +1,1 @@
+//! PPO in candle (SPEC §4). SKELETON: being written.

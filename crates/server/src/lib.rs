@@ -1,0 +1,1 @@
+//! The coordinator. SKELETON: being written.

@@ -1,0 +1,1 @@
+//! The trial runner and the coordinator client. SKELETON: being written.

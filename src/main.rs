@@ -1,0 +1,57 @@
+//! `waddington`: a thin command line over the libraries. Each subcommand parses its flags here
+//! (clap derive) and calls one library function.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "waddington", version, about = "Curriculum studies of dexterous manipulation: simulator, PPO, coordinator and workers")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Start a coordinator and local workers, run the quick sweep, print where the results are.
+    Demo(cli::demo::DemoArgs),
+    /// Run one simulated episode with a chosen controller and write a per-step CSV trace.
+    Sim(cli::sim::SimArgs),
+    /// Run one trial locally and write one CSV row per episode.
+    Train(cli::train::TrainArgs),
+    /// Run the coordinator.
+    Serve(cli::serve::ServeArgs),
+    /// Run a worker that leases trials from a coordinator.
+    Work(cli::work::WorkArgs),
+    /// Benchmarks that print measured figures.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Physics: µs per sub-step and control steps per second under the random controller.
+    Sim(cli::sim::BenchSimArgs),
+    /// PPO on the Pendulum swing-up: prints `mean_return=<value>` last.
+    PpoPendulum(cli::train::BenchPendulumArgs),
+    /// A short trial at the paper's PPO settings: prints `samples_per_s=<value>` last.
+    Trial(cli::train::BenchTrialArgs),
+    /// Coordinator: episode-row ingestion rate and summary latency on a synthetic sweep.
+    Ingest(cli::serve::BenchIngestArgs),
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Demo(args) => cli::demo::run(args),
+        Command::Sim(args) => cli::sim::run(args),
+        Command::Train(args) => cli::train::run(args),
+        Command::Serve(args) => cli::serve::run(args),
+        Command::Work(args) => cli::work::run(args),
+        Command::Bench(BenchCommand::Sim(args)) => cli::sim::bench(args),
+        Command::Bench(BenchCommand::PpoPendulum(args)) => cli::train::bench_pendulum(args),
+        Command::Bench(BenchCommand::Trial(args)) => cli::train::bench_trial(args),
+        Command::Bench(BenchCommand::Ingest(args)) => cli::serve::bench_ingest(args),
+    }
+}
