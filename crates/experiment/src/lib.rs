@@ -10,6 +10,7 @@ pub mod object;
 pub mod ppo_config;
 pub mod schedule;
 pub mod stats;
+pub mod sweep;
 pub mod trial;
 
 pub use curriculum::{Curriculum, Phase};

@@ -1,0 +1,1 @@
+//! Sweep definitions, presets, expansion into trials, validation. SKELETON: being written.

@@ -1,0 +1,1 @@
+//! The trial runner. SKELETON: being written.
