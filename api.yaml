@@ -1,0 +1,734 @@
+openapi: 3.1.0
+info:
+  title: Waddington coordinator
+  version: 0.1.0
+  description: |
+    The coordinator holds sweeps (curriculum × tactile × object × seed [× lr schedule] trials)
+    in SQLite; workers lease trials, train them and stream per-episode metrics back.
+
+    Errors: every 4xx/5xx answer is `application/json` shaped as `Error`
+    (`{"code": "...", "message": "...", ...}`); validation errors (422) add `fields`, one entry
+    per bad field, named by JSON path (`episodes`, `curricula[1].phases[0].c_r`, `ppo.gamma`).
+    A refused request changes nothing.
+
+    Auth: when the coordinator has a worker token, every `/api/leases…` call needs
+    `Authorization: Bearer <worker token>`; when it has an admin token, `POST /api/sweeps` and
+    `POST /api/sweeps/{id}/cancel` need `Authorization: Bearer <admin token>`. Reads are open.
+    The coordinator refuses to listen on a non-loopback address unless both tokens are set.
+
+    Lease protocol (worker side):
+      1. `POST /api/leases` `{"worker": "host-a", "slot": 0}` → 201 `Lease` (or 204: nothing to do,
+         retry after `Retry-After` seconds).
+      2. If `checkpoint` is not null, `GET /api/leases/{id}/checkpoint` → the bytes, and resume
+         after episode `checkpoint.episode`. Episodes `1..=episodes_stored` are already stored:
+         re-sending them is harmless (idempotent) but needless.
+      3. Every call on the lease carries the header `X-Lease-Token: <lease.token>`.
+      4. `POST /api/leases/{id}/heartbeat` more often than `ttl_s` (e.g. every ttl_s/3).
+      5. `POST /api/leases/{id}/episodes` `{"episodes": [EpisodeMetrics, …]}` in batches; each
+         (trial, episode) is stored once, whatever is re-sent.
+      6. `PUT /api/leases/{id}/checkpoint?episode=N` raw bytes every few episodes.
+      7. `POST /api/leases/{id}/complete` once all episodes are stored; or
+         `POST /api/leases/{id}/release` when shutting down (back to the queue, no attempt counted);
+         or `POST /api/leases/{id}/fail` `{"reason": "..."}` when the trial cannot run (attempt counted).
+      A lease that is no longer current (expired — possibly re-leased —, released, completed, or
+      its sweep cancelled) answers 409 `lease_not_current` to every call: the worker drops the
+      trial. An expired lease puts its trial back in the queue with one more attempt; after
+      `max_attempts` (default 3) failed attempts the trial is failed with the reason.
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /healthz:
+    get:
+      summary: Liveness and database check.
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  ok: {type: boolean}
+                  version: {type: string}
+        '500': {$ref: '#/components/responses/Error'}
+  /api/sweeps:
+    get:
+      summary: Every sweep, newest first, with its status.
+      responses:
+        '200':
+          description: Sweeps
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  sweeps:
+                    type: array
+                    items: {$ref: '#/components/schemas/SweepStatus'}
+    post:
+      summary: Create a sweep from a definition; expands it into trials.
+      security: [{admin: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/SweepDefinition'}
+            examples:
+              tiny:
+                value: {"name": "tiny", "curricula": ["C1", "C3"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 2, "episodes": 6, "steps_per_episode": 50, "lr_schedule": "piecewise"}
+      responses:
+        '201':
+          description: Created
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, name, trials, episodes_total]
+                properties:
+                  id: {type: integer}
+                  name: {type: string}
+                  trials: {type: integer, description: number of trials created}
+                  episodes_total: {type: integer}
+                  definition: {$ref: '#/components/schemas/ResolvedSweep'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '415': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}:
+    get:
+      summary: One sweep's status.
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      responses:
+        '200':
+          description: Status
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SweepStatus'}
+        '400': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/cancel:
+    post:
+      summary: Cancel a sweep. Queued and running trials become cancelled; their leases stop being current.
+      security: [{admin: []}]
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      responses:
+        '200':
+          description: The sweep's status after cancelling.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SweepStatus'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/trials:
+    get:
+      summary: The sweep's trials with factors, state, attempts, worker, last episode, latest metrics.
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      responses:
+        '200':
+          description: Trials
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  trials:
+                    type: array
+                    items: {$ref: '#/components/schemas/Trial'}
+        '404': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/episodes.csv:
+    get:
+      summary: Every stored episode row of the sweep with its trial's factors (streamed CSV).
+      description: |
+        Header: `trial_id,curriculum,tactile,object,seed,lr_schedule,` then
+        `EpisodeMetrics::COLUMNS` (`episode,c_r,c_l,lr_mult,cumulative_reward,…`).
+        Rows ordered by trial id, then episode.
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      responses:
+        '200':
+          description: CSV
+          content:
+            text/csv:
+              schema: {type: string}
+        '404': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/summary:
+    get:
+      summary: Waddington trajectories (SPEC §6.1), final per-trial points and tests of curriculum.
+      description: |
+        For each object × tactile × curriculum × lr schedule group, at checkpoint episodes
+        (`every`, default episodes/8 — 250 for the paper's 2,000 — plus always the last episode),
+        the mean, sd, count and 95% CI over trials of lift success (%), mean lift (mm), completed
+        rotations (negatives clipped to 0, as in the figures) and cumulative reward. A trial
+        contributes to a checkpoint once it has reached it. Read from a per-trial checkpoint
+        table written at ingestion, so it answers fast at paper scale.
+      parameters:
+        - {$ref: '#/components/parameters/SweepId'}
+        - name: every
+          in: query
+          required: false
+          schema: {type: integer, minimum: 1}
+      responses:
+        '200':
+          description: Summary
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Summary'}
+        '400': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/figures/{name}:
+    get:
+      summary: One figure of SPEC §6 as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg` or `scheduler.svg`.
+      parameters:
+        - {$ref: '#/components/parameters/SweepId'}
+        - name: name
+          in: path
+          required: true
+          schema: {type: string}
+      responses:
+        '200':
+          description: SVG
+          content:
+            image/svg+xml:
+              schema: {type: string}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+  /api/trials/{id}:
+    get:
+      summary: One trial, with its full spec.
+      parameters: [{$ref: '#/components/parameters/TrialId'}]
+      responses:
+        '200':
+          description: Trial
+          content:
+            application/json:
+              schema:
+                allOf:
+                  - {$ref: '#/components/schemas/Trial'}
+                  - type: object
+                    properties:
+                      spec: {$ref: '#/components/schemas/TrialSpec'}
+                      fail_reason: {type: [string, 'null']}
+                      checkpoint_episode: {type: [integer, 'null']}
+        '404': {$ref: '#/components/responses/Error'}
+  /api/trials/{id}/episodes:
+    get:
+      summary: Every stored episode of one trial, in order.
+      parameters: [{$ref: '#/components/parameters/TrialId'}]
+      responses:
+        '200':
+          description: Episodes
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  trial_id: {type: integer}
+                  episodes:
+                    type: array
+                    items: {$ref: '#/components/schemas/EpisodeMetrics'}
+        '404': {$ref: '#/components/responses/Error'}
+  /api/events:
+    get:
+      summary: Server-sent events for the dashboard.
+      description: |
+        `event: sweep` with a `SweepStatus` as data, at most once a second per sweep that changed;
+        `event: trial` with `{"sweep_id", "trial_id", "state", "attempts", "worker"}` when a trial
+        changes state. A keep-alive comment every 15 s.
+      responses:
+        '200':
+          description: Event stream
+          content:
+            text/event-stream:
+              schema: {type: string}
+  /api/leases:
+    post:
+      summary: Claim the next queued trial (atomically) for one worker slot.
+      security: [{worker: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [worker, slot]
+              additionalProperties: false
+              properties:
+                worker: {type: string, minLength: 1, maxLength: 128, description: worker name (e.g. host name)}
+                slot: {type: integer, minimum: 0, maximum: 1023}
+      responses:
+        '201':
+          description: A lease
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Lease'}
+        '204':
+          description: No trial is queued. Header `Retry-After` (seconds).
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/heartbeat:
+    post:
+      summary: Renew the lease for another `ttl_s` seconds.
+      security: [{worker: []}]
+      parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              properties:
+                episode: {type: integer, description: last episode finished by the worker (informational)}
+      responses:
+        '200':
+          description: Renewed
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/LeaseRenewal'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/episodes:
+    post:
+      summary: Store a batch of episode metrics (idempotent per trial and episode). Also renews the lease.
+      security: [{worker: []}]
+      parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [episodes]
+              properties:
+                episodes:
+                  type: array
+                  maxItems: 10000
+                  items: {$ref: '#/components/schemas/EpisodeMetrics'}
+      responses:
+        '200':
+          description: Stored
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  inserted: {type: integer, description: rows new to the database}
+                  duplicates: {type: integer, description: rows already stored, ignored}
+                  episodes_stored: {type: integer, description: distinct episodes stored for the trial}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/checkpoint:
+    put:
+      summary: Upload the trial's checkpoint (opaque bytes, `worker::trial::Checkpoint::to_bytes`) after `episode` episodes.
+      security: [{worker: []}]
+      parameters:
+        - {$ref: '#/components/parameters/LeaseId'}
+        - {$ref: '#/components/parameters/LeaseToken'}
+        - name: episode
+          in: query
+          required: true
+          description: episodes completed when the checkpoint was taken (1..=episodes)
+          schema: {type: integer, minimum: 1}
+      requestBody:
+        required: true
+        content:
+          application/octet-stream:
+            schema: {type: string, contentEncoding: binary}
+      responses:
+        '200':
+          description: Stored
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  episode: {type: integer}
+                  bytes: {type: integer}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+    get:
+      summary: Download the trial's latest checkpoint. Header `X-Checkpoint-Episode` gives its episode.
+      security: [{worker: []}]
+      parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
+      responses:
+        '200':
+          description: Bytes
+          content:
+            application/octet-stream:
+              schema: {type: string, contentEncoding: binary}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/complete:
+    post:
+      summary: The trial is finished. Refused with 422 `incomplete_trial` while some episode is not stored.
+      security: [{worker: []}]
+      parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
+      responses:
+        '200':
+          description: Done
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/LeaseEnd'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/release:
+    post:
+      summary: Give the trial back (worker shutting down). Back to the queue without counting an attempt.
+      security: [{worker: []}]
+      parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
+      responses:
+        '200':
+          description: Released
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/LeaseEnd'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/fail:
+    post:
+      summary: The trial failed on the worker. Counts an attempt; requeued, or failed after max attempts.
+      security: [{worker: []}]
+      parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              properties:
+                reason: {type: string, maxLength: 2000}
+      responses:
+        '200':
+          description: Recorded
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/LeaseEnd'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+components:
+  securitySchemes:
+    worker: {type: http, scheme: bearer, description: the worker token}
+    admin: {type: http, scheme: bearer, description: the admin token}
+  parameters:
+    SweepId: {name: id, in: path, required: true, schema: {type: integer}}
+    TrialId: {name: id, in: path, required: true, schema: {type: integer}}
+    LeaseId: {name: id, in: path, required: true, schema: {type: integer}}
+    LeaseToken:
+      name: X-Lease-Token
+      in: header
+      required: true
+      description: the `lease.token` returned with the lease
+      schema: {type: string}
+  responses:
+    Error:
+      description: An error
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+  schemas:
+    Error:
+      type: object
+      required: [code, message]
+      properties:
+        code:
+          type: string
+          description: |
+            Stable: `malformed_json` (400), `bad_request` (400), `unauthorized` (401),
+            `not_found` (404), `method_not_allowed` (405), `lease_not_current` (409),
+            `conflict` (409), `no_data` (409), `payload_too_large` (413),
+            `unsupported_media_type` (415), `invalid` (422), `incomplete_trial` (422), `internal` (500).
+        message: {type: string}
+        fields:
+          type: array
+          description: with `invalid`, one entry per bad field
+          items:
+            type: object
+            properties:
+              field: {type: string}
+              message: {type: string}
+        lease_state: {type: string, description: with `lease_not_current`, e.g. expired, released, completed, cancelled}
+    SweepDefinition:
+      type: object
+      additionalProperties: false
+      description: |
+        Every field is optional when `preset` is given (the preset's values, overridden by the
+        fields present). Without a preset: `name`, `curricula`, `tactile`, `objects`, `seeds` are
+        required; `episodes` defaults to 2000, `steps_per_episode` to 1000, `lr_schedule` to
+        piecewise. Limits: ≤ 10,000 trials, ≤ 100,000 episodes per trial, ≤ 100,000 steps,
+        ≤ 10^8 episodes in all.
+      properties:
+        name: {type: string, minLength: 1, maxLength: 100}
+        preset: {type: string, enum: [paper, quick]}
+        curricula:
+          type: array
+          minItems: 1
+          items:
+            oneOf:
+              - {type: string, enum: [C1, C2, C3, C4, C5]}
+              - type: object
+                required: [id, phases]
+                properties:
+                  id: {type: string}
+                  phases:
+                    type: array
+                    items:
+                      type: object
+                      required: [episodes, c_r, c_l]
+                      properties:
+                        episodes: {type: integer, minimum: 1}
+                        c_r: {type: number}
+                        c_l: {type: number}
+        tactile:
+          type: array
+          items: {type: string, enum: [none, 3d, normal, binary]}
+        objects:
+          type: array
+          items:
+            oneOf:
+              - {type: string, enum: [O1, O2, O3, O4]}
+              - {$ref: '#/components/schemas/ObjectSpec'}
+        seeds:
+          oneOf:
+            - {type: integer, minimum: 1, description: 'n: seeds 1..=n'}
+            - {type: array, items: {type: integer, minimum: 0}}
+        episodes: {type: integer, minimum: 1}
+        steps_per_episode: {type: integer, minimum: 1}
+        lr_schedule:
+          oneOf:
+            - {type: string, enum: [constant, linear, piecewise]}
+            - {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
+        ppo: {type: object, description: PpoConfig fields to override (hidden, gamma, lambda, epochs, minibatch, clip, ent_coef, vf_coef, learning_rate, adam_eps, log_std_init, init, obs_norm, max_grad_norm, minibatch_adv_norm, clip_value)}
+        checkpoint_every: {type: integer, minimum: 0, description: the worker checkpoints after every this many episodes (default 10)}
+    ResolvedSweep:
+      type: object
+      description: the definition after presets and defaults, as stored
+      properties:
+        name: {type: string}
+        curricula: {type: array, items: {type: object}}
+        tactile: {type: array, items: {type: string}}
+        objects: {type: array, items: {$ref: '#/components/schemas/ObjectSpec'}}
+        seeds: {type: array, items: {type: integer}}
+        episodes: {type: integer}
+        steps_per_episode: {type: integer}
+        lr_schedules: {type: array, items: {type: string}}
+        ppo: {type: object}
+        checkpoint_every: {type: integer}
+    SweepStatus:
+      type: object
+      required: [id, name, state, trials, episodes_done, episodes_total]
+      properties:
+        id: {type: integer}
+        name: {type: string}
+        state: {type: string, enum: [queued, running, done, cancelled, failed]}
+        created_at: {type: number, description: unix seconds}
+        trials:
+          type: object
+          properties:
+            total: {type: integer}
+            queued: {type: integer}
+            running: {type: integer}
+            done: {type: integer}
+            failed: {type: integer}
+            cancelled: {type: integer}
+        episodes_done: {type: integer}
+        episodes_total: {type: integer}
+        episodes_per_trial: {type: integer}
+        throughput_episodes_per_s: {type: number, description: over the last minute}
+        eta_s: {type: [number, 'null']}
+        workers_connected: {type: integer, description: distinct workers holding a lease on this sweep}
+        definition: {$ref: '#/components/schemas/ResolvedSweep'}
+    Trial:
+      type: object
+      properties:
+        id: {type: integer}
+        sweep_id: {type: integer}
+        curriculum: {type: string}
+        tactile: {type: string}
+        object: {type: string}
+        seed: {type: integer}
+        lr_schedule: {type: string}
+        state: {type: string, enum: [queued, running, done, failed, cancelled]}
+        attempts: {type: integer, description: failed attempts so far (expired or failed leases)}
+        worker: {type: [string, 'null']}
+        last_episode: {type: integer, description: highest episode stored (0 if none)}
+        episodes_stored: {type: integer}
+        latest: {oneOf: [{$ref: '#/components/schemas/EpisodeMetrics'}, {type: 'null'}]}
+    Lease:
+      type: object
+      required: [lease, trial, spec, checkpoint, episodes_stored]
+      properties:
+        lease:
+          type: object
+          properties:
+            id: {type: integer}
+            token: {type: string, description: send as X-Lease-Token on every call on this lease}
+            ttl_s: {type: number}
+            expires_at: {type: number, description: unix seconds}
+        trial:
+          type: object
+          properties:
+            id: {type: integer}
+            sweep_id: {type: integer}
+            attempt: {type: integer, description: 1 + failed attempts before this lease}
+        spec: {$ref: '#/components/schemas/TrialSpec'}
+        checkpoint:
+          oneOf:
+            - type: 'null'
+            - type: object
+              properties:
+                episode: {type: integer}
+                bytes: {type: integer}
+                url: {type: string, description: '/api/leases/{id}/checkpoint'}
+        episodes_stored: {type: integer, description: highest episode n such that 1..=n are all stored}
+    LeaseRenewal:
+      type: object
+      properties:
+        expires_at: {type: number}
+        ttl_s: {type: number}
+    LeaseEnd:
+      type: object
+      properties:
+        trial_id: {type: integer}
+        trial_state: {type: string, enum: [queued, running, done, failed, cancelled]}
+        attempts: {type: integer}
+    TrialSpec:
+      type: object
+      description: experiment::TrialSpec as serde serialises it
+      properties:
+        curriculum: {type: object, properties: {id: {type: string}, phases: {type: array}}}
+        tactile: {type: string}
+        object: {$ref: '#/components/schemas/ObjectSpec'}
+        seed: {type: integer}
+        episodes: {type: integer}
+        steps_per_episode: {type: integer}
+        ppo: {type: object}
+        lr_schedule: {type: string}
+        checkpoint_every: {type: integer}
+    ObjectSpec:
+      type: object
+      required: [id, mass_kg, radius_m, x_stiffness_n_per_m, x_damping_ns_per_m, z_damping_ns_per_m, rot_damping_nms_per_rad]
+      properties:
+        id: {type: string}
+        mass_kg: {type: number}
+        radius_m: {type: number}
+        x_stiffness_n_per_m: {type: number}
+        x_damping_ns_per_m: {type: number}
+        z_damping_ns_per_m: {type: number}
+        rot_damping_nms_per_rad: {type: number}
+    EpisodeMetrics:
+      type: object
+      description: experiment::EpisodeMetrics; every number finite; `episode` 1-based in 1..=episodes
+      required: [episode, c_r, c_l, lr_mult, cumulative_reward, reward_rot, reward_lift, mean_lift_mm, max_lift_mm, lift_success_pct, rotations, contact_pct, policy_loss, value_loss, entropy, approx_kl, clip_frac]
+      properties:
+        episode: {type: integer, minimum: 1}
+        c_r: {type: number}
+        c_l: {type: number}
+        lr_mult: {type: number}
+        cumulative_reward: {type: number}
+        reward_rot: {type: number}
+        reward_lift: {type: number}
+        mean_lift_mm: {type: number}
+        max_lift_mm: {type: number}
+        lift_success_pct: {type: number}
+        rotations: {type: number}
+        contact_pct: {type: number}
+        policy_loss: {type: number}
+        value_loss: {type: number}
+        entropy: {type: number}
+        approx_kl: {type: number}
+        clip_frac: {type: number}
+    Summary:
+      type: object
+      properties:
+        sweep_id: {type: integer}
+        every: {type: integer}
+        episodes_total: {type: integer}
+        checkpoints: {type: array, items: {type: integer}}
+        rotations_clipped_at_zero: {type: boolean, const: true}
+        groups:
+          type: array
+          items:
+            type: object
+            properties:
+              object: {type: string}
+              tactile: {type: string}
+              curriculum: {type: string}
+              lr_schedule: {type: string}
+              points:
+                type: array
+                items:
+                  type: object
+                  properties:
+                    episode: {type: integer}
+                    lift_success_pct: {$ref: '#/components/schemas/Describe'}
+                    mean_lift_mm: {$ref: '#/components/schemas/Describe'}
+                    rotations: {$ref: '#/components/schemas/Describe'}
+                    cumulative_reward: {$ref: '#/components/schemas/Describe'}
+        finals:
+          type: array
+          description: per trial, its latest stored episode (the final one once done)
+          items:
+            type: object
+            properties:
+              trial_id: {type: integer}
+              curriculum: {type: string}
+              tactile: {type: string}
+              object: {type: string}
+              seed: {type: integer}
+              lr_schedule: {type: string}
+              episode: {type: integer}
+              cumulative_reward: {type: number}
+              mean_lift_mm: {type: number}
+              lift_success_pct: {type: number}
+              rotations: {type: number}
+              desired_lift_mm: {type: number}
+        anova:
+          type: array
+          description: one-way ANOVA of curriculum at the last episode, per object × tactile × lr schedule and metric (trials that finished)
+          items:
+            type: object
+            properties:
+              object: {type: string}
+              tactile: {type: string}
+              lr_schedule: {type: string}
+              metric: {type: string}
+              groups: {type: integer}
+              n: {type: integer}
+              f: {type: [number, 'null']}
+              p: {type: [number, 'null']}
+        paired:
+          type: array
+          description: paired-by-seed differences (a − b) between curricula at the last episode
+          items:
+            type: object
+            properties:
+              object: {type: string}
+              tactile: {type: string}
+              lr_schedule: {type: string}
+              metric: {type: string}
+              a: {type: string}
+              b: {type: string}
+              difference: {$ref: '#/components/schemas/Describe'}
+    Describe:
+      type: object
+      properties:
+        count: {type: integer}
+        mean: {type: number}
+        sd: {type: number}
+        ci95: {type: number, description: half-width of the 95% CI of the mean (Student t)}
