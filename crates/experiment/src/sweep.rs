@@ -1,1 +1,502 @@
-//! Sweep definitions, presets, expansion into trials, validation. SKELETON: being written.
+//! Sweeps: what a user asks for ([`SweepRequest`], as posted to the coordinator), the presets
+//! (`paper`, `quick`), field-level validation into a resolved [`SweepDef`], and its expansion
+//! into one [`TrialSpec`] per seed × object × tactile × curriculum × LR schedule.
+
+use serde::{Deserialize, Serialize};
+
+use crate::ppo_config::InitScheme;
+use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig, TactileMode, TrialSpec};
+
+/// Most trials one sweep may expand into (the paper's study is 2,400).
+pub const MAX_TRIALS: u64 = 10_000;
+/// Most episodes one trial may have.
+pub const MAX_EPISODES: u32 = 100_000;
+/// Most control steps per episode.
+pub const MAX_STEPS_PER_EPISODE: u32 = 100_000;
+/// Most episode rows one sweep may produce (the paper's study is 4.8 million).
+pub const MAX_EPISODE_ROWS: u64 = 100_000_000;
+/// Largest seed accepted (seeds are stored as SQLite integers and fed to the RNG).
+pub const MAX_SEED: u64 = 1 << 40;
+
+/// A curriculum as named in a request: a preset id, or a custom phase list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CurriculumRef {
+    Preset(String),
+    Custom(Curriculum),
+}
+
+/// A ball as named in a request: a preset id, or a full spec.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ObjectRef {
+    Preset(String),
+    Custom(ObjectSpec),
+}
+
+/// Seeds: a count n (seeds 1..=n) or an explicit list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Seeds {
+    Count(u64),
+    List(Vec<u64>),
+}
+
+/// One value or a list of them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum OneOrMany<T> {
+    One(T),
+    Many(Vec<T>),
+}
+
+impl<T: Clone> OneOrMany<T> {
+    fn to_vec(&self) -> Vec<T> {
+        match self {
+            OneOrMany::One(v) => vec![v.clone()],
+            OneOrMany::Many(v) => v.clone(),
+        }
+    }
+}
+
+/// PPO fields a sweep overrides; the others keep the preset's (or SPEC §4's) values.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoOverrides {
+    pub hidden: Option<usize>,
+    pub gamma: Option<f64>,
+    pub lambda: Option<f64>,
+    pub epochs: Option<u32>,
+    pub minibatch: Option<usize>,
+    pub clip: Option<f64>,
+    pub ent_coef: Option<f64>,
+    pub vf_coef: Option<f64>,
+    pub learning_rate: Option<f64>,
+    pub adam_eps: Option<f64>,
+    pub log_std_init: Option<f64>,
+    pub init: Option<InitScheme>,
+    pub obs_norm: Option<bool>,
+    pub max_grad_norm: Option<f64>,
+    pub minibatch_adv_norm: Option<bool>,
+    pub clip_value: Option<bool>,
+}
+
+impl PpoOverrides {
+    /// `base` with every field given here replaced.
+    pub fn apply(&self, base: &PpoConfig) -> PpoConfig {
+        let mut c = base.clone();
+        macro_rules! set {
+            ($($f:ident),*) => { $( if let Some(v) = self.$f { c.$f = v; } )* };
+        }
+        set!(hidden, gamma, lambda, epochs, minibatch, clip, ent_coef, vf_coef, learning_rate, adam_eps, log_std_init, init, obs_norm, minibatch_adv_norm, clip_value);
+        if let Some(g) = self.max_grad_norm {
+            c.max_grad_norm = Some(g);
+        }
+        c
+    }
+
+    /// Later fields win: `self` overridden by `other`.
+    fn merged(&self, other: &PpoOverrides) -> PpoOverrides {
+        macro_rules! pick {
+            ($($f:ident),*) => { PpoOverrides { $( $f: other.$f.or(self.$f), )* } };
+        }
+        pick!(hidden, gamma, lambda, epochs, minibatch, clip, ent_coef, vf_coef, learning_rate, adam_eps, log_std_init, init, obs_norm, max_grad_norm, minibatch_adv_norm, clip_value)
+    }
+}
+
+/// A sweep as posted by a user (`POST /api/sweeps`). Every field is optional here; validation
+/// says which ones are missing.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepRequest {
+    pub name: Option<String>,
+    /// "paper" or "quick": the preset's values, overridden by the other fields present.
+    pub preset: Option<String>,
+    pub curricula: Option<Vec<CurriculumRef>>,
+    pub tactile: Option<Vec<String>>,
+    pub objects: Option<Vec<ObjectRef>>,
+    pub seeds: Option<Seeds>,
+    pub episodes: Option<u32>,
+    pub steps_per_episode: Option<u32>,
+    pub lr_schedule: Option<OneOrMany<String>>,
+    pub ppo: Option<PpoOverrides>,
+    /// The worker checkpoints after every this many episodes.
+    pub checkpoint_every: Option<u32>,
+}
+
+/// The presets' names.
+pub const PRESETS: [&str; 2] = ["paper", "quick"];
+
+impl SweepRequest {
+    /// The full study of SPEC §3–4: C1–C5 × none/3d × O1–O4 × 60 seeds × 2,000 episodes.
+    pub fn paper() -> Self {
+        SweepRequest {
+            name: Some("paper".to_string()),
+            preset: None,
+            curricula: Some(crate::curriculum::PRESET_IDS.iter().map(|c| CurriculumRef::Preset(c.to_string())).collect()),
+            tactile: Some(vec!["none".to_string(), "3d".to_string()]),
+            objects: Some(["O1", "O2", "O3", "O4"].iter().map(|o| ObjectRef::Preset(o.to_string())).collect()),
+            seeds: Some(Seeds::Count(60)),
+            episodes: Some(2000),
+            steps_per_episode: Some(1000),
+            lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
+            ppo: None,
+            checkpoint_every: Some(10),
+        }
+    }
+
+    /// A small sweep meant to show curricula diverging within minutes on a laptop. Tune it here:
+    /// this is the one place its values live.
+    pub fn quick() -> Self {
+        SweepRequest {
+            name: Some("quick".to_string()),
+            preset: None,
+            curricula: Some(crate::curriculum::PRESET_IDS.iter().map(|c| CurriculumRef::Preset(c.to_string())).collect()),
+            tactile: Some(vec!["3d".to_string()]),
+            objects: Some(vec![ObjectRef::Preset("O1".to_string())]),
+            seeds: Some(Seeds::Count(2)),
+            episodes: Some(60),
+            steps_per_episode: Some(1000),
+            lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
+            ppo: Some(PpoOverrides { learning_rate: Some(3e-4), ..Default::default() }),
+            checkpoint_every: Some(5),
+        }
+    }
+
+    pub fn preset_named(name: &str) -> Option<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "paper" => Some(Self::paper()),
+            "quick" => Some(Self::quick()),
+            _ => None,
+        }
+    }
+
+    /// `self` laid over `base`: each field present here wins (PPO overrides merge field by field).
+    fn over(self, base: SweepRequest) -> SweepRequest {
+        SweepRequest {
+            name: self.name.or(base.name),
+            preset: self.preset,
+            curricula: self.curricula.or(base.curricula),
+            tactile: self.tactile.or(base.tactile),
+            objects: self.objects.or(base.objects),
+            seeds: self.seeds.or(base.seeds),
+            episodes: self.episodes.or(base.episodes),
+            steps_per_episode: self.steps_per_episode.or(base.steps_per_episode),
+            lr_schedule: self.lr_schedule.or(base.lr_schedule),
+            ppo: match (base.ppo, self.ppo) {
+                (Some(b), Some(s)) => Some(b.merged(&s)),
+                (b, s) => s.or(b),
+            },
+            checkpoint_every: self.checkpoint_every.or(base.checkpoint_every),
+        }
+    }
+
+    /// Applies the preset, defaults and every check; on failure, one [`FieldError`] per bad
+    /// field, named by its JSON path.
+    pub fn resolve(self) -> Result<SweepDef, Vec<FieldError>> {
+        let mut errors = Vec::new();
+        let mut err = |field: &str, message: String| errors.push(FieldError { field: field.to_string(), message });
+
+        let req = match self.preset.as_deref() {
+            None => self,
+            Some(p) => match SweepRequest::preset_named(p) {
+                Some(base) => self.over(base),
+                None => {
+                    err("preset", format!("unknown preset {p:?}; expected one of {PRESETS:?}"));
+                    self
+                }
+            },
+        };
+
+        let name = req.name.clone().unwrap_or_default();
+        if req.name.is_none() {
+            err("name", "is required".to_string());
+        } else if name.trim().is_empty() || name.chars().count() > 100 || name.chars().any(char::is_control) {
+            err("name", "must be 1 to 100 printable characters".to_string());
+        }
+
+        let episodes = req.episodes.unwrap_or(2000);
+        if !(1..=MAX_EPISODES).contains(&episodes) {
+            err("episodes", format!("must be 1 to {MAX_EPISODES}, got {episodes}"));
+        }
+        let steps_per_episode = req.steps_per_episode.unwrap_or(1000);
+        if !(1..=MAX_STEPS_PER_EPISODE).contains(&steps_per_episode) {
+            err("steps_per_episode", format!("must be 1 to {MAX_STEPS_PER_EPISODE}, got {steps_per_episode}"));
+        }
+        let checkpoint_every = req.checkpoint_every.unwrap_or(10);
+        if checkpoint_every > MAX_EPISODES {
+            err("checkpoint_every", format!("must be 0 to {MAX_EPISODES}, got {checkpoint_every}"));
+        }
+
+        let mut curricula = Vec::new();
+        match &req.curricula {
+            None => err("curricula", "is required".to_string()),
+            Some(list) if list.is_empty() || list.len() > 32 => err("curricula", "must list 1 to 32 curricula".to_string()),
+            Some(list) => {
+                for (i, c) in list.iter().enumerate() {
+                    let resolved = match c {
+                        CurriculumRef::Preset(id) => match Curriculum::preset(id, episodes.max(1)) {
+                            Some(c) => c,
+                            None => {
+                                err(&format!("curricula[{i}]"), format!("unknown curriculum {id:?}; presets are C1 to C5, or give {{\"id\", \"phases\"}}"));
+                                continue;
+                            }
+                        },
+                        CurriculumRef::Custom(c) => {
+                            let problems = c.validate();
+                            for (f, m) in &problems {
+                                err(&format!("curricula[{i}].{f}"), m.clone());
+                            }
+                            if !problems.is_empty() {
+                                continue;
+                            }
+                            let total: u64 = c.phases.iter().map(|p| p.episodes as u64).sum();
+                            if total != episodes as u64 {
+                                err(&format!("curricula[{i}].phases"), format!("phase lengths sum to {total}, but episodes is {episodes}"));
+                                continue;
+                            }
+                            c.clone()
+                        }
+                    };
+                    if curricula.iter().any(|k: &Curriculum| k.id == resolved.id) {
+                        err(&format!("curricula[{i}]"), format!("curriculum id {:?} appears twice", resolved.id));
+                        continue;
+                    }
+                    curricula.push(resolved);
+                }
+            }
+        }
+
+        let mut tactile = Vec::new();
+        match &req.tactile {
+            None => err("tactile", "is required".to_string()),
+            Some(list) if list.is_empty() => err("tactile", "must list at least one tactile mode".to_string()),
+            Some(list) => {
+                for (i, t) in list.iter().enumerate() {
+                    match TactileMode::parse(t) {
+                        Some(m) if tactile.contains(&m) => err(&format!("tactile[{i}]"), format!("{t:?} appears twice")),
+                        Some(m) => tactile.push(m),
+                        None => err(&format!("tactile[{i}]"), format!("unknown tactile mode {t:?}; expected none, 3d, normal or binary")),
+                    }
+                }
+            }
+        }
+
+        let mut objects = Vec::new();
+        match &req.objects {
+            None => err("objects", "is required".to_string()),
+            Some(list) if list.is_empty() || list.len() > 32 => err("objects", "must list 1 to 32 objects".to_string()),
+            Some(list) => {
+                for (i, o) in list.iter().enumerate() {
+                    let resolved = match o {
+                        ObjectRef::Preset(id) => match ObjectSpec::preset(id) {
+                            Some(o) => o,
+                            None => {
+                                err(&format!("objects[{i}]"), format!("unknown object {id:?}; presets are O1 to O4, or give a full spec"));
+                                continue;
+                            }
+                        },
+                        ObjectRef::Custom(o) => {
+                            let problems = o.validate();
+                            for (f, m) in &problems {
+                                err(&format!("objects[{i}].{f}"), m.clone());
+                            }
+                            if !problems.is_empty() {
+                                continue;
+                            }
+                            o.clone()
+                        }
+                    };
+                    if objects.iter().any(|k: &ObjectSpec| k.id == resolved.id) {
+                        err(&format!("objects[{i}]"), format!("object id {:?} appears twice", resolved.id));
+                        continue;
+                    }
+                    objects.push(resolved);
+                }
+            }
+        }
+
+        let mut seeds = Vec::new();
+        match &req.seeds {
+            None => err("seeds", "is required".to_string()),
+            Some(Seeds::Count(n)) if *n == 0 || *n > MAX_TRIALS => err("seeds", format!("a count must be 1 to {MAX_TRIALS}, got {n}")),
+            Some(Seeds::Count(n)) => seeds.extend(1..=*n),
+            Some(Seeds::List(list)) if list.is_empty() || list.len() as u64 > MAX_TRIALS => {
+                err("seeds", format!("a list must hold 1 to {MAX_TRIALS} seeds"))
+            }
+            Some(Seeds::List(list)) => {
+                for (i, &s) in list.iter().enumerate() {
+                    if s > MAX_SEED {
+                        err(&format!("seeds[{i}]"), format!("must be at most {MAX_SEED}, got {s}"));
+                    } else if seeds.contains(&s) {
+                        err(&format!("seeds[{i}]"), format!("seed {s} appears twice"));
+                    } else {
+                        seeds.push(s);
+                    }
+                }
+            }
+        }
+
+        let mut lr_schedules = Vec::new();
+        let given = req.lr_schedule.as_ref().map(|l| l.to_vec()).unwrap_or_else(|| vec!["piecewise".to_string()]);
+        if given.is_empty() {
+            err("lr_schedule", "must name at least one schedule".to_string());
+        }
+        for (i, s) in given.iter().enumerate() {
+            let field = if matches!(req.lr_schedule, Some(OneOrMany::Many(_))) { format!("lr_schedule[{i}]") } else { "lr_schedule".to_string() };
+            match LrSchedule::parse(s) {
+                Some(l) if lr_schedules.contains(&l) => err(&field, format!("{s:?} appears twice")),
+                Some(l) => lr_schedules.push(l),
+                None => err(&field, format!("unknown schedule {s:?}; expected constant, linear or piecewise")),
+            }
+        }
+
+        let ppo = req.ppo.as_ref().map(|o| o.apply(&PpoConfig::default())).unwrap_or_default();
+        for (f, m) in ppo.validate() {
+            err(&format!("ppo.{f}"), m);
+        }
+
+        let trials = curricula.len() as u64 * tactile.len() as u64 * objects.len() as u64 * seeds.len() as u64 * lr_schedules.len() as u64;
+        if trials > MAX_TRIALS {
+            err("trials", format!("the sweep expands into {trials} trials; at most {MAX_TRIALS} are allowed"));
+        } else if trials * episodes as u64 > MAX_EPISODE_ROWS {
+            err("episodes", format!("the sweep would record {} episodes; at most {MAX_EPISODE_ROWS} are allowed", trials * episodes as u64));
+        }
+
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+        Ok(SweepDef { name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedules, ppo, checkpoint_every })
+    }
+}
+
+/// One bad field of a request.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FieldError {
+    /// JSON path of the field, e.g. `curricula[1].phases[0].c_r`.
+    pub field: String,
+    pub message: String,
+}
+
+/// A validated sweep with presets and defaults applied.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepDef {
+    pub name: String,
+    pub curricula: Vec<Curriculum>,
+    pub tactile: Vec<TactileMode>,
+    pub objects: Vec<ObjectSpec>,
+    pub seeds: Vec<u64>,
+    pub episodes: u32,
+    pub steps_per_episode: u32,
+    pub lr_schedules: Vec<LrSchedule>,
+    pub ppo: PpoConfig,
+    pub checkpoint_every: u32,
+}
+
+impl SweepDef {
+    pub fn trial_count(&self) -> u64 {
+        (self.curricula.len() * self.tactile.len() * self.objects.len() * self.seeds.len() * self.lr_schedules.len()) as u64
+    }
+
+    /// 1-based episodes after which a curriculum switches phase, common to all curricula of the
+    /// sweep (the presets'; custom curricula add theirs).
+    pub fn switch_after_episodes(&self) -> Vec<u32> {
+        let mut out: Vec<u32> = self.curricula.iter().flat_map(|c| c.switch_episodes()).collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// One trial per combination. Seeds vary slowest, so the queue hands out one trial of
+    /// every cell before the second seed of any: partial results already compare curricula.
+    pub fn expand(&self) -> Vec<TrialSpec> {
+        let mut out = Vec::with_capacity(self.trial_count() as usize);
+        for &seed in &self.seeds {
+            for object in &self.objects {
+                for &tactile in &self.tactile {
+                    for curriculum in &self.curricula {
+                        for &lr_schedule in &self.lr_schedules {
+                            out.push(TrialSpec {
+                                curriculum: curriculum.clone(),
+                                tactile,
+                                object: object.clone(),
+                                seed,
+                                episodes: self.episodes,
+                                steps_per_episode: self.steps_per_episode,
+                                ppo: self.ppo.clone(),
+                                lr_schedule,
+                                checkpoint_every: self.checkpoint_every,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tiny() -> SweepRequest {
+        serde_json::from_str(
+            r#"{"name": "tiny", "curricula": ["C1", "C3"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 2, "episodes": 6, "steps_per_episode": 50, "lr_schedule": "piecewise"}"#,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn tiny_sweep_expands_into_every_combination_with_seeds_slowest() {
+        let def = tiny().resolve().unwrap();
+        let trials = def.expand();
+        assert_eq!(trials.len(), 8);
+        assert!(trials[..4].iter().all(|t| t.seed == 1) && trials[4..].iter().all(|t| t.seed == 2));
+        assert_eq!(trials[0].curriculum.phases[0].episodes + trials[0].curriculum.phases[1].episodes, 6);
+        assert_eq!(trials[0].steps_per_episode, 50);
+    }
+
+    #[test]
+    fn paper_preset_is_the_full_study_and_fields_override_it() {
+        let def = SweepRequest { preset: Some("paper".into()), ..Default::default() }.resolve().unwrap();
+        assert_eq!(def.trial_count(), 2400);
+        assert_eq!(def.episodes, 2000);
+        let req: SweepRequest = serde_json::from_str(r#"{"preset": "quick", "seeds": 3, "ppo": {"epochs": 4}}"#).unwrap();
+        let def = req.resolve().unwrap();
+        assert_eq!(def.trial_count(), 15);
+        assert_eq!(def.ppo.learning_rate, 3e-4, "the preset's PPO override survives a partial override");
+        assert_eq!(def.ppo.epochs, 4);
+    }
+
+    #[test]
+    fn custom_curriculum_must_sum_to_episodes() {
+        let req: SweepRequest = serde_json::from_str(
+            r#"{"name": "c", "curricula": [{"id": "mine", "phases": [{"episodes": 3, "c_r": 0.51, "c_l": 0.0}, {"episodes": 3, "c_r": 0.0, "c_l": 0.49}]}],
+                "tactile": ["3d"], "objects": ["O1"], "seeds": [5, 9], "episodes": 6}"#,
+        )
+        .unwrap();
+        let def = req.clone().resolve().unwrap();
+        assert_eq!(def.seeds, [5, 9]);
+        let bad = SweepRequest { episodes: Some(7), ..req }.resolve().unwrap_err();
+        assert_eq!(bad[0].field, "curricula[0].phases");
+    }
+
+    #[test]
+    fn every_bad_field_is_named() {
+        let req: SweepRequest = serde_json::from_str(
+            r#"{"name": "", "curricula": ["C9"], "tactile": ["smell"], "objects": ["O7"], "seeds": 0, "episodes": 0,
+                "lr_schedule": ["cosine"], "ppo": {"gamma": 2.0}}"#,
+        )
+        .unwrap();
+        let fields: Vec<_> = req.resolve().unwrap_err().into_iter().map(|e| e.field).collect();
+        assert_eq!(fields, ["name", "episodes", "curricula[0]", "tactile[0]", "objects[0]", "seeds", "lr_schedule[0]", "ppo.gamma"]);
+    }
+
+    #[test]
+    fn oversized_sweep_is_refused() {
+        let req = SweepRequest { preset: Some("paper".into()), seeds: Some(Seeds::Count(500)), ..Default::default() };
+        let errs = req.resolve().unwrap_err();
+        assert_eq!(errs[0].field, "trials");
+    }
+}
