@@ -3,10 +3,31 @@
 //! **Architecture Invariant:** no I/O, no SQL, no HTTP. The server gathers a [`FigureData`]
 //! from its aggregates and asks for a figure by name; the dashboard shows the same SVGs.
 //!
-//! SKELETON: the input types below are the contract between the server and this crate; the
-//! drawing is being written.
+//! Every figure uses [`curriculum_colour`] for a curriculum, the paper's labels
+//! ("C1 [L | L+R]"), axes with units and a legend; a running sweep's figures say "data so far
+//! (running)" in their title. The SVG root carries `class="wadd-figure"` and
+//! `data-figure`/`data-complete`, and the drawn things a reader looks for are `<g>` groups
+//! with classes and data attributes (e.g. one `g.curriculum-path[data-curriculum]` per
+//! curriculum per Waddington panel), so the dashboard and its tests can find them.
 
 use thiserror::Error;
+
+mod boxplots;
+mod canvas;
+mod joint;
+pub mod palette;
+mod scheduler;
+mod violins;
+mod waddington;
+
+pub use boxplots::BoxStats;
+pub use palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, tactile_label, CURRICULUM_COLOURS};
+pub use scheduler::episodes_to_band_after_switch;
+pub use violins::violin_density;
+pub use waddington::{waddington_paths, Path, PathPoint};
+
+/// Half-width of the desired lift band (mm).
+pub(crate) const BAND_HALF_WIDTH_MM: f64 = experiment::LIFT_BAND_HALF_WIDTH_MM;
 
 /// One trial's metrics at one episode (a checkpoint episode, or its last episode).
 #[derive(Debug, Clone, PartialEq)]
@@ -109,7 +130,14 @@ pub enum FigureError {
     Draw(String),
 }
 
-/// Draws one figure as an SVG document.
-pub fn render(_figure: Figure, _data: &FigureData) -> Result<String, FigureError> {
-    Err(FigureError::Draw("figures skeleton".to_string()))
+/// Draws one figure as an SVG document. [`FigureError::NoData`] when the data holds nothing
+/// the figure is drawn from (no checkpoints, no finals, or no lift bands for the scheduler).
+pub fn render(figure: Figure, data: &FigureData) -> Result<String, FigureError> {
+    match figure {
+        Figure::Waddington => waddington::render(data),
+        Figure::Joint => joint::render(data),
+        Figure::RewardBoxplots => boxplots::render(data),
+        Figure::Violins => violins::render(data),
+        Figure::Scheduler => scheduler::render(data),
+    }
 }

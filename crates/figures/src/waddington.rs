@@ -1,0 +1,214 @@
+//! Fig. 2: the Waddington trajectories. Per object × tactile mode × curriculum, the mean over
+//! trials of (completed rotations, lift success %) at each checkpoint episode, drawn as an
+//! arrowed path in the direction of increasing episodes; one panel per tactile mode (a row per
+//! object when there are several). Negative rotations are clipped to 0 before averaging.
+
+use std::collections::BTreeMap;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::canvas::{self, arrowhead, diamond, Area, DrawResult, Glyph, LegendEntry, Marks, FONT};
+use crate::palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, curriculum_rank, tactile_label, tactile_rank};
+use crate::{FigureData, FigureError, TrialPoint};
+
+const PANEL_W: u32 = 480;
+const PANEL_H: u32 = 420;
+
+/// The mean of one group of trials at one checkpoint episode: one vertex of a path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathPoint {
+    pub episode: u32,
+    /// Trials averaged.
+    pub count: usize,
+    /// Mean completed rotations, each trial's negatives clipped to 0.
+    pub rotations: f64,
+    pub lift_success_pct: f64,
+}
+
+/// One curriculum's path in one panel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Path {
+    pub object: String,
+    pub tactile: String,
+    pub curriculum: String,
+    /// In increasing episode order.
+    pub points: Vec<PathPoint>,
+}
+
+/// The paths of Fig. 2, ordered by object, tactile mode (paper order) and curriculum.
+pub fn waddington_paths(checkpoints: &[TrialPoint]) -> Vec<Path> {
+    type Key = (String, (usize, String), (usize, String));
+    let mut groups: BTreeMap<Key, BTreeMap<u32, (usize, f64, f64)>> = BTreeMap::new();
+    for p in checkpoints {
+        if !(p.rotations.is_finite() && p.lift_success_pct.is_finite()) {
+            continue;
+        }
+        let key = (p.object.clone(), tactile_rank(&p.tactile), curriculum_rank(&p.curriculum));
+        let acc = groups.entry(key).or_default().entry(p.episode).or_insert((0, 0.0, 0.0));
+        acc.0 += 1;
+        acc.1 += p.rotations.max(0.0);
+        acc.2 += p.lift_success_pct;
+    }
+    groups
+        .into_iter()
+        .map(|((object, (_, tactile), (_, curriculum)), by_episode)| Path {
+            object,
+            tactile,
+            curriculum,
+            points: by_episode
+                .into_iter()
+                .map(|(episode, (n, rot, lift))| PathPoint {
+                    episode,
+                    count: n,
+                    rotations: rot / n as f64,
+                    lift_success_pct: lift / n as f64,
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
+    let paths = waddington_paths(&data.checkpoints);
+    if paths.is_empty() {
+        return Err(FigureError::NoData);
+    }
+    let objects = canvas::distinct(&paths, |p| p.object.clone());
+    let tactiles: Vec<String> = canvas::distinct(&paths, |p| tactile_rank(&p.tactile)).into_iter().map(|(_, t)| t).collect();
+    let curricula: Vec<String> =
+        canvas::distinct(&paths, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
+
+    let all = paths.iter().flat_map(|p| &p.points);
+    let max_rot = all.clone().map(|p| p.rotations).fold(0.0, f64::max);
+    let max_lift = all.map(|p| p.lift_success_pct).fold(0.0, f64::max);
+    let x_range = 0.0..(max_rot * 1.12).max(0.5);
+    let y_range = 0.0..if max_lift > 60.0 { 100.0 } else { (max_lift * 1.2).max(5.0) };
+
+    let cols = tactiles.len() as u32;
+    let rows = objects.len() as u32;
+    let size = (cols * PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + rows * PANEL_H);
+    let mut legend: Vec<LegendEntry> = curricula
+        .iter()
+        .map(|c| LegendEntry { colour: curriculum_colour(c), glyph: Glyph::Line, text: curriculum_label(c) })
+        .collect();
+    if !data.switch_after_episodes.is_empty() {
+        legend.push(LegendEntry { colour: RGBColor(60, 60, 60), glyph: Glyph::Diamond, text: "curriculum switch".into() });
+    }
+    let title = canvas::title_text(data, "Waddington trajectories: lift success vs rotations over learning");
+
+    canvas::render_svg("waddington", data.complete, size, |root, marks| {
+        let body = canvas::header(root, &title, &legend, marks)?;
+        let panels = body.margin(0, 0, 10, 10).split_evenly((rows as usize, cols as usize));
+        for (r, object) in objects.iter().enumerate() {
+            for (c, tactile) in tactiles.iter().enumerate() {
+                let area = &panels[r * cols as usize + c];
+                let in_panel: Vec<&Path> = paths.iter().filter(|p| &p.object == object && &p.tactile == tactile).collect();
+                let caption = if objects.len() > 1 {
+                    format!("{} · {object}", tactile_label(tactile))
+                } else {
+                    tactile_label(tactile)
+                };
+                draw_panel(root, area, marks, &caption, object, tactile, &in_panel, data, x_range.clone(), y_range.clone())?;
+            }
+        }
+        Ok(())
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn draw_panel(
+    root: &Area,
+    area: &Area,
+    marks: &mut Marks,
+    caption: &str,
+    object: &str,
+    tactile: &str,
+    paths: &[&Path],
+    data: &FigureData,
+    x_range: std::ops::Range<f64>,
+    y_range: std::ops::Range<f64>,
+) -> DrawResult {
+    let count = paths.len().to_string();
+    marks.open(area, &[("class", "waddington-panel"), ("data-object", object), ("data-tactile", tactile), ("data-paths", &count)])?;
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, 18))
+        .margin(8)
+        .x_label_area_size(44)
+        .y_label_area_size(54)
+        .build_cartesian_2d(x_range, y_range)?;
+    chart
+        .configure_mesh()
+        .x_desc("completed rotations per episode (turns)")
+        .y_desc("lift success (% of steps in band)")
+        .axis_desc_style((FONT, 14))
+        .label_style((FONT, 12))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+
+    for path in paths {
+        let colour = curriculum_colour(&path.curriculum);
+        let episodes: Vec<String> = path.points.iter().map(|p| p.episode.to_string()).collect();
+        let id = format!("path-{object}-{tactile}-{}", path.curriculum);
+        marks.open(
+            area,
+            &[
+                ("class", "curriculum-path"),
+                ("id", &id),
+                ("data-curriculum", &path.curriculum),
+                ("data-object", object),
+                ("data-tactile", tactile),
+                ("data-colour", curriculum_colour_hex(&path.curriculum)),
+                ("data-episodes", &episodes.join(",")),
+            ],
+        )?;
+        let xy: Vec<(f64, f64)> = path.points.iter().map(|p| (p.rotations, p.lift_success_pct)).collect();
+        chart.draw_series(LineSeries::new(xy.clone(), colour.stroke_width(2)))?;
+        // Arrowheads a little past the middle of each segment, pointing to the later episode.
+        for w in xy.windows(2) {
+            let a = chart.backend_coord(&w[0]);
+            let b = chart.backend_coord(&w[1]);
+            let tip = (a.0 + ((b.0 - a.0) as f64 * 0.62) as i32, a.1 + ((b.1 - a.1) as f64 * 0.62) as i32);
+            if let Some(head) = arrowhead(a, tip, 10.0) {
+                root.draw(&Polygon::new(head, colour.filled()))?;
+            }
+        }
+        let switch_marked = switch_checkpoints(&path.points, &data.switch_after_episodes);
+        for (p, &(x, y)) in path.points.iter().zip(&xy) {
+            let at = chart.backend_coord(&(x, y));
+            if switch_marked.contains(&p.episode) {
+                root.draw(&Polygon::new(diamond(at, 7), colour.filled()))?;
+                root.draw(&PathElement::new(
+                    {
+                        let mut d = diamond(at, 7);
+                        d.push(d[0]);
+                        d
+                    },
+                    BLACK.stroke_width(1),
+                ))?;
+            } else {
+                root.draw(&Circle::new(at, 4, colour.filled()))?;
+            }
+            root.draw_text(
+                &p.episode.to_string(),
+                &TextStyle::from((FONT, 11)).color(&colour.mix(0.9)).pos(Pos::new(HPos::Left, VPos::Bottom)),
+                (at.0 + 5, at.1 - 4),
+            )?;
+        }
+        marks.close(area)?;
+    }
+    marks.close(area)?;
+    Ok(())
+}
+
+/// The checkpoint episodes to mark as the curriculum switch: for each switch, the last
+/// checkpoint at or before it (when a later checkpoint exists, so the switch was passed).
+fn switch_checkpoints(points: &[PathPoint], switches: &[u32]) -> Vec<u32> {
+    switches
+        .iter()
+        .filter_map(|&s| {
+            let before = points.iter().filter(|p| p.episode <= s).map(|p| p.episode).max()?;
+            points.iter().any(|p| p.episode > s).then_some(before)
+        })
+        .collect()
+}
