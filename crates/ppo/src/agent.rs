@@ -1,0 +1,176 @@
+//! The learner: policy net, log-std, value net, Adam and the sampling RNG, with the seeded
+//! construction that makes a trial reproducible bit for bit.
+
+use candle_core::{Device, Tensor, Var};
+use experiment::PpoConfig;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::adam::Adam;
+use crate::gaussian;
+use crate::nets::{Mlp, MlpVars, ObsNorm};
+use crate::policy::Policy;
+use crate::PpoError;
+
+/// RNG streams drawn from the one trial seed.
+const INIT_STREAM: u64 = 0;
+const SAMPLING_STREAM: u64 = 1;
+
+/// Everything PPO learns and keeps between updates.
+pub struct Agent {
+    pub(crate) cfg: PpoConfig,
+    pub(crate) obs_dim: usize,
+    pub(crate) act_dim: usize,
+    /// Master parameters (Adam updates these; the candle vars mirror them).
+    pub(crate) pi: Mlp,
+    pub(crate) log_std: Vec<f32>,
+    pub(crate) vf: Mlp,
+    pub(crate) adam: Adam,
+    /// Action sampling and minibatch shuffles.
+    pub(crate) rng: ChaCha8Rng,
+    pub(crate) obs_norm: Option<ObsNorm>,
+    /// Updates done so far.
+    pub(crate) updates: u64,
+    pub(crate) dev: Device,
+    pub(crate) pi_vars: MlpVars,
+    pub(crate) log_std_var: Var,
+    pub(crate) vf_vars: MlpVars,
+}
+
+impl Agent {
+    /// A fresh learner; every random number it will ever draw follows from `seed`.
+    pub fn new(obs_dim: usize, act_dim: usize, cfg: PpoConfig, seed: u64) -> Result<Self, PpoError> {
+        let errors = cfg.validate();
+        if !errors.is_empty() {
+            return Err(PpoError::Config(format!("{errors:?}")));
+        }
+        let mut init = ChaCha8Rng::seed_from_u64(seed);
+        init.set_stream(INIT_STREAM);
+        // Heads as in Baselines: policy mean 0.01 (near-zero initial actions), value 1.
+        let pi = Mlp::init(obs_dim, cfg.hidden, act_dim, cfg.init, 0.01, &mut init);
+        let vf = Mlp::init(obs_dim, cfg.hidden, 1, cfg.init, 1.0, &mut init);
+        let log_std = vec![cfg.log_std_init as f32; act_dim];
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(SAMPLING_STREAM);
+        let obs_norm = cfg.obs_norm.then(|| ObsNorm::new(obs_dim));
+        Self::assemble(cfg, pi, log_std, vf, None, rng, obs_norm, 0)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn assemble(
+        cfg: PpoConfig,
+        pi: Mlp,
+        log_std: Vec<f32>,
+        vf: Mlp,
+        adam: Option<Adam>,
+        rng: ChaCha8Rng,
+        obs_norm: Option<ObsNorm>,
+        updates: u64,
+    ) -> Result<Self, PpoError> {
+        crate::init_single_thread();
+        let dev = Device::Cpu;
+        let pi_vars = MlpVars::new(&pi, &dev)?;
+        let vf_vars = MlpVars::new(&vf, &dev)?;
+        let log_std_var = Var::from_tensor(&Tensor::from_slice(&log_std, log_std.len(), &dev)?)?;
+        let mut agent = Agent {
+            obs_dim: pi.n_in(),
+            act_dim: pi.n_out(),
+            adam: Adam::new(&[], cfg.adam_eps),
+            cfg,
+            pi,
+            log_std,
+            vf,
+            rng,
+            obs_norm,
+            updates,
+            dev,
+            pi_vars,
+            log_std_var,
+            vf_vars,
+        };
+        agent.adam = match adam {
+            Some(a) => a,
+            None => Adam::new(&agent.param_sizes(), agent.cfg.adam_eps),
+        };
+        Ok(agent)
+    }
+
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    pub fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+    pub fn config(&self) -> &PpoConfig {
+        &self.cfg
+    }
+    /// PPO updates done so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// An action sampled from π(·|obs), *unclipped*: clip it to [−1, 1] before the environment
+    /// sees it, and store it unclipped in the rollout (its log-prob is the one PPO needs).
+    pub fn act(&mut self, obs: &[f32]) -> Vec<f32> {
+        let mean = self.mean_action(obs);
+        gaussian::sample(&mean, &self.log_std, &mut self.rng)
+    }
+
+    /// The policy mean μ(obs), unclipped (hand-written forward).
+    pub fn mean_action(&self, obs: &[f32]) -> Vec<f32> {
+        match &self.obs_norm {
+            Some(n) => self.pi.forward(&n.apply(obs)),
+            None => self.pi.forward(obs),
+        }
+    }
+
+    /// The state value V(obs) (hand-written forward).
+    pub fn value(&self, obs: &[f32]) -> f32 {
+        match &self.obs_norm {
+            Some(n) => self.vf.forward(&n.apply(obs))[0],
+            None => self.vf.forward(obs)[0],
+        }
+    }
+
+    /// The deterministic policy alone, for saving and replay.
+    pub fn policy(&self) -> Policy {
+        Policy { pi: self.pi.clone(), log_std: self.log_std.clone(), obs_norm: self.obs_norm.clone() }
+    }
+
+    /// Sizes of the 13 parameter arrays: policy (w1 b1 w2 b2 w3 b3), log-std, value (6).
+    pub(crate) fn param_sizes(&self) -> Vec<usize> {
+        let mut s: Vec<usize> = self.pi.params().iter().map(|(p, _)| p.len()).collect();
+        s.push(self.log_std.len());
+        s.extend(self.vf.params().iter().map(|(p, _)| p.len()));
+        s
+    }
+
+    pub(crate) fn params_mut(&mut self) -> Vec<&mut Vec<f32>> {
+        let mut p = self.pi.params_mut();
+        p.push(&mut self.log_std);
+        p.extend(self.vf.params_mut());
+        p
+    }
+
+    pub(crate) fn vars(&self) -> Vec<&Var> {
+        let mut v: Vec<&Var> = self.pi_vars.vars.iter().collect();
+        v.push(&self.log_std_var);
+        v.extend(self.vf_vars.vars.iter());
+        v
+    }
+
+    /// Copies the master parameters into the candle variables after an Adam step.
+    pub(crate) fn sync_vars(&self) -> candle_core::Result<()> {
+        self.pi_vars.sync_from(&self.pi, &self.dev)?;
+        self.vf_vars.sync_from(&self.vf, &self.dev)?;
+        self.log_std_var.set(&Tensor::from_slice(&self.log_std, self.log_std.len(), &self.dev)?)
+    }
+
+    /// Observations as the nets see them (normalised when that option is on).
+    pub(crate) fn prepare_obs(&self, obs: &[f32]) -> Vec<f32> {
+        match &self.obs_norm {
+            Some(n) => obs.chunks(self.obs_dim).flat_map(|o| n.apply(o)).collect(),
+            None => obs.to_vec(),
+        }
+    }
+}

@@ -1,0 +1,184 @@
+//! The learner's full state as safetensors bytes: parameters, Adam moments (f32 tensors),
+//! observation statistics (f64 tensors), and the counters and RNG position in the header's
+//! `__metadata__` (safetensors' own small JSON header, strings only).
+
+use std::collections::HashMap;
+
+use experiment::PpoConfig;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+use crate::adam::Adam;
+use crate::agent::Agent;
+use crate::nets::{Dense, Mlp, ObsNorm};
+use crate::PpoError;
+
+pub(crate) const STATE_FORMAT: &str = "waddington-ppo-state/1";
+pub(crate) const POLICY_FORMAT: &str = "waddington-policy/1";
+
+/// Named tensors being written.
+#[derive(Default)]
+pub(crate) struct Writer {
+    tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)>,
+    pub meta: HashMap<String, String>,
+}
+
+impl Writer {
+    pub fn f32(&mut self, name: &str, shape: Vec<usize>, data: &[f32]) {
+        let bytes = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+        self.tensors.push((name.to_string(), Dtype::F32, shape, bytes));
+    }
+    pub fn f64(&mut self, name: &str, data: &[f64]) {
+        let bytes = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+        self.tensors.push((name.to_string(), Dtype::F64, vec![data.len()], bytes));
+    }
+    pub fn mlp(&mut self, prefix: &str, mlp: &Mlp) {
+        for (k, l) in mlp.layers.iter().enumerate() {
+            self.f32(&format!("{prefix}.w{}", k + 1), vec![l.n_in, l.n_out], &l.w);
+            self.f32(&format!("{prefix}.b{}", k + 1), vec![l.n_out], &l.b);
+        }
+    }
+    pub fn obs_norm(&mut self, norm: &Option<ObsNorm>) {
+        if let Some(n) = norm {
+            self.f64("obs_norm.mean", &n.mean);
+            self.f64("obs_norm.var", &n.var);
+            self.meta.insert("obs_norm.count".into(), format!("{:e}", n.count));
+        }
+    }
+    pub fn finish(self) -> Vec<u8> {
+        let views: Vec<(String, TensorView<'_>)> = self
+            .tensors
+            .iter()
+            .map(|(n, dt, shape, bytes)| (n.clone(), TensorView::new(*dt, shape.clone(), bytes).expect("shape matches data")))
+            .collect();
+        safetensors::tensor::serialize(views, Some(self.meta)).expect("in-memory serialisation")
+    }
+}
+
+/// Named tensors being read.
+pub(crate) struct Reader<'a> {
+    st: SafeTensors<'a>,
+    pub meta: HashMap<String, String>,
+}
+
+impl<'a> Reader<'a> {
+    pub fn new(bytes: &'a [u8], format: &str) -> Result<Self, PpoError> {
+        let bad = |e: safetensors::SafeTensorError| PpoError::Format(e.to_string());
+        let (_, header) = SafeTensors::read_metadata(bytes).map_err(bad)?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        if meta.get("format").map(String::as_str) != Some(format) {
+            return Err(PpoError::Format(format!("not a {format} file (format {:?})", meta.get("format"))));
+        }
+        Ok(Reader { st: SafeTensors::deserialize(bytes).map_err(bad)?, meta })
+    }
+    fn raw(&self, name: &str, dtype: Dtype) -> Result<(Vec<usize>, &'a [u8]), PpoError> {
+        let t = self.st.tensor(name).map_err(|e| PpoError::Format(format!("{name}: {e}")))?;
+        if t.dtype() != dtype {
+            return Err(PpoError::Format(format!("{name}: expected {dtype:?}, got {:?}", t.dtype())));
+        }
+        Ok((t.shape().to_vec(), t.data()))
+    }
+    pub fn f32(&self, name: &str) -> Result<(Vec<usize>, Vec<f32>), PpoError> {
+        let (shape, data) = self.raw(name, Dtype::F32)?;
+        Ok((shape, data.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect()))
+    }
+    pub fn f64(&self, name: &str) -> Result<Vec<f64>, PpoError> {
+        let (_, data) = self.raw(name, Dtype::F64)?;
+        Ok(data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect())
+    }
+    pub fn mlp(&self, prefix: &str) -> Result<Mlp, PpoError> {
+        let layer = |k: usize| -> Result<Dense, PpoError> {
+            let (shape, w) = self.f32(&format!("{prefix}.w{k}"))?;
+            let (_, b) = self.f32(&format!("{prefix}.b{k}"))?;
+            if shape.len() != 2 || b.len() != shape[1] {
+                return Err(PpoError::Format(format!("{prefix}.w{k}: bad shape {shape:?}")));
+            }
+            Ok(Dense { n_in: shape[0], n_out: shape[1], w, b })
+        };
+        let layers = [layer(1)?, layer(2)?, layer(3)?];
+        if layers[0].n_out != layers[1].n_in || layers[1].n_out != layers[2].n_in {
+            return Err(PpoError::Format(format!("{prefix}: layer shapes do not chain")));
+        }
+        Ok(Mlp { layers })
+    }
+    pub fn obs_norm(&self) -> Result<Option<ObsNorm>, PpoError> {
+        let Some(count) = self.meta.get("obs_norm.count") else { return Ok(None) };
+        Ok(Some(ObsNorm { mean: self.f64("obs_norm.mean")?, var: self.f64("obs_norm.var")?, count: self.parse("obs_norm.count", count)? }))
+    }
+    pub fn get<T: std::str::FromStr>(&self, key: &str) -> Result<T, PpoError> {
+        let v = self.meta.get(key).ok_or_else(|| PpoError::Format(format!("missing {key}")))?;
+        self.parse(key, v)
+    }
+    fn parse<T: std::str::FromStr>(&self, key: &str, v: &str) -> Result<T, PpoError> {
+        v.parse().map_err(|_| PpoError::Format(format!("bad {key}: {v:?}")))
+    }
+}
+
+impl Agent {
+    /// The full training state (both nets, log-std, Adam moments and step, RNG position,
+    /// observation statistics, update count). The `PpoConfig` is not stored: the caller owns it
+    /// (it is part of the trial spec) and passes it back to [`Agent::from_state_bytes`].
+    pub fn state_bytes(&self) -> Vec<u8> {
+        let mut w = Writer::default();
+        w.meta.insert("format".into(), STATE_FORMAT.into());
+        w.mlp("pi", &self.pi);
+        w.f32("log_std", vec![self.log_std.len()], &self.log_std);
+        w.mlp("vf", &self.vf);
+        for (k, (m, v)) in self.adam.m.iter().zip(&self.adam.v).enumerate() {
+            w.f32(&format!("adam.m{k:02}"), vec![m.len()], m);
+            w.f32(&format!("adam.v{k:02}"), vec![v.len()], v);
+        }
+        w.obs_norm(&self.obs_norm);
+        let seed: String = self.rng.get_seed().iter().map(|b| format!("{b:02x}")).collect();
+        for (k, v) in [
+            ("adam.t", self.adam.t.to_string()),
+            ("updates", self.updates.to_string()),
+            ("rng.seed", seed),
+            ("rng.stream", self.rng.get_stream().to_string()),
+            ("rng.word_pos", self.rng.get_word_pos().to_string()),
+        ] {
+            w.meta.insert(k.into(), v);
+        }
+        w.finish()
+    }
+
+    /// Restores a learner saved by [`Agent::state_bytes`]; it continues exactly where that one
+    /// stopped.
+    pub fn from_state_bytes(bytes: &[u8], cfg: PpoConfig) -> Result<Self, PpoError> {
+        let r = Reader::new(bytes, STATE_FORMAT)?;
+        let pi = r.mlp("pi")?;
+        let vf = r.mlp("vf")?;
+        let (_, log_std) = r.f32("log_std")?;
+        if log_std.len() != pi.n_out() || vf.n_out() != 1 || vf.n_in() != pi.n_in() {
+            return Err(PpoError::Format("nets do not match each other".into()));
+        }
+        let mut adam = Adam::new(&[], cfg.adam_eps);
+        adam.t = r.get("adam.t")?;
+        for k in 0..13 {
+            adam.m.push(r.f32(&format!("adam.m{k:02}"))?.1);
+            adam.v.push(r.f32(&format!("adam.v{k:02}"))?.1);
+        }
+        let hex: String = r.get("rng.seed")?;
+        let mut seed = [0u8; 32];
+        if hex.len() != 64 {
+            return Err(PpoError::Format("bad rng.seed".into()));
+        }
+        for (i, b) in seed.iter_mut().enumerate() {
+            *b = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|_| PpoError::Format("bad rng.seed".into()))?;
+        }
+        let mut rng = ChaCha8Rng::from_seed(seed);
+        rng.set_stream(r.get("rng.stream")?);
+        rng.set_word_pos(r.get("rng.word_pos")?);
+        let obs_norm = r.obs_norm()?;
+        if cfg.obs_norm != obs_norm.is_some() || pi.layers[0].n_out != cfg.hidden {
+            return Err(PpoError::Format("checkpoint does not match the PPO config".into()));
+        }
+        let agent = Agent::assemble(cfg, pi, log_std, vf, Some(adam), rng, obs_norm, r.get("updates")?)?;
+        let sizes = agent.param_sizes();
+        if agent.adam.m.iter().map(Vec::len).ne(sizes.iter().copied()) || agent.adam.v.iter().map(Vec::len).ne(sizes.iter().copied()) {
+            return Err(PpoError::Format("Adam moments do not match the nets".into()));
+        }
+        Ok(agent)
+    }
+}

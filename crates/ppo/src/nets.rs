@@ -1,0 +1,213 @@
+//! The two MLPs (SPEC §4): observation → 64 → 64 → output, tanh hidden layers, linear head.
+//!
+//! Parameters live in plain `Vec<f32>`s (the master copy that Adam updates and checkpoints
+//! store). Two forwards read them: a hand-written one for rollouts (batch 1, no allocation
+//! beyond two hidden buffers) and candle's for the update, where autograd needs it. They agree
+//! to ~1e-6 (tested); both are deterministic.
+
+use candle_core::{Device, Tensor, Var};
+use experiment::ppo_config::InitScheme;
+use rand_chacha::ChaCha8Rng;
+
+use crate::gaussian::standard_normal;
+
+/// One dense layer, weights stored `[in, out]` row-major so that `y = x·W + b`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dense {
+    pub n_in: usize,
+    pub n_out: usize,
+    pub w: Vec<f32>,
+    pub b: Vec<f32>,
+}
+
+impl Dense {
+    /// `gain` is the norm of each output unit's weight vector (normc) or the orthogonal gain.
+    fn init(n_in: usize, n_out: usize, scheme: InitScheme, gain: f64, rng: &mut ChaCha8Rng) -> Self {
+        let mut w = vec![0f32; n_in * n_out];
+        match scheme {
+            InitScheme::Normc => {
+                // OpenAI Baselines' normc_initializer: Gaussian, each output column rescaled to
+                // norm `gain`.
+                let g: Vec<f64> = (0..n_in * n_out).map(|_| standard_normal(rng)).collect();
+                for j in 0..n_out {
+                    let norm = (0..n_in).map(|i| g[i * n_out + j].powi(2)).sum::<f64>().sqrt();
+                    for i in 0..n_in {
+                        w[i * n_out + j] = (gain * g[i * n_out + j] / norm) as f32;
+                    }
+                }
+            }
+            InitScheme::Orthogonal => {
+                let q = orthogonal(n_in, n_out, rng);
+                for (dst, v) in w.iter_mut().zip(q) {
+                    *dst = (gain * v) as f32;
+                }
+            }
+        }
+        Dense { n_in, n_out, w, b: vec![0.0; n_out] }
+    }
+
+    /// y = x·W + b for one input.
+    fn forward_into(&self, x: &[f32], y: &mut [f32]) {
+        y.copy_from_slice(&self.b);
+        for (i, &xi) in x.iter().enumerate() {
+            let row = &self.w[i * self.n_out..(i + 1) * self.n_out];
+            for (yj, &wij) in y.iter_mut().zip(row) {
+                *yj += xi * wij;
+            }
+        }
+    }
+}
+
+/// A random `[rows, cols]` matrix with orthonormal rows or columns (whichever are fewer), by
+/// modified Gram–Schmidt on a Gaussian matrix, as `torch.nn.init.orthogonal_` does by QR.
+fn orthogonal(rows: usize, cols: usize, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let (n, m) = if rows >= cols { (cols, rows) } else { (rows, cols) };
+    // n vectors of length m, orthonormalised.
+    let mut v: Vec<Vec<f64>> = (0..n).map(|_| (0..m).map(|_| standard_normal(rng)).collect()).collect();
+    for k in 0..n {
+        for j in 0..k {
+            let d: f64 = (0..m).map(|i| v[k][i] * v[j][i]).sum();
+            for i in 0..m {
+                v[k][i] -= d * v[j][i];
+            }
+        }
+        let norm = v[k].iter().map(|x| x * x).sum::<f64>().sqrt();
+        v[k].iter_mut().for_each(|x| *x /= norm);
+    }
+    let mut out = vec![0.0; rows * cols];
+    for r in 0..rows {
+        for c in 0..cols {
+            out[r * cols + c] = if rows >= cols { v[c][r] } else { v[r][c] };
+        }
+    }
+    out
+}
+
+/// Two tanh hidden layers and a linear head.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    pub layers: [Dense; 3],
+}
+
+impl Mlp {
+    /// Hidden layers get gain √2 (orthogonal) or 1 (normc); the head gets `head_gain`.
+    pub fn init(n_in: usize, hidden: usize, n_out: usize, scheme: InitScheme, head_gain: f64, rng: &mut ChaCha8Rng) -> Self {
+        let hidden_gain = match scheme {
+            InitScheme::Orthogonal => std::f64::consts::SQRT_2,
+            InitScheme::Normc => 1.0,
+        };
+        Mlp {
+            layers: [
+                Dense::init(n_in, hidden, scheme, hidden_gain, rng),
+                Dense::init(hidden, hidden, scheme, hidden_gain, rng),
+                Dense::init(hidden, n_out, scheme, head_gain, rng),
+            ],
+        }
+    }
+
+    pub fn n_in(&self) -> usize {
+        self.layers[0].n_in
+    }
+    pub fn n_out(&self) -> usize {
+        self.layers[2].n_out
+    }
+
+    /// The hand-written forward for one input.
+    pub fn forward(&self, x: &[f32]) -> Vec<f32> {
+        let [l1, l2, l3] = &self.layers;
+        let mut h1 = vec![0f32; l1.n_out];
+        let mut h2 = vec![0f32; l2.n_out];
+        let mut y = vec![0f32; l3.n_out];
+        l1.forward_into(x, &mut h1);
+        h1.iter_mut().for_each(|v| *v = v.tanh());
+        l2.forward_into(&h1, &mut h2);
+        h2.iter_mut().for_each(|v| *v = v.tanh());
+        l3.forward_into(&h2, &mut y);
+        y
+    }
+
+    /// The six parameter arrays in a fixed order (w1, b1, w2, b2, w3, b3) with their shapes.
+    pub fn params(&self) -> Vec<(&[f32], Vec<usize>)> {
+        self.layers
+            .iter()
+            .flat_map(|l| [(&l.w[..], vec![l.n_in, l.n_out]), (&l.b[..], vec![l.n_out])])
+            .collect()
+    }
+
+    pub fn params_mut(&mut self) -> Vec<&mut Vec<f32>> {
+        self.layers.iter_mut().flat_map(|l| [&mut l.w, &mut l.b]).collect()
+    }
+}
+
+/// Candle views of an [`Mlp`]'s parameters, for the differentiable forward.
+pub struct MlpVars {
+    pub vars: Vec<Var>,
+}
+
+impl MlpVars {
+    pub fn new(mlp: &Mlp, dev: &Device) -> candle_core::Result<Self> {
+        let vars = mlp
+            .params()
+            .into_iter()
+            .map(|(data, shape)| Var::from_tensor(&Tensor::from_slice(data, shape, dev)?))
+            .collect::<candle_core::Result<_>>()?;
+        Ok(MlpVars { vars })
+    }
+
+    /// Copies the master parameters into the candle variables.
+    pub fn sync_from(&self, mlp: &Mlp, dev: &Device) -> candle_core::Result<()> {
+        for (var, (data, shape)) in self.vars.iter().zip(mlp.params()) {
+            var.set(&Tensor::from_slice(data, shape, dev)?)?;
+        }
+        Ok(())
+    }
+
+    /// `x` is `[batch, n_in]`; returns `[batch, n_out]`.
+    pub fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
+        let v = &self.vars;
+        let h = x.matmul(v[0].as_tensor())?.broadcast_add(v[1].as_tensor())?.tanh()?;
+        let h = h.matmul(v[2].as_tensor())?.broadcast_add(v[3].as_tensor())?.tanh()?;
+        h.matmul(v[4].as_tensor())?.broadcast_add(v[5].as_tensor())
+    }
+}
+
+/// Running mean and variance of observations (OpenAI Baselines' `RunningMeanStd`), for the
+/// optional observation normalisation. Normalised values are clipped to ±5 as in PPO1.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObsNorm {
+    pub mean: Vec<f64>,
+    pub var: Vec<f64>,
+    pub count: f64,
+}
+
+impl ObsNorm {
+    pub fn new(dim: usize) -> Self {
+        ObsNorm { mean: vec![0.0; dim], var: vec![1.0; dim], count: 1e-4 }
+    }
+
+    /// Merges a batch of `rows` observations (row-major) into the running moments.
+    pub fn update(&mut self, obs: &[f32], dim: usize) {
+        let n = (obs.len() / dim) as f64;
+        if n == 0.0 {
+            return;
+        }
+        for d in 0..dim {
+            let col = obs.iter().skip(d).step_by(dim).map(|&v| v as f64);
+            let bm = col.clone().sum::<f64>() / n;
+            let bv = col.map(|v| (v - bm).powi(2)).sum::<f64>() / n;
+            let delta = bm - self.mean[d];
+            let tot = self.count + n;
+            let m2 = self.var[d] * self.count + bv * n + delta * delta * self.count * n / tot;
+            self.mean[d] += delta * n / tot;
+            self.var[d] = m2 / tot;
+        }
+        self.count += n;
+    }
+
+    pub fn apply(&self, obs: &[f32]) -> Vec<f32> {
+        obs.iter()
+            .zip(self.mean.iter().zip(&self.var))
+            .map(|(&o, (&m, &v))| ((o as f64 - m) / (v + 1e-8).sqrt()).clamp(-5.0, 5.0) as f32)
+            .collect()
+    }
+}
