@@ -1,0 +1,167 @@
+//! Every physical and numerical parameter of the world (SPEC §1–2), with the SPEC's defaults.
+
+/// Which finger, in the order of the action and observation vectors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Finger {
+    Index,
+    Middle,
+    Thumb,
+}
+
+impl Finger {
+    pub const ALL: [Finger; 3] = [Finger::Index, Finger::Middle, Finger::Thumb];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Finger::Index => "index",
+            Finger::Middle => "middle",
+            Finger::Thumb => "thumb",
+        }
+    }
+
+    /// +1 when a positive hinge angle (about +y) swings the fingertip toward the palm centre.
+    /// Index and middle sit at −x, so they close with negative angles; the thumb mirrors them.
+    pub fn closing_sign(self) -> f64 {
+        match self {
+            Finger::Index | Finger::Middle => -1.0,
+            Finger::Thumb => 1.0,
+        }
+    }
+}
+
+/// Every physical parameter of the world, with SPEC defaults. Lengths in m, masses in kg,
+/// angles in rad, times in s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    pub gravity_m_s2: f64,
+    /// Sliding friction of the floor, the fingers, the palm and the ball (rapier averages pairs).
+    pub friction: f64,
+
+    pub palm_radius_m: f64,
+    pub palm_thickness_m: f64,
+    pub palm_mass_kg: f64,
+    /// Height of the slide's zero above the floor; palm height = mount + slide.
+    pub mount_height_m: f64,
+    /// Travel of the vertical slide, relative to the mount.
+    pub slide_range_m: [f64; 2],
+    /// Slide position at the start of an episode (palm at 0.200 m).
+    pub slide_start_m: f64,
+    pub palm_stiffness_n_per_m: f64,
+    pub palm_damping_ns_per_m: f64,
+
+    pub link_length_m: f64,
+    pub link_radius_m: f64,
+    pub link_mass_kg: f64,
+    /// Hinge of each finger's base link in the palm frame: index, middle, thumb.
+    pub finger_bases_m: [[f64; 3]; 3],
+    /// Base ("MCP") hinge range, the same for every finger.
+    pub q1_range_rad: [f64; 2],
+    /// Middle ("PIP") hinge range of index and middle; the thumb's is mirrored.
+    pub q2_range_rad: [f64; 2],
+    pub finger_stiffness_nm_per_rad: f64,
+    pub finger_damping_nms_per_rad: f64,
+    /// The pad is the distal link from this distance from its hinge to the tip.
+    pub pad_start_m: f64,
+
+    pub control_dt_s: f64,
+    /// Physics sub-steps per control step (dt = control_dt / substeps).
+    pub substeps: u32,
+    /// rapier's `num_solver_iterations` per sub-step.
+    pub solver_iterations: u32,
+    /// rapier's length unit: its tolerances (allowed penetration 0.005·unit, contact prediction
+    /// 0.02·unit) scale with it; 1 m would allow 5 mm of penetration, too coarse for this hand.
+    pub length_unit_m: f64,
+    pub steps_per_episode: u32,
+
+    /// Uniform reset noise: ± this on every finger joint.
+    pub reset_joint_noise_rad: f64,
+    /// Uniform reset noise: ± this on the slide.
+    pub reset_slide_noise_m: f64,
+
+    /// z_d: desired ball-centre height (SPEC §2).
+    pub desired_centre_height_m: f64,
+    /// κ: scale of the lift penalty (m⁻¹).
+    pub lift_penalty_scale_per_m: f64,
+    /// Half-width of the lift band counted as success (mm).
+    pub lift_band_half_width_mm: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        let deg = std::f64::consts::PI / 180.0;
+        SimConfig {
+            gravity_m_s2: 9.81,
+            friction: 1.0,
+            palm_radius_m: 0.060,
+            palm_thickness_m: 0.002,
+            palm_mass_kg: 0.100,
+            mount_height_m: 0.300,
+            slide_range_m: [-0.170, 0.015],
+            slide_start_m: -0.100,
+            palm_stiffness_n_per_m: 60.0,
+            palm_damping_ns_per_m: 1.1,
+            link_length_m: 0.050,
+            link_radius_m: 0.005,
+            link_mass_kg: 0.034,
+            finger_bases_m: [[-0.040, 0.025, 0.0], [-0.040, -0.025, 0.0], [0.040, 0.0, 0.0]],
+            q1_range_rad: [-45.0 * deg, 45.0 * deg],
+            q2_range_rad: [-90.0 * deg, 0.0],
+            finger_stiffness_nm_per_rad: 0.275,
+            finger_damping_nms_per_rad: 0.0055,
+            pad_start_m: 0.030,
+            control_dt_s: 0.010,
+            substeps: 5,
+            solver_iterations: 4,
+            length_unit_m: 0.1,
+            steps_per_episode: 1000,
+            reset_joint_noise_rad: 0.01,
+            reset_slide_noise_m: 0.002,
+            desired_centre_height_m: experiment::DESIRED_CENTRE_HEIGHT_M,
+            lift_penalty_scale_per_m: experiment::LIFT_PENALTY_SCALE_PER_M,
+            lift_band_half_width_mm: experiment::LIFT_BAND_HALF_WIDTH_MM,
+        }
+    }
+}
+
+impl SimConfig {
+    /// Physics sub-step (s).
+    pub fn dt_s(&self) -> f64 {
+        self.control_dt_s / self.substeps.max(1) as f64
+    }
+
+    /// Mass of the moving hand: palm and three fingers of two links.
+    pub fn hand_mass_kg(&self) -> f64 {
+        self.palm_mass_kg + 6.0 * self.link_mass_kg
+    }
+
+    /// Hinge range of one finger's joint (`joint` 0 = q1, 1 = q2), as [lo, hi] about +y.
+    pub fn joint_range_rad(&self, finger: Finger, joint: usize) -> [f64; 2] {
+        if joint == 0 {
+            return self.q1_range_rad;
+        }
+        match finger {
+            Finger::Index | Finger::Middle => self.q2_range_rad,
+            Finger::Thumb => [-self.q2_range_rad[1], -self.q2_range_rad[0]],
+        }
+    }
+
+    /// Servo target of one finger joint for an action in [−1, 1]: −1 is the open end of the
+    /// range, +1 the closed end (toward the palm centre), so positive actions close every finger.
+    pub fn joint_target_rad(&self, finger: Finger, joint: usize, action: f64) -> f64 {
+        let [lo, hi] = self.joint_range_rad(finger, joint);
+        let (open, closed) = if finger.closing_sign() > 0.0 { (lo, hi) } else { (hi, lo) };
+        open + (closed - open) * 0.5 * (action + 1.0)
+    }
+
+    /// Servo target of the slide for an action in [−1, 1]: −1 lowest, +1 highest.
+    pub fn slide_target_m(&self, action: f64) -> f64 {
+        let [lo, hi] = self.slide_range_m;
+        lo + (hi - lo) * 0.5 * (action + 1.0)
+    }
+
+    /// The action that commands a slide target (inverse of [`SimConfig::slide_target_m`]).
+    pub fn slide_action(&self, target_m: f64) -> f64 {
+        let [lo, hi] = self.slide_range_m;
+        (2.0 * (target_m - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0)
+    }
+}

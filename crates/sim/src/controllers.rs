@@ -1,0 +1,91 @@
+//! Scripted controllers for the `waddington sim` command and the tests: they map the step
+//! number and observation to 7 actions, like a policy would.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::SimConfig;
+use crate::env::ACTION_DIM;
+
+/// A controller that is not a trained policy.
+#[derive(Debug, Clone)]
+pub enum Controller {
+    /// Palm held at the top, fingers open: the hand never touches the ball.
+    Idle,
+    /// Seeded uniform actions in [−1, 1].
+    Random(ChaCha8Rng),
+    /// A scripted grasp: lower, close, raise to hold the ball in the lift band.
+    Lift(LiftScript),
+}
+
+impl Controller {
+    pub fn idle() -> Self {
+        Controller::Idle
+    }
+
+    pub fn random(seed: u64) -> Self {
+        Controller::Random(ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    pub fn lift(config: &SimConfig, object: &crate::ObjectSpec) -> Self {
+        Controller::Lift(LiftScript::new(config, object))
+    }
+
+    /// The actions for control step `step` (0-based) given the current observation.
+    pub fn act(&mut self, step: u32, obs: &[f32]) -> [f32; ACTION_DIM] {
+        match self {
+            Controller::Idle => [1.0, -1.0, -1.0, -1.0, -1.0, -1.0, -1.0],
+            Controller::Random(rng) => std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0)),
+            Controller::Lift(script) => script.act(step, obs),
+        }
+    }
+}
+
+/// Lower the open hand around the ball, close the fingers, then raise the palm to the height
+/// that puts the ball centre at z_d, compensating the servo's sag M·g/k.
+#[derive(Debug, Clone)]
+pub struct LiftScript {
+    /// Slide actions: while grasping (low) and while holding (raised).
+    low_action: f32,
+    hold_action: f32,
+    /// Finger actions while open and while closed (q1, q2).
+    open: [f32; 2],
+    closed: [f32; 2],
+    /// Control steps at which the fingers close and the palm starts to rise.
+    close_at: u32,
+    raise_at: u32,
+    /// Control steps over which the palm target ramps up.
+    raise_steps: u32,
+}
+
+impl LiftScript {
+    pub fn new(config: &SimConfig, object: &crate::ObjectSpec) -> Self {
+        let g = config.gravity_m_s2;
+        let k = config.palm_stiffness_n_per_m;
+        let low_slide = config.slide_range_m[0];
+        // Lift wanted: the ball centre from its radius up to z_d.
+        let lift = config.desired_centre_height_m - object.radius_m;
+        let sag_loaded = (config.hand_mass_kg() + object.mass_kg) * g / k;
+        let hold_slide = low_slide + lift + sag_loaded;
+        LiftScript {
+            low_action: -1.0,
+            hold_action: config.slide_action(hold_slide) as f32,
+            open: [-0.4, -1.0],
+            closed: [0.5, 0.6],
+            close_at: 120,
+            raise_at: 170,
+            raise_steps: 60,
+        }
+    }
+
+    pub fn act(&mut self, step: u32, _obs: &[f32]) -> [f32; ACTION_DIM] {
+        let fingers = if step < self.close_at { self.open } else { self.closed };
+        let palm = if step < self.raise_at {
+            self.low_action
+        } else {
+            let s = ((step - self.raise_at) as f32 / self.raise_steps as f32).min(1.0);
+            self.low_action + (self.hold_action - self.low_action) * s
+        };
+        [palm, fingers[0], fingers[1], fingers[0], fingers[1], fingers[0], fingers[1]]
+    }
+}

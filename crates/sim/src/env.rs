@@ -1,0 +1,395 @@
+//! The training environment: `reset(seed)`, `step(action) -> Step`, episode metrics.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::*;
+
+use crate::config::{Finger, SimConfig};
+use crate::metrics::{EpisodeStats, MetricsAccumulator};
+use crate::sensing::{self, PadForce};
+use crate::world::{self, HandPose, World};
+use crate::{ObjectSpec, TactileMode};
+
+/// Number of actions: palm slide target, then q1, q2 of index, middle, thumb.
+pub const ACTION_DIM: usize = 7;
+
+/// What one control step returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Observation after the step (`TactileMode::obs_dim` values).
+    pub obs: Vec<f32>,
+    /// Rotation term of the reward before its coefficient: ω_y (rad/s), the ball's mean
+    /// rotation rate over the control step (net angle turned / 0.01 s).
+    pub rot_term: f64,
+    /// Lift term of the reward before its coefficient: −κ·|z_b − z_d| (dimensionless),
+    /// at the end of the step.
+    pub lift_term: f64,
+    /// True after the episode's last control step.
+    pub done: bool,
+}
+
+impl Step {
+    /// r = c_R·ω_y − c_L·κ·|z_b − z_d| (SPEC §2).
+    pub fn reward(&self, c_r: f64, c_l: f64) -> f64 {
+        c_r * self.rot_term + c_l * self.lift_term
+    }
+}
+
+/// The ball's planar state: centre (x, z) in m, unwrapped y angle θ in rad, and velocities.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BallState {
+    pub x_m: f64,
+    pub z_m: f64,
+    pub theta_rad: f64,
+    pub vx_m_s: f64,
+    pub vz_m_s: f64,
+    pub wy_rad_s: f64,
+}
+
+/// The whole observable state after a control step, for traces and tests.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct State {
+    /// Time since reset (s).
+    pub t_s: f64,
+    pub ball: BallState,
+    /// Palm height above the floor (m).
+    pub palm_z_m: f64,
+    /// Slide position (m) then q1, q2 of index, middle, thumb (rad, about +y).
+    pub joint_pos: [f64; 7],
+    pub joint_vel: [f64; 7],
+    /// Pad forces, mean over the control step's sub-steps (index, middle, thumb).
+    pub pads: [PadForce; 3],
+    pub rot_term: f64,
+    pub lift_term: f64,
+}
+
+/// The training environment: one hand, one ball.
+pub struct HandEnv {
+    config: SimConfig,
+    object: ObjectSpec,
+    tactile: TactileMode,
+    world: World,
+    steps: u32,
+    /// Unwrapped ball angle about y, and the wrapped angle it was last read at.
+    theta: f64,
+    theta_wrapped: f64,
+    pads: [PadForce; 3],
+    rot_term: f64,
+    lift_term: f64,
+    metrics: MetricsAccumulator,
+    /// Per-sub-step velocity decay factors of the ball's x, z and y-rotation dampings.
+    decay: [f32; 3],
+}
+
+impl HandEnv {
+    pub fn new(config: SimConfig, object: ObjectSpec, tactile: TactileMode) -> Self {
+        let world = world::build(&config, &object, &start_pose(&config));
+        let decay = damping_decay(&config, &object);
+        let mut env = HandEnv {
+            config,
+            object,
+            tactile,
+            world,
+            steps: 0,
+            theta: 0.0,
+            theta_wrapped: 0.0,
+            pads: [PadForce::default(); 3],
+            rot_term: 0.0,
+            lift_term: 0.0,
+            metrics: MetricsAccumulator::default(),
+            decay,
+        };
+        env.reset(0);
+        env
+    }
+
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    pub fn object(&self) -> &ObjectSpec {
+        &self.object
+    }
+
+    pub fn tactile(&self) -> TactileMode {
+        self.tactile
+    }
+
+    pub fn obs_dim(&self) -> usize {
+        self.tactile.obs_dim()
+    }
+
+    /// Control steps taken since the last reset.
+    pub fn steps(&self) -> u32 {
+        self.steps
+    }
+
+    /// Starts a new episode; the reset noise comes from `seed`. The world is rebuilt from
+    /// scratch, so an episode depends only on (config, object, seed, actions).
+    pub fn reset(&mut self, seed: u64) -> Vec<f32> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut pose = start_pose(&self.config);
+        let slide_noise = self.config.reset_slide_noise_m;
+        let joint_noise = self.config.reset_joint_noise_rad;
+        let [lo, hi] = self.config.slide_range_m;
+        pose.slide_m = (pose.slide_m + uniform(&mut rng, slide_noise)).clamp(lo, hi);
+        for finger in Finger::ALL {
+            for joint in 0..2 {
+                let [lo, hi] = self.config.joint_range_rad(finger, joint);
+                let q = &mut pose.q_rad[finger as usize][joint];
+                *q = (*q + uniform(&mut rng, joint_noise)).clamp(lo, hi);
+            }
+        }
+        self.world = world::build(&self.config, &self.object, &pose);
+        self.steps = 0;
+        self.theta = 0.0;
+        self.theta_wrapped = 0.0;
+        self.pads = [PadForce::default(); 3];
+        self.metrics = MetricsAccumulator::default();
+        self.rot_term = 0.0;
+        self.lift_term = self.lift_term_now();
+        self.observe()
+    }
+
+    /// Puts the ball in a given state (call right after `reset`, before the first step).
+    pub fn set_ball_state(&mut self, ball: &BallState) {
+        let body = &mut self.world.physics.bodies[self.world.ball];
+        let pose = Pose::from_parts(
+            Vec3::new(ball.x_m as f32, 0.0, ball.z_m as f32),
+            Rotation::from_rotation_y(ball.theta_rad as f32),
+        );
+        body.set_position(pose, true);
+        body.set_linvel(Vec3::new(ball.vx_m_s as f32, 0.0, ball.vz_m_s as f32), true);
+        body.set_angvel(Vec3::new(0.0, ball.wy_rad_s as f32, 0.0), true);
+        self.theta = ball.theta_rad;
+        self.theta_wrapped = wrapped_y_angle(body.rotation());
+        self.lift_term = self.lift_term_now();
+    }
+
+    /// Applies 7 actions in [−1, 1] for one control step (values outside are clamped; NaN is
+    /// read as 0). Panics if `action` does not hold 7 values.
+    pub fn step(&mut self, action: &[f32]) -> Step {
+        assert_eq!(action.len(), ACTION_DIM, "HandEnv::step takes {ACTION_DIM} actions");
+        let a: [f64; ACTION_DIM] = std::array::from_fn(|i| {
+            let v = action[i] as f64;
+            if v.is_nan() { 0.0 } else { v.clamp(-1.0, 1.0) }
+        });
+        self.set_targets(&a);
+
+        let theta_before = self.theta;
+        let substeps = self.config.substeps.max(1);
+        let mut pads = [PadForce::default(); 3];
+        for _ in 0..substeps {
+            self.substep();
+            for (sum, parts) in pads.iter_mut().zip(&self.world.fingers) {
+                sum.add_scaled(&sensing::pad_force(&self.config, &self.world, parts), 1.0 / substeps as f64);
+            }
+        }
+        self.pads = pads;
+        self.steps += 1;
+        self.rot_term = (self.theta - theta_before) / self.config.control_dt_s;
+        self.lift_term = self.lift_term_now();
+
+        let ball = self.ball_state();
+        let lift_mm = (ball.z_m - self.object.radius_m) * 1000.0;
+        let (band_lo, band_hi) = self.lift_band_mm();
+        let contact = pads.iter().any(|p| p.touching_ball);
+        self.metrics.record(lift_mm, band_lo, band_hi, contact, self.theta);
+
+        Step {
+            obs: self.observe(),
+            rot_term: self.rot_term,
+            lift_term: self.lift_term,
+            done: self.steps >= self.config.steps_per_episode,
+        }
+    }
+
+    /// Metrics of the episode so far, from the simulated state (SPEC §5).
+    pub fn episode_stats(&self) -> EpisodeStats {
+        self.metrics.stats()
+    }
+
+    /// The lift band counted as success, in mm of lift (desired ± half-width).
+    pub fn lift_band_mm(&self) -> (f64, f64) {
+        let desired = (self.config.desired_centre_height_m - self.object.radius_m) * 1000.0;
+        let w = self.config.lift_band_half_width_mm;
+        (desired - w, desired + w)
+    }
+
+    pub fn ball_state(&self) -> BallState {
+        let body = &self.world.physics.bodies[self.world.ball];
+        let p = body.translation();
+        let v = body.linvel();
+        BallState {
+            x_m: p.x as f64,
+            z_m: p.z as f64,
+            theta_rad: self.theta,
+            vx_m_s: v.x as f64,
+            vz_m_s: v.z as f64,
+            wy_rad_s: body.angvel().y as f64,
+        }
+    }
+
+    /// Pad forces, mean over the last control step (index, middle, thumb).
+    pub fn pad_forces(&self) -> [PadForce; 3] {
+        self.pads
+    }
+
+    /// Everything observable after the last control step.
+    pub fn state(&self) -> State {
+        let (joint_pos, joint_vel) = self.joints();
+        State {
+            t_s: self.steps as f64 * self.config.control_dt_s,
+            ball: self.ball_state(),
+            palm_z_m: self.world.physics.bodies[self.world.palm].translation().z as f64,
+            joint_pos,
+            joint_vel,
+            pads: self.pads,
+            rot_term: self.rot_term,
+            lift_term: self.lift_term,
+        }
+    }
+
+    /// The rapier world, read-only (for tests and diagnostics).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Total contact force on the ball in the last sub-step, world frame (N).
+    pub fn ball_contact_force(&self) -> [f64; 3] {
+        sensing::ball_contact_force(&self.world)
+    }
+
+    fn set_targets(&mut self, a: &[f64; ACTION_DIM]) {
+        let c = &self.config;
+        let slide = c.slide_target_m(a[0]) as f32;
+        let joints = &mut self.world.physics.impulse_joints;
+        if let Some(j) = joints.get_mut(self.world.slide, true) {
+            j.data.set_motor_position(JointAxis::LinX, slide, c.palm_stiffness_n_per_m as f32, c.palm_damping_ns_per_m as f32);
+        }
+        for parts in &self.world.fingers {
+            let i = parts.finger as usize;
+            for (joint, handle) in [parts.q1, parts.q2].into_iter().enumerate() {
+                let target = c.joint_target_rad(parts.finger, joint, a[1 + 2 * i + joint]) as f32;
+                if let Some(j) = joints.get_mut(handle, true) {
+                    j.data.set_motor_position(
+                        JointAxis::AngX,
+                        target,
+                        c.finger_stiffness_nm_per_rad as f32,
+                        c.finger_damping_nms_per_rad as f32,
+                    );
+                }
+            }
+        }
+    }
+
+    /// One physics sub-step: the ball's spring and dampings, then rapier.
+    fn substep(&mut self) {
+        let [ex, ez, etheta] = self.decay;
+        let k = self.object.x_stiffness_n_per_m as f32;
+        let body = &mut self.world.physics.bodies[self.world.ball];
+        // Dampings as an exact exponential decay over the sub-step, applied before rapier
+        // integrates gravity and contacts: stable however stiff (O1's spin: τ ≈ 5 ms), exact
+        // for the spin-down, and it leaves static contact forces exact (no damping at rest).
+        let v = body.linvel();
+        let w = body.angvel();
+        body.set_linvel(Vec3::new(v.x * ex, 0.0, v.z * ez), false);
+        body.set_angvel(Vec3::new(0.0, w.y * etheta, 0.0), false);
+        body.reset_forces(false);
+        let x = body.translation().x;
+        body.add_force(Vec3::new(-k * x, 0.0, 0.0), false);
+
+        self.world.physics.step();
+
+        let wrapped = wrapped_y_angle(self.world.physics.bodies[self.world.ball].rotation());
+        let mut delta = wrapped - self.theta_wrapped;
+        if delta > std::f64::consts::PI {
+            delta -= std::f64::consts::TAU;
+        } else if delta < -std::f64::consts::PI {
+            delta += std::f64::consts::TAU;
+        }
+        self.theta += delta;
+        self.theta_wrapped = wrapped;
+    }
+
+    fn lift_term_now(&self) -> f64 {
+        let z = self.world.physics.bodies[self.world.ball].translation().z as f64;
+        -self.config.lift_penalty_scale_per_m * (z - self.config.desired_centre_height_m).abs()
+    }
+
+    /// Joint positions and velocities: slide, then q1, q2 per finger.
+    fn joints(&self) -> ([f64; 7], [f64; 7]) {
+        let bodies = &self.world.physics.bodies;
+        let palm = &bodies[self.world.palm];
+        let mut pos = [0.0; 7];
+        let mut vel = [0.0; 7];
+        pos[0] = palm.translation().z as f64 - self.config.mount_height_m;
+        vel[0] = palm.linvel().z as f64;
+        for parts in &self.world.fingers {
+            let i = parts.finger as usize;
+            let links = [self.world.palm, parts.proximal, parts.distal];
+            for joint in 0..2 {
+                let parent = &bodies[links[joint]];
+                let child = &bodies[links[joint + 1]];
+                let rel = parent.rotation().inverse() * *child.rotation();
+                pos[1 + 2 * i + joint] = hinge_angle(rel);
+                let axis = *parent.rotation() * Vec3::Y;
+                vel[1 + 2 * i + joint] = (child.angvel() - parent.angvel()).dot(axis) as f64;
+            }
+        }
+        (pos, vel)
+    }
+
+    fn observe(&self) -> Vec<f32> {
+        let (pos, vel) = self.joints();
+        let mut obs = Vec::with_capacity(self.obs_dim());
+        obs.extend(pos.iter().map(|&v| v as f32));
+        obs.extend(vel.iter().map(|&v| v as f32));
+        for pad in &self.pads {
+            match self.tactile {
+                TactileMode::None => {}
+                TactileMode::Force3d => obs.extend([pad.t1 as f32, pad.t2 as f32, pad.n as f32]),
+                TactileMode::Normal => obs.push(pad.n as f32),
+                TactileMode::Binary => obs.push(if pad.touching { 1.0 } else { 0.0 }),
+            }
+        }
+        obs
+    }
+}
+
+/// The hand at the start of an episode, before noise: slide at its start, fingers hanging.
+fn start_pose(config: &SimConfig) -> HandPose {
+    HandPose { slide_m: config.slide_start_m, q_rad: [[0.0; 2]; 3] }
+}
+
+fn uniform(rng: &mut ChaCha8Rng, half_width: f64) -> f64 {
+    if half_width > 0.0 { rng.random_range(-half_width..=half_width) } else { 0.0 }
+}
+
+/// exp(−c/m·dt) for x and z, exp(−c_θ/I·dt) for the y rotation.
+fn damping_decay(config: &SimConfig, object: &ObjectSpec) -> [f32; 3] {
+    let dt = config.dt_s();
+    let m = object.mass_kg;
+    let i = object.inertia_kg_m2();
+    [
+        (-object.x_damping_ns_per_m / m * dt).exp() as f32,
+        (-object.z_damping_ns_per_m / m * dt).exp() as f32,
+        (-object.rot_damping_nms_per_rad / i * dt).exp() as f32,
+    ]
+}
+
+/// The angle about y of a rotation that is (nearly) about y, in (−π, π].
+fn hinge_angle(rel: Rotation) -> f64 {
+    let angle = 2.0 * (rel.y as f64).atan2(rel.w as f64);
+    if angle > std::f64::consts::PI {
+        angle - std::f64::consts::TAU
+    } else if angle <= -std::f64::consts::PI {
+        angle + std::f64::consts::TAU
+    } else {
+        angle
+    }
+}
+
+fn wrapped_y_angle(rot: &Rotation) -> f64 {
+    hinge_angle(*rot)
+}

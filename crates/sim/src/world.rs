@@ -1,0 +1,154 @@
+//! Building the rapier world: floor, the hand on its slide, and the ball.
+//!
+//! Joints are rapier *impulse* joints (see the crate docs for why). The hand's bodies collide
+//! only with the ball and the floor, never with each other.
+
+use rapier3d::prelude::*;
+
+use crate::config::{Finger, SimConfig};
+use crate::ObjectSpec;
+
+const HAND: Group = Group::GROUP_1;
+const BALL: Group = Group::GROUP_2;
+const FLOOR: Group = Group::GROUP_3;
+
+fn groups(member: Group, filter: Group) -> InteractionGroups {
+    InteractionGroups::new(member, filter, InteractionTestMode::And)
+}
+
+/// One finger's bodies, hinges and its pad collider (the distal link's).
+#[derive(Debug, Clone, Copy)]
+pub struct FingerParts {
+    pub finger: Finger,
+    pub proximal: RigidBodyHandle,
+    pub distal: RigidBodyHandle,
+    pub q1: ImpulseJointHandle,
+    pub q2: ImpulseJointHandle,
+    pub distal_collider: ColliderHandle,
+}
+
+/// The rapier world and the handles of its parts.
+pub struct World {
+    pub physics: PhysicsWorld,
+    pub palm: RigidBodyHandle,
+    pub slide: ImpulseJointHandle,
+    pub fingers: [FingerParts; 3],
+    pub ball: RigidBodyHandle,
+    pub ball_collider: ColliderHandle,
+}
+
+/// Initial joint positions of the hand: slide (m), then q1, q2 per finger (rad, about +y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandPose {
+    pub slide_m: f64,
+    pub q_rad: [[f64; 2]; 3],
+}
+
+/// Where a finger's links are for a hand pose: (proximal pose, distal pose), world frame.
+/// Each link's body origin is at its hinge; the link hangs along its local −z.
+fn finger_link_poses(config: &SimConfig, palm_z: f64, base: [f64; 3], q: [f64; 2]) -> (Pose, Pose) {
+    let hinge1 = Vec3::new(base[0] as f32, base[1] as f32, (palm_z + base[2]) as f32);
+    let rot1 = Rotation::from_rotation_y(q[0] as f32);
+    let hinge2 = hinge1 + rot1 * Vec3::new(0.0, 0.0, -config.link_length_m as f32);
+    let rot2 = Rotation::from_rotation_y((q[0] + q[1]) as f32);
+    (Pose::from_parts(hinge1, rot1), Pose::from_parts(hinge2, rot2))
+}
+
+pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World {
+    let mut physics = PhysicsWorld::new();
+    physics.gravity = Vec3::new(0.0, 0.0, -config.gravity_m_s2 as f32);
+    let params = &mut physics.integration_parameters;
+    params.dt = config.dt_s() as f32;
+    params.num_solver_iterations = config.solver_iterations.max(1) as usize;
+    params.length_unit = config.length_unit_m as f32;
+    // Coulomb friction writes the tangential impulses the 3D pad sensors read.
+    params.friction_model = FrictionModel::Coulomb;
+    let friction = config.friction as f32;
+
+    // Floor: the plane z = 0.
+    let floor = physics.bodies.insert(RigidBodyBuilder::fixed());
+    physics.colliders.insert_with_parent(
+        ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vec3::Z)).friction(friction).collision_groups(groups(FLOOR, HAND | BALL)),
+        floor,
+        &mut physics.bodies,
+    );
+
+    // A collider-less fixed anchor carries the slide.
+    let mount_z = config.mount_height_m as f32;
+    let anchor = physics.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, 0.0, mount_z)));
+    let palm_z = config.mount_height_m + pose.slide_m;
+    let palm = physics.bodies.insert(
+        RigidBodyBuilder::dynamic().translation(Vec3::new(0.0, 0.0, palm_z as f32)).can_sleep(false),
+    );
+    // Parry cylinders run along y: turn the disc so its axis is z.
+    physics.colliders.insert_with_parent(
+        ColliderBuilder::cylinder(0.5 * config.palm_thickness_m as f32, config.palm_radius_m as f32)
+            .rotation(Vec3::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+            .mass(config.palm_mass_kg as f32)
+            .friction(friction)
+            .collision_groups(groups(HAND, BALL | FLOOR)),
+        palm,
+        &mut physics.bodies,
+    );
+    let [slide_lo, slide_hi] = config.slide_range_m;
+    let slide_joint = PrismaticJointBuilder::new(Vec3::Z)
+        .limits([slide_lo as f32, slide_hi as f32])
+        .motor_model(MotorModel::ForceBased)
+        .motor_position(pose.slide_m as f32, config.palm_stiffness_n_per_m as f32, config.palm_damping_ns_per_m as f32)
+        .contacts_enabled(false);
+    let slide = physics.impulse_joints.insert(anchor, palm, slide_joint, true);
+
+    let link = |physics: &mut PhysicsWorld, pose: Pose| {
+        let body = physics.bodies.insert(RigidBodyBuilder::dynamic().pose(pose).can_sleep(false));
+        let half = 0.5 * config.link_length_m as f32;
+        let collider = physics.colliders.insert_with_parent(
+            ColliderBuilder::capsule_z(half, config.link_radius_m as f32)
+                .translation(Vec3::new(0.0, 0.0, -half))
+                .mass(config.link_mass_kg as f32)
+                .friction(friction)
+                .collision_groups(groups(HAND, BALL | FLOOR)),
+            body,
+            &mut physics.bodies,
+        );
+        (body, collider)
+    };
+    let hinge = |physics: &mut PhysicsWorld, parent, child, anchor: Vec3, range: [f64; 2], q0: f64| {
+        let joint = RevoluteJointBuilder::new(Vec3::Y)
+            .local_anchor1(anchor)
+            .local_anchor2(Vec3::ZERO)
+            .limits([range[0] as f32, range[1] as f32])
+            .motor_model(MotorModel::ForceBased)
+            .motor_position(q0 as f32, config.finger_stiffness_nm_per_rad as f32, config.finger_damping_nms_per_rad as f32)
+            .contacts_enabled(false);
+        physics.impulse_joints.insert(parent, child, joint, true)
+    };
+
+    let fingers = Finger::ALL.map(|finger| {
+        let i = finger as usize;
+        let base = config.finger_bases_m[i];
+        let (pose1, pose2) = finger_link_poses(config, palm_z, base, pose.q_rad[i]);
+        let (proximal, _) = link(&mut physics, pose1);
+        let (distal, distal_collider) = link(&mut physics, pose2);
+        let base_local = Vec3::new(base[0] as f32, base[1] as f32, base[2] as f32);
+        let q1 = hinge(&mut physics, palm, proximal, base_local, config.joint_range_rad(finger, 0), pose.q_rad[i][0]);
+        let tip = Vec3::new(0.0, 0.0, -config.link_length_m as f32);
+        let q2 = hinge(&mut physics, proximal, distal, tip, config.joint_range_rad(finger, 1), pose.q_rad[i][1]);
+        FingerParts { finger, proximal, distal, q1, q2, distal_collider }
+    });
+
+    // The ball: x and z translation and y rotation only.
+    let radius = object.radius_m as f32;
+    let ball = physics.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vec3::new(0.0, 0.0, radius))
+            .locked_axes(LockedAxes::TRANSLATION_LOCKED_Y | LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Z)
+            .can_sleep(false),
+    );
+    let ball_collider = physics.colliders.insert_with_parent(
+        ColliderBuilder::ball(radius).mass(object.mass_kg as f32).friction(friction).collision_groups(groups(BALL, HAND | FLOOR)),
+        ball,
+        &mut physics.bodies,
+    );
+
+    World { physics, palm, slide, fingers, ball, ball_collider }
+}
