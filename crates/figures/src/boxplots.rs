@@ -111,6 +111,8 @@ fn draw_panel(
         .y_desc("cumulative reward (sum over the episode)")
         .axis_desc_style((FONT, 14))
         .label_style((FONT, 12))
+        .x_label_formatter(&canvas::tick)
+        .y_label_formatter(&canvas::tick)
         .disable_x_mesh()
         .light_line_style(RGBColor(238, 238, 238))
         .draw()?;

@@ -158,10 +158,16 @@ pub(crate) fn header<'a>(root: &Area<'a>, title: &str, legend: &[LegendEntry], m
 /// A horizontal legend, centred in its strip.
 pub(crate) fn draw_legend(strip: &Area, entries: &[LegendEntry], marks: &mut Marks) -> DrawResult {
     marks.open(strip, &[("class", "figure-legend")])?;
-    let style = TextStyle::from((FONT, 15)).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
-    let widths: Vec<i32> = entries.iter().map(|e| 34 + (e.text.chars().count() as f64 * 7.2) as i32 + 18).collect();
-    let total: i32 = widths.iter().sum();
     let (w, h) = strip.dim_in_pixel();
+    // The SVG has no font metrics: estimate ~0.56 em per character, and shrink the text
+    // when the entries would not fit on one line.
+    let chars: usize = entries.iter().map(|e| e.text.chars().count()).sum();
+    let room = w as f64 - entries.len() as f64 * 52.0 - 12.0;
+    let size = (room / (chars.max(1) as f64 * 0.56 / 1.24)).clamp(9.0, 15.0);
+    let char_px = size / 1.24 * 0.56;
+    let style = TextStyle::from((FONT, size)).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    let widths: Vec<i32> = entries.iter().map(|e| 34 + (e.text.chars().count() as f64 * char_px) as i32 + 18).collect();
+    let total: i32 = widths.iter().sum();
     let mut x = ((w as i32 - total) / 2).max(6);
     let y = h as i32 / 2;
     for (e, width) in entries.iter().zip(widths) {
@@ -240,4 +246,15 @@ pub(crate) fn distinct<T, K: Ord + Clone>(items: &[T], key: impl Fn(&T) -> K) ->
 pub(crate) fn on_white(colour: RGBColor, alpha: f64) -> RGBColor {
     let m = |c: u8| (255.0 - alpha * (255.0 - c as f64)).round() as u8;
     RGBColor(m(colour.0), m(colour.1), m(colour.2))
+}
+
+/// Axis tick text: whole numbers without a decimal point, others with as few digits as read well.
+pub(crate) fn tick(v: &f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{:.0}", v)
+    } else if (v * 10.0 - (v * 10.0).round()).abs() < 1e-6 {
+        format!("{:.1}", v)
+    } else {
+        format!("{:.2}", v)
+    }
 }

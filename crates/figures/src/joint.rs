@@ -113,6 +113,8 @@ fn draw_panel(
         .y_desc("mean lift (mm)")
         .axis_desc_style((FONT, 13))
         .label_style((FONT, 11))
+        .x_label_formatter(&canvas::tick)
+        .y_label_formatter(&canvas::tick)
         .light_line_style(RGBColor(238, 238, 238))
         .draw()?;
     if let Some(d) = panel.desired {

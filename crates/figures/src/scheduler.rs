@@ -58,10 +58,10 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let size = (PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + groups.len() as u32 * PANEL_H);
     let mut legend: Vec<LegendEntry> = schedules
         .iter()
-        .map(|s| LegendEntry { colour: schedule_colour(s), glyph: Glyph::Line, text: format!("{} (mean ± 1 s.d.)", schedule_label(s)) })
+        .map(|s| LegendEntry { colour: schedule_colour(s), glyph: Glyph::Line, text: schedule_label(s) })
         .collect();
     legend.push(LegendEntry { colour: band_colour(), glyph: Glyph::Box, text: "desired lift ± 4 mm".into() });
-    let title = canvas::title_text(data, "mean lift over episodes per learning-rate schedule");
+    let title = canvas::title_text(data, "mean lift ± 1 s.d. over episodes per learning-rate schedule");
 
     canvas::render_svg("scheduler", data.complete, size, |root, marks| {
         let body = canvas::header(root, &title, &legend, marks)?;
@@ -108,6 +108,8 @@ fn draw_panel(
         .y_desc("mean lift (mm)")
         .axis_desc_style((FONT, 14))
         .label_style((FONT, 12))
+        .x_label_formatter(&canvas::tick)
+        .y_label_formatter(&canvas::tick)
         .light_line_style(RGBColor(238, 238, 238))
         .draw()?;
     if let Some(d) = by_schedule.values().flatten().next().map(|b| b.desired_lift_mm) {

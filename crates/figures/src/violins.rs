@@ -141,6 +141,8 @@ fn draw_panel(root: &Area, area: &Area, marks: &mut Marks, object: &str, measure
         .y_desc(measure.axis())
         .axis_desc_style((FONT, 14))
         .label_style((FONT, 12))
+        .x_label_formatter(&canvas::tick)
+        .y_label_formatter(&canvas::tick)
         .disable_x_mesh()
         .light_line_style(RGBColor(238, 238, 238))
         .draw()?;

@@ -143,6 +143,8 @@ fn draw_panel(
         .y_desc("lift success (% of steps in band)")
         .axis_desc_style((FONT, 14))
         .label_style((FONT, 12))
+        .x_label_formatter(&canvas::tick)
+        .y_label_formatter(&canvas::tick)
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
 
