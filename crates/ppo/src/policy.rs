@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::checkpoint::{Reader, Writer, POLICY_FORMAT};
+use crate::checkpoint::{Reader, Writer, POLICY_FORMAT, STATE_FORMAT};
 use crate::nets::{Mlp, ObsNorm};
 use crate::PpoError;
 
@@ -55,6 +55,13 @@ impl Policy {
             return Err(PpoError::Format("policy tensors do not match".into()));
         }
         Ok(Policy { pi, log_std, obs_norm })
+    }
+
+    /// The policy part of a learner's training state ([`crate::Agent::state_bytes`]).
+    pub fn from_training_state(bytes: &[u8]) -> Result<Self, PpoError> {
+        let r = Reader::new(bytes, STATE_FORMAT)?;
+        let (_, log_std) = r.f32("log_std")?;
+        Ok(Policy { pi: r.mlp("pi")?, log_std, obs_norm: r.obs_norm()? })
     }
 
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), PpoError> {
