@@ -1,0 +1,715 @@
+// Waddington dashboard: plain JavaScript, no build step. Hash routes:
+//   #/sweeps      every sweep with live progress (server-sent events)
+//   #/new         a new sweep from a preset and the factors, validated by the server
+//   #/sweep/ID    one sweep: figures, the curriculum ranking, its trials
+//   #/trial/ID    one trial: its learning curves
+// Everything shown comes from the coordinator's JSON API (api.yaml) and its SVG figures.
+"use strict";
+
+// ---------------------------------------------------------------------------------------------
+// Small helpers
+
+const app = document.getElementById("app");
+
+/** Builds an element: h("a", {href: "#"}, "text", child…). Strings become text nodes. */
+function h(tag, attrs, ...children) {
+  const el = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) {
+    if (v === null || v === undefined || v === false) continue;
+    if (k === "class") el.className = v;
+    else if (k === "style") el.style.cssText = v;
+    else if (k.startsWith("on")) el.addEventListener(k.slice(2), v);
+    else el.setAttribute(k, v === true ? "" : String(v));
+  }
+  for (const c of children.flat()) {
+    if (c === null || c === undefined || c === false) continue;
+    el.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  }
+  return el;
+}
+
+const SVG_NS = "http://www.w3.org/2000/svg";
+function s(tag, attrs, ...children) {
+  const el = document.createElementNS(SVG_NS, tag);
+  for (const [k, v] of Object.entries(attrs || {})) {
+    if (v !== null && v !== undefined) el.setAttribute(k, String(v));
+  }
+  for (const c of children.flat()) {
+    if (c === null || c === undefined) continue;
+    el.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  }
+  return el;
+}
+
+class ApiError extends Error {
+  constructor(status, body) {
+    super((body && body.message) || `HTTP ${status}`);
+    this.status = status;
+    this.code = body && body.code;
+    this.fields = (body && body.fields) || [];
+  }
+}
+
+async function api(path, options) {
+  const res = await fetch(path, options);
+  const text = await res.text();
+  let body = null;
+  try { body = text ? JSON.parse(text) : null; } catch (_) { body = { message: text }; }
+  if (!res.ok) throw new ApiError(res.status, body);
+  return body;
+}
+
+function fmt(x, digits = 1) {
+  if (x === null || x === undefined || Number.isNaN(x)) return "–";
+  return Number(x).toFixed(digits);
+}
+
+function duration(seconds) {
+  if (seconds === null || seconds === undefined || !Number.isFinite(seconds)) return "–";
+  const s = Math.max(0, Math.round(seconds));
+  if (s < 60) return `${s} s`;
+  if (s < 3600) return `${Math.floor(s / 60)} min ${s % 60} s`;
+  const hrs = Math.floor(s / 3600);
+  if (hrs < 48) return `${hrs} h ${Math.floor((s % 3600) / 60)} min`;
+  return `${Math.floor(hrs / 24)} d ${hrs % 24} h`;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The study's vocabulary (the same names and colours as the figures)
+
+const PRESET_CURRICULA = {
+  C1: "[L | L+R]", C2: "[R | L+R]", C3: "[L+R | L+R]", C4: "[L+R | R]", C5: "[L+R | L]",
+};
+const TACTILE_LABELS = { none: "No-tactile", "3d": "3D-force", normal: "Normal-force", binary: "Binary-touch" };
+const OBJECTS = ["O1", "O2", "O3", "O4"];
+const SCHEDULES = ["constant", "linear", "piecewise"];
+
+function cssVar(name) {
+  return getComputedStyle(document.documentElement).getPropertyValue(name).trim();
+}
+
+/** A curriculum's colour: the CSS custom property for C1–C5, else one of the extra colours
+ *  chosen by the same FNV-1a hash of the id as crates/figures uses. */
+function curriculumColour(id) {
+  const upper = String(id).toUpperCase();
+  if (PRESET_CURRICULA[upper]) return cssVar(`--curriculum-${upper}`);
+  let hash = 0xcbf29ce484222325n;
+  for (const b of new TextEncoder().encode(String(id))) {
+    hash = ((hash ^ BigInt(b)) * 0x100000001b3n) & 0xffffffffffffffffn;
+  }
+  return cssVar(`--curriculum-extra-${Number(hash % 5n)}`);
+}
+
+function curriculumLabel(id) {
+  const upper = String(id).toUpperCase();
+  return PRESET_CURRICULA[upper] ? `${upper} ${PRESET_CURRICULA[upper]}` : String(id);
+}
+
+function tactileLabel(t) { return TACTILE_LABELS[t] || t; }
+
+function swatch(id) {
+  return h("span", { class: "swatch", style: `background:${curriculumColour(id)}` });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Live updates: one EventSource for the whole page; views subscribe while they are shown.
+
+const live = { sweeps: new Map(), listeners: new Set(), source: null };
+
+function connectEvents() {
+  const badge = document.getElementById("live");
+  const source = new EventSource("/api/events");
+  live.source = source;
+  source.addEventListener("open", () => { badge.textContent = "live"; badge.className = "live on"; });
+  source.addEventListener("error", () => { badge.textContent = "reconnecting…"; badge.className = "live off"; });
+  source.addEventListener("sweep", (ev) => {
+    let status;
+    try { status = JSON.parse(ev.data); } catch (_) { return; }
+    live.sweeps.set(status.id, status);
+    for (const fn of live.listeners) fn({ type: "sweep", data: status });
+  });
+  source.addEventListener("trial", (ev) => {
+    let t;
+    try { t = JSON.parse(ev.data); } catch (_) { return; }
+    for (const fn of live.listeners) fn({ type: "trial", data: t });
+  });
+}
+
+/** Subscribes `fn` to live events until the route changes. */
+function onLive(fn) {
+  live.listeners.add(fn);
+  cleanups.push(() => live.listeners.delete(fn));
+}
+
+let cleanups = [];
+function every(ms, fn) {
+  const id = setInterval(fn, ms);
+  cleanups.push(() => clearInterval(id));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Progress of a sweep (the list and the sweep page share it)
+
+const TRIAL_STATES = ["done", "running", "failed", "cancelled", "queued"];
+
+function progress(status) {
+  const t = status.trials || {};
+  const total = t.total || 0;
+  const bar = h("div", { class: "bar trials", role: "img",
+    "aria-label": `trials: ${t.done || 0} done, ${t.running || 0} running, ${t.failed || 0} failed, ${t.queued || 0} queued of ${total}` });
+  for (const state of TRIAL_STATES) {
+    const n = t[state] || 0;
+    if (n > 0 && total > 0) bar.append(h("span", { class: state, style: `width:${(100 * n) / total}%`, title: `${n} ${state}` }));
+  }
+  const epDone = status.episodes_done || 0;
+  const epTotal = status.episodes_total || 0;
+  const epPct = epTotal > 0 ? (100 * epDone) / epTotal : 0;
+  const episodes = h("div", { class: "bar episodes", title: `${epDone} of ${epTotal} episodes` },
+    h("span", { class: "done", style: `width:${epPct}%` }));
+  const legend = h("div", { class: "legend-row trial-counts" },
+    TRIAL_STATES.filter((st) => st !== "cancelled" || (t.cancelled || 0) > 0).map((st) =>
+      h("span", { "data-state": st }, h("i", { style: `background:var(--state-${st})` }), `${t[st] || 0} ${st}`)),
+    h("span", {}, `of ${total} trials`));
+  const stats = h("div", { class: "stats" },
+    h("span", { class: "episodes-done" }, "episodes ", h("b", {}, `${epDone.toLocaleString()} / ${epTotal.toLocaleString()}`), ` (${fmt(epPct, 1)} %)`),
+    h("span", {}, "throughput ", h("b", {}, `${fmt(status.throughput_episodes_per_s, 2)} episodes/s`)),
+    h("span", {}, "ETA ", h("b", {}, status.state === "done" ? "finished" : duration(status.eta_s))),
+    h("span", {}, "workers ", h("b", { class: "workers" }, String(status.workers_connected ?? 0))));
+  return h("div", { class: "progress", "data-sweep": status.id }, bar, legend, episodes, stats);
+}
+
+function stateBadge(state) {
+  return h("span", { class: `badge ${state}` }, state);
+}
+
+// ---------------------------------------------------------------------------------------------
+// #/sweeps
+
+async function viewSweeps() {
+  app.replaceChildren(h("h1", {}, "Sweeps"), h("p", { class: "muted" }, "Loading…"));
+  const { sweeps } = await api("/api/sweeps");
+  const list = h("div", { id: "sweep-list" });
+  const cards = new Map();
+  const card = (st) => h("article", { class: "card sweep-card", "data-sweep-id": st.id },
+    h("header", {},
+      h("a", { class: "name", href: `#/sweep/${st.id}` }, st.name),
+      stateBadge(st.state),
+      h("span", { class: "muted" }, `#${st.id}`),
+      st.created_at ? h("span", { class: "muted" }, new Date(st.created_at * 1000).toLocaleString()) : null),
+    progress(st));
+  for (const st of sweeps) {
+    const c = card(st);
+    cards.set(st.id, c);
+    list.append(c);
+  }
+  const empty = h("p", { class: "muted empty" }, "No sweeps yet. ", h("a", { href: "#/new" }, "Start one."));
+  app.replaceChildren(h("h1", {}, "Sweeps"), sweeps.length ? list : empty);
+  onLive((ev) => {
+    if (ev.type !== "sweep") return;
+    const st = ev.data;
+    const fresh = card(st);
+    const old = cards.get(st.id);
+    if (old) old.replaceWith(fresh);
+    else {
+      if (!list.isConnected) empty.replaceWith(list);
+      list.prepend(fresh);
+    }
+    cards.set(st.id, fresh);
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// #/new
+
+// The presets' values, shown in the form when a preset is picked (experiment::sweep::
+// SweepRequest::quick/paper); the request also names the preset, so the server applies what
+// the form does not show (e.g. the quick preset's learning rate).
+const PRESETS = {
+  quick: { name: "quick", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["3d"], objects: ["O1"], seeds: 2,
+    episodes: 60, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 5 },
+  paper: { name: "paper", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
+    episodes: 2000, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 10 },
+};
+
+function viewNew() {
+  const form = h("form", { class: "sweep-form", id: "new-sweep", novalidate: true });
+  const summary = h("div", { class: "form-error", role: "alert", hidden: true, id: "form-error" });
+  const row = (key, label, control, hint) => [
+    h("label", { class: "field", for: `f-${key}` }, label),
+    h("div", { "data-field": key }, control, hint ? h("div", { class: "hint" }, hint) : null, h("div", { class: "field-error", hidden: true })),
+  ];
+  const choices = (key, values, labelOf) => h("div", { class: "choices", id: `f-${key}` },
+    values.map((v) => h("label", {}, h("input", { type: "checkbox", name: key, value: v }), " ", labelOf(v))));
+  const presetSelect = h("select", { id: "f-preset", name: "preset" },
+    h("option", { value: "quick" }, "quick — minutes on a laptop"),
+    h("option", { value: "paper" }, "paper — the full study (2,400 trials)"),
+    h("option", { value: "" }, "none — every factor from this form"));
+  form.append(
+    summary,
+    ...row("preset", "Preset", presetSelect, "Fills the fields below; fields you change override the preset."),
+    ...row("name", "Name", h("input", { type: "text", id: "f-name", name: "name" })),
+    ...row("curricula", "Curricula", choices("curricula", Object.keys(PRESET_CURRICULA), (c) => curriculumLabel(c)),
+      "Lift (L) and rotation (R) rewards [first half | second half]."),
+    ...row("tactile", "Tactile", choices("tactile", Object.keys(TACTILE_LABELS), tactileLabel)),
+    ...row("objects", "Objects", choices("objects", OBJECTS, (o) => o), "O1: 50 g, 35 mm · O2: 50 g, 30 mm · O3: 5 g, 35 mm · O4: 5 g, 30 mm"),
+    ...row("seeds", "Seeds", h("input", { type: "number", id: "f-seeds", name: "seeds", step: 1 }), "n: seeds 1…n, paired across the other factors."),
+    ...row("episodes", "Episodes per trial", h("input", { type: "number", id: "f-episodes", name: "episodes", step: 1 }), "The curriculum switches half way."),
+    ...row("steps_per_episode", "Steps per episode", h("input", { type: "number", id: "f-steps_per_episode", name: "steps_per_episode", step: 1 }), "1,000 steps of 10 ms = 10 s."),
+    ...row("lr_schedule", "LR schedules", choices("lr_schedule", SCHEDULES, (x) => x), "More than one adds the scheduler comparison figure."),
+    ...row("checkpoint_every", "Checkpoint every", h("input", { type: "number", id: "f-checkpoint_every", name: "checkpoint_every", step: 1 }), "episodes"),
+    ...row("token", "Admin token", h("input", { type: "password", id: "f-token", name: "token", autocomplete: "off" }), "Only if the coordinator was started with one."),
+    h("div", { class: "form-actions" }, h("button", { type: "submit", id: "create-sweep" }, "Create sweep"), h("span", { class: "muted", id: "form-status" })),
+  );
+
+  const fill = (preset) => {
+    const p = PRESETS[preset];
+    if (!p) return;
+    form.elements.name.value = p.name;
+    for (const key of ["curricula", "tactile", "objects", "lr_schedule"]) {
+      for (const box of form.querySelectorAll(`input[name=${key}]`)) box.checked = p[key].includes(box.value);
+    }
+    for (const key of ["seeds", "episodes", "steps_per_episode", "checkpoint_every"]) form.elements[key].value = p[key];
+  };
+  presetSelect.addEventListener("change", () => fill(presetSelect.value));
+  fill("quick");
+  form.elements.token.value = localStorage.getItem("waddington-admin-token") || "";
+
+  form.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    clearErrors(form, summary);
+    const body = formBody(form);
+    const token = form.elements.token.value.trim();
+    const headers = { "Content-Type": "application/json" };
+    if (token) { headers.Authorization = `Bearer ${token}`; localStorage.setItem("waddington-admin-token", token); }
+    const button = form.querySelector("button");
+    button.disabled = true;
+    document.getElementById("form-status").textContent = "Creating…";
+    try {
+      const created = await api("/api/sweeps", { method: "POST", headers, body: JSON.stringify(body) });
+      location.hash = `#/sweep/${created.id}`;
+    } catch (err) {
+      showErrors(form, summary, err);
+    } finally {
+      button.disabled = false;
+      document.getElementById("form-status").textContent = "";
+    }
+  });
+  app.replaceChildren(h("h1", {}, "New sweep"), form);
+}
+
+/** The request as the API takes it (SweepDefinition): the preset plus every field shown. */
+function formBody(form) {
+  const checked = (key) => [...form.querySelectorAll(`input[name=${key}]:checked`)].map((b) => b.value);
+  const number = (key) => {
+    const raw = form.elements[key].value.trim();
+    return raw === "" ? undefined : Number(raw);
+  };
+  const body = {
+    name: form.elements.name.value.trim(),
+    curricula: checked("curricula"),
+    tactile: checked("tactile"),
+    objects: checked("objects"),
+    seeds: number("seeds"),
+    episodes: number("episodes"),
+    steps_per_episode: number("steps_per_episode"),
+    lr_schedule: checked("lr_schedule"),
+    checkpoint_every: number("checkpoint_every"),
+  };
+  const preset = form.elements.preset.value;
+  if (preset) body.preset = preset;
+  return body;
+}
+
+function clearErrors(form, summary) {
+  summary.hidden = true;
+  summary.replaceChildren();
+  for (const box of form.querySelectorAll("[data-field]")) {
+    box.classList.remove("invalid");
+    const e = box.querySelector(".field-error");
+    e.hidden = true;
+    e.textContent = "";
+  }
+}
+
+/** Shows the server's refusal: each field error next to its field (by the first segment of
+ *  its JSON path, e.g. `curricula[1].phases[0].c_r` → curricula), and a summary on top. */
+function showErrors(form, summary, err) {
+  const unplaced = [];
+  for (const f of err.fields || []) {
+    const key = String(f.field || "").split(/[.[]/)[0];
+    const box = form.querySelector(`[data-field="${CSS.escape(key)}"]`);
+    if (!box) { unplaced.push(f); continue; }
+    box.classList.add("invalid");
+    const e = box.querySelector(".field-error");
+    e.hidden = false;
+    e.textContent = e.textContent ? `${e.textContent} · ${f.message}` : (f.field === key ? f.message : `${f.field}: ${f.message}`);
+  }
+  const title = err.status === 422 ? "The coordinator refused this sweep:" : `The sweep could not be created (${err.status || "network"}):`;
+  summary.replaceChildren(h("strong", {}, title), " ", err.message,
+    unplaced.length ? h("ul", {}, unplaced.map((f) => h("li", {}, `${f.field}: ${f.message}`))) : null);
+  summary.hidden = false;
+  summary.scrollIntoView({ block: "nearest" });
+}
+
+// ---------------------------------------------------------------------------------------------
+// #/sweep/ID
+
+const FIGURES = [
+  { name: "waddington", title: "Waddington trajectories (Fig. 2)",
+    caption: "Mean over trials of lift success vs completed rotations at each checkpoint episode, one arrowed path per curriculum, one panel per tactile condition. Negative rotations are set to zero." },
+  { name: "joint", title: "Final joint distribution (Fig. 3)",
+    caption: "Each trial at its last episode: mean lift vs rotations, coloured by cumulative reward; the green box is the desired lift ± 4 mm." },
+  { name: "reward-boxplots", title: "Cumulative reward at each checkpoint (Fig. 4)",
+    caption: "Boxplots over trials (median, quartiles, whiskers at 1.5 × IQR) per curriculum and tactile condition." },
+  { name: "violins", title: "Final lift and rotation per object (Fig. 5)",
+    caption: "Distribution over trials of the final lift distance from the desired lift and of completed rotations." },
+  { name: "scheduler", title: "Learning-rate scheduler comparison (Fig. 7)",
+    caption: "Mean lift ± 1 s.d. over episodes for each learning-rate schedule, and the episodes after the switch needed to reach the band." },
+];
+
+async function viewSweep(id) {
+  app.replaceChildren(h("p", { class: "muted" }, "Loading…"));
+  let status = await api(`/api/sweeps/${id}`);
+  const head = h("div", { class: "card", id: "sweep-status" });
+  const drawHead = () => head.replaceChildren(
+    h("h1", {}, status.name, " ", stateBadge(status.state)),
+    progress(status),
+    h("p", { class: "muted downloads" }, "Download: ",
+      h("a", { href: `/api/sweeps/${id}/episodes.csv` }, "episodes.csv"), " · ",
+      h("a", { href: `/api/sweeps/${id}/summary` }, "summary.json"), " · ",
+      FIGURES.filter((f) => f.name !== "scheduler" || schedulesOf(status).length > 1)
+        .flatMap((f, i) => [i ? ", " : "", h("a", { href: figureUrl(id, f.name), download: `${status.name}-${f.name}.svg` }, `${f.name}.svg`)])));
+  drawHead();
+
+  const running = h("div", { class: "notice running-note", hidden: status.state === "done" },
+    "This sweep is still running: the figures and the ranking show the data so far and refresh as results arrive.");
+  const ranking = h("section", { class: "ranking", id: "ranking" });
+  const figures = h("section", { id: "figures" });
+  const trials = h("section", { id: "trials" });
+  app.replaceChildren(head, running, h("h2", {}, "Which curriculum?"), ranking, h("h2", {}, "Figures"), figures, h("h2", {}, "Trials"), trials);
+
+  const figureBoxes = new Map();
+  for (const f of FIGURES) {
+    if (f.name === "scheduler" && schedulesOf(status).length < 2) continue;
+    const box = h("div", { class: "figure", id: `figure-${f.name}` },
+      h("h3", {}, f.title), h("div", { class: "figure-body" }, h("div", { class: "placeholder" }, "Loading…")),
+      h("p", { class: "caption" }, f.caption));
+    figureBoxes.set(f.name, box);
+  }
+  figures.append(figureBoxes.get("waddington"), ...[...figureBoxes.entries()].filter(([n]) => n !== "waddington").map(([, b]) => b));
+
+  let trialRows = new Map();
+  let busy = false;
+  let stale = false;
+  const refresh = async () => {
+    if (busy) { stale = true; return; }
+    busy = true;
+    try {
+      const [summary, list] = await Promise.all([api(`/api/sweeps/${id}/summary`), api(`/api/sweeps/${id}/trials`)]);
+      drawRanking(ranking, summary, status);
+      trialRows = drawTrials(trials, list.trials, status);
+      await drawFigures(id, figureBoxes, summary);
+    } catch (err) {
+      ranking.replaceChildren(h("div", { class: "error-box" }, `Could not load the results: ${err.message}`));
+    } finally {
+      busy = false;
+      if (stale) { stale = false; refresh(); }
+    }
+  };
+  await refresh();
+
+  // Live: the header follows every sweep event; results are re-read when episodes arrive,
+  // at most every few seconds.
+  let lastEpisodes = status.episodes_done;
+  let lastRefresh = Date.now();
+  onLive((ev) => {
+    if (ev.type === "sweep" && ev.data.id === Number(id)) {
+      status = ev.data;
+      drawHead();
+      running.hidden = status.state === "done";
+    } else if (ev.type === "trial" && ev.data.sweep_id === Number(id)) {
+      const row = trialRows.get(ev.data.trial_id);
+      if (row) {
+        row.querySelector(".t-state").replaceChildren(stateBadge(ev.data.state));
+        row.querySelector(".t-attempts").textContent = ev.data.attempts;
+        row.querySelector(".t-worker").textContent = ev.data.worker || "–";
+      }
+    }
+  });
+  every(2000, () => {
+    if (status.episodes_done !== lastEpisodes && Date.now() - lastRefresh > 4000) {
+      lastEpisodes = status.episodes_done;
+      lastRefresh = Date.now();
+      refresh();
+    }
+  });
+}
+
+function schedulesOf(status) {
+  return (status.definition && status.definition.lr_schedules) || [];
+}
+
+function figureUrl(id, name) { return `/api/sweeps/${id}/figures/${name}.svg`; }
+
+/** Fetches each figure's SVG and puts it inline (so it scales and can be inspected); a figure
+ *  with nothing to draw yet is not requested. */
+async function drawFigures(id, boxes, summary) {
+  const hasCheckpoints = (summary.groups || []).some((g) => (g.points || []).length > 0);
+  const hasFinals = (summary.finals || []).length > 0;
+  await Promise.all([...boxes.entries()].map(async ([name, box]) => {
+    const body = box.querySelector(".figure-body");
+    if (!hasCheckpoints || !hasFinals) {
+      body.replaceChildren(h("div", { class: "placeholder" }, "No results yet: the figure appears with the first episodes."));
+      return;
+    }
+    try {
+      const res = await fetch(figureUrl(id, name), { cache: "no-store" });
+      if (res.status === 409) {
+        body.replaceChildren(h("div", { class: "placeholder" }, "No data for this figure yet."));
+        return;
+      }
+      if (!res.ok) throw new Error(`HTTP ${res.status}`);
+      const doc = new DOMParser().parseFromString(await res.text(), "image/svg+xml");
+      const svg = doc.documentElement;
+      if (svg.nodeName !== "svg") throw new Error("not an SVG document");
+      body.replaceChildren(document.importNode(svg, true));
+    } catch (err) {
+      body.replaceChildren(h("div", { class: "error-box" }, `The figure could not be drawn: ${err.message}`));
+    }
+  }));
+}
+
+/** The comparison the study is about, in words and a table: per object × tactile × schedule,
+ *  curricula ranked by mean final lift success and by rotations, with 95% CIs over trials. */
+function drawRanking(section, summary, status) {
+  const groups = summary.groups || [];
+  const cells = new Map();
+  for (const g of groups) {
+    const last = (g.points || [])[g.points.length - 1];
+    if (!last) continue;
+    const key = `${g.object}|${g.tactile}|${g.lr_schedule}`;
+    if (!cells.has(key)) cells.set(key, { object: g.object, tactile: g.tactile, lr: g.lr_schedule, rows: [] });
+    cells.get(key).rows.push({ curriculum: g.curriculum, episode: last.episode, lift: last.lift_success_pct, rot: last.rotations, reward: last.cumulative_reward });
+  }
+  if (cells.size === 0) {
+    section.replaceChildren(h("p", { class: "muted" }, "No results yet."));
+    return;
+  }
+  const objects = new Set([...cells.values()].map((c) => c.object));
+  const schedules = new Set([...cells.values()].map((c) => c.lr));
+  const out = [];
+  const finalEpisode = summary.episodes_total || status.episodes_per_trial;
+  for (const cell of cells.values()) {
+    const where = [tactileLabel(cell.tactile), objects.size > 1 ? cell.object : null, schedules.size > 1 ? `${cell.lr} LR` : null].filter(Boolean).join(" · ");
+    const byLift = [...cell.rows].sort((a, b) => b.lift.mean - a.lift.mean);
+    const byRot = [...cell.rows].sort((a, b) => b.rot.mean - a.rot.mean);
+    const partial = cell.rows.some((r) => r.episode < finalEpisode);
+    out.push(h("div", { class: "card ranking-cell", "data-tactile": cell.tactile, "data-object": cell.object },
+      h("h3", {}, where, partial ? h("span", { class: "muted" }, " — so far (not every trial has finished)") : null),
+      h("p", { class: "ranking-text" }, sentence("lift success", byLift, (d) => `${fmt(d.mean, 1)} % ± ${fmt(d.ci95, 1)}`, (r) => r.lift), " ",
+        sentence("rotations", byRot, (d) => `${fmt(d.mean, 2)} ± ${fmt(d.ci95, 2)} turns`, (r) => r.rot)),
+      h("table", { class: "ranking-table" },
+        h("thead", {}, h("tr", {}, h("th", {}, "rank"), h("th", {}, "curriculum"), h("th", { class: "num" }, "lift success (%) ± 95% CI"),
+          h("th", { class: "num" }, "rotations (turns) ± 95% CI"), h("th", { class: "num" }, "cumulative reward"), h("th", { class: "num" }, "trials"), h("th", { class: "num" }, "episode"))),
+        h("tbody", {}, byLift.map((r, i) => h("tr", { "data-curriculum": r.curriculum },
+          h("td", {}, String(i + 1)),
+          h("td", {}, swatch(r.curriculum), curriculumLabel(r.curriculum)),
+          h("td", { class: "num" }, `${fmt(r.lift.mean, 1)} ± ${fmt(r.lift.ci95, 1)}`),
+          h("td", { class: "num" }, `${fmt(r.rot.mean, 2)} ± ${fmt(r.rot.ci95, 2)}`),
+          h("td", { class: "num" }, fmt(r.reward.mean, 1)),
+          h("td", { class: "num" }, String(r.lift.count)),
+          h("td", { class: "num" }, String(r.episode))))))));
+  }
+  section.replaceChildren(...out);
+}
+
+/** "By final lift success, C3 [L+R | L+R] ranks first (42.0 % ± 5.1), then …; the top two's
+ *  95% intervals overlap, so that order is not yet clear." */
+function sentence(metric, ranked, show, pick) {
+  if (ranked.length === 0) return "";
+  const [first, second] = ranked;
+  let text = `By final ${metric}, ${curriculumLabel(first.curriculum)} ranks first (${show(pick(first))})`;
+  if (ranked.length > 1) {
+    text += ", then " + ranked.slice(1).map((r) => `${curriculumLabel(r.curriculum)} (${show(pick(r))})`).join(", ");
+    const a = pick(first), b = pick(second);
+    const clear = a.count > 1 && b.count > 1 && a.mean - a.ci95 > b.mean + b.ci95;
+    text += clear
+      ? `; ${first.curriculum} is ahead of ${second.curriculum} beyond their 95% intervals.`
+      : `; the 95% intervals of ${first.curriculum} and ${second.curriculum} overlap, so their order is not yet clear.`;
+  } else {
+    text += ".";
+  }
+  return text;
+}
+
+function drawTrials(section, trials, status) {
+  const perTrial = status.episodes_per_trial || (status.definition && status.definition.episodes) || 0;
+  const rows = new Map();
+  const body = h("tbody", {}, trials.map((t) => {
+    const m = t.latest || {};
+    const row = h("tr", { "data-trial-id": t.id },
+      h("td", {}, h("a", { href: `#/trial/${t.id}` }, `#${t.id}`)),
+      h("td", {}, swatch(t.curriculum), curriculumLabel(t.curriculum)),
+      h("td", {}, tactileLabel(t.tactile)),
+      h("td", {}, t.object),
+      h("td", { class: "num" }, String(t.seed)),
+      h("td", {}, t.lr_schedule),
+      h("td", { class: "t-state" }, stateBadge(t.state)),
+      h("td", { class: "num t-attempts" }, String(t.attempts ?? 0)),
+      h("td", { class: "t-worker" }, t.worker || "–"),
+      h("td", { class: "num" }, perTrial ? `${t.last_episode} / ${perTrial}` : String(t.last_episode)),
+      h("td", { class: "num" }, fmt(m.cumulative_reward, 1)),
+      h("td", { class: "num" }, fmt(m.lift_success_pct, 1)),
+      h("td", { class: "num" }, fmt(m.rotations, 2)),
+      h("td", { class: "num" }, fmt(m.mean_lift_mm, 1)));
+    rows.set(t.id, row);
+    return row;
+  }));
+  section.replaceChildren(h("div", { class: "table-wrap" }, h("table", { id: "trials-table" },
+    h("thead", {}, h("tr", {}, ["trial", "curriculum", "tactile", "object", "seed", "LR", "state", "attempts", "worker", "last episode",
+      "reward", "lift success (%)", "rotations (turns)", "mean lift (mm)"].map((c) => h("th", {}, c)))),
+    body)));
+  return rows;
+}
+
+// ---------------------------------------------------------------------------------------------
+// #/trial/ID: learning curves drawn here as inline SVG
+
+const CURVES = [
+  { key: "cumulative_reward", title: "Cumulative reward", unit: "reward per episode" },
+  { key: "lift_success_pct", title: "Lift success", unit: "% of steps in band" },
+  { key: "rotations", title: "Completed rotations", unit: "turns per episode" },
+  { key: "mean_lift_mm", title: "Mean lift", unit: "mm", band: true },
+];
+
+async function viewTrial(id) {
+  app.replaceChildren(h("p", { class: "muted" }, "Loading…"));
+  const draw = async () => {
+    const [trial, eps] = await Promise.all([api(`/api/trials/${id}`), api(`/api/trials/${id}/episodes`)]);
+    const spec = trial.spec || {};
+    const phases = (spec.curriculum && spec.curriculum.phases) || [];
+    const switches = [];
+    let end = 0;
+    for (const p of phases.slice(0, -1)) { end += p.episodes; switches.push(end); }
+    const radius = spec.object && spec.object.radius_m;
+    // SPEC §2: the ball centre's target height is 0.060 m; lift is centre height minus radius.
+    const desired = radius ? (0.060 - radius) * 1000 : null;
+    const colour = curriculumColour(trial.curriculum);
+    const total = spec.episodes || trial.last_episode || 1;
+    app.replaceChildren(
+      h("h1", {}, `Trial #${trial.id} `, stateBadge(trial.state)),
+      h("div", { class: "card" },
+        h("div", { class: "stats" },
+          h("span", {}, "sweep ", h("a", { href: `#/sweep/${trial.sweep_id}` }, `#${trial.sweep_id}`)),
+          h("span", {}, "curriculum ", h("b", {}, swatch(trial.curriculum), curriculumLabel(trial.curriculum))),
+          h("span", {}, "tactile ", h("b", {}, tactileLabel(trial.tactile))),
+          h("span", {}, "object ", h("b", {}, trial.object)),
+          h("span", {}, "seed ", h("b", {}, String(trial.seed))),
+          h("span", {}, "LR ", h("b", {}, trial.lr_schedule)),
+          h("span", {}, "episodes ", h("b", {}, `${trial.last_episode} / ${total}`)),
+          h("span", {}, "attempts ", h("b", {}, String(trial.attempts ?? 0))),
+          h("span", {}, "worker ", h("b", {}, trial.worker || "–"))),
+        trial.fail_reason ? h("div", { class: "error-box" }, `Failed: ${trial.fail_reason}`) : null),
+      eps.episodes.length === 0
+        ? h("p", { class: "muted" }, "No episodes stored yet.")
+        : h("div", { class: "curves" }, CURVES.map((c) => h("div", { class: "curve", "data-metric": c.key },
+          h("h3", {}, `${c.title} (${c.unit})`),
+          lineChart(eps.episodes.map((e) => [e.episode, e[c.key]]), { colour, switches, total, unit: c.unit,
+            band: c.band && desired !== null ? [desired - 4, desired + 4] : null })))),
+    );
+    return trial.state;
+  };
+  const state = await draw();
+  if (state === "running" || state === "queued") {
+    let busy = false;
+    every(4000, async () => {
+      if (busy) return;
+      busy = true;
+      try { await draw(); } finally { busy = false; }
+    });
+  }
+}
+
+/** A line chart of (episode, value) pairs with axes, the curriculum switch as a dashed line
+ *  and an optional band (the desired lift ± 4 mm). */
+function lineChart(points, { colour, switches, total, unit, band }) {
+  const W = 520, H = 260, L = 56, R = 14, T = 12, B = 40;
+  const pts = points.filter(([, y]) => Number.isFinite(y));
+  let lo = Math.min(...pts.map((p) => p[1]), band ? band[0] : Infinity);
+  let hi = Math.max(...pts.map((p) => p[1]), band ? band[1] : -Infinity);
+  if (!Number.isFinite(lo) || !Number.isFinite(hi)) { lo = 0; hi = 1; }
+  if (hi - lo < 1e-9) { lo -= 0.5; hi += 0.5; }
+  const pad = (hi - lo) * 0.06;
+  lo -= pad; hi += pad;
+  const x0 = 1, x1 = Math.max(total, 2);
+  const X = (e) => L + ((e - x0) / (x1 - x0)) * (W - L - R);
+  const Y = (v) => T + (1 - (v - lo) / (hi - lo)) * (H - T - B);
+  const svg = s("svg", { viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": unit });
+  const grid = s("g", { class: "grid" });
+  const axis = s("g", { class: "axis" });
+  for (const v of ticks(lo, hi, 5)) {
+    grid.append(s("line", { x1: L, x2: W - R, y1: Y(v), y2: Y(v) }));
+    axis.append(s("text", { x: L - 6, y: Y(v) + 4, "text-anchor": "end" }, tickText(v)));
+  }
+  for (const e of ticks(x0, x1, 6)) {
+    axis.append(s("text", { x: X(e), y: H - B + 16, "text-anchor": "middle" }, tickText(e)));
+  }
+  axis.append(s("line", { x1: L, x2: W - R, y1: H - B, y2: H - B }), s("line", { x1: L, x2: L, y1: T, y2: H - B }));
+  axis.append(s("text", { x: (L + W - R) / 2, y: H - 6, "text-anchor": "middle" }, "episode"));
+  axis.append(s("text", { x: 12, y: (T + H - B) / 2, "text-anchor": "middle", transform: `rotate(-90 12 ${(T + H - B) / 2})` }, unit));
+  svg.append(grid);
+  if (band) {
+    svg.append(s("rect", { class: "band", x: L, width: W - L - R, y: Y(band[1]), height: Math.max(0, Y(band[0]) - Y(band[1])),
+      fill: cssVar("--band"), "fill-opacity": 0.18, stroke: cssVar("--band") }));
+  }
+  for (const sw of switches) {
+    const x = X(sw + 0.5);
+    svg.append(s("line", { class: "switch", x1: x, x2: x, y1: T, y2: H - B, stroke: "#555", "stroke-dasharray": "5 4" }),
+      s("text", { x: x + 4, y: T + 10, fill: "#555" }, "curriculum switch"));
+  }
+  svg.append(axis);
+  const d = pts.map(([e, v], i) => `${i ? "L" : "M"}${X(e).toFixed(1)},${Y(v).toFixed(1)}`).join("");
+  svg.append(s("path", { class: "curve-line", d, fill: "none", stroke: colour, "stroke-width": 1.6 }));
+  if (pts.length === 1) svg.append(s("circle", { cx: X(pts[0][0]), cy: Y(pts[0][1]), r: 3, fill: colour }));
+  return svg;
+}
+
+function ticks(lo, hi, n) {
+  const span = hi - lo;
+  if (!(span > 0)) return [lo];
+  const raw = span / n;
+  const mag = Math.pow(10, Math.floor(Math.log10(raw)));
+  const step = [1, 2, 5, 10].map((m) => m * mag).find((st) => span / st <= n) || 10 * mag;
+  const out = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9; v += step) out.push(Math.abs(v) < 1e-12 ? 0 : v);
+  return out;
+}
+
+function tickText(v) {
+  return Math.abs(v - Math.round(v)) < 1e-9 ? String(Math.round(v)) : String(Number(v.toPrecision(3)));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Router
+
+async function route() {
+  for (const fn of cleanups) fn();
+  cleanups = [];
+  const hash = location.hash || "#/sweeps";
+  const [, page, id] = hash.match(/^#\/([a-z]+)(?:\/(\d+))?/) || [];
+  for (const a of document.querySelectorAll("[data-nav]")) a.classList.toggle("active", a.dataset.nav === page);
+  try {
+    if (page === "new") viewNew();
+    else if (page === "sweep" && id) await viewSweep(id);
+    else if (page === "trial" && id) await viewTrial(id);
+    else await viewSweeps();
+  } catch (err) {
+    app.replaceChildren(h("h1", {}, "Something went wrong"),
+      h("div", { class: "error-box" }, err.status === 404 ? "Not found." : `The coordinator answered: ${err.message}`),
+      h("p", {}, h("a", { href: "#/sweeps" }, "Back to the sweeps")));
+  }
+}
+
+window.addEventListener("hashchange", route);
+connectEvents();
+route();
