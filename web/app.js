@@ -345,8 +345,8 @@ function showErrors(form, summary, err) {
     e.textContent = e.textContent ? `${e.textContent} · ${f.message}` : (f.field === key ? f.message : `${f.field}: ${f.message}`);
   }
   const title = err.status === 422 ? "The coordinator refused this sweep:" : `The sweep could not be created (${err.status || "network"}):`;
-  summary.replaceChildren(h("strong", {}, title), " ", err.message,
-    unplaced.length ? h("ul", {}, unplaced.map((f) => h("li", {}, `${f.field}: ${f.message}`))) : null);
+  summary.replaceChildren(h("strong", {}, title), " ", err.message);
+  if (unplaced.length) summary.append(h("ul", {}, unplaced.map((f) => h("li", {}, `${f.field}: ${f.message}`))));
   summary.hidden = false;
   summary.scrollIntoView({ block: "nearest" });
 }
@@ -660,7 +660,8 @@ function lineChart(points, { colour, switches, total, unit, band }) {
   svg.append(grid);
   if (band) {
     svg.append(s("rect", { class: "band", x: L, width: W - L - R, y: Y(band[1]), height: Math.max(0, Y(band[0]) - Y(band[1])),
-      fill: cssVar("--band"), "fill-opacity": 0.18, stroke: cssVar("--band") }));
+      fill: cssVar("--band"), "fill-opacity": 0.18, stroke: cssVar("--band") }),
+      s("text", { x: W - R - 4, y: Y(band[0]) - 4, "text-anchor": "end", fill: "#2e7d4f" }, "desired lift ± 4 mm"));
   }
   for (const sw of switches) {
     const x = X(sw + 0.5);

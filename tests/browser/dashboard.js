@@ -1,0 +1,158 @@
+// Drives headless Chromium over the Waddington dashboard, as a person would look at it.
+// Run by tests/dashboard_browser.rs, which starts the coordinator and a worker:
+//
+//   node tests/browser/dashboard.js <base-url> <sweep-id> <screenshot-dir>
+//
+// Environment: CHROMIUM (default /usr/bin/chromium), EXPECT_CURRICULA (e.g. "C1,C3"),
+// EXPECT_TACTILE (e.g. "none,3d"), DONE_TIMEOUT_S (default 600).
+// Protocol with the caller: prints "READY" once the sweep list is shown (the caller then
+// starts the worker), and lines "CHECK <what>" as checks pass; exits 1 with "FAIL <why>".
+"use strict";
+
+const fs = require("fs");
+const path = require("path");
+const os = require("os");
+
+let chromium;
+try {
+  ({ chromium } = require("playwright-core"));
+} catch (e) {
+  console.log("FAIL playwright-core is not installed: run `npm ci --prefix tests/browser` (or npm install there)");
+  process.exit(2);
+}
+
+const [base, sweepId, shots] = process.argv.slice(2);
+const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
+const curricula = (process.env.EXPECT_CURRICULA || "").split(",").filter(Boolean);
+const tactile = (process.env.EXPECT_TACTILE || "").split(",").filter(Boolean);
+const doneTimeout = 1000 * Number(process.env.DONE_TIMEOUT_S || 600);
+
+function check(cond, what) {
+  if (!cond) throw new Error(what);
+  console.log(`CHECK ${what}`);
+}
+
+async function main() {
+  if (!base || !sweepId || !shots) throw new Error("usage: dashboard.js <base-url> <sweep-id> <screenshot-dir>");
+  if (!fs.existsSync(executablePath)) throw new Error(`no Chromium at ${executablePath}: install Debian's chromium package`);
+  fs.mkdirSync(shots, { recursive: true });
+  const profile = fs.mkdtempSync(path.join(os.tmpdir(), "wadd-chromium-"));
+  const context = await chromium.launchPersistentContext(profile, {
+    executablePath,
+    headless: true,
+    viewport: { width: 1400, height: 1000 },
+    args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+      "--disable-component-update", "--disable-sync", "--disable-dev-shm-usage"],
+  });
+  const errors = [];
+  try {
+    const page = context.pages()[0] || (await context.newPage());
+    page.setDefaultTimeout(30000);
+    page.on("console", (msg) => { if (msg.type() === "error") errors.push(`console: ${msg.text()} (${msg.location().url || ""})`); });
+    page.on("pageerror", (err) => errors.push(`page error: ${err.message}`));
+    page.on("requestfailed", (req) => {
+      // An EventSource torn down by a navigation is not a failure of the page.
+      if (!req.url().endsWith("/api/events")) errors.push(`request failed: ${req.url()} ${req.failure() && req.failure().errorText}`);
+    });
+
+    // 1. The sweep list, before any worker runs: the sweep is there, queued, with its totals.
+    await page.goto(`${base}/#/sweeps`);
+    const card = page.locator(`.sweep-card[data-sweep-id="${sweepId}"]`);
+    await card.waitFor();
+    await page.locator("#live.on").waitFor();
+    check(true, "the sweep list shows the sweep and the live stream is connected");
+    const before = await card.locator(".episodes-done").innerText();
+    check(/episodes\s+0 \//.test(before), `the sweep starts with no episodes done (${before.trim()})`);
+    await page.screenshot({ path: path.join(shots, "1-sweeps-queued.png"), fullPage: true });
+    console.log("READY");
+
+    // 2. The worker runs: the list follows over server-sent events, without a reload.
+    await page.evaluate(() => { window.__notReloaded = true; });
+    await card.locator(".bar.trials span.running, .bar.trials span.done").first().waitFor({ timeout: doneTimeout });
+    await page.screenshot({ path: path.join(shots, "2-sweeps-running.png"), fullPage: true });
+    await page.locator(`.sweep-card[data-sweep-id="${sweepId}"] .badge.done`).waitFor({ timeout: doneTimeout });
+    check(await page.evaluate(() => window.__notReloaded === true), "progress arrived live, without reloading the page");
+    const done = page.locator(`.sweep-card[data-sweep-id="${sweepId}"]`);
+    const counts = await done.locator(".trial-counts").innerText();
+    const total = Number((counts.match(/of (\d+) trials/) || [])[1]);
+    check(total > 0 && new RegExp(`${total} done`).test(counts), `the sweep list shows every trial done (${counts.replace(/\s+/g, " ")})`);
+    const width = await done.locator(".bar.trials span.done").evaluate((el) => el.style.width);
+    check(width === "100%", `the trials progress bar is full (${width})`);
+    const eps = await done.locator(".episodes-done").innerText();
+    check(/100\.0 %/.test(eps), `the episodes count is complete (${eps.trim()})`);
+    await page.screenshot({ path: path.join(shots, "3-sweeps-done.png"), fullPage: true });
+
+    // 3. The sweep page: the Waddington figure with one path per curriculum in each panel.
+    await page.click(`.sweep-card[data-sweep-id="${sweepId}"] a.name`);
+    await page.locator("#figure-waddington svg.wadd-figure").waitFor();
+    const panels = await page.$$eval("#figure-waddington g.waddington-panel", (gs) => gs.map((g) => ({
+      tactile: g.getAttribute("data-tactile"),
+      paths: [...g.querySelectorAll("g.curriculum-path")].map((p) => p.getAttribute("data-curriculum")),
+      points: [...g.querySelectorAll("g.curriculum-path")].map((p) => (p.getAttribute("data-episodes") || "").split(",").filter(Boolean).length),
+    })));
+    if (tactile.length) {
+      check(JSON.stringify(panels.map((p) => p.tactile)) === JSON.stringify(tactile), `one Waddington panel per tactile mode (${panels.map((p) => p.tactile)})`);
+    }
+    for (const p of panels) {
+      const want = curricula.length ? curricula : [...new Set(p.paths)];
+      check(JSON.stringify(p.paths) === JSON.stringify(want), `panel ${p.tactile}: one path per curriculum (${p.paths})`);
+      check(p.points.every((n) => n >= 2), `panel ${p.tactile}: every path goes through at least two checkpoints (${p.points})`);
+    }
+    const visible = await page.locator("#figure-waddington svg.wadd-figure").boundingBox();
+    check(visible && visible.width > 400 && visible.height > 200, `the Waddington figure is drawn large enough to read (${visible && Math.round(visible.width)}×${visible && Math.round(visible.height)})`);
+    for (const name of ["joint", "reward-boxplots", "violins"]) {
+      await page.locator(`#figure-${name} svg.wadd-figure`).waitFor();
+    }
+    check(true, "the joint, reward boxplot and violin figures are shown");
+    const complete = await page.getAttribute("#figure-waddington svg.wadd-figure", "data-complete");
+    check(complete === "true", "a finished sweep's figures are not marked as data so far");
+    const ranked = await page.$$eval(".ranking-table tbody tr", (rows) => rows.map((r) => r.getAttribute("data-curriculum")));
+    check(ranked.length > 0 && (!curricula.length || ranked.length === panels.length * curricula.length), `the ranking lists each curriculum per tactile mode (${ranked})`);
+    const words = await page.locator(".ranking-text").first().innerText();
+    check(/ranks first/.test(words) && /95%/.test(words), `the ranking says it in words: "${words.slice(0, 120)}…"`);
+    const rows = await page.locator("#trials-table tbody tr").count();
+    check(rows === total, `the trials table has every trial (${rows})`);
+    await page.screenshot({ path: path.join(shots, "4-sweep.png"), fullPage: true });
+    await page.locator("#figure-waddington").screenshot({ path: path.join(shots, "5-waddington.png") });
+
+    // 4. One trial: its four learning curves, the curriculum switch marked.
+    await page.click("#trials-table tbody tr:first-child a");
+    await page.locator(".curve svg path.curve-line").first().waitFor();
+    const curves = await page.locator(".curve svg path.curve-line").count();
+    check(curves === 4, `the trial page draws four learning curves (${curves})`);
+    check((await page.locator(".curve svg line.switch").count()) === 4, "each learning curve marks the curriculum switch");
+    await page.screenshot({ path: path.join(shots, "6-trial.png"), fullPage: true });
+
+    check(errors.length === 0, `no console errors while browsing (${errors.join(" | ")})`);
+
+    // 5. The new-sweep form refuses an invalid sweep, visibly, and stays on the form.
+    await page.click("a[data-nav=new]");
+    await page.locator("#new-sweep").waitFor();
+    for (const box of await page.locator("input[name=curricula]").all()) await box.uncheck();
+    await page.fill("#f-episodes", "0");
+    await page.fill("#f-name", "should be refused");
+    await page.click("#create-sweep");
+    await page.locator("#form-error").waitFor({ state: "visible" });
+    const summary = await page.locator("#form-error").innerText();
+    check(/refused/i.test(summary), `the form shows the refusal: "${summary.replace(/\s+/g, " ").slice(0, 160)}"`);
+    const fieldErrors = await page.$$eval("[data-field].invalid", (els) => els.map((e) => e.getAttribute("data-field")));
+    check(fieldErrors.includes("episodes") && fieldErrors.includes("curricula"), `the bad fields are marked inline (${fieldErrors})`);
+    const inline = await page.locator('[data-field="episodes"] .field-error').innerText();
+    check(inline.trim().length > 0 && (await page.locator('[data-field="episodes"] .field-error').isVisible()), `the episodes field says why: "${inline.trim()}"`);
+    check((await page.evaluate(() => location.hash)) === "#/new", "the refused form stays on the page");
+    await page.screenshot({ path: path.join(shots, "7-form-refused.png"), fullPage: true });
+    const list = await (await page.request.get(`${base}/api/sweeps`)).json();
+    check(!list.sweeps.some((s) => s.name === "should be refused"), "the refused sweep was not created");
+    // The refusal itself is the one error Chromium logs (the 422 answer).
+    const unexpected = errors.filter((e) => !/status of 422/.test(e));
+    check(unexpected.length === 0, `no other console errors (${unexpected.join(" | ")})`);
+  } finally {
+    await context.close();
+    fs.rmSync(profile, { recursive: true, force: true });
+  }
+}
+
+main().then(
+  () => { console.log("PASS"); process.exit(0); },
+  (err) => { console.log(`FAIL ${err.message.split("\n")[0]}`); console.error(err.stack); process.exit(1); },
+);
