@@ -1,1 +1,246 @@
-//! The coordinator. SKELETON: being written.
+//! The coordinator: sweeps over HTTP, leases to workers, idempotent ingestion of episode
+//! metrics into SQLite, incremental summaries and the study's figures.
+//!
+//! Shape (axum examples'): [`router`] builds the whole HTTP surface from an [`AppState`],
+//! layers are composed in one place, [`serve`] binds, runs background tasks (lease expiry,
+//! progress events) and shuts down on SIGINT/SIGTERM. Errors are one [`ApiError`] enum.
+//!
+//! **Architecture Invariant:** the SQL lives in [`store`]; handlers in [`routes`] only
+//! translate HTTP to store calls. Worker endpoints never return another trial's data.
+
+pub mod bench;
+pub mod error;
+pub mod events;
+pub mod extract;
+pub mod routes;
+pub mod store;
+pub mod summary;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::extract::DefaultBodyLimit;
+use axum::routing::{any, get, post};
+use axum::Router;
+use tokio::net::TcpListener;
+use tokio::sync::watch;
+use tower_http::services::ServeDir;
+use tower_http::trace::TraceLayer;
+
+pub use error::ApiError;
+use events::Events;
+use store::{LeasePolicy, Store};
+
+/// Every route, as (method, path) in api.yaml's spelling. The router below must serve exactly
+/// these; a test compares this list with api.yaml and with the live router.
+pub const ROUTES: &[(&str, &str)] = &[
+    ("get", "/healthz"),
+    ("get", "/api/sweeps"),
+    ("post", "/api/sweeps"),
+    ("get", "/api/sweeps/{id}"),
+    ("post", "/api/sweeps/{id}/cancel"),
+    ("get", "/api/sweeps/{id}/trials"),
+    ("get", "/api/sweeps/{id}/episodes.csv"),
+    ("get", "/api/sweeps/{id}/summary"),
+    ("get", "/api/sweeps/{id}/figures/{name}"),
+    ("get", "/api/trials/{id}"),
+    ("get", "/api/trials/{id}/episodes"),
+    ("get", "/api/events"),
+    ("post", "/api/leases"),
+    ("post", "/api/leases/{id}/heartbeat"),
+    ("post", "/api/leases/{id}/episodes"),
+    ("put", "/api/leases/{id}/checkpoint"),
+    ("get", "/api/leases/{id}/checkpoint"),
+    ("post", "/api/leases/{id}/complete"),
+    ("post", "/api/leases/{id}/release"),
+    ("post", "/api/leases/{id}/fail"),
+];
+
+/// How the coordinator runs.
+#[derive(Debug, Clone)]
+pub struct Config {
+    pub db: PathBuf,
+    pub listen: SocketAddr,
+    pub worker_token: Option<String>,
+    pub admin_token: Option<String>,
+    pub lease_ttl: Duration,
+    pub max_attempts: u32,
+    /// The dashboard's static files, served at `/` when given.
+    pub web_dir: Option<PathBuf>,
+    /// Largest JSON body accepted.
+    pub max_body_bytes: usize,
+    /// Largest checkpoint accepted.
+    pub max_checkpoint_bytes: usize,
+}
+
+impl Config {
+    pub fn new(db: PathBuf, listen: SocketAddr) -> Self {
+        Config {
+            db,
+            listen,
+            worker_token: None,
+            admin_token: None,
+            lease_ttl: Duration::from_secs(60),
+            max_attempts: 3,
+            web_dir: None,
+            max_body_bytes: 4 << 20,
+            max_checkpoint_bytes: 64 << 20,
+        }
+    }
+
+    /// Refuses to expose an unauthenticated coordinator beyond this machine.
+    pub fn check_exposure(&self) -> Result<(), ApiError> {
+        let missing = self.worker_token.as_deref().is_none_or(str::is_empty) || self.admin_token.as_deref().is_none_or(str::is_empty);
+        if !self.listen.ip().is_loopback() && missing {
+            return Err(ApiError::Internal(format!(
+                "refusing to listen on non-loopback {} without both a worker token and an admin token \
+                 (--worker-token/WADDINGTON_WORKER_TOKEN, --admin-token/WADDINGTON_ADMIN_TOKEN)",
+                self.listen
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Shared by every handler.
+#[derive(Clone)]
+pub struct AppState {
+    pub store: Store,
+    pub config: Arc<Config>,
+    pub events: Events,
+    /// Flips to true when the server shuts down, so long-lived streams end.
+    pub shutdown: watch::Receiver<bool>,
+}
+
+/// The whole HTTP surface.
+pub fn router(state: AppState) -> Router {
+    use routes::*;
+    let api = Router::new()
+        .route("/healthz", get(healthz))
+        .route("/api/sweeps", get(list_sweeps).post(create_sweep))
+        .route("/api/sweeps/{id}", get(sweep_status))
+        .route("/api/sweeps/{id}/cancel", post(cancel_sweep))
+        .route("/api/sweeps/{id}/trials", get(sweep_trials))
+        .route("/api/sweeps/{id}/episodes.csv", get(episodes_csv))
+        .route("/api/sweeps/{id}/summary", get(summary))
+        .route("/api/sweeps/{id}/figures/{name}", get(figure))
+        .route("/api/trials/{id}", get(trial))
+        .route("/api/trials/{id}/episodes", get(trial_episodes))
+        .route("/api/events", get(events_stream))
+        .route("/api/leases", post(claim_lease))
+        .route("/api/leases/{id}/heartbeat", post(heartbeat))
+        .route("/api/leases/{id}/episodes", post(post_episodes))
+        .route(
+            "/api/leases/{id}/checkpoint",
+            get(get_checkpoint).put(put_checkpoint).layer(DefaultBodyLimit::max(state.config.max_checkpoint_bytes)),
+        )
+        .route("/api/leases/{id}/complete", post(complete))
+        .route("/api/leases/{id}/release", post(release))
+        .route("/api/leases/{id}/fail", post(fail))
+        .route("/api", any(no_route))
+        .route("/api/{*rest}", any(no_route))
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(DefaultBodyLimit::max(state.config.max_body_bytes));
+    let app = match &state.config.web_dir {
+        Some(dir) => api.fallback_service(ServeDir::new(dir).append_index_html_on_directories(true)),
+        None => api.fallback(no_route),
+    };
+    app.layer(TraceLayer::new_for_http()).with_state(state)
+}
+
+/// A running coordinator (for tests and the CLI).
+pub struct Running {
+    pub addr: SocketAddr,
+    stop: watch::Sender<bool>,
+    task: tokio::task::JoinHandle<std::io::Result<()>>,
+}
+
+impl Running {
+    /// Stops accepting, ends event streams, waits for in-flight requests.
+    pub async fn shutdown(self) -> std::io::Result<()> {
+        let _ = self.stop.send(true);
+        self.task.await.unwrap_or_else(|e| Err(std::io::Error::other(e)))
+    }
+
+    /// Waits until the server stops by itself (a signal).
+    pub async fn wait(self) -> std::io::Result<()> {
+        self.task.await.unwrap_or_else(|e| Err(std::io::Error::other(e)))
+    }
+}
+
+/// Opens the database, binds, and serves in the background until [`Running::shutdown`] or a
+/// SIGINT/SIGTERM.
+pub async fn start(config: Config) -> Result<Running, ApiError> {
+    config.check_exposure()?;
+    let policy = LeasePolicy { ttl_s: config.lease_ttl.as_secs_f64(), max_attempts: config.max_attempts.max(1) as i64 };
+    let store = Store::open(&config.db, policy).await?;
+    let listener = TcpListener::bind(config.listen).await.map_err(|e| ApiError::Internal(format!("bind {}: {e}", config.listen)))?;
+    let addr = listener.local_addr().map_err(|e| ApiError::Internal(e.to_string()))?;
+    let (stop, shutdown) = watch::channel(false);
+    let events = Events::new();
+    let state = AppState { store: store.clone(), config: Arc::new(config), events: events.clone(), shutdown: shutdown.clone() };
+
+    tokio::spawn(expiry_loop(state.clone()));
+    tokio::spawn(events::progress_loop(state.clone()));
+
+    let app = router(state);
+    let mut on_stop = shutdown.clone();
+    let stop_for_signal = stop.clone();
+    let task = tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(async move {
+                tokio::select! {
+                    _ = shutdown_signal() => { let _ = stop_for_signal.send(true); }
+                    _ = on_stop.wait_for(|s| *s) => {}
+                }
+            })
+            .await
+    });
+    tracing::info!(%addr, "coordinator listening");
+    Ok(Running { addr, stop, task })
+}
+
+/// Resolves on SIGINT or SIGTERM.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = terminate => {},
+    }
+}
+
+/// Requeues the trials of expired leases, a few times per TTL.
+async fn expiry_loop(state: AppState) {
+    let period = (state.config.lease_ttl / 4).clamp(Duration::from_millis(50), Duration::from_secs(5));
+    let mut shutdown = state.shutdown.clone();
+    loop {
+        tokio::select! {
+            _ = tokio::time::sleep(period) => {}
+            _ = shutdown.wait_for(|s| *s) => return,
+        }
+        match state.store.expire_stale(store::now_s()).await {
+            Ok(changes) => {
+                for c in changes {
+                    tracing::info!(trial = c.trial_id.0, state = %c.state, attempts = c.attempts, "lease expired");
+                    state.events.trial_changed(&c, None);
+                }
+            }
+            Err(e) => tracing::warn!(error = %e, "lease expiry pass failed"),
+        }
+    }
+}

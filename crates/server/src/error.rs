@@ -1,0 +1,115 @@
+//! The one error type of the coordinator's HTTP surface. Every refusal renders as JSON
+//! `{"code", "message", ...}` with a stable `code` (listed in api.yaml).
+
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use experiment::sweep::FieldError;
+use serde_json::json;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum ApiError {
+    /// The body is not JSON at all.
+    #[error("malformed JSON: {0}")]
+    MalformedJson(String),
+    #[error("{0}")]
+    BadRequest(String),
+    #[error("missing or wrong bearer token")]
+    Unauthorized,
+    #[error("{0} not found")]
+    NotFound(String),
+    /// No route at this path.
+    #[error("no route {0}")]
+    NoRoute(String),
+    #[error("method not allowed")]
+    MethodNotAllowed,
+    /// The lease expired, was re-leased, released, completed or cancelled.
+    #[error("lease {lease_id} is not current ({state}); drop the trial")]
+    LeaseNotCurrent { lease_id: i64, state: String },
+    #[error("{0}")]
+    Conflict(String),
+    #[error("{0}")]
+    NoData(String),
+    #[error("request body too large: {0}")]
+    PayloadTooLarge(String),
+    #[error("expected Content-Type: {0}")]
+    UnsupportedMediaType(&'static str),
+    /// One entry per bad field.
+    #[error("invalid request: {}", summarise(.0))]
+    Invalid(Vec<FieldError>),
+    #[error("trial has {stored} of {total} episodes stored; send the rest before completing")]
+    IncompleteTrial { stored: i64, total: i64 },
+    #[error("database: {0}")]
+    Database(#[from] sqlx::Error),
+    #[error("{0}")]
+    Internal(String),
+}
+
+fn summarise(fields: &[FieldError]) -> String {
+    fields.iter().map(|f| format!("{}: {}", f.field, f.message)).collect::<Vec<_>>().join("; ")
+}
+
+impl ApiError {
+    /// A single bad field.
+    pub fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
+        ApiError::Invalid(vec![FieldError { field: field.into(), message: message.into() }])
+    }
+
+    pub fn status(&self) -> StatusCode {
+        match self {
+            ApiError::MalformedJson(_) | ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
+            ApiError::Unauthorized => StatusCode::UNAUTHORIZED,
+            ApiError::NotFound(_) | ApiError::NoRoute(_) => StatusCode::NOT_FOUND,
+            ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+            ApiError::LeaseNotCurrent { .. } | ApiError::Conflict(_) | ApiError::NoData(_) => StatusCode::CONFLICT,
+            ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
+            ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            ApiError::Invalid(_) | ApiError::IncompleteTrial { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    pub fn code(&self) -> &'static str {
+        match self {
+            ApiError::MalformedJson(_) => "malformed_json",
+            ApiError::BadRequest(_) => "bad_request",
+            ApiError::Unauthorized => "unauthorized",
+            ApiError::NotFound(_) => "not_found",
+            ApiError::NoRoute(_) => "no_route",
+            ApiError::MethodNotAllowed => "method_not_allowed",
+            ApiError::LeaseNotCurrent { .. } => "lease_not_current",
+            ApiError::Conflict(_) => "conflict",
+            ApiError::NoData(_) => "no_data",
+            ApiError::PayloadTooLarge(_) => "payload_too_large",
+            ApiError::UnsupportedMediaType(_) => "unsupported_media_type",
+            ApiError::Invalid(_) => "invalid",
+            ApiError::IncompleteTrial { .. } => "incomplete_trial",
+            ApiError::Database(_) | ApiError::Internal(_) => "internal",
+        }
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = self.status();
+        if status.is_server_error() {
+            tracing::error!(error = %self, "request failed");
+        }
+        let mut body = json!({ "code": self.code(), "message": self.to_string() });
+        match &self {
+            ApiError::Invalid(fields) => body["fields"] = json!(fields),
+            ApiError::LeaseNotCurrent { state, .. } => body["lease_state"] = json!(state),
+            ApiError::IncompleteTrial { stored, total } => {
+                body["episodes_stored"] = json!(stored);
+                body["episodes_total"] = json!(total);
+            }
+            _ => {}
+        }
+        let mut resp = (status, Json(body)).into_response();
+        if let ApiError::Unauthorized = self {
+            resp.headers_mut().insert("www-authenticate", axum::http::HeaderValue::from_static("Bearer"));
+        }
+        resp
+    }
+}

@@ -1,0 +1,135 @@
+//! Progress for the dashboard: an in-memory ingestion rate per sweep, and a broadcast of
+//! server-sent events (`sweep` status snapshots, at most once a second per changed sweep, and
+//! `trial` state changes as they happen).
+
+use std::collections::{HashMap, HashSet, VecDeque};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use serde_json::json;
+use tokio::sync::broadcast;
+
+use crate::store::{SweepId, SweepStatus, TrialChange};
+use crate::AppState;
+
+/// Window over which throughput is measured.
+const RATE_WINDOW: Duration = Duration::from_secs(60);
+
+#[derive(Debug, Clone)]
+pub struct Event {
+    /// SSE event name: "sweep" or "trial".
+    pub kind: &'static str,
+    pub data: serde_json::Value,
+}
+
+#[derive(Clone)]
+pub struct Events {
+    tx: broadcast::Sender<Event>,
+    inner: Arc<Mutex<Inner>>,
+}
+
+#[derive(Default)]
+struct Inner {
+    dirty: HashSet<SweepId>,
+    /// Per sweep, (when, episodes newly stored) samples within the window.
+    rates: HashMap<SweepId, VecDeque<(Instant, u64)>>,
+}
+
+impl Default for Events {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Events {
+    pub fn new() -> Self {
+        let (tx, _) = broadcast::channel(1024);
+        Events { tx, inner: Arc::new(Mutex::new(Inner::default())) }
+    }
+
+    pub fn subscribe(&self) -> broadcast::Receiver<Event> {
+        self.tx.subscribe()
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The sweep changed: a status event goes out at the next tick.
+    pub fn touch(&self, sweep: SweepId) {
+        self.lock().dirty.insert(sweep);
+    }
+
+    /// `n` episodes of `sweep` were newly stored.
+    pub fn episodes_stored(&self, sweep: SweepId, n: u64) {
+        let mut inner = self.lock();
+        inner.dirty.insert(sweep);
+        if n > 0 {
+            let now = Instant::now();
+            let q = inner.rates.entry(sweep).or_default();
+            q.push_back((now, n));
+            while q.front().is_some_and(|(t, _)| now.duration_since(*t) > RATE_WINDOW) {
+                q.pop_front();
+            }
+        }
+    }
+
+    /// Episodes per second stored for `sweep` over the last minute (or since the first sample).
+    pub fn throughput(&self, sweep: SweepId) -> f64 {
+        let inner = self.lock();
+        let Some(q) = inner.rates.get(&sweep) else { return 0.0 };
+        let now = Instant::now();
+        let recent: Vec<_> = q.iter().filter(|(t, _)| now.duration_since(*t) <= RATE_WINDOW).collect();
+        let Some(first) = recent.first() else { return 0.0 };
+        let total: u64 = recent.iter().map(|(_, n)| n).sum();
+        let span = now.duration_since(first.0).as_secs_f64().max(1.0);
+        total as f64 / span
+    }
+
+    /// Fills in throughput and ETA.
+    pub fn with_rates(&self, mut status: SweepStatus) -> SweepStatus {
+        let rate = self.throughput(status.id);
+        status.throughput_episodes_per_s = rate;
+        let remaining = (status.episodes_total - status.episodes_done).max(0) as f64;
+        status.eta_s = match status.state.as_str() {
+            "queued" | "running" if rate > 0.0 => Some(remaining / rate),
+            "done" | "failed" | "cancelled" => Some(0.0),
+            _ => None,
+        };
+        status
+    }
+
+    pub fn trial_changed(&self, c: &TrialChange, worker: Option<&str>) {
+        self.touch(c.sweep_id);
+        let _ = self.tx.send(Event {
+            kind: "trial",
+            data: json!({"sweep_id": c.sweep_id, "trial_id": c.trial_id, "state": c.state, "attempts": c.attempts, "worker": worker}),
+        });
+    }
+
+    fn take_dirty(&self) -> Vec<SweepId> {
+        self.lock().dirty.drain().collect()
+    }
+
+    fn send_status(&self, status: SweepStatus) {
+        if let Ok(data) = serde_json::to_value(&status) {
+            let _ = self.tx.send(Event { kind: "sweep", data });
+        }
+    }
+}
+
+/// Once a second, a status event for every sweep that changed.
+pub async fn progress_loop(state: AppState) {
+    let mut shutdown = state.shutdown.clone();
+    loop {
+        tokio::select! {
+            _ = tokio::time::sleep(Duration::from_secs(1)) => {}
+            _ = shutdown.wait_for(|s| *s) => return,
+        }
+        for id in state.events.take_dirty() {
+            if let Ok(status) = state.store.sweep_status(id).await {
+                state.events.send_status(state.events.with_rates(status));
+            }
+        }
+    }
+}

@@ -1,0 +1,352 @@
+//! HTTP handlers: each translates a request into one store call and the answer into JSON.
+
+use std::convert::Infallible;
+use std::time::Duration;
+
+use axum::body::Body;
+use axum::extract::State;
+use axum::http::{header, StatusCode, Uri};
+use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use experiment::sweep::SweepRequest;
+use experiment::EpisodeMetrics;
+use futures_util::stream::Stream;
+use serde::Deserialize;
+use serde_json::json;
+
+use crate::error::ApiError;
+use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, OptionalJson, RawBody, WorkerAuth};
+use crate::store::{now_s, LeaseId, SweepId, TrialChange, TrialId};
+use crate::{summary, AppState};
+
+type ApiResult<T> = Result<T, ApiError>;
+
+pub async fn healthz(State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+    state.store.ping().await?;
+    Ok(Json(json!({"ok": true, "version": env!("CARGO_PKG_VERSION")})))
+}
+
+pub async fn no_route(uri: Uri) -> ApiError {
+    ApiError::NoRoute(uri.path().to_string())
+}
+
+pub async fn method_not_allowed() -> ApiError {
+    ApiError::MethodNotAllowed
+}
+
+// ----- sweeps -----
+
+pub async fn create_sweep(
+    _: AdminAuth,
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<SweepRequest>,
+) -> ApiResult<(StatusCode, Json<serde_json::Value>)> {
+    let def = req.resolve().map_err(ApiError::Invalid)?;
+    let id = state.store.create_sweep(&def, now_s()).await?;
+    state.events.touch(id);
+    tracing::info!(sweep = id.0, name = %def.name, trials = def.trial_count(), "sweep created");
+    Ok((
+        StatusCode::CREATED,
+        Json(json!({
+            "id": id,
+            "name": def.name,
+            "trials": def.trial_count(),
+            "episodes_total": def.trial_count() * def.episodes as u64,
+            "definition": def,
+        })),
+    ))
+}
+
+pub async fn list_sweeps(State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+    let mut sweeps = Vec::new();
+    for id in state.store.sweep_ids().await? {
+        sweeps.push(state.events.with_rates(state.store.sweep_status(id).await?));
+    }
+    Ok(Json(json!({ "sweeps": sweeps })))
+}
+
+pub async fn sweep_status(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let status = state.events.with_rates(state.store.sweep_status(SweepId(id)).await?);
+    Ok(Json(status).into_response())
+}
+
+pub async fn cancel_sweep(_: AdminAuth, State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    state.store.cancel_sweep(SweepId(id), now_s()).await?;
+    state.events.touch(SweepId(id));
+    tracing::info!(sweep = id, "sweep cancelled");
+    let status = state.events.with_rates(state.store.sweep_status(SweepId(id)).await?);
+    Ok(Json(status).into_response())
+}
+
+pub async fn sweep_trials(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
+    let trials = state.store.trials_of(SweepId(id)).await?;
+    Ok(Json(json!({ "trials": trials })))
+}
+
+/// Streams the CSV trial by trial, so a paper-scale sweep never sits in memory.
+pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let trials = state.store.trials_of(SweepId(id)).await?;
+    let (tx, rx) = tokio::sync::mpsc::channel::<Result<String, std::io::Error>>(4);
+    let store = state.store.clone();
+    tokio::spawn(async move {
+        let mut header = String::from("trial_id,curriculum,tactile,object,seed,lr_schedule");
+        for c in EpisodeMetrics::COLUMNS {
+            header.push(',');
+            header.push_str(c);
+        }
+        header.push('\n');
+        if tx.send(Ok(header)).await.is_err() {
+            return;
+        }
+        for t in trials.iter().filter(|t| t.episodes_stored > 0) {
+            let rows = match store.episodes_between(t.id, 0, u32::MAX).await {
+                Ok(rows) => rows,
+                Err(e) => {
+                    let _ = tx.send(Err(std::io::Error::other(e.to_string()))).await;
+                    return;
+                }
+            };
+            let prefix = format!("{},{},{},{},{},{}", t.id.0, csv_field(&t.curriculum), csv_field(&t.tactile), csv_field(&t.object), t.seed, t.lr_schedule);
+            let mut chunk = String::with_capacity(rows.len() * 200);
+            for m in rows {
+                chunk.push_str(&prefix);
+                let v = m.values();
+                chunk.push_str(&format!(",{}", m.episode));
+                for x in &v[1..] {
+                    chunk.push_str(&format!(",{x}"));
+                }
+                chunk.push('\n');
+            }
+            if tx.send(Ok(chunk)).await.is_err() {
+                return;
+            }
+        }
+    });
+    let stream = futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) });
+    Ok((
+        [
+            (header::CONTENT_TYPE, "text/csv; charset=utf-8".to_string()),
+            (header::CONTENT_DISPOSITION, format!("attachment; filename=\"sweep-{id}-episodes.csv\"")),
+        ],
+        Body::from_stream(stream),
+    )
+        .into_response())
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+#[derive(Debug, Deserialize)]
+pub struct SummaryQuery {
+    pub every: Option<u32>,
+}
+
+pub async fn summary(
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    ApiQuery(q): ApiQuery<SummaryQuery>,
+) -> ApiResult<Json<summary::Summary>> {
+    let data = summary::load(&state.store, SweepId(id), q.every).await?;
+    Ok(Json(summary::summarise(&data)))
+}
+
+pub async fn figure(State(state): State<AppState>, ApiPath((id, name)): ApiPath<(i64, String)>) -> ApiResult<Response> {
+    let Some(fig) = name.strip_suffix(".svg").and_then(figures::Figure::parse) else {
+        let names: Vec<_> = figures::Figure::ALL.iter().map(|f| format!("{}.svg", f.name())).collect();
+        return Err(ApiError::NotFound(format!("figure {name:?} (figures are {})", names.join(", "))));
+    };
+    let data = summary::figure_data(&state.store, SweepId(id)).await?;
+    if data.checkpoints.is_empty() && data.finals.is_empty() {
+        return Err(ApiError::NoData(format!("sweep {id} has no episodes stored yet")));
+    }
+    let svg = figures::render(fig, &data).map_err(|e| match e {
+        figures::FigureError::NoData => ApiError::NoData(format!("not enough data for {} yet", fig.name())),
+        figures::FigureError::Draw(m) => ApiError::Internal(format!("drawing {}: {m}", fig.name())),
+    })?;
+    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+}
+
+pub async fn trial(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
+    let (row, spec) = state.store.trial(TrialId(id)).await?;
+    let mut v = serde_json::to_value(&row).map_err(|e| ApiError::Internal(e.to_string()))?;
+    v["spec"] = spec;
+    v["fail_reason"] = json!(row.fail_reason);
+    Ok(Json(v))
+}
+
+pub async fn trial_episodes(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
+    let episodes = state.store.trial_episodes(TrialId(id)).await?;
+    Ok(Json(json!({"trial_id": id, "episodes": episodes})))
+}
+
+pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
+    let rx = state.events.subscribe();
+    let shutdown = state.shutdown.clone();
+    let stream = futures_util::stream::unfold((rx, shutdown), |(mut rx, mut shutdown)| async move {
+        loop {
+            let next = tokio::select! {
+                r = rx.recv() => r,
+                _ = shutdown.wait_for(|s| *s) => return None,
+            };
+            match next {
+                Ok(ev) => {
+                    let sse = SseEvent::default().event(ev.kind).data(ev.data.to_string());
+                    return Some((Ok(sse), (rx, shutdown)));
+                }
+                Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => continue,
+                Err(tokio::sync::broadcast::error::RecvError::Closed) => return None,
+            }
+        }
+    });
+    Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15)))
+}
+
+// ----- leases -----
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClaimRequest {
+    pub worker: String,
+    pub slot: u32,
+}
+
+pub async fn claim_lease(_: WorkerAuth, State(state): State<AppState>, ApiJson(req): ApiJson<ClaimRequest>) -> ApiResult<Response> {
+    if req.worker.trim().is_empty() || req.worker.len() > 128 || req.worker.chars().any(char::is_control) {
+        return Err(ApiError::field("worker", "must be 1 to 128 printable characters"));
+    }
+    if req.slot > 1023 {
+        return Err(ApiError::field("slot", format!("must be 0 to 1023, got {}", req.slot)));
+    }
+    let (grant, expired) = state.store.claim(&req.worker, req.slot, now_s()).await?;
+    for c in &expired {
+        state.events.trial_changed(c, None);
+    }
+    match grant {
+        None => Ok((StatusCode::NO_CONTENT, [(header::RETRY_AFTER, "2")]).into_response()),
+        Some(g) => {
+            let change = TrialChange { sweep_id: g.trial.sweep_id, trial_id: g.trial.id, state: "running".into(), attempts: g.trial.attempt - 1 };
+            state.events.trial_changed(&change, Some(&req.worker));
+            tracing::info!(trial = g.trial.id.0, lease = g.lease.id.0, worker = %req.worker, slot = req.slot, "trial leased");
+            Ok((StatusCode::CREATED, Json(g)).into_response())
+        }
+    }
+}
+
+#[derive(Debug, Default, Deserialize)]
+pub struct HeartbeatRequest {
+    /// Last episode the worker finished (informational).
+    #[allow(dead_code)]
+    pub episode: Option<u32>,
+}
+
+pub async fn heartbeat(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    LeaseToken(token): LeaseToken,
+    OptionalJson(_req): OptionalJson<HeartbeatRequest>,
+) -> ApiResult<Json<serde_json::Value>> {
+    let expires_at = state.store.heartbeat(LeaseId(id), &token, now_s()).await?;
+    Ok(Json(json!({"expires_at": expires_at, "ttl_s": state.store.policy.ttl_s})))
+}
+
+#[derive(Debug, Deserialize)]
+pub struct EpisodeBatch {
+    pub episodes: Vec<EpisodeMetrics>,
+}
+
+pub async fn post_episodes(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    LeaseToken(token): LeaseToken,
+    ApiJson(batch): ApiJson<EpisodeBatch>,
+) -> ApiResult<Json<crate::store::IngestResult>> {
+    let r = state.store.ingest(LeaseId(id), &token, &batch.episodes, now_s()).await?;
+    state.events.episodes_stored(r.sweep_id, r.inserted);
+    Ok(Json(r))
+}
+
+#[derive(Debug, Deserialize)]
+pub struct CheckpointQuery {
+    pub episode: u32,
+}
+
+pub async fn put_checkpoint(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    LeaseToken(token): LeaseToken,
+    ApiQuery(q): ApiQuery<CheckpointQuery>,
+    RawBody(bytes): RawBody,
+) -> ApiResult<Json<serde_json::Value>> {
+    state.store.put_checkpoint(LeaseId(id), &token, q.episode, &bytes, now_s()).await?;
+    Ok(Json(json!({"episode": q.episode, "bytes": bytes.len()})))
+}
+
+pub async fn get_checkpoint(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    LeaseToken(token): LeaseToken,
+) -> ApiResult<Response> {
+    let (episode, bytes) = state.store.get_checkpoint(LeaseId(id), &token, now_s()).await?;
+    Ok(([(header::CONTENT_TYPE, "application/octet-stream".to_string()), (header::HeaderName::from_static("x-checkpoint-episode"), episode.to_string())], bytes)
+        .into_response())
+}
+
+fn ended(state: &AppState, end: &crate::store::LeaseEnd) {
+    let change = TrialChange { sweep_id: end.sweep_id, trial_id: end.trial_id, state: end.trial_state.clone(), attempts: end.attempts };
+    state.events.trial_changed(&change, None);
+}
+
+pub async fn complete(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    LeaseToken(token): LeaseToken,
+) -> ApiResult<Json<crate::store::LeaseEnd>> {
+    let end = state.store.complete(LeaseId(id), &token, now_s()).await?;
+    tracing::info!(trial = end.trial_id.0, lease = id, "trial done");
+    ended(&state, &end);
+    Ok(Json(end))
+}
+
+pub async fn release(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    LeaseToken(token): LeaseToken,
+) -> ApiResult<Json<crate::store::LeaseEnd>> {
+    let end = state.store.release(LeaseId(id), &token, now_s()).await?;
+    tracing::info!(trial = end.trial_id.0, lease = id, "trial released");
+    ended(&state, &end);
+    Ok(Json(end))
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailRequest {
+    #[serde(default)]
+    pub reason: String,
+}
+
+pub async fn fail(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    LeaseToken(token): LeaseToken,
+    OptionalJson(req): OptionalJson<FailRequest>,
+) -> ApiResult<Json<crate::store::LeaseEnd>> {
+    let reason: String = req.reason.chars().take(2000).collect();
+    let end = state.store.fail(LeaseId(id), &token, &reason, now_s()).await?;
+    tracing::warn!(trial = end.trial_id.0, lease = id, reason = %reason, state = %end.trial_state, "trial attempt failed");
+    ended(&state, &end);
+    Ok(Json(end))
+}

@@ -1,0 +1,474 @@
+//! The sweep summary of SPEC §6.1 and the figures' data, computed from the per-trial
+//! checkpoint points written at ingestion (`trial_points`), never from a scan of all episodes.
+//!
+//! Completed rotations are clipped at 0 before averaging, as the figures do (SPEC §5).
+
+use std::collections::{BTreeMap, HashMap};
+
+use experiment::stats::Describe;
+use serde::Serialize;
+
+use crate::error::ApiError;
+use crate::store::{PointRow, Store, SweepId, SweepMeta, TrialRow};
+
+/// The four metrics summarised, in the summary's order.
+pub const METRICS: [&str; 4] = ["lift_success_pct", "mean_lift_mm", "rotations", "cumulative_reward"];
+
+fn metric_values(p: &PointRow) -> [f64; 4] {
+    [p.lift_success_pct, p.mean_lift_mm, p.rotations.max(0.0), p.cumulative_reward]
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub sweep_id: SweepId,
+    pub name: String,
+    pub state: String,
+    pub every: u32,
+    pub episodes_total: u32,
+    pub checkpoints: Vec<u32>,
+    pub switch_after_episodes: Vec<u32>,
+    pub rotations_clipped_at_zero: bool,
+    pub groups: Vec<Group>,
+    pub finals: Vec<FinalPoint>,
+    pub anova: Vec<Anova>,
+    pub paired: Vec<Paired>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Group {
+    pub object: String,
+    pub tactile: String,
+    pub curriculum: String,
+    pub lr_schedule: String,
+    pub points: Vec<GroupPoint>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct GroupPoint {
+    pub episode: u32,
+    pub lift_success_pct: Describe,
+    pub mean_lift_mm: Describe,
+    pub rotations: Describe,
+    pub cumulative_reward: Describe,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FinalPoint {
+    pub trial_id: i64,
+    pub curriculum: String,
+    pub tactile: String,
+    pub object: String,
+    pub seed: i64,
+    pub lr_schedule: String,
+    pub episode: u32,
+    pub cumulative_reward: f64,
+    pub mean_lift_mm: f64,
+    pub lift_success_pct: f64,
+    pub rotations: f64,
+    pub desired_lift_mm: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Anova {
+    pub object: String,
+    pub tactile: String,
+    pub lr_schedule: String,
+    pub metric: &'static str,
+    pub groups: usize,
+    pub n: usize,
+    pub f: Option<f64>,
+    pub p: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Paired {
+    pub object: String,
+    pub tactile: String,
+    pub lr_schedule: String,
+    pub metric: &'static str,
+    pub a: String,
+    pub b: String,
+    /// Of a − b over the seeds both curricula finished.
+    pub difference: Describe,
+}
+
+/// Group key: object, tactile, curriculum, lr schedule — ordered by first appearance in the queue.
+type Key = (String, String, String, String);
+
+fn key(t: &TrialRow) -> Key {
+    (t.object.clone(), t.tactile.clone(), t.curriculum.clone(), t.lr_schedule.clone())
+}
+
+/// Checkpoint episodes: every multiple of `every` up to `total`, and `total`.
+pub fn checkpoints(every: u32, total: u32) -> Vec<u32> {
+    let mut out: Vec<u32> = (1..=total / every.max(1)).map(|k| k * every).collect();
+    if out.last() != Some(&total) {
+        out.push(total);
+    }
+    out
+}
+
+/// Everything read from the store for one sweep's summary or figures.
+pub struct SweepData {
+    pub meta: SweepMeta,
+    pub every: u32,
+    pub trials: Vec<TrialRow>,
+    pub points: Vec<PointRow>,
+}
+
+pub async fn load(store: &Store, sweep: SweepId, every: Option<u32>) -> Result<SweepData, ApiError> {
+    let meta = store.sweep_meta(sweep).await?;
+    let every = match every {
+        None => meta.default_every(),
+        Some(0) => return Err(ApiError::field("every", "must be at least 1")),
+        Some(e) if e > meta.episodes => return Err(ApiError::field("every", format!("must be at most the trial length {}", meta.episodes))),
+        Some(e) => e,
+    };
+    let trials = store.trials_of(sweep).await?;
+    let points = store.points(&meta, every).await?;
+    Ok(SweepData { meta, every, trials, points })
+}
+
+pub fn summarise(data: &SweepData) -> Summary {
+    let meta = &data.meta;
+    let by_id: HashMap<i64, &TrialRow> = data.trials.iter().map(|t| (t.id.0, t)).collect();
+    let mut order: Vec<Key> = Vec::new();
+    let mut seen: HashMap<Key, usize> = HashMap::new();
+    for t in &data.trials {
+        let k = key(t);
+        if !seen.contains_key(&k) {
+            seen.insert(k.clone(), order.len());
+            order.push(k);
+        }
+    }
+
+    // (group, episode) -> per metric (count, sum, sum of squares)
+    let mut sums: HashMap<(usize, u32), [(u64, f64, f64); 4]> = HashMap::new();
+    for p in &data.points {
+        let Some(t) = by_id.get(&p.trial_id) else { continue };
+        let g = seen[&key(t)];
+        let slot = sums.entry((g, p.episode)).or_default();
+        for (s, v) in slot.iter_mut().zip(metric_values(p)) {
+            s.0 += 1;
+            s.1 += v;
+            s.2 += v * v;
+        }
+    }
+    let cps = checkpoints(data.every, meta.episodes);
+    let groups = order
+        .iter()
+        .enumerate()
+        .map(|(g, (object, tactile, curriculum, lr))| Group {
+            object: object.clone(),
+            tactile: tactile.clone(),
+            curriculum: curriculum.clone(),
+            lr_schedule: lr.clone(),
+            points: cps
+                .iter()
+                .filter_map(|&e| {
+                    let s = sums.get(&(g, e))?;
+                    let d = |i: usize| Describe::from_sums(s[i].0, s[i].1, s[i].2);
+                    Some(GroupPoint { episode: e, lift_success_pct: d(0), mean_lift_mm: d(1), rotations: d(2), cumulative_reward: d(3) })
+                })
+                .collect(),
+        })
+        .collect();
+
+    let finals: Vec<FinalPoint> = data
+        .trials
+        .iter()
+        .filter_map(|t| {
+            let m = t.latest.as_ref()?;
+            Some(FinalPoint {
+                trial_id: t.id.0,
+                curriculum: t.curriculum.clone(),
+                tactile: t.tactile.clone(),
+                object: t.object.clone(),
+                seed: t.seed,
+                lr_schedule: t.lr_schedule.clone(),
+                episode: m.episode,
+                cumulative_reward: m.cumulative_reward,
+                mean_lift_mm: m.mean_lift_mm,
+                lift_success_pct: m.lift_success_pct,
+                rotations: m.rotations,
+                desired_lift_mm: t.desired_lift_mm,
+            })
+        })
+        .collect();
+
+    let (anova, paired) = tests_at_last_episode(data, &by_id);
+    Summary {
+        sweep_id: meta.id,
+        name: meta.name.clone(),
+        state: meta.state.clone(),
+        every: data.every,
+        episodes_total: meta.episodes,
+        checkpoints: cps,
+        switch_after_episodes: meta.switch_after.clone(),
+        rotations_clipped_at_zero: true,
+        groups,
+        finals,
+        anova,
+        paired,
+    }
+}
+
+/// One-way ANOVA of curriculum and paired-by-seed differences between curricula, per
+/// object × tactile × lr schedule, over trials that reached the last episode.
+fn tests_at_last_episode(data: &SweepData, by_id: &HashMap<i64, &TrialRow>) -> (Vec<Anova>, Vec<Paired>) {
+    let last = data.meta.episodes;
+    // cell -> curriculum (in queue order) -> seed -> values
+    let mut cells: BTreeMap<(String, String, String), Vec<(String, BTreeMap<i64, [f64; 4]>)>> = BTreeMap::new();
+    for p in data.points.iter().filter(|p| p.episode == last) {
+        let Some(t) = by_id.get(&p.trial_id) else { continue };
+        let cell = cells.entry((t.object.clone(), t.tactile.clone(), t.lr_schedule.clone())).or_default();
+        let idx = match cell.iter().position(|(c, _)| *c == t.curriculum) {
+            Some(i) => i,
+            None => {
+                cell.push((t.curriculum.clone(), BTreeMap::new()));
+                cell.len() - 1
+            }
+        };
+        cell[idx].1.insert(t.seed, metric_values(p));
+    }
+    let mut anova = Vec::new();
+    let mut paired = Vec::new();
+    for ((object, tactile, lr), curricula) in &cells {
+        for (mi, &metric) in METRICS.iter().enumerate() {
+            let groups: Vec<Vec<f64>> = curricula.iter().map(|(_, seeds)| seeds.values().map(|v| v[mi]).collect()).collect();
+            let (f, p) = one_way_anova(&groups).map_or((None, None), |(f, p)| (Some(f), Some(p)));
+            anova.push(Anova {
+                object: object.clone(),
+                tactile: tactile.clone(),
+                lr_schedule: lr.clone(),
+                metric,
+                groups: groups.len(),
+                n: groups.iter().map(Vec::len).sum(),
+                f,
+                p,
+            });
+            for i in 0..curricula.len() {
+                for j in i + 1..curricula.len() {
+                    let diffs: Vec<f64> =
+                        curricula[i].1.iter().filter_map(|(seed, a)| curricula[j].1.get(seed).map(|b| a[mi] - b[mi])).collect();
+                    if diffs.is_empty() {
+                        continue;
+                    }
+                    paired.push(Paired {
+                        object: object.clone(),
+                        tactile: tactile.clone(),
+                        lr_schedule: lr.clone(),
+                        metric,
+                        a: curricula[i].0.clone(),
+                        b: curricula[j].0.clone(),
+                        difference: Describe::of(&diffs),
+                    });
+                }
+            }
+        }
+    }
+    (anova, paired)
+}
+
+/// One-way ANOVA: (F, p). None with fewer than two groups, or no residual degrees of freedom,
+/// or no variance at all.
+pub fn one_way_anova(groups: &[Vec<f64>]) -> Option<(f64, f64)> {
+    let groups: Vec<&Vec<f64>> = groups.iter().filter(|g| !g.is_empty()).collect();
+    let k = groups.len();
+    let n: usize = groups.iter().map(|g| g.len()).sum();
+    if k < 2 || n <= k {
+        return None;
+    }
+    let grand = groups.iter().flat_map(|g| g.iter()).sum::<f64>() / n as f64;
+    let mut ss_between = 0.0;
+    let mut ss_within = 0.0;
+    for g in &groups {
+        let m = g.iter().sum::<f64>() / g.len() as f64;
+        ss_between += g.len() as f64 * (m - grand) * (m - grand);
+        ss_within += g.iter().map(|x| (x - m) * (x - m)).sum::<f64>();
+    }
+    let df1 = (k - 1) as f64;
+    let df2 = (n - k) as f64;
+    if ss_within <= 0.0 {
+        return if ss_between > 0.0 { Some((f64::INFINITY, 0.0)) } else { None };
+    }
+    let f = (ss_between / df1) / (ss_within / df2);
+    // P(F' > f) = I_{df2/(df2 + df1 f)}(df2/2, df1/2).
+    let p = regularized_incomplete_beta(df2 / 2.0, df1 / 2.0, df2 / (df2 + df1 * f));
+    Some((f, p.clamp(0.0, 1.0)))
+}
+
+fn ln_gamma(x: f64) -> f64 {
+    // Lanczos approximation (g = 7, n = 9), accurate to ~1e-15 for x > 0.
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        return (std::f64::consts::PI / (std::f64::consts::PI * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let mut a = C[0];
+    let t = x + 7.5;
+    for (i, c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
+/// I_x(a, b) by the continued fraction (Numerical Recipes' betacf).
+pub fn regularized_incomplete_beta(a: f64, b: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    let front = (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp();
+    if x < (a + 1.0) / (a + b + 2.0) {
+        front * beta_cf(a, b, x) / a
+    } else {
+        1.0 - front * beta_cf(b, a, 1.0 - x) / b
+    }
+}
+
+fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
+    const TINY: f64 = 1e-300;
+    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
+    let mut c = 1.0;
+    let mut d = 1.0 - qab * x / qap;
+    if d.abs() < TINY {
+        d = TINY;
+    }
+    d = 1.0 / d;
+    let mut h = d;
+    for m in 1..=300 {
+        let m = m as f64;
+        let m2 = 2.0 * m;
+        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
+        d = 1.0 + aa * d;
+        d = if d.abs() < TINY { TINY } else { d };
+        c = 1.0 + aa / c;
+        c = if c.abs() < TINY { TINY } else { c };
+        d = 1.0 / d;
+        h *= d * c;
+        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+        d = 1.0 + aa * d;
+        d = if d.abs() < TINY { TINY } else { d };
+        c = 1.0 + aa / c;
+        c = if c.abs() < TINY { TINY } else { c };
+        d = 1.0 / d;
+        let del = d * c;
+        h *= del;
+        if (del - 1.0).abs() < 1e-14 {
+            break;
+        }
+    }
+    h
+}
+
+/// The figures' input, from the same data as the summary plus per-episode lift bands read at
+/// the sweep's finer point interval.
+pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::FigureData, ApiError> {
+    let data = load(store, sweep, None).await?;
+    let meta = &data.meta;
+    let by_id: HashMap<i64, &TrialRow> = data.trials.iter().map(|t| (t.id.0, t)).collect();
+    let point = |t: &TrialRow, episode: u32, r: f64, lift: f64, success: f64, rot: f64| figures::TrialPoint {
+        trial_id: t.id.0,
+        curriculum: t.curriculum.clone(),
+        tactile: t.tactile.clone(),
+        object: t.object.clone(),
+        seed: t.seed as u64,
+        lr_schedule: t.lr_schedule.clone(),
+        episode,
+        cumulative_reward: r,
+        mean_lift_mm: lift,
+        lift_success_pct: success,
+        rotations: rot,
+        desired_lift_mm: t.desired_lift_mm,
+    };
+    let mut checkpoints: Vec<figures::TrialPoint> = data
+        .points
+        .iter()
+        .filter_map(|p| by_id.get(&p.trial_id).map(|t| point(t, p.episode, p.cumulative_reward, p.mean_lift_mm, p.lift_success_pct, p.rotations)))
+        .collect();
+    checkpoints.sort_by_key(|p| (p.trial_id, p.episode));
+    let finals = data
+        .trials
+        .iter()
+        .filter_map(|t| t.latest.as_ref().map(|m| point(t, m.episode, m.cumulative_reward, m.mean_lift_mm, m.lift_success_pct, m.rotations)))
+        .collect();
+
+    let fine = store.points(meta, meta.point_every.max(1)).await?;
+    let mut bands: BTreeMap<(usize, u32), (u64, f64, f64)> = BTreeMap::new();
+    let mut order: Vec<&TrialRow> = Vec::new();
+    let mut index: HashMap<Key, usize> = HashMap::new();
+    for t in &data.trials {
+        index.entry(key(t)).or_insert_with(|| {
+            order.push(t);
+            order.len() - 1
+        });
+    }
+    for p in &fine {
+        let Some(t) = by_id.get(&p.trial_id) else { continue };
+        let s = bands.entry((index[&key(t)], p.episode)).or_default();
+        s.0 += 1;
+        s.1 += p.mean_lift_mm;
+        s.2 += p.mean_lift_mm * p.mean_lift_mm;
+    }
+    let lift_bands = bands
+        .into_iter()
+        .map(|((g, episode), (n, sum, sq))| {
+            let t = order[g];
+            let d = Describe::from_sums(n, sum, sq);
+            figures::EpisodeBand {
+                curriculum: t.curriculum.clone(),
+                tactile: t.tactile.clone(),
+                object: t.object.clone(),
+                lr_schedule: t.lr_schedule.clone(),
+                episode,
+                count: n,
+                mean_lift_mm: d.mean,
+                sd_lift_mm: d.sd,
+                desired_lift_mm: t.desired_lift_mm,
+            }
+        })
+        .collect();
+    Ok(figures::FigureData {
+        sweep_name: meta.name.clone(),
+        complete: !matches!(meta.state.as_str(), "queued" | "running"),
+        episodes_total: meta.episodes,
+        switch_after_episodes: meta.switch_after.clone(),
+        checkpoints,
+        finals,
+        lift_bands,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checkpoints_always_include_the_last_episode() {
+        assert_eq!(checkpoints(250, 2000), [250, 500, 750, 1000, 1250, 1500, 1750, 2000]);
+        assert_eq!(checkpoints(4, 10), [4, 8, 10]);
+    }
+
+    #[test]
+    fn anova_matches_a_hand_computed_example() {
+        // Groups {1,2,3}, {4,5,6}: SSB = 13.5 (df 1), SSW = 4 (df 4), F = 13.5.
+        let (f, p) = one_way_anova(&[vec![1.0, 2.0, 3.0], vec![4.0, 5.0, 6.0]]).unwrap();
+        assert!((f - 13.5).abs() < 1e-12);
+        // For F(1, 4) = 13.5, p = 0.02131 (a t-test with t = sqrt(13.5) on 4 df).
+        assert!((p - 0.02131).abs() < 1e-4, "{p}");
+        assert!(one_way_anova(&[vec![1.0, 2.0]]).is_none());
+    }
+}
