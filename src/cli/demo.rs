@@ -1,8 +1,236 @@
-//! SKELETON: being written.
+//! `waddington demo`: the whole pipeline on one machine. It starts a coordinator on a fresh
+//! SQLite file and a worker with one slot per core as real child processes talking HTTP over
+//! loopback, submits the `quick` sweep, shows a progress bar until the sweep ends, then saves
+//! the figures, the summary and the CSV export and says where they are.
+
+use std::fs;
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{json, Value};
 
 #[derive(clap::Args)]
-pub struct DemoArgs {}
+pub struct DemoArgs {
+    /// Folder for the database, logs, figures and CSV (emptied of an earlier demo's database).
+    #[arg(long, default_value = "demo-out")]
+    pub out_dir: PathBuf,
+    /// Loopback port of the coordinator (0: any free port).
+    #[arg(long, default_value_t = 8080)]
+    pub port: u16,
+    /// Worker slots (parallel trials); default one per core.
+    #[arg(long)]
+    pub slots: Option<usize>,
+    /// Sweep preset to submit.
+    #[arg(long, default_value = "quick")]
+    pub preset: String,
+    /// Keep the coordinator serving the dashboard after the sweep ends, until Ctrl-C.
+    #[arg(long)]
+    pub keep_serving: bool,
+}
 
-pub fn run(_args: DemoArgs) -> anyhow::Result<()> {
-    anyhow::bail!("demo: not yet written")
+/// Kills the child processes when the demo ends, however it ends.
+struct Children(Vec<(&'static str, Child)>);
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for (_, child) in self.0.iter_mut().rev() {
+            stop_gracefully(child);
+        }
+    }
+}
+
+/// SIGTERM (so a worker checkpoints and releases its leases), then SIGKILL after 10 s.
+fn stop_gracefully(child: &mut Child) {
+    // SAFETY: kill(2) with a pid we own; failure only means it has already exited.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+pub fn run(args: DemoArgs) -> anyhow::Result<()> {
+    let out = &args.out_dir;
+    fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let db = out.join("waddington.db");
+    for suffix in ["", "-wal", "-shm"] {
+        let _ = fs::remove_file(format!("{}{suffix}", db.display()));
+    }
+    let port = if args.port == 0 { free_port()? } else { args.port };
+    let base = format!("http://127.0.0.1:{port}");
+    let exe = std::env::current_exe()?;
+    let slots = args.slots.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+
+    let mut children = Children(Vec::new());
+    let coordinator = Command::new(&exe)
+        .args(["serve", "--db"])
+        .arg(&db)
+        .args(["--listen", &format!("127.0.0.1:{port}")])
+        .stdout(Stdio::null())
+        .stderr(log_file(out, "coordinator.log")?)
+        .spawn()
+        .context("starting the coordinator")?;
+    children.0.push(("coordinator", coordinator));
+    let http = agent();
+    wait_healthy(&http, &base, &mut children)?;
+
+    let worker = Command::new(&exe)
+        .args(["work", "--server", &base, "--slots", &slots.to_string(), "--name", "demo"])
+        .stdout(Stdio::null())
+        .stderr(log_file(out, "worker.log")?)
+        .spawn()
+        .context("starting the worker")?;
+    children.0.push(("worker", worker));
+
+    let sweep = post_json(&http, &format!("{base}/api/sweeps"), &json!({"preset": args.preset, "name": format!("demo ({})", args.preset)}))?;
+    let id = sweep["id"].as_str().map(str::to_string).unwrap_or_else(|| sweep["id"].to_string());
+    println!("Dashboard: {base}/#/sweep/{id}");
+    println!("Sweep {id}: {} trials, {} workers slots; logs in {}", sweep["trials"], slots, out.display());
+
+    let status = follow(&http, &base, &id, &mut children)?;
+    let state = status["state"].as_str().unwrap_or("?").to_string();
+
+    let saved = save_results(&http, &base, &id, out)?;
+    println!("Sweep {id} ended: {state}");
+    println!("Episodes CSV: {}", saved.csv.display());
+    println!("Summary JSON: {}", saved.summary.display());
+    for f in &saved.figures {
+        println!("Figure: {}", f.display());
+    }
+    if args.keep_serving {
+        println!("Serving the dashboard at {base}/ — Ctrl-C to stop.");
+        // The coordinator keeps running; the worker has nothing left to do.
+        loop {
+            std::thread::sleep(Duration::from_secs(3600));
+        }
+    }
+    if state != "done" {
+        bail!("the sweep ended {state}; see {}", out.join("worker.log").display());
+    }
+    Ok(())
+}
+
+fn free_port() -> anyhow::Result<u16> {
+    Ok(TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
+}
+
+fn log_file(out: &Path, name: &str) -> anyhow::Result<fs::File> {
+    Ok(fs::File::create(out.join(name))?)
+}
+
+fn agent() -> ureq::Agent {
+    ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(60))).build().into()
+}
+
+fn ensure_running(children: &mut Children) -> anyhow::Result<()> {
+    for (name, child) in children.0.iter_mut() {
+        if let Some(status) = child.try_wait()? {
+            bail!("the {name} exited early ({status}); see its log");
+        }
+    }
+    Ok(())
+}
+
+fn wait_healthy(http: &ureq::Agent, base: &str, children: &mut Children) -> anyhow::Result<()> {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < deadline {
+        ensure_running(children)?;
+        if let Ok(r) = http.get(&format!("{base}/healthz")).call() {
+            if r.status().is_success() {
+                return Ok(());
+            }
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    bail!("the coordinator did not answer {base}/healthz within 30 s")
+}
+
+fn post_json(http: &ureq::Agent, url: &str, body: &Value) -> anyhow::Result<Value> {
+    let mut r = http.post(url).send_json(body)?;
+    let status = r.status();
+    let v: Value = r.body_mut().read_json().unwrap_or(Value::Null);
+    if !status.is_success() {
+        bail!("POST {url} answered {status}: {v}");
+    }
+    Ok(v)
+}
+
+fn get_json(http: &ureq::Agent, url: &str) -> anyhow::Result<Value> {
+    let mut r = http.get(url).call()?;
+    if !r.status().is_success() {
+        bail!("GET {url} answered {}", r.status());
+    }
+    Ok(r.body_mut().read_json()?)
+}
+
+/// Polls the sweep until it is done, failed or cancelled, with a progress bar of episodes.
+fn follow(http: &ureq::Agent, base: &str, id: &str, children: &mut Children) -> anyhow::Result<Value> {
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40.cyan/blue}] {pos}/{len} episodes, ETA {eta} {msg}")
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    loop {
+        ensure_running(children)?;
+        let s = get_json(http, &format!("{base}/api/sweeps/{id}"))?;
+        bar.set_length(s["episodes_total"].as_u64().unwrap_or(1).max(1));
+        bar.set_position(s["episodes_done"].as_u64().unwrap_or(0));
+        let t = &s["trials"];
+        bar.set_message(format!(
+            "| trials: {} done, {} running, {} queued, {} failed",
+            t["done"], t["running"], t["queued"], t["failed"]
+        ));
+        match s["state"].as_str() {
+            Some("done" | "failed" | "cancelled") => {
+                bar.finish();
+                return Ok(s);
+            }
+            _ => std::thread::sleep(Duration::from_millis(500)),
+        }
+    }
+}
+
+struct Saved {
+    csv: PathBuf,
+    summary: PathBuf,
+    figures: Vec<PathBuf>,
+}
+
+fn download(http: &ureq::Agent, url: &str, to: &Path) -> anyhow::Result<bool> {
+    let mut r = http.get(url).call()?;
+    if !r.status().is_success() {
+        return Ok(false);
+    }
+    let bytes = r.body_mut().with_config().limit(1 << 30).read_to_vec()?;
+    fs::write(to, bytes)?;
+    Ok(true)
+}
+
+fn save_results(http: &ureq::Agent, base: &str, id: &str, out: &Path) -> anyhow::Result<Saved> {
+    let csv = out.join("episodes.csv");
+    download(http, &format!("{base}/api/sweeps/{id}/episodes.csv"), &csv)?;
+    let summary = out.join("summary.json");
+    download(http, &format!("{base}/api/sweeps/{id}/summary"), &summary)?;
+    let dir = out.join("figures");
+    fs::create_dir_all(&dir)?;
+    let mut figures = Vec::new();
+    for figure in figures::Figure::ALL {
+        let path = dir.join(format!("{}.svg", figure.name()));
+        if download(http, &format!("{base}/api/sweeps/{id}/figures/{}.svg", figure.name()), &path)? {
+            figures.push(path);
+        }
+    }
+    Ok(Saved { csv, summary, figures })
 }

@@ -1,8 +1,51 @@
-//! SKELETON: being written.
+//! `waddington work`: a worker that leases trials from a coordinator.
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Duration;
+
+use worker::client::{self, WorkerConfig};
 
 #[derive(clap::Args)]
-pub struct WorkArgs {}
+pub struct WorkArgs {
+    /// Base URL of the coordinator.
+    #[arg(long, env = "WADDINGTON_SERVER", default_value = "http://127.0.0.1:8080")]
+    pub server: String,
+    /// Bearer token the coordinator expects from workers.
+    #[arg(long, env = "WADDINGTON_WORKER_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
+    /// Trials run in parallel, one thread each (default: one per core).
+    #[arg(long)]
+    pub slots: Option<usize>,
+    /// Name shown in the coordinator's tables (default: host name and process id).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Send metrics once this many episodes are buffered.
+    #[arg(long, default_value_t = 16)]
+    pub batch_episodes: usize,
+    /// Exit when no trial is queued instead of waiting for more.
+    #[arg(long)]
+    pub exit_when_idle: bool,
+}
 
-pub fn run(_args: WorkArgs) -> anyhow::Result<()> {
-    anyhow::bail!("work: not yet written")
+pub fn run(args: WorkArgs) -> anyhow::Result<()> {
+    super::init_tracing();
+    let shutdown = Arc::new(AtomicBool::new(false));
+    // SIGTERM / SIGINT: checkpoint, upload, release the leases, exit.
+    for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(signal, shutdown.clone())?;
+    }
+    let mut config = WorkerConfig::new(args.server);
+    config.token = args.token.filter(|t| !t.is_empty());
+    config.slots = args.slots.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if let Some(name) = args.name {
+        config.name = format!("{name}:{}", std::process::id());
+    }
+    config.batch_episodes = args.batch_episodes.max(1);
+    config.exit_when_idle = args.exit_when_idle;
+    config.idle_poll = Duration::from_secs(2);
+    tracing::info!(server = %config.server, slots = config.slots, name = %config.name, "worker starting");
+    client::run(config, shutdown)?;
+    tracing::info!("worker stopped");
+    Ok(())
 }

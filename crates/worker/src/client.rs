@@ -1,1 +1,588 @@
-//! The coordinator client. SKELETON: being written.
+//! The worker process: lease trials from a coordinator, run them, stream their metrics back.
+//!
+//! Each slot is one thread running one trial at a time. While a trial runs, a heartbeat thread
+//! renews its lease. Episode metrics are buffered and sent in batches; when the coordinator
+//! cannot be reached the batch stays in the buffer, training goes on, and sending is retried
+//! with exponential back-off. A checkpoint is uploaded only after every episode it covers has
+//! been acknowledged, so the coordinator never holds a checkpoint ahead of its rows. A 409 on
+//! any call means the lease is no longer ours (expired and re-leased, cancelled): the slot
+//! drops the trial at once. On shutdown (SIGTERM) each slot checkpoints its trial, uploads
+//! what it holds and releases the lease, so another worker resumes instead of starting over.
+//!
+//! Protocol: `api.yaml`, `/api/leases…`.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread;
+use std::time::{Duration, Instant};
+
+use experiment::{EpisodeMetrics, TrialSpec};
+use serde::Deserialize;
+use serde_json::json;
+
+use crate::trial::{run_trial, Checkpoint, Control, TrialSink};
+
+/// How a worker behaves; the defaults suit a coordinator on a LAN.
+#[derive(Debug, Clone)]
+pub struct WorkerConfig {
+    /// Base URL of the coordinator, e.g. `http://10.0.0.5:8080`.
+    pub server: String,
+    /// Bearer worker token, when the coordinator requires one.
+    pub token: Option<String>,
+    /// Trials run in parallel (one thread each).
+    pub slots: usize,
+    /// This worker's name in the coordinator's tables.
+    pub name: String,
+    /// Send metrics once this many episodes are buffered…
+    pub batch_episodes: usize,
+    /// …or once the oldest buffered episode is this old.
+    pub batch_interval: Duration,
+    /// Longest wait between retries while the coordinator is unreachable.
+    pub max_backoff: Duration,
+    /// Longest wait between lease attempts while the queue is empty.
+    pub idle_poll: Duration,
+    /// Stop when no trial is queued, instead of waiting for more (used by tests and the demo).
+    pub exit_when_idle: bool,
+}
+
+impl WorkerConfig {
+    pub fn new(server: impl Into<String>) -> Self {
+        WorkerConfig {
+            server: server.into().trim_end_matches('/').to_string(),
+            token: None,
+            slots: 1,
+            name: default_name(),
+            batch_episodes: 16,
+            batch_interval: Duration::from_secs(2),
+            max_backoff: Duration::from_secs(10),
+            idle_poll: Duration::from_secs(5),
+            exit_when_idle: false,
+        }
+    }
+}
+
+/// Host name and process id, e.g. `lab-3:4121`.
+pub fn default_name() -> String {
+    let host = std::fs::read_to_string("/etc/hostname")
+        .ok()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "worker".to_string());
+    format!("{host}:{}", std::process::id())
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    #[error("the coordinator refused the worker token (401): {0}")]
+    Unauthorized(String),
+    #[error("the coordinator answered {status} to {what}: {body}")]
+    Refused { what: String, status: u16, body: String },
+    #[error("slot thread panicked")]
+    Panicked,
+}
+
+/// The outcome of one call to the coordinator.
+enum Reply {
+    Ok(serde_json::Value),
+    Bytes(Vec<u8>),
+    NoContent,
+    /// 409: the lease is not current; drop the trial.
+    LeaseLost,
+    /// Transport error or 5xx: try again later.
+    Unreachable(String),
+    Fatal(ClientError),
+}
+
+/// The coordinator as the worker sees it.
+#[derive(Clone)]
+struct Coordinator {
+    http: ureq::Agent,
+    base: String,
+    token: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+struct LeaseInfo {
+    id: i64,
+    token: String,
+    ttl_s: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct TrialInfo {
+    id: i64,
+}
+
+#[derive(Debug, Deserialize)]
+struct CheckpointInfo {
+    episode: u32,
+}
+
+#[derive(Debug, Deserialize)]
+struct Lease {
+    lease: LeaseInfo,
+    trial: TrialInfo,
+    spec: TrialSpec,
+    checkpoint: Option<CheckpointInfo>,
+    episodes_stored: u32,
+}
+
+impl Coordinator {
+    fn new(config: &WorkerConfig) -> Self {
+        let http = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_global(Some(Duration::from_secs(30)))
+            .build()
+            .into();
+        Coordinator { http, base: config.server.clone(), token: config.token.clone() }
+    }
+
+    fn request(&self, method: &str, path: &str, lease: Option<&LeaseInfo>) -> ureq::RequestBuilder<ureq::typestate::WithBody> {
+        let url = format!("{}{path}", self.base);
+        let mut r = match method {
+            "PUT" => self.http.put(&url),
+            _ => self.http.post(&url),
+        };
+        if let Some(t) = &self.token {
+            r = r.header("Authorization", &format!("Bearer {t}"));
+        }
+        if let Some(l) = lease {
+            r = r.header("X-Lease-Token", &l.token);
+        }
+        r
+    }
+
+    fn get(&self, path: &str, lease: &LeaseInfo) -> Reply {
+        let mut r = self.http.get(&format!("{}{path}", self.base)).header("X-Lease-Token", &lease.token);
+        if let Some(t) = &self.token {
+            r = r.header("Authorization", &format!("Bearer {t}"));
+        }
+        Self::classify(path, r.call(), true)
+    }
+
+    fn classify(what: &str, result: Result<ureq::http::Response<ureq::Body>, ureq::Error>, bytes: bool) -> Reply {
+        let mut resp = match result {
+            Ok(r) => r,
+            Err(e) => return Reply::Unreachable(e.to_string()),
+        };
+        let status = resp.status().as_u16();
+        match status {
+            204 => Reply::NoContent,
+            200..=299 if bytes => match resp.body_mut().with_config().limit(1 << 30).read_to_vec() {
+                Ok(b) => Reply::Bytes(b),
+                Err(e) => Reply::Unreachable(e.to_string()),
+            },
+            200..=299 => match resp.body_mut().read_json() {
+                Ok(v) => Reply::Ok(v),
+                Err(e) => Reply::Unreachable(e.to_string()),
+            },
+            409 => Reply::LeaseLost,
+            500..=599 | 429 | 408 => Reply::Unreachable(format!("{what}: HTTP {status}")),
+            _ => {
+                let body = resp.body_mut().read_to_string().unwrap_or_default();
+                if status == 401 {
+                    Reply::Fatal(ClientError::Unauthorized(body))
+                } else {
+                    Reply::Fatal(ClientError::Refused { what: what.to_string(), status, body })
+                }
+            }
+        }
+    }
+
+    fn post_json(&self, path: &str, lease: Option<&LeaseInfo>, body: &serde_json::Value) -> Reply {
+        Self::classify(path, self.request("POST", path, lease).send_json(body), false)
+    }
+
+    fn lease(&self, name: &str, slot: usize) -> Reply {
+        self.post_json("/api/leases", None, &json!({"worker": name, "slot": slot}))
+    }
+
+    fn heartbeat(&self, lease: &LeaseInfo, episode: u32) -> Reply {
+        self.post_json(&format!("/api/leases/{}/heartbeat", lease.id), Some(lease), &json!({"episode": episode}))
+    }
+
+    fn send_episodes(&self, lease: &LeaseInfo, episodes: &[EpisodeMetrics]) -> Reply {
+        self.post_json(&format!("/api/leases/{}/episodes", lease.id), Some(lease), &json!({"episodes": episodes}))
+    }
+
+    fn put_checkpoint(&self, lease: &LeaseInfo, checkpoint: &Checkpoint) -> Reply {
+        let path = format!("/api/leases/{}/checkpoint?episode={}", lease.id, checkpoint.episodes_done());
+        let r = self.request("PUT", &path, Some(lease)).header("Content-Type", "application/octet-stream").send(checkpoint.as_bytes());
+        Self::classify(&path, r, false)
+    }
+
+    fn end(&self, lease: &LeaseInfo, how: &str, reason: Option<&str>) -> Reply {
+        let body = match reason {
+            Some(r) => json!({"reason": r}),
+            None => json!({}),
+        };
+        self.post_json(&format!("/api/leases/{}/{how}", lease.id), Some(lease), &body)
+    }
+}
+
+/// Exponential back-off from 200 ms up to `max`.
+struct Backoff {
+    next: Duration,
+    max: Duration,
+}
+
+impl Backoff {
+    fn new(max: Duration) -> Self {
+        Backoff { next: Duration::from_millis(200), max }
+    }
+    fn wait(&mut self, stop: &AtomicBool) {
+        sleep_unless(self.next, stop);
+        self.next = (self.next * 2).min(self.max);
+    }
+    fn reset(&mut self) {
+        self.next = Duration::from_millis(200);
+    }
+}
+
+/// Sleeps up to `d`, waking early when `stop` is set.
+fn sleep_unless(d: Duration, stop: &AtomicBool) {
+    let end = Instant::now() + d;
+    while !stop.load(Ordering::Relaxed) {
+        let now = Instant::now();
+        if now >= end {
+            return;
+        }
+        thread::sleep((end - now).min(Duration::from_millis(50)));
+    }
+}
+
+/// Runs `config.slots` slots until `shutdown` is set (or, with `exit_when_idle`, until the
+/// queue is empty). Returns the first fatal error (e.g. a refused token).
+pub fn run(config: WorkerConfig, shutdown: Arc<AtomicBool>) -> Result<(), ClientError> {
+    let coordinator = Coordinator::new(&config);
+    let handles: Vec<_> = (0..config.slots.max(1))
+        .map(|slot| {
+            let (c, cfg, stop) = (coordinator.clone(), config.clone(), shutdown.clone());
+            thread::Builder::new()
+                .name(format!("slot-{slot}"))
+                .spawn(move || run_slot(&c, &cfg, slot, &stop))
+                .expect("spawn slot thread")
+        })
+        .collect();
+    let mut first_error = None;
+    for h in handles {
+        match h.join() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                first_error.get_or_insert(e);
+            }
+            Err(_) => {
+                first_error.get_or_insert(ClientError::Panicked);
+            }
+        }
+    }
+    first_error.map_or(Ok(()), Err)
+}
+
+fn run_slot(c: &Coordinator, config: &WorkerConfig, slot: usize, shutdown: &AtomicBool) -> Result<(), ClientError> {
+    let mut backoff = Backoff::new(config.max_backoff);
+    while !shutdown.load(Ordering::Relaxed) {
+        match c.lease(&config.name, slot) {
+            Reply::Ok(v) => {
+                backoff.reset();
+                let lease: Lease = match serde_json::from_value(v) {
+                    Ok(l) => l,
+                    Err(e) => {
+                        return Err(ClientError::Refused { what: "lease".into(), status: 201, body: format!("unreadable lease: {e}") })
+                    }
+                };
+                run_leased(c, config, lease, shutdown)?;
+            }
+            Reply::NoContent => {
+                if config.exit_when_idle {
+                    return Ok(());
+                }
+                sleep_unless(config.idle_poll, shutdown);
+            }
+            Reply::Unreachable(e) => {
+                tracing::warn!(slot, "coordinator unreachable ({e}); retrying");
+                backoff.wait(shutdown);
+            }
+            Reply::Fatal(e) => return Err(e),
+            Reply::LeaseLost | Reply::Bytes(_) => backoff.wait(shutdown),
+        }
+    }
+    Ok(())
+}
+
+/// What the heartbeat thread and the slot share about one lease.
+struct LeaseFlags {
+    /// The coordinator said 409: the lease is gone.
+    lost: AtomicBool,
+    /// The trial is over on this side: stop heartbeating.
+    finished: AtomicBool,
+    last_episode: std::sync::atomic::AtomicU32,
+}
+
+fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: Lease, shutdown: &AtomicBool) -> Result<(), ClientError> {
+    let trial_id = lease.trial.id;
+    tracing::info!(trial_id, lease = lease.lease.id, "leased trial (resume from {:?})", lease.checkpoint.as_ref().map(|c| c.episode));
+    let resume = match &lease.checkpoint {
+        None => None,
+        Some(_) => match fetch_checkpoint(c, &lease.lease, config, shutdown) {
+            Ok(ck) => ck,
+            // Lease lost or shutting down while fetching: nothing has been done yet.
+            Err(()) => return Ok(()),
+        },
+    };
+
+    let flags = Arc::new(LeaseFlags {
+        lost: AtomicBool::new(false),
+        finished: AtomicBool::new(false),
+        last_episode: Default::default(),
+    });
+    let heartbeat = {
+        let (c, flags) = (c.clone(), flags.clone());
+        let lease_info = LeaseInfo { id: lease.lease.id, token: lease.lease.token.clone(), ttl_s: lease.lease.ttl_s };
+        thread::spawn(move || heartbeat_loop(&c, &lease_info, &flags))
+    };
+
+    let mut sink = UploadSink {
+        c,
+        lease: &lease.lease,
+        config,
+        shutdown,
+        flags: &flags,
+        already_stored: lease.episodes_stored,
+        buffer: Vec::new(),
+        oldest: None,
+        pending_checkpoint: None,
+        backoff: Backoff::new(config.max_backoff),
+        next_try: Instant::now(),
+    };
+    let result = run_trial(&lease.spec, resume.as_ref(), &mut sink);
+
+    let outcome = match result {
+        _ if flags.lost.load(Ordering::Relaxed) => {
+            tracing::warn!(trial_id, "lease lost; dropping the trial");
+            Ok(())
+        }
+        Ok(end) => {
+            // Everything must reach the coordinator before the lease ends.
+            if sink.drain_blocking() {
+                let how = if end.completed { "complete" } else { "release" };
+                end_lease(c, &lease.lease, how, None, shutdown, config)
+            } else {
+                Ok(())
+            }
+        }
+        Err(e) => {
+            tracing::error!(trial_id, "trial failed: {e}");
+            end_lease(c, &lease.lease, "fail", Some(&e.to_string()), shutdown, config)
+        }
+    };
+    flags.finished.store(true, Ordering::Relaxed);
+    let _ = heartbeat.join();
+    outcome
+}
+
+/// What to resume from: `Ok(Some)` a checkpoint, `Ok(None)` start over, `Err` drop the lease.
+fn fetch_checkpoint(c: &Coordinator, lease: &LeaseInfo, config: &WorkerConfig, shutdown: &AtomicBool) -> Result<Option<Checkpoint>, ()> {
+    let mut backoff = Backoff::new(config.max_backoff);
+    loop {
+        match c.get(&format!("/api/leases/{}/checkpoint", lease.id), lease) {
+            Reply::Bytes(b) => {
+                return match Checkpoint::from_bytes(&b) {
+                    Ok(ck) => Ok(Some(ck)),
+                    // A corrupt checkpoint cannot be resumed from; the trial starts over, and
+                    // since its rows are deterministic the re-sent ones are ignored.
+                    Err(e) => {
+                        tracing::error!("unusable checkpoint, starting the trial over: {e}");
+                        Ok(None)
+                    }
+                }
+            }
+            Reply::LeaseLost => return Err(()),
+            Reply::Fatal(ClientError::Refused { status: 404, .. }) => return Ok(None),
+            Reply::Fatal(_) => return Err(()),
+            Reply::NoContent | Reply::Ok(_) | Reply::Unreachable(_) => {
+                if shutdown.load(Ordering::Relaxed) {
+                    return Err(());
+                }
+                backoff.wait(shutdown);
+            }
+        }
+    }
+}
+
+fn heartbeat_loop(c: &Coordinator, lease: &LeaseInfo, flags: &LeaseFlags) {
+    let period = Duration::from_secs_f64((lease.ttl_s / 3.0).clamp(0.2, 30.0));
+    loop {
+        sleep_unless(period, &flags.finished);
+        if flags.finished.load(Ordering::Relaxed) {
+            return;
+        }
+        match c.heartbeat(lease, flags.last_episode.load(Ordering::Relaxed)) {
+            Reply::LeaseLost => {
+                flags.lost.store(true, Ordering::Relaxed);
+                return;
+            }
+            Reply::Unreachable(e) => tracing::warn!(lease = lease.id, "heartbeat failed: {e}"),
+            _ => {}
+        }
+    }
+}
+
+/// Ends a lease (complete, release or fail), retrying while the coordinator is unreachable.
+fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: &str, reason: Option<&str>, shutdown: &AtomicBool, config: &WorkerConfig) -> Result<(), ClientError> {
+    let mut backoff = Backoff::new(config.max_backoff);
+    // While shutting down, give up after a bounded time: the lease then simply expires.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        match c.end(lease, how, reason) {
+            Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => return Ok(()),
+            Reply::LeaseLost => return Ok(()),
+            Reply::Fatal(ClientError::Unauthorized(b)) => return Err(ClientError::Unauthorized(b)),
+            Reply::Fatal(e) => {
+                tracing::error!(lease = lease.id, "{how} refused: {e}");
+                return Ok(());
+            }
+            Reply::Unreachable(e) => {
+                if shutdown.load(Ordering::Relaxed) && Instant::now() > deadline {
+                    tracing::warn!(lease = lease.id, "giving up on {how} while shutting down: {e}");
+                    return Ok(());
+                }
+                backoff.wait(&AtomicBool::new(false));
+            }
+        }
+    }
+}
+
+/// Sends a trial's output to the coordinator as it is produced.
+struct UploadSink<'a> {
+    c: &'a Coordinator,
+    lease: &'a LeaseInfo,
+    config: &'a WorkerConfig,
+    shutdown: &'a AtomicBool,
+    flags: &'a LeaseFlags,
+    /// Episodes 1..=this were already stored when the lease began; not re-sent.
+    already_stored: u32,
+    buffer: Vec<EpisodeMetrics>,
+    oldest: Option<Instant>,
+    /// The newest checkpoint not yet uploaded; sent after the rows it covers.
+    pending_checkpoint: Option<Checkpoint>,
+    backoff: Backoff,
+    /// Earliest time of the next attempt after a failure.
+    next_try: Instant,
+}
+
+impl UploadSink<'_> {
+    /// One attempt to send the buffer and then any pending checkpoint. Returns true when
+    /// nothing is left to send. Marks the lease lost on 409.
+    fn try_flush(&mut self) -> bool {
+        if !self.buffer.is_empty() {
+            match self.c.send_episodes(self.lease, &self.buffer) {
+                Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => {
+                    self.buffer.clear();
+                    self.oldest = None;
+                }
+                Reply::LeaseLost => {
+                    self.flags.lost.store(true, Ordering::Relaxed);
+                    return false;
+                }
+                Reply::Unreachable(e) | Reply::Fatal(ClientError::Refused { body: e, .. }) => {
+                    tracing::warn!(lease = self.lease.id, "could not send {} episodes ({e}); keeping them", self.buffer.len());
+                    return false;
+                }
+                Reply::Fatal(e) => {
+                    tracing::error!("{e}");
+                    return false;
+                }
+            }
+        }
+        if let Some(ck) = &self.pending_checkpoint {
+            match self.c.put_checkpoint(self.lease, ck) {
+                Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => self.pending_checkpoint = None,
+                Reply::LeaseLost => {
+                    self.flags.lost.store(true, Ordering::Relaxed);
+                    return false;
+                }
+                Reply::Unreachable(e) => {
+                    tracing::warn!(lease = self.lease.id, "could not upload checkpoint ({e}); will retry");
+                    return false;
+                }
+                Reply::Fatal(e) => {
+                    tracing::error!("checkpoint refused: {e}");
+                    self.pending_checkpoint = None;
+                }
+            }
+        }
+        true
+    }
+
+    /// Flushes if due, without ever blocking training for long: after a failure the next
+    /// attempt waits for the back-off.
+    fn flush_if_due(&mut self, force: bool) {
+        let due = force
+            || self.buffer.len() >= self.config.batch_episodes
+            || self.oldest.is_some_and(|t| t.elapsed() >= self.config.batch_interval);
+        if !due || Instant::now() < self.next_try {
+            return;
+        }
+        if self.try_flush() {
+            self.backoff.reset();
+        } else {
+            self.next_try = Instant::now() + self.backoff.next;
+            self.backoff.next = (self.backoff.next * 2).min(self.backoff.max);
+        }
+    }
+
+    /// Sends everything, retrying with back-off until it is acknowledged or the lease is lost.
+    /// While shutting down it gives up after 30 s (the lease then expires, and the coordinator
+    /// still has every row up to its latest checkpoint). Returns true when all was sent.
+    fn drain_blocking(&mut self) -> bool {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let never = AtomicBool::new(false);
+        let mut backoff = Backoff::new(self.config.max_backoff);
+        loop {
+            if self.try_flush() {
+                return true;
+            }
+            if self.flags.lost.load(Ordering::Relaxed) {
+                return false;
+            }
+            if self.shutdown.load(Ordering::Relaxed) && Instant::now() > deadline {
+                tracing::warn!(lease = self.lease.id, "shutting down with {} unsent episodes", self.buffer.len());
+                return false;
+            }
+            backoff.wait(&never);
+        }
+    }
+}
+
+impl TrialSink for UploadSink<'_> {
+    fn on_episode(&mut self, metrics: &EpisodeMetrics) -> Control {
+        self.flags.last_episode.store(metrics.episode, Ordering::Relaxed);
+        if metrics.episode > self.already_stored {
+            self.buffer.push(*metrics);
+            self.oldest.get_or_insert_with(Instant::now);
+        }
+        self.flush_if_due(false);
+        if self.flags.lost.load(Ordering::Relaxed) {
+            Control::Stop
+        } else if self.shutdown.load(Ordering::Relaxed) {
+            Control::CheckpointAndStop
+        } else {
+            Control::Continue
+        }
+    }
+
+    fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control {
+        self.pending_checkpoint = Some(checkpoint.clone());
+        self.flush_if_due(true);
+        if self.flags.lost.load(Ordering::Relaxed) {
+            Control::Stop
+        } else if self.shutdown.load(Ordering::Relaxed) {
+            // The runner stops after this checkpoint; the caller drains and releases.
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+}
