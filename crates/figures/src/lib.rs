@@ -21,7 +21,7 @@ mod violins;
 mod waddington;
 
 pub use boxplots::BoxStats;
-pub use palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, tactile_label, CURRICULUM_COLOURS};
+pub use palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, tactile_label, BAND_HEX, CURRICULUM_COLOURS, EXTRA_COLOURS};
 pub use scheduler::episodes_to_band_after_switch;
 pub use violins::violin_density;
 pub use waddington::{waddington_paths, Path, PathPoint};

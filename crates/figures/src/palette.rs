@@ -9,7 +9,7 @@ pub const CURRICULUM_COLOURS: [(&str, &str); 5] =
     [("C1", "#1f77b4"), ("C2", "#ff7f0e"), ("C3", "#2ca02c"), ("C4", "#d62728"), ("C5", "#9467bd")];
 
 /// Colours for a user's own curricula, chosen by a stable hash of the id.
-const EXTRA_COLOURS: [&str; 5] = ["#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"];
+pub const EXTRA_COLOURS: [&str; 5] = ["#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"];
 
 /// Fill of the desired lift band (the paper's green box).
 pub const BAND_HEX: &str = "#3cb371";

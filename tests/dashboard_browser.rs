@@ -1,0 +1,264 @@
+//! The dashboard as a person sees it: the real coordinator (`waddington serve`) on loopback
+//! with a fresh SQLite file, a small sweep trained for real by a worker, and headless Chromium
+//! (Debian's `chromium`, driven by playwright-core from `tests/browser/dashboard.js`) looking
+//! at the sweep list while the worker runs, the sweep page's figures, a trial's curves and the
+//! new-sweep form. Screenshots are kept in `target/dashboard-screenshots/`.
+//!
+//! Needs: `node`, `/usr/bin/chromium` (or `$CHROMIUM`) and `npm ci --prefix tests/browser`;
+//! without them the test fails and says what is missing.
+
+use std::io::{BufRead, BufReader};
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+
+const CURRICULA: [&str; 2] = ["C1", "C3"];
+const TACTILE: [&str; 2] = ["none", "3d"];
+
+/// Kills and reaps a child process when dropped, so a failing test leaves nothing running.
+struct Running(Child, &'static str);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `target/` of this build (the binary lives in `target/<profile>/`).
+fn target_dir() -> PathBuf {
+    let exe = Path::new(env!("CARGO_BIN_EXE_waddington"));
+    exe.parent().and_then(Path::parent).map(Path::to_path_buf).unwrap_or_else(|| repo().join("target"))
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+fn scratch_dir() -> PathBuf {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
+    let dir = std::env::temp_dir().join(format!("wadd-dashboard-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Fails, naming what to install, unless node, Chromium and playwright-core are all there.
+fn browser_tools() -> (PathBuf, PathBuf) {
+    let chromium = PathBuf::from(std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into()));
+    let mut missing = Vec::new();
+    if !chromium.exists() {
+        missing.push(format!("Chromium at {} (apt-get install -y chromium, or set CHROMIUM)", chromium.display()));
+    }
+    let node_ok = Command::new("node").arg("--version").output().map(|o| o.status.success()).unwrap_or(false);
+    if !node_ok {
+        missing.push("node on PATH (apt-get install -y nodejs npm)".to_string());
+    }
+    let browser_dir = repo().join("tests/browser");
+    if !browser_dir.join("node_modules/playwright-core/package.json").exists() {
+        missing.push("playwright-core in tests/browser/node_modules (npm ci --prefix tests/browser)".to_string());
+    }
+    assert!(missing.is_empty(), "the dashboard browser test cannot run; missing: {}", missing.join("; "));
+    (chromium, browser_dir)
+}
+
+struct Http {
+    agent: ureq::Agent,
+    base: String,
+}
+
+impl Http {
+    fn new(base: &str) -> Self {
+        let agent = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_global(Some(Duration::from_secs(60)))
+            .build()
+            .into();
+        Http { agent, base: base.to_string() }
+    }
+
+    fn get(&self, path: &str) -> (u16, Value) {
+        match self.agent.get(&format!("{}{path}", self.base)).call() {
+            Ok(mut r) => (r.status().as_u16(), r.body_mut().read_json().unwrap_or(Value::Null)),
+            Err(_) => (0, Value::Null),
+        }
+    }
+
+    fn post(&self, path: &str, body: &Value, lease_token: Option<&str>) -> (u16, Value) {
+        let mut req = self.agent.post(&format!("{}{path}", self.base));
+        if let Some(t) = lease_token {
+            req = req.header("X-Lease-Token", t);
+        }
+        let mut r = req.send_json(body).unwrap_or_else(|e| panic!("POST {path}: {e}"));
+        (r.status().as_u16(), r.body_mut().read_json().unwrap_or(Value::Null))
+    }
+}
+
+fn start_coordinator(dir: &Path) -> (Running, String) {
+    let port = free_port();
+    let listen = format!("127.0.0.1:{port}");
+    let log = std::fs::File::create(dir.join("serve.log")).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_waddington"))
+        .args(["serve", "--db"])
+        .arg(dir.join("waddington.db"))
+        .args(["--listen", &listen, "--web-dir"])
+        .arg(repo().join("web"))
+        .env_remove("WADDINGTON_WORKER_TOKEN")
+        .env_remove("WADDINGTON_ADMIN_TOKEN")
+        .stdout(log.try_clone().unwrap())
+        .stderr(log)
+        .spawn()
+        .expect("start `waddington serve`");
+    let mut server = Running(child, "serve");
+    let base = format!("http://{listen}");
+    let http = Http::new(&base);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        if http.get("/healthz").0 == 200 {
+            break;
+        }
+        if let Ok(Some(status)) = server.0.try_wait() {
+            panic!("`waddington serve` exited with {status}: {}", std::fs::read_to_string(dir.join("serve.log")).unwrap_or_default());
+        }
+        assert!(Instant::now() < deadline, "the coordinator did not answer /healthz within 60 s");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    (server, base)
+}
+
+/// A real worker process training the sweep's trials.
+fn start_worker(base: &str, dir: &Path) -> Running {
+    let log = std::fs::File::create(dir.join("work.log")).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_waddington"))
+        .args(["work", "--server", base, "--slots", "2"])
+        .env_remove("WADDINGTON_WORKER_TOKEN")
+        .stdout(log.try_clone().unwrap())
+        .stderr(log)
+        .spawn()
+        .expect("start `waddington work`");
+    Running(child, "work")
+}
+
+#[test]
+fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors() {
+    let (chromium, browser_dir) = browser_tools();
+    let dir = scratch_dir();
+    let (_server, base) = start_coordinator(&dir);
+    let http = Http::new(&base);
+
+    // A sweep small enough to train in seconds: 2 curricula × 2 tactile modes × 2 seeds,
+    // 8 episodes of 100 steps, switching after episode 4.
+    let (status, created) = http.post(
+        "/api/sweeps",
+        &json!({
+            "name": "browser-check",
+            "curricula": CURRICULA,
+            "tactile": TACTILE,
+            "objects": ["O1"],
+            "seeds": 2,
+            "episodes": 8,
+            "steps_per_episode": 100,
+            "lr_schedule": "piecewise",
+            "checkpoint_every": 4,
+        }),
+        None,
+    );
+    assert_eq!(status, 201, "creating the sweep: {created}");
+    let sweep_id = created["id"].as_i64().expect("sweep id");
+    assert_eq!(created["trials"], 8);
+
+    let shots = target_dir().join("dashboard-screenshots");
+    let _ = std::fs::remove_dir_all(&shots);
+    let mut browser = Command::new("node")
+        .arg(browser_dir.join("dashboard.js"))
+        .arg(&base)
+        .arg(sweep_id.to_string())
+        .arg(&shots)
+        .env("CHROMIUM", &chromium)
+        .env("EXPECT_CURRICULA", CURRICULA.join(","))
+        .env("EXPECT_TACTILE", TACTILE.join(","))
+        .env("DONE_TIMEOUT_S", "600")
+        .current_dir(&browser_dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start node");
+    let stdout = browser.stdout.take().unwrap();
+    let stderr = browser.stderr.take().unwrap();
+    let browser = Running(browser, "node");
+    let (lines_tx, lines) = mpsc::channel::<String>();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if lines_tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let err_tail = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+
+    // The script shows the empty sweep first, then says READY: only then does training start,
+    // so the page must follow the progress live.
+    let deadline = Instant::now() + Duration::from_secs(900);
+    let mut transcript = Vec::new();
+    let mut worker: Option<Running> = None;
+    let outcome = loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match lines.recv_timeout(left.min(Duration::from_secs(5))) {
+            Ok(line) => {
+                eprintln!("browser: {line}");
+                if line == "READY" {
+                    worker = Some(start_worker(&base, &dir));
+                }
+                let end = line == "PASS" || line.starts_with("FAIL");
+                transcript.push(line);
+                if end {
+                    break transcript.last().cloned().unwrap();
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) if Instant::now() < deadline => {
+                if let Some(w) = worker.as_mut() {
+                    if let Ok(Some(status)) = w.0.try_wait() {
+                        let sweep = http.get(&format!("/api/sweeps/{sweep_id}")).1;
+                        if sweep["state"] != "done" {
+                            break format!(
+                                "FAIL the worker exited with {status} before the sweep was done: {}",
+                                std::fs::read_to_string(dir.join("work.log")).unwrap_or_default()
+                            );
+                        }
+                    }
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => break "FAIL the browser check took longer than 15 minutes".to_string(),
+            Err(mpsc::RecvTimeoutError::Disconnected) => break "FAIL the browser script ended without a verdict".to_string(),
+        }
+    };
+    drop(worker);
+    drop(browser);
+    let stderr = err_tail.join().unwrap_or_default();
+    assert_eq!(
+        outcome,
+        "PASS",
+        "\n{}\nbrowser stderr:\n{stderr}\nscreenshots in {}\ncoordinator log:\n{}",
+        transcript.join("\n"),
+        shots.display(),
+        std::fs::read_to_string(dir.join("serve.log")).unwrap_or_default().lines().rev().take(40).collect::<Vec<_>>().join("\n")
+    );
+    for shot in ["1-sweeps-queued.png", "3-sweeps-done.png", "4-sweep.png", "5-waddington.png", "7-form-refused.png"] {
+        assert!(shots.join(shot).exists(), "screenshot {shot} was not kept");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
