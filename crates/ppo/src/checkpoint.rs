@@ -1,6 +1,7 @@
-//! The learner's full state as safetensors bytes: parameters, Adam moments (f32 tensors),
-//! observation statistics (f64 tensors), and the counters and RNG position in the header's
-//! `__metadata__` (safetensors' own small JSON header, strings only).
+//! The learner's full state as safetensors bytes: parameters and Adam moments (f32 tensors),
+//! observation statistics (f64), counters and the RNG's seed and position (u64, u8). The
+//! header's `__metadata__` holds only the format name: safetensors writes metadata from a hash
+//! map in arbitrary order, and the same state must give the same bytes.
 
 use std::collections::HashMap;
 
@@ -33,6 +34,13 @@ impl Writer {
         let bytes = data.iter().flat_map(|v| v.to_le_bytes()).collect();
         self.tensors.push((name.to_string(), Dtype::F64, vec![data.len()], bytes));
     }
+    pub fn u64(&mut self, name: &str, data: &[u64]) {
+        let bytes = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+        self.tensors.push((name.to_string(), Dtype::U64, vec![data.len()], bytes));
+    }
+    pub fn u8(&mut self, name: &str, data: &[u8]) {
+        self.tensors.push((name.to_string(), Dtype::U8, vec![data.len()], data.to_vec()));
+    }
     pub fn mlp(&mut self, prefix: &str, mlp: &Mlp) {
         for (k, l) in mlp.layers.iter().enumerate() {
             self.f32(&format!("{prefix}.w{}", k + 1), vec![l.n_in, l.n_out], &l.w);
@@ -43,7 +51,7 @@ impl Writer {
         if let Some(n) = norm {
             self.f64("obs_norm.mean", &n.mean);
             self.f64("obs_norm.var", &n.var);
-            self.meta.insert("obs_norm.count".into(), format!("{:e}", n.count));
+            self.f64("obs_norm.count", &[n.count]);
         }
     }
     pub fn finish(self) -> Vec<u8> {
@@ -59,7 +67,6 @@ impl Writer {
 /// Named tensors being read.
 pub(crate) struct Reader<'a> {
     st: SafeTensors<'a>,
-    pub meta: HashMap<String, String>,
 }
 
 impl<'a> Reader<'a> {
@@ -70,7 +77,7 @@ impl<'a> Reader<'a> {
         if meta.get("format").map(String::as_str) != Some(format) {
             return Err(PpoError::Format(format!("not a {format} file (format {:?})", meta.get("format"))));
         }
-        Ok(Reader { st: SafeTensors::deserialize(bytes).map_err(bad)?, meta })
+        Ok(Reader { st: SafeTensors::deserialize(bytes).map_err(bad)? })
     }
     fn raw(&self, name: &str, dtype: Dtype) -> Result<(Vec<usize>, &'a [u8]), PpoError> {
         let t = self.st.tensor(name).map_err(|e| PpoError::Format(format!("{name}: {e}")))?;
@@ -86,6 +93,20 @@ impl<'a> Reader<'a> {
     pub fn f64(&self, name: &str) -> Result<Vec<f64>, PpoError> {
         let (_, data) = self.raw(name, Dtype::F64)?;
         Ok(data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect())
+    }
+    pub fn u64(&self, name: &str) -> Result<Vec<u64>, PpoError> {
+        let (_, data) = self.raw(name, Dtype::U64)?;
+        Ok(data.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect())
+    }
+    pub fn u8(&self, name: &str) -> Result<Vec<u8>, PpoError> {
+        Ok(self.raw(name, Dtype::U8)?.1.to_vec())
+    }
+    /// The one value of a single-element u64 tensor.
+    pub fn scalar_u64(&self, name: &str) -> Result<u64, PpoError> {
+        match self.u64(name)?[..] {
+            [v] => Ok(v),
+            _ => Err(PpoError::Format(format!("{name}: expected one value"))),
+        }
     }
     pub fn mlp(&self, prefix: &str) -> Result<Mlp, PpoError> {
         let layer = |k: usize| -> Result<Dense, PpoError> {
@@ -103,15 +124,11 @@ impl<'a> Reader<'a> {
         Ok(Mlp { layers })
     }
     pub fn obs_norm(&self) -> Result<Option<ObsNorm>, PpoError> {
-        let Some(count) = self.meta.get("obs_norm.count") else { return Ok(None) };
-        Ok(Some(ObsNorm { mean: self.f64("obs_norm.mean")?, var: self.f64("obs_norm.var")?, count: self.parse("obs_norm.count", count)? }))
-    }
-    pub fn get<T: std::str::FromStr>(&self, key: &str) -> Result<T, PpoError> {
-        let v = self.meta.get(key).ok_or_else(|| PpoError::Format(format!("missing {key}")))?;
-        self.parse(key, v)
-    }
-    fn parse<T: std::str::FromStr>(&self, key: &str, v: &str) -> Result<T, PpoError> {
-        v.parse().map_err(|_| PpoError::Format(format!("bad {key}: {v:?}")))
+        if self.st.tensor("obs_norm.count").is_err() {
+            return Ok(None);
+        }
+        let count = self.f64("obs_norm.count")?.first().copied().ok_or_else(|| PpoError::Format("obs_norm.count empty".into()))?;
+        Ok(Some(ObsNorm { mean: self.f64("obs_norm.mean")?, var: self.f64("obs_norm.var")?, count }))
     }
 }
 
@@ -130,16 +147,12 @@ impl Agent {
             w.f32(&format!("adam.v{k:02}"), vec![v.len()], v);
         }
         w.obs_norm(&self.obs_norm);
-        let seed: String = self.rng.get_seed().iter().map(|b| format!("{b:02x}")).collect();
-        for (k, v) in [
-            ("adam.t", self.adam.t.to_string()),
-            ("updates", self.updates.to_string()),
-            ("rng.seed", seed),
-            ("rng.stream", self.rng.get_stream().to_string()),
-            ("rng.word_pos", self.rng.get_word_pos().to_string()),
-        ] {
-            w.meta.insert(k.into(), v);
-        }
+        let pos = self.rng.get_word_pos();
+        w.u64("adam.t", &[self.adam.t]);
+        w.u64("updates", &[self.updates]);
+        w.u8("rng.seed", &self.rng.get_seed());
+        w.u64("rng.stream", &[self.rng.get_stream()]);
+        w.u64("rng.word_pos", &[pos as u64, (pos >> 64) as u64]);
         w.finish()
     }
 
@@ -154,27 +167,24 @@ impl Agent {
             return Err(PpoError::Format("nets do not match each other".into()));
         }
         let mut adam = Adam::new(&[], cfg.adam_eps);
-        adam.t = r.get("adam.t")?;
+        adam.t = r.scalar_u64("adam.t")?;
         for k in 0..13 {
             adam.m.push(r.f32(&format!("adam.m{k:02}"))?.1);
             adam.v.push(r.f32(&format!("adam.v{k:02}"))?.1);
         }
-        let hex: String = r.get("rng.seed")?;
-        let mut seed = [0u8; 32];
-        if hex.len() != 64 {
-            return Err(PpoError::Format("bad rng.seed".into()));
-        }
-        for (i, b) in seed.iter_mut().enumerate() {
-            *b = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|_| PpoError::Format("bad rng.seed".into()))?;
-        }
+        let seed: [u8; 32] = r.u8("rng.seed")?.try_into().map_err(|_| PpoError::Format("rng.seed: expected 32 bytes".into()))?;
         let mut rng = ChaCha8Rng::from_seed(seed);
-        rng.set_stream(r.get("rng.stream")?);
-        rng.set_word_pos(r.get("rng.word_pos")?);
+        rng.set_stream(r.scalar_u64("rng.stream")?);
+        let pos = match r.u64("rng.word_pos")?[..] {
+            [lo, hi] => lo as u128 | (hi as u128) << 64,
+            _ => return Err(PpoError::Format("rng.word_pos: expected two words".into())),
+        };
+        rng.set_word_pos(pos);
         let obs_norm = r.obs_norm()?;
         if cfg.obs_norm != obs_norm.is_some() || pi.layers[0].n_out != cfg.hidden {
             return Err(PpoError::Format("checkpoint does not match the PPO config".into()));
         }
-        let agent = Agent::assemble(cfg, pi, log_std, vf, Some(adam), rng, obs_norm, r.get("updates")?)?;
+        let agent = Agent::assemble(cfg, pi, log_std, vf, Some(adam), rng, obs_norm, r.scalar_u64("updates")?)?;
         let sizes = agent.param_sizes();
         if agent.adam.m.iter().map(Vec::len).ne(sizes.iter().copied()) || agent.adam.v.iter().map(Vec::len).ne(sizes.iter().copied()) {
             return Err(PpoError::Format("Adam moments do not match the nets".into()));

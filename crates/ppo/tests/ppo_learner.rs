@@ -1,0 +1,136 @@
+//! Behaviour of the learner: forwards agree, runs are reproducible, state round-trips exactly,
+//! policy files replay, and PPO learns Pendulum.
+
+use candle_core::{Device, Tensor};
+use experiment::ppo_config::InitScheme;
+use experiment::PpoConfig;
+use ppo::nets::{Mlp, MlpVars};
+use ppo::pendulum::{self, PendulumConfig};
+use ppo::{Agent, Policy, Rollout, StepEnd};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const OBS: usize = 5;
+const ACT: usize = 2;
+
+/// A toy task: reward for matching the first two observation values.
+fn toy_rollout(agent: &mut Agent, steps: usize, seed: u64) -> Rollout {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut r = Rollout::new(OBS, ACT);
+    for t in 0..steps {
+        let obs: Vec<f32> = (0..OBS).map(|_| rng.random::<f32>() * 2.0 - 1.0).collect();
+        let a = agent.act(&obs);
+        let reward = -((a[0].clamp(-1.0, 1.0) - obs[0]).powi(2) + (a[1].clamp(-1.0, 1.0) - obs[1]).powi(2));
+        let end = if t + 1 == steps { StepEnd::Terminal } else { StepEnd::Continue };
+        r.push(&obs, &a, reward, end, &[]);
+    }
+    r
+}
+
+fn fast_config() -> PpoConfig {
+    PpoConfig { epochs: 2, minibatch: 32, learning_rate: 1e-3, ..PpoConfig::default() }
+}
+
+#[test]
+fn hand_written_forward_matches_candle_to_1e_6() {
+    for scheme in [InitScheme::Normc, InitScheme::Orthogonal] {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mlp = Mlp::init(23, 64, 7, scheme, 1.0, &mut rng);
+        let vars = MlpVars::new(&mlp, &Device::Cpu).unwrap();
+        let xs: Vec<f32> = (0..8 * 23).map(|_| rng.random::<f32>() * 4.0 - 2.0).collect();
+        let batch: Vec<Vec<f32>> = vars.forward(&Tensor::from_slice(&xs, (8, 23), &Device::Cpu).unwrap()).unwrap().to_vec2().unwrap();
+        for (row, x) in batch.iter().zip(xs.chunks(23)) {
+            let hand = mlp.forward(x);
+            for (a, b) in row.iter().zip(&hand) {
+                assert!((a - b).abs() < 1e-6, "{scheme:?}: candle {a} vs hand {b}");
+            }
+        }
+    }
+}
+
+#[test]
+fn same_seed_and_config_give_bit_identical_training() {
+    let run = |seed| {
+        let mut agent = Agent::new(OBS, ACT, fast_config(), seed).unwrap();
+        let mut stats = Vec::new();
+        for k in 0..3 {
+            let r = toy_rollout(&mut agent, 200, k);
+            stats.push(agent.update(&r, 1.0).unwrap());
+        }
+        (agent.state_bytes(), stats)
+    };
+    let (a, sa) = run(7);
+    let (b, sb) = run(7);
+    let (c, _) = run(8);
+    assert_eq!(sa, sb);
+    assert!(a == b, "same seed must give the same state bytes");
+    assert!(a != c, "another seed must give another run");
+}
+
+#[test]
+fn restored_state_continues_exactly_like_an_uninterrupted_learner() {
+    let cfg = PpoConfig { obs_norm: true, max_grad_norm: Some(0.5), clip_value: true, ..fast_config() };
+    let mut straight = Agent::new(OBS, ACT, cfg.clone(), 11).unwrap();
+    let mut first = Agent::new(OBS, ACT, cfg.clone(), 11).unwrap();
+    for k in 0..2 {
+        let r = toy_rollout(&mut straight, 150, k);
+        straight.update(&r, 0.9).unwrap();
+        let r = toy_rollout(&mut first, 150, k);
+        first.update(&r, 0.9).unwrap();
+    }
+    let mut resumed = Agent::from_state_bytes(&first.state_bytes(), cfg).unwrap();
+    drop(first);
+    for k in 2..4 {
+        let ra = toy_rollout(&mut straight, 150, k);
+        let rb = toy_rollout(&mut resumed, 150, k);
+        assert_eq!(ra, rb, "sampled actions differ after resume");
+        assert_eq!(straight.update(&ra, 0.5).unwrap(), resumed.update(&rb, 0.5).unwrap());
+    }
+    assert!(straight.state_bytes() == resumed.state_bytes());
+}
+
+#[test]
+fn state_from_another_config_or_corrupt_bytes_is_refused() {
+    let agent = Agent::new(OBS, ACT, fast_config(), 1).unwrap();
+    let bytes = agent.state_bytes();
+    assert!(Agent::from_state_bytes(&bytes, PpoConfig { hidden: 32, ..fast_config() }).is_err());
+    assert!(Agent::from_state_bytes(&bytes, PpoConfig { obs_norm: true, ..fast_config() }).is_err());
+    assert!(Agent::from_state_bytes(&bytes[..bytes.len() / 2], fast_config()).is_err());
+    assert!(Policy::from_bytes(&bytes).is_err(), "a training state is not a policy file");
+}
+
+#[test]
+fn saved_policy_replays_the_learners_mean_action() {
+    let mut agent = Agent::new(OBS, ACT, PpoConfig { obs_norm: true, ..fast_config() }, 5).unwrap();
+    let r = toy_rollout(&mut agent, 100, 0);
+    agent.update(&r, 1.0).unwrap();
+    let path = std::env::temp_dir().join(format!("waddington-policy-{}.safetensors", std::process::id()));
+    agent.policy().save(&path).unwrap();
+    let loaded = Policy::load(&path).unwrap();
+    std::fs::remove_file(&path).unwrap();
+    let obs = [0.3, -0.2, 0.9, 0.0, -1.0];
+    let want: Vec<f32> = agent.mean_action(&obs).iter().map(|v| v.clamp(-1.0, 1.0)).collect();
+    assert_eq!(loaded.act_mean(&obs), want);
+    assert_eq!(loaded.act_mean(&obs), loaded.act_mean(&obs));
+    assert_eq!((loaded.obs_dim(), loaded.act_dim()), (OBS, ACT));
+}
+
+#[test]
+fn zero_lr_multiplier_leaves_the_parameters_unchanged() {
+    let mut agent = Agent::new(OBS, ACT, fast_config(), 2).unwrap();
+    let before = agent.policy();
+    let r = toy_rollout(&mut agent, 100, 0);
+    agent.update(&r, 0.0).unwrap();
+    assert_eq!(agent.policy(), before);
+    agent.update(&r, 1.0).unwrap();
+    assert_ne!(agent.policy(), before);
+}
+
+#[test]
+fn short_pendulum_run_clearly_beats_the_untrained_policy() {
+    // 40k steps of the tuned settings (the 200k-step bench reaches about −150).
+    let cfg = PendulumConfig { eval_episodes: 10, ..PendulumConfig::tuned() };
+    let report = pendulum::train(&cfg, 1, 40_960, &mut |_, _| {}).unwrap();
+    assert!(report.initial_mean_return < -900.0, "untrained: {}", report.initial_mean_return);
+    assert!(report.mean_return > report.initial_mean_return + 400.0, "untrained {} → trained {}", report.initial_mean_return, report.mean_return);
+}
