@@ -1,0 +1,116 @@
+//! The trial runner on short trials: well-formed, deterministic metrics; the curriculum switch;
+//! checkpoints that resume bit for bit; the sink's control.
+
+use experiment::{Curriculum, EpisodeMetrics, ObjectSpec, TactileMode, TrialSpec};
+use worker::trial::{run_trial, Checkpoint, Control, TrialError, TrialSink};
+
+/// A C1 trial ([L | L+R]) of `episodes` short episodes.
+fn short_trial(episodes: u32, seed: u64) -> TrialSpec {
+    let mut spec = TrialSpec::paper("C1", TactileMode::Force3d, ObjectSpec::o1(), seed, episodes).unwrap();
+    spec.steps_per_episode = 120;
+    spec.checkpoint_every = 2;
+    spec
+}
+
+/// Records everything; answers `Control` from a script keyed by episode.
+#[derive(Default)]
+struct Recorder {
+    metrics: Vec<EpisodeMetrics>,
+    checkpoints: Vec<Checkpoint>,
+    stop_after: Option<(u32, Control)>,
+}
+
+impl TrialSink for Recorder {
+    fn on_episode(&mut self, m: &EpisodeMetrics) -> Control {
+        self.metrics.push(*m);
+        match self.stop_after {
+            Some((ep, c)) if ep == m.episode => c,
+            _ => Control::Continue,
+        }
+    }
+    fn on_checkpoint(&mut self, ck: &Checkpoint) -> Control {
+        self.checkpoints.push(ck.clone());
+        Control::Continue
+    }
+}
+
+fn run(spec: &TrialSpec, resume: Option<&Checkpoint>) -> Recorder {
+    let mut rec = Recorder::default();
+    let end = run_trial(spec, resume, &mut rec).unwrap();
+    assert!(end.completed && end.episodes_done == spec.episodes);
+    rec
+}
+
+#[test]
+fn metrics_are_well_formed_deterministic_and_follow_the_curriculum_switch() {
+    let spec = short_trial(4, 1);
+    let a = run(&spec, None).metrics;
+    assert_eq!(a.iter().map(|m| m.episode).collect::<Vec<_>>(), [1, 2, 3, 4]);
+    for m in &a {
+        assert!(m.is_finite(), "{m:?}");
+        assert!((m.cumulative_reward - (m.reward_rot + m.reward_lift)).abs() < 1e-9);
+        assert!(m.reward_lift <= 0.0 && (0.0..=100.0).contains(&m.lift_success_pct) && (0.0..=100.0).contains(&m.contact_pct));
+        assert!(m.max_lift_mm >= m.mean_lift_mm - 1e-9 && m.entropy.is_finite() && m.value_loss >= 0.0);
+    }
+    // C1: lift only for episodes 1–2, then lift + rotation.
+    let coeffs: Vec<(f64, f64)> = a.iter().map(|m| (m.c_r, m.c_l)).collect();
+    assert_eq!(coeffs, [(0.0, 0.49), (0.0, 0.49), (0.51, 0.49), (0.51, 0.49)]);
+    assert!(a[..2].iter().all(|m| m.reward_rot == 0.0));
+    // The piecewise scheduler restarts at the switch: 1, ½ in phase 1; 0 at T1, then ¼ (t=3/4 T).
+    let lr: Vec<f64> = a.iter().map(|m| m.lr_mult).collect();
+    assert_eq!(lr, [1.0, 0.5, 0.0, 0.25]);
+
+    let b = run(&spec, None).metrics;
+    assert_eq!(a, b, "same spec must give the same metrics bit for bit");
+    let c = run(&short_trial(4, 2), None).metrics;
+    assert_ne!(a, c, "another seed must give another trial");
+}
+
+#[test]
+fn resumed_trial_emits_the_same_metrics_as_an_uninterrupted_one() {
+    let spec = short_trial(6, 3);
+    let straight = run(&spec, None);
+    assert_eq!(straight.checkpoints.iter().map(Checkpoint::episodes_done).collect::<Vec<_>>(), [2, 4, 6]);
+    // Through bytes, as the checkpoint travels over HTTP and into SQLite.
+    let ck = Checkpoint::from_bytes(&straight.checkpoints[0].to_bytes()).unwrap();
+    assert_eq!(ck.episodes_done(), 2);
+    let resumed = run(&spec, Some(&ck));
+    assert_eq!(resumed.metrics.first().map(|m| m.episode), Some(3));
+    assert_eq!(resumed.metrics, straight.metrics[2..]);
+    assert_eq!(resumed.checkpoints.last().unwrap().to_bytes(), straight.checkpoints.last().unwrap().to_bytes());
+}
+
+#[test]
+fn checkpoint_and_stop_emits_a_checkpoint_then_stops_and_stop_does_not() {
+    let spec = short_trial(4, 1);
+    let mut rec = Recorder { stop_after: Some((1, Control::CheckpointAndStop)), ..Default::default() };
+    let end = run_trial(&spec, None, &mut rec).unwrap();
+    assert!(!end.completed);
+    assert_eq!(end.episodes_done, 1);
+    assert_eq!(rec.checkpoints.iter().map(Checkpoint::episodes_done).collect::<Vec<_>>(), [1]);
+
+    let mut rec = Recorder { stop_after: Some((3, Control::Stop)), ..Default::default() };
+    let end = run_trial(&spec, None, &mut rec).unwrap();
+    assert_eq!((end.completed, end.episodes_done, rec.metrics.len()), (false, 3, 3));
+    assert_eq!(rec.checkpoints.iter().map(Checkpoint::episodes_done).collect::<Vec<_>>(), [2]);
+}
+
+#[test]
+fn checkpoint_of_another_trial_or_garbage_is_refused() {
+    let spec = short_trial(2, 1);
+    let ck = run(&spec, None).checkpoints.pop().unwrap();
+    let other = short_trial(2, 9);
+    assert!(matches!(run_trial(&other, Some(&ck), &mut Recorder::default()), Err(TrialError::CheckpointMismatch(_))));
+    let bytes = ck.to_bytes();
+    assert!(Checkpoint::from_bytes(&bytes[..bytes.len() - 10]).is_err());
+    assert!(Checkpoint::from_bytes(b"not a checkpoint").is_err());
+    let policy = ck.policy().unwrap();
+    assert_eq!((policy.obs_dim(), policy.act_dim()), (23, 7));
+}
+
+#[test]
+fn spec_whose_episodes_disagree_with_its_curriculum_is_invalid() {
+    let mut spec = short_trial(4, 1);
+    spec.curriculum = Curriculum::preset("C2", 6).unwrap();
+    assert!(matches!(run_trial(&spec, None, &mut Recorder::default()), Err(TrialError::InvalidSpec(_))));
+}
