@@ -46,8 +46,8 @@ pub struct BenchIngestArgs {
     /// Episodes per trial; 2,000 is the paper's.
     #[arg(long, default_value_t = 2000)]
     pub episodes: u32,
-    /// Episodes per ingestion batch.
-    #[arg(long, default_value_t = 50)]
+    /// Episodes per ingestion batch (one transaction each).
+    #[arg(long, default_value_t = 100)]
     pub batch: u32,
     /// Concurrent ingesting tasks.
     #[arg(long, default_value_t = 4)]

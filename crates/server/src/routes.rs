@@ -188,7 +188,11 @@ pub async fn trial_episodes(State(state): State<AppState>, ApiPath(id): ApiPath<
 pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
     let rx = state.events.subscribe();
     let shutdown = state.shutdown.clone();
-    let stream = futures_util::stream::unfold((rx, shutdown), |(mut rx, mut shutdown)| async move {
+    let stream = futures_util::stream::unfold((rx, shutdown, true), |(mut rx, mut shutdown, first)| async move {
+        if first {
+            // Something at once, so clients see the stream open before the first change.
+            return Some((Ok(SseEvent::default().comment("waddington events")), (rx, shutdown, false)));
+        }
         loop {
             let next = tokio::select! {
                 r = rx.recv() => r,
@@ -197,7 +201,7 @@ pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Ite
             match next {
                 Ok(ev) => {
                     let sse = SseEvent::default().event(ev.kind).data(ev.data.to_string());
-                    return Some((Ok(sse), (rx, shutdown)));
+                    return Some((Ok(sse), (rx, shutdown, false)));
                 }
                 Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => continue,
                 Err(tokio::sync::broadcast::error::RecvError::Closed) => return None,

@@ -1,0 +1,423 @@
+//! The coordinator over real HTTP on a loopback port, with a real SQLite file: the worker
+//! protocol driven by plain calls, validation, auth, and api.yaml against the router.
+
+mod common;
+
+use std::collections::BTreeSet;
+use std::io::{BufRead, BufReader};
+
+use common::{episode, TestServer, TINY};
+use serde_json::{json, Value};
+
+fn lease_hdr(token: &str) -> [(&str, &str); 1] {
+    [("x-lease-token", token)]
+}
+
+fn create_tiny(s: &TestServer) -> i64 {
+    let (status, v) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    assert_eq!(status, 201, "{v}");
+    v["id"].as_i64().unwrap()
+}
+
+#[test]
+fn tiny_sweep_is_created_with_eight_trials_and_reported_queued() {
+    let s = TestServer::start();
+    let (status, v) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    assert_eq!(status, 201, "{v}");
+    assert_eq!(v["trials"], 8);
+    assert_eq!(v["episodes_total"], 48);
+    let id = v["id"].as_i64().unwrap();
+    let (status, st) = s.get(&format!("/api/sweeps/{id}"), &[]);
+    assert_eq!(status, 200);
+    assert_eq!(st["name"], "tiny");
+    assert_eq!(st["state"], "queued");
+    assert_eq!(st["trials"], json!({"total": 8, "queued": 8, "running": 0, "done": 0, "failed": 0, "cancelled": 0}));
+    assert_eq!((st["episodes_done"].as_i64(), st["episodes_total"].as_i64()), (Some(0), Some(48)));
+    let (_, list) = s.get("/api/sweeps", &[]);
+    assert_eq!(list["sweeps"].as_array().unwrap().len(), 1);
+    let (_, trials) = s.get(&format!("/api/sweeps/{id}/trials"), &[]);
+    let trials = trials["trials"].as_array().unwrap();
+    let cells: BTreeSet<_> = trials.iter().map(|t| format!("{}/{}/{}/{}", t["curriculum"], t["tactile"], t["object"], t["seed"])).collect();
+    assert_eq!(cells.len(), 8);
+}
+
+#[test]
+fn presets_are_accepted_and_overridden_by_fields() {
+    let s = TestServer::start();
+    let (status, v) = s.post("/api/sweeps", &[], &json!({"preset": "paper"}));
+    assert_eq!((status, v["trials"].as_i64()), (201, Some(2400)), "{v}");
+    let (status, v) = s.post("/api/sweeps", &[], &json!({"preset": "quick", "name": "q", "seeds": 1}));
+    assert_eq!((status, v["trials"].as_i64()), (201, Some(5)), "{v}");
+    assert_eq!(v["definition"]["ppo"]["learning_rate"], 3e-4);
+    assert_eq!(v["definition"]["episodes"], 60);
+}
+
+/// A worker's whole life over HTTP: lease, stream metrics (with a retry), checkpoint,
+/// complete; then a stale lease is refused and everything shows in status, CSV and summary.
+#[test]
+fn worker_protocol_runs_a_sweep_to_done_over_http() {
+    let s = TestServer::start();
+    let id = create_tiny(&s);
+    let mut leases = 0;
+    while let Some((lease, token, grant)) = s.claim(&[], "host-a", 0) {
+        leases += 1;
+        assert_eq!(grant["spec"]["episodes"], 6);
+        assert_eq!(grant["spec"]["steps_per_episode"], 50);
+        assert!(grant["checkpoint"].is_null());
+        let seed = grant["spec"]["seed"].as_f64().unwrap();
+        let c1 = grant["spec"]["curriculum"]["id"] == "C1";
+        let hb = s.post(&format!("/api/leases/{lease}/heartbeat"), &lease_hdr(&token), &json!({"episode": 0}));
+        assert_eq!(hb.0, 200, "{}", hb.1);
+        let eps = |range: std::ops::RangeInclusive<u32>| -> Value {
+            let rows: Vec<Value> = range.map(|e| episode(e, seed + if c1 { 0.0 } else { 10.0 } + e as f64, 10.0 * e as f64, 0.5 * e as f64, -300.0 + e as f64)).collect();
+            json!({ "episodes": rows })
+        };
+        let (st, r) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &eps(1..=4));
+        assert_eq!((st, r["inserted"].as_i64()), (200, Some(4)), "{r}");
+        // The answer was "lost": the worker re-sends with more.
+        let (st, r) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &eps(1..=6));
+        assert_eq!((st, r["inserted"].as_i64(), r["duplicates"].as_i64(), r["episodes_stored"].as_i64()), (200, Some(2), Some(4), Some(6)));
+        let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=6"), &lease_hdr(&token), "application/octet-stream", b"\x00\x01weights");
+        assert_eq!(ck.0, 200, "{}", ck.1);
+        let (st, bytes, ep) = s.get_bytes(&format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token));
+        assert_eq!((st, bytes.as_slice(), ep.as_deref()), (200, &b"\x00\x01weights"[..], Some("6")));
+        let (st, end) = s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({}));
+        assert_eq!((st, end["trial_state"].as_str()), (200, Some("done")), "{end}");
+        // The lease is spent: every further call is a 409 telling the worker to drop it.
+        let (st, e) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &eps(1..=1));
+        assert_eq!((st, e["code"].as_str(), e["lease_state"].as_str()), (409, Some("lease_not_current"), Some("completed")));
+    }
+    assert_eq!(leases, 8);
+
+    let (_, st) = s.get(&format!("/api/sweeps/{id}"), &[]);
+    assert_eq!(st["state"], "done");
+    assert_eq!(st["trials"]["done"], 8);
+    assert_eq!(st["episodes_done"], 48);
+    assert!(st["throughput_episodes_per_s"].as_f64().unwrap() > 0.0);
+
+    let (status, csv) = s.get_text(&format!("/api/sweeps/{id}/episodes.csv"), &[]);
+    assert_eq!(status, 200);
+    let lines: Vec<_> = csv.lines().collect();
+    assert!(lines[0].starts_with("trial_id,curriculum,tactile,object,seed,episode") || lines[0].starts_with("trial_id,curriculum,tactile,object,seed,lr_schedule,episode"), "{}", lines[0]);
+    assert_eq!(lines.len(), 1 + 48);
+    assert_eq!(lines[1].split(',').count(), lines[0].split(',').count());
+
+    let (status, sum) = s.get(&format!("/api/sweeps/{id}/summary?every=3"), &[]);
+    assert_eq!(status, 200, "{sum}");
+    assert_eq!(sum["checkpoints"], json!([3, 6]));
+    assert_eq!(sum["groups"].as_array().unwrap().len(), 4);
+    let g = &sum["groups"][0];
+    assert_eq!(g["points"][1]["lift_success_pct"]["count"], 2);
+    assert_eq!(g["points"][1]["lift_success_pct"]["mean"], 60.0);
+    assert_eq!(sum["finals"].as_array().unwrap().len(), 8);
+
+    let (_, trial) = s.get("/api/trials/1", &[]);
+    assert_eq!((trial["state"].as_str(), trial["last_episode"].as_i64()), (Some("done"), Some(6)));
+    assert_eq!(trial["spec"]["episodes"], 6);
+    let (_, eps) = s.get("/api/trials/1/episodes", &[]);
+    assert_eq!(eps["episodes"].as_array().unwrap().len(), 6);
+}
+
+#[test]
+fn figures_answer_svg_or_json_errors() {
+    let s = TestServer::start();
+    let id = create_tiny(&s);
+    let (status, e) = s.get(&format!("/api/sweeps/{id}/figures/waddington.svg"), &[]);
+    assert_eq!((status, e["code"].as_str()), (409, Some("no_data")), "{e}");
+    let (status, e) = s.get(&format!("/api/sweeps/{id}/figures/pie-chart.svg"), &[]);
+    assert_eq!((status, e["code"].as_str()), (404, Some("not_found")));
+    let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
+    let rows: Vec<Value> = (1..=6).map(|e| episode(e, 20.0, 50.0, 1.0, -100.0)).collect();
+    s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({ "episodes": rows }));
+    for f in ["waddington", "joint", "reward-boxplots", "violins", "scheduler"] {
+        let mut resp = s.agent.get(format!("{}/api/sweeps/{id}/figures/{f}.svg", s.base)).call().unwrap();
+        let status = resp.status().as_u16();
+        let ct = resp.headers().get("content-type").map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
+        let body = resp.body_mut().read_to_string().unwrap();
+        // The drawing is another crate's: either an SVG, or our JSON error shape.
+        if status == 200 {
+            assert_eq!(ct, "image/svg+xml");
+            assert!(body.contains("<svg"), "{f}");
+        } else {
+            let v: Value = serde_json::from_str(&body).unwrap_or_else(|_| panic!("{f}: {status} {body}"));
+            assert!(v["code"].is_string() && v["message"].is_string(), "{f}: {v}");
+        }
+    }
+}
+
+/// Everything in the database that a refused request could have changed.
+fn snapshot(s: &TestServer) -> Value {
+    let (_, sweeps) = s.get("/api/sweeps", &[]);
+    let mut trials = Vec::new();
+    for sw in sweeps["sweeps"].as_array().unwrap() {
+        let (_, t) = s.get(&format!("/api/sweeps/{}/trials", sw["id"]), &[]);
+        trials.push(t);
+    }
+    let mut sweeps = sweeps;
+    for sw in sweeps["sweeps"].as_array_mut().unwrap() {
+        sw["throughput_episodes_per_s"] = Value::Null;
+        sw["eta_s"] = Value::Null;
+    }
+    json!({"sweeps": sweeps, "trials": trials})
+}
+
+#[test]
+fn bad_sweep_definitions_get_json_errors_naming_the_field_and_change_nothing() {
+    let s = TestServer::start_with(|c| c.max_body_bytes = 64 << 10);
+    create_tiny(&s);
+    let before = snapshot(&s);
+    let tiny: Value = serde_json::from_str(TINY).unwrap();
+    let with = |k: &str, v: Value| {
+        let mut t = tiny.clone();
+        t[k] = v;
+        t.to_string()
+    };
+    let cases: Vec<(String, u16, &str, &str)> = vec![
+        ("{\"name\": \"x\",".to_string(), 400, "malformed_json", ""),
+        ("\"just a string\"".to_string(), 422, "invalid", "body"),
+        (with("episodes", json!(-5)), 422, "invalid", "episodes"),
+        (with("episodes", json!(0)), 422, "invalid", "episodes"),
+        (with("episodes", json!(1_000_000)), 422, "invalid", "episodes"),
+        (with("seeds", json!(-1)), 422, "invalid", "seeds"),
+        (with("seeds", json!(0)), 422, "invalid", "seeds"),
+        (with("seeds", json!([1, 1])), 422, "invalid", "seeds[1]"),
+        (with("curricula", json!(["C1", "C9"])), 422, "invalid", "curricula[1]"),
+        (with("tactile", json!(["smell"])), 422, "invalid", "tactile[0]"),
+        (with("objects", json!(["O5"])), 422, "invalid", "objects[0]"),
+        (with("lr_schedule", json!("cosine")), 422, "invalid", "lr_schedule"),
+        (with("steps_per_episode", json!(0)), 422, "invalid", "steps_per_episode"),
+        (with("ppo", json!({"gamma": 1.5})), 422, "invalid", "ppo.gamma"),
+        (with("ppo", json!({"warp": 1})), 422, "invalid", "ppo"),
+        (with("colour", json!("red")), 422, "invalid", "colour"),
+        (with("preset", json!("huge")), 422, "invalid", "preset"),
+        (
+            with("curricula", json!([{"id": "mine", "phases": [{"episodes": 3, "c_r": 0.51, "c_l": 0.0}, {"episodes": 2, "c_r": 0.0, "c_l": 0.49}]}])),
+            422,
+            "invalid",
+            "curricula[0].phases",
+        ),
+        (
+            with("curricula", json!([{"id": "mine", "phases": [{"episodes": 6, "c_r": 1e300, "c_l": 0.0}]}])),
+            422,
+            "invalid",
+            "curricula[0].phases[0].c_r",
+        ),
+        (json!({"preset": "paper", "seeds": 1000}).to_string(), 422, "invalid", "trials"),
+        (TINY.replace("\"episodes\": 6", "\"episodes\": 1e999"), 400, "malformed_json", ""),
+        (with("episodes", json!("NaN")), 422, "invalid", "episodes"),
+    ];
+    for (body, status, code, field) in cases {
+        let (got, v) = s.send("POST", "/api/sweeps", &[], "application/json", body.as_bytes());
+        assert_eq!(got, status, "{body} → {v}");
+        assert_eq!(v["code"], code, "{body} → {v}");
+        assert!(v["message"].as_str().is_some_and(|m| !m.is_empty()), "{v}");
+        if !field.is_empty() {
+            let fields: Vec<&str> = v["fields"].as_array().unwrap().iter().map(|f| f["field"].as_str().unwrap()).collect();
+            assert!(fields.iter().any(|f| f.starts_with(field)), "{body}: wanted {field}, got {fields:?}");
+        }
+    }
+    // Not JSON at all, a wrong content type, an oversized body.
+    let (got, v) = s.send("POST", "/api/sweeps", &[], "text/plain", TINY.as_bytes());
+    assert_eq!((got, v["code"].as_str()), (415, Some("unsupported_media_type")));
+    let huge = format!("{{\"name\": \"{}\"}}", "x".repeat(100 << 10));
+    let (got, v) = s.send("POST", "/api/sweeps", &[], "application/json", huge.as_bytes());
+    assert_eq!((got, v["code"].as_str()), (413, Some("payload_too_large")), "{v}");
+    assert_eq!(snapshot(&s), before, "refused requests changed the database");
+}
+
+#[test]
+fn bad_worker_calls_are_refused_and_change_nothing() {
+    let s = TestServer::start();
+    let id = create_tiny(&s);
+    let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
+    let good = json!({"episodes": [episode(1, 1.0, 1.0, 1.0, 1.0)]});
+    assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &good).0, 200);
+    let before = snapshot(&s);
+    let path = format!("/api/leases/{lease}/episodes");
+    let mut nan_row = episode(2, 1.0, 1.0, 1.0, 1.0);
+    nan_row["rotations"] = json!("NaN");
+    let cases: Vec<(Value, u16, &str)> = vec![
+        (json!({"episodes": [episode(7, 1.0, 1.0, 1.0, 1.0)]}), 422, "episodes[0].episode"),
+        (json!({"episodes": [episode(0, 1.0, 1.0, 1.0, 1.0)]}), 422, "episodes[0].episode"),
+        (json!({"episodes": [nan_row]}), 422, "episodes[0].rotations"),
+        (json!({"episodes": [{"episode": -1}]}), 422, "episodes[0].episode"),
+        (json!({"rows": []}), 422, "body"),
+    ];
+    for (body, status, field) in cases {
+        let (got, v) = s.post(&path, &lease_hdr(&token), &body);
+        assert_eq!(got, status, "{body} → {v}");
+        let fields: Vec<&str> = v["fields"].as_array().unwrap().iter().map(|f| f["field"].as_str().unwrap()).collect();
+        assert!(fields.iter().any(|f| f.starts_with(field)), "{body}: wanted {field}, got {fields:?}");
+    }
+    assert_eq!(s.send("POST", &path, &lease_hdr(&token), "application/json", b"{\"episodes\": [").0, 400);
+    // No lease token, a wrong one, an unknown lease, a bad id, a bad claim.
+    assert_eq!(s.post(&path, &[], &good).1["code"], "bad_request");
+    assert_eq!(s.post(&path, &lease_hdr("nope"), &good).0, 409);
+    assert_eq!(s.post("/api/leases/999/episodes", &lease_hdr(&token), &good).1["code"], "not_found");
+    assert_eq!(s.post("/api/leases/abc/episodes", &lease_hdr(&token), &good).1["code"], "bad_request");
+    assert_eq!(s.post("/api/leases", &[], &json!({"worker": "", "slot": 0})).1["fields"][0]["field"], "worker");
+    assert_eq!(s.post("/api/leases", &[], &json!({"worker": "w", "slot": -1})).1["fields"][0]["field"], "slot");
+    let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=99"), &lease_hdr(&token), "application/octet-stream", b"x");
+    assert_eq!(ck.1["fields"][0]["field"], "episode");
+    let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token), "application/octet-stream", b"x");
+    assert_eq!(ck.0, 400);
+    let (st, v) = s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({}));
+    assert_eq!((st, v["code"].as_str(), v["episodes_stored"].as_i64()), (422, Some("incomplete_trial"), Some(1)));
+    assert_eq!(snapshot(&s), before, "refused worker calls changed the database");
+    let (_, st) = s.get(&format!("/api/sweeps/{id}"), &[]);
+    assert_eq!(st["episodes_done"], 1);
+}
+
+#[test]
+fn tokens_guard_worker_and_admin_endpoints() {
+    let s = TestServer::start_with(|c| {
+        c.worker_token = Some("w-secret".into());
+        c.admin_token = Some("a-secret".into());
+    });
+    let (st, v) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    assert_eq!((st, v["code"].as_str()), (401, Some("unauthorized")));
+    let (st, _) = s.send("POST", "/api/sweeps", &[("authorization", "Bearer w-secret")], "application/json", TINY.as_bytes());
+    assert_eq!(st, 401, "the worker token is not an admin token");
+    assert_eq!(s.get("/api/sweeps", &[]).1["sweeps"], json!([]), "refused creations stored nothing");
+    let admin = [("authorization", "Bearer a-secret")];
+    let (st, v) = s.send("POST", "/api/sweeps", &admin, "application/json", TINY.as_bytes());
+    assert_eq!(st, 201, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    assert_eq!(s.post("/api/leases", &[], &json!({"worker": "w", "slot": 0})).0, 401);
+    assert_eq!(s.post("/api/leases", &[("authorization", "Bearer a-secret")], &json!({"worker": "w", "slot": 0})).0, 401);
+    assert_eq!(s.get(&format!("/api/sweeps/{id}"), &[]).1["trials"]["running"], 0, "refused claims leased nothing");
+    let worker = [("authorization", "Bearer w-secret")];
+    let (lease, token, _) = s.claim(&worker, "w", 0).unwrap();
+    let hb = s.post(&format!("/api/leases/{lease}/heartbeat"), &[("x-lease-token", token.as_str())], &json!({}));
+    assert_eq!(hb.0, 401);
+    let hb = s.post(&format!("/api/leases/{lease}/heartbeat"), &[worker[0], ("x-lease-token", token.as_str())], &json!({}));
+    assert_eq!(hb.0, 200);
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/cancel"), &worker, &json!({})).0, 401);
+    let (st, v) = s.post(&format!("/api/sweeps/{id}/cancel"), &admin, &json!({}));
+    assert_eq!((st, v["state"].as_str()), (200, Some("cancelled")));
+    // Reads stay open for the dashboard.
+    assert_eq!(s.get("/healthz", &[]).0, 200);
+}
+
+#[test]
+fn non_loopback_listen_without_tokens_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = common::config(&dir);
+    c.listen = "0.0.0.0:0".parse().unwrap();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let err = rt.block_on(server::start(c.clone())).err().expect("refused");
+    assert!(err.to_string().contains("non-loopback"), "{err}");
+    c.worker_token = Some("w".into());
+    assert!(rt.block_on(server::start(c.clone())).is_err(), "one token is not enough");
+    c.admin_token = Some("a".into());
+    assert!(c.check_exposure().is_ok());
+}
+
+#[test]
+fn unknown_routes_and_methods_answer_json() {
+    let s = TestServer::start();
+    let (st, v) = s.get("/api/nothing-here", &[]);
+    assert_eq!((st, v["code"].as_str()), (404, Some("no_route")));
+    let (st, v) = s.send("PATCH", "/api/sweeps", &[], "application/json", b"{}");
+    assert_eq!((st, v["code"].as_str()), (405, Some("method_not_allowed")));
+    let (st, v) = s.get("/api/sweeps/999", &[]);
+    assert_eq!((st, v["code"].as_str()), (404, Some("not_found")));
+    let (st, v) = s.get("/api/sweeps/x", &[]);
+    assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")));
+    let (st, v) = s.get("/api/sweeps/1/summary?every=zero", &[]);
+    assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")));
+}
+
+#[test]
+fn dashboard_directory_is_served_at_the_root() {
+    let web = tempfile::tempdir().unwrap();
+    std::fs::write(web.path().join("index.html"), "<h1>dash</h1>").unwrap();
+    let dir = web.path().to_path_buf();
+    let s = TestServer::start_with(move |c| c.web_dir = Some(dir));
+    let (st, body) = s.get_text("/", &[]);
+    assert_eq!((st, body.as_str()), (200, "<h1>dash</h1>"));
+    assert_eq!(s.get("/api/nope", &[]).1["code"], "no_route");
+}
+
+#[test]
+fn event_stream_reports_sweep_progress() {
+    let s = TestServer::start();
+    let mut resp = s.agent.get(format!("{}/api/events", s.base)).call().unwrap();
+    assert_eq!(resp.headers().get("content-type").unwrap().to_str().unwrap(), "text/event-stream");
+    let id = create_tiny(&s);
+    let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
+    s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({"episodes": [episode(1, 1.0, 1.0, 1.0, 1.0)]}));
+    let reader = BufReader::new(resp.body_mut().as_reader());
+    let mut event = String::new();
+    let mut saw_trial = false;
+    for line in reader.lines() {
+        let line = line.unwrap();
+        if let Some(name) = line.strip_prefix("event: ") {
+            event = name.to_string();
+        } else if let Some(data) = line.strip_prefix("data: ") {
+            let v: Value = serde_json::from_str(data).unwrap();
+            if event == "trial" && v["state"] == "running" {
+                saw_trial = true;
+            }
+            if event == "sweep" && v["id"] == id && v["episodes_done"] == 1 {
+                assert_eq!(v["state"], "running");
+                break;
+            }
+        }
+    }
+    assert!(saw_trial);
+}
+
+/// The paths and methods of api.yaml, read with a small indentation-based reader.
+fn api_yaml_routes() -> BTreeSet<(String, String)> {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../api.yaml")).unwrap();
+    let mut out = BTreeSet::new();
+    let mut in_paths = false;
+    let mut path = None;
+    for line in text.lines() {
+        if line.trim().is_empty() || line.trim_start().starts_with('#') {
+            continue;
+        }
+        let indent = line.len() - line.trim_start().len();
+        if indent == 0 {
+            in_paths = line.starts_with("paths:");
+            continue;
+        }
+        if !in_paths {
+            continue;
+        }
+        let key = line.trim().trim_end_matches(':');
+        if indent == 2 && line.trim().ends_with(':') {
+            path = Some(key.trim_matches('\'').trim_matches('"').to_string());
+        } else if indent == 4 && ["get:", "post:", "put:", "delete:", "patch:"].contains(&line.trim()) {
+            out.insert((key.to_string(), path.clone().unwrap()));
+        }
+    }
+    out
+}
+
+#[test]
+fn api_yaml_and_router_agree_route_by_route() {
+    let documented = api_yaml_routes();
+    let coded: BTreeSet<(String, String)> = server::ROUTES.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();
+    assert_eq!(documented, coded, "api.yaml paths+methods differ from server::ROUTES");
+    // And the live router serves each of them (not the no-route fallback, not a 405).
+    let s = TestServer::start();
+    create_tiny(&s);
+    for (method, path) in server::ROUTES {
+        let concrete = path.replace("{id}", "1").replace("{name}", "waddington.svg");
+        if concrete == "/api/events" {
+            let resp = s.agent.get(format!("{}{concrete}", s.base)).call().unwrap();
+            assert_eq!(resp.status().as_u16(), 200);
+            continue;
+        }
+        let (status, v) = match *method {
+            "get" => s.get(&concrete, &[]),
+            "post" => s.send("POST", &concrete, &[], "application/json", b"{}"),
+            "put" => s.send("PUT", &concrete, &[], "application/octet-stream", b"x"),
+            m => panic!("{m}"),
+        };
+        assert_ne!(v["code"], "no_route", "{method} {path} is not routed");
+        assert_ne!(status, 405, "{method} {path} is not routed for its method");
+    }
+}

@@ -1,0 +1,336 @@
+//! The store's lease and ingestion rules, with explicit clocks (no sleeping).
+
+use experiment::sweep::SweepRequest;
+use experiment::EpisodeMetrics;
+use server::error::ApiError;
+use server::store::{LeasePolicy, Store, SweepId};
+use server::summary;
+
+const TTL: f64 = 10.0;
+
+fn rt() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap()
+}
+
+async fn store(dir: &tempfile::TempDir) -> Store {
+    Store::open(&dir.path().join("s.db"), LeasePolicy { ttl_s: TTL, max_attempts: 3 }).await.unwrap()
+}
+
+/// A sweep of `seeds` × C1 × 3d × O1 with `episodes` episodes.
+async fn sweep(store: &Store, seeds: u64, episodes: u32) -> SweepId {
+    let req: SweepRequest = serde_json::from_value(serde_json::json!({
+        "name": "t", "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": seeds, "episodes": episodes
+    }))
+    .unwrap();
+    store.create_sweep(&req.resolve().unwrap(), 1000.0).await.unwrap()
+}
+
+fn metrics(episode: u32, lift: f64) -> EpisodeMetrics {
+    EpisodeMetrics { episode, mean_lift_mm: lift, lift_success_pct: lift * 2.0, rotations: lift - 5.0, cumulative_reward: -lift, ..Default::default() }
+}
+
+fn not_current(r: Result<impl std::fmt::Debug, ApiError>) -> String {
+    match r {
+        Err(ApiError::LeaseNotCurrent { state, .. }) => state,
+        other => panic!("expected lease_not_current, got {other:?}"),
+    }
+}
+
+#[test]
+fn expired_lease_is_requeued_with_attempt_incremented() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 1, 4).await;
+        let (g, _) = s.claim("a", 0, 1000.0).await.unwrap();
+        let g = g.unwrap();
+        assert_eq!(g.trial.attempt, 1);
+        // Nothing else queued while the lease lives.
+        assert!(s.claim("b", 0, 1000.0 + TTL - 1.0).await.unwrap().0.is_none());
+        let changes = s.expire_stale(1000.0 + TTL + 1.0).await.unwrap();
+        assert_eq!(changes.len(), 1);
+        assert_eq!((changes[0].state.as_str(), changes[0].attempts), ("queued", 1));
+        let (g2, _) = s.claim("b", 0, 1000.0 + TTL + 2.0).await.unwrap();
+        let g2 = g2.unwrap();
+        assert_eq!(g2.trial.id, g.trial.id);
+        assert_eq!(g2.trial.attempt, 2);
+        assert_ne!(g2.lease.id, g.lease.id);
+        let trials = s.trials_of(sw).await.unwrap();
+        assert_eq!((trials[0].attempts, trials[0].worker.as_deref()), (1, Some("b")));
+    });
+}
+
+#[test]
+fn claim_itself_requeues_expired_leases() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        sweep(&s, 1, 4).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let (g2, changes) = s.claim("b", 0, 1000.0 + TTL + 1.0).await.unwrap();
+        assert_eq!(changes.len(), 1);
+        assert_eq!(g2.unwrap().trial.id, g.trial.id);
+    });
+}
+
+#[test]
+fn trial_is_failed_after_max_attempts_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 1, 4).await;
+        let mut now = 1000.0;
+        for attempt in 1..=3 {
+            let g = s.claim("flaky", 0, now).await.unwrap().0.unwrap();
+            assert_eq!(g.trial.attempt, attempt);
+            now += TTL + 1.0;
+            s.expire_stale(now).await.unwrap();
+        }
+        assert!(s.claim("flaky", 0, now).await.unwrap().0.is_none(), "a failed trial is not handed out again");
+        let trials = s.trials_of(sw).await.unwrap();
+        assert_eq!((trials[0].state.as_str(), trials[0].attempts), ("failed", 3));
+        let reason = trials[0].fail_reason.clone().unwrap();
+        assert!(reason.contains("lease expired") && reason.contains("flaky") && reason.contains("3 attempts"), "{reason}");
+        // With no trial done, the sweep itself failed.
+        assert_eq!(s.sweep_status(sw).await.unwrap().state, "failed");
+    });
+}
+
+#[test]
+fn worker_reported_failure_counts_an_attempt_and_release_does_not() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        sweep(&s, 1, 4).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let end = s.release(g.lease.id, &g.lease.token, 1001.0).await.unwrap();
+        assert_eq!((end.trial_state.as_str(), end.attempts), ("queued", 0));
+        let g = s.claim("a", 0, 1002.0).await.unwrap().0.unwrap();
+        assert_eq!(g.trial.attempt, 1);
+        let end = s.fail(g.lease.id, &g.lease.token, "NaN in policy", 1003.0).await.unwrap();
+        assert_eq!((end.trial_state.as_str(), end.attempts), ("queued", 1));
+        let g = s.claim("a", 0, 1004.0).await.unwrap().0.unwrap();
+        assert_eq!(g.trial.attempt, 2);
+    });
+}
+
+#[test]
+fn stale_lease_gets_not_current_on_every_call_after_re_lease() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        sweep(&s, 1, 4).await;
+        let old = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        // An expired lease is refused even before the reaper runs.
+        assert_eq!(not_current(s.heartbeat(old.lease.id, &old.lease.token, 1000.0 + TTL + 0.5).await), "expired");
+        s.expire_stale(1000.0 + TTL + 1.0).await.unwrap();
+        let new = s.claim("b", 0, 1000.0 + TTL + 2.0).await.unwrap().0.unwrap();
+        let t = 1000.0 + TTL + 3.0;
+        let (id, tok) = (old.lease.id, old.lease.token.as_str());
+        assert_eq!(not_current(s.heartbeat(id, tok, t).await), "expired");
+        assert_eq!(not_current(s.ingest(id, tok, &[metrics(1, 1.0)], t).await), "expired");
+        assert_eq!(not_current(s.put_checkpoint(id, tok, 1, b"ck", t).await), "expired");
+        assert_eq!(not_current(s.complete(id, tok, t).await), "expired");
+        assert_eq!(not_current(s.release(id, tok, t).await), "expired");
+        // The stale worker's refused batch stored nothing.
+        assert_eq!(s.trial(new.trial.id).await.unwrap().0.episodes_stored, 0);
+        // A wrong token on the live lease is refused too, and the real one works.
+        assert_eq!(not_current(s.heartbeat(new.lease.id, "0000", t).await), "wrong_token");
+        s.heartbeat(new.lease.id, &new.lease.token, t).await.unwrap();
+    });
+}
+
+#[test]
+fn heartbeat_keeps_a_lease_alive_past_its_first_ttl() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        sweep(&s, 1, 4).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let exp = s.heartbeat(g.lease.id, &g.lease.token, 1000.0 + TTL * 0.8).await.unwrap();
+        assert!((exp - (1000.0 + TTL * 1.8)).abs() < 1e-6);
+        assert!(s.expire_stale(1000.0 + TTL * 1.5).await.unwrap().is_empty());
+        s.heartbeat(g.lease.id, &g.lease.token, 1000.0 + TTL * 1.5).await.unwrap();
+    });
+}
+
+#[test]
+fn resent_batches_are_stored_once_and_not_double_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 1, 8).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let (id, tok) = (g.lease.id, g.lease.token.as_str());
+        let first: Vec<_> = (1..=4).map(|e| metrics(e, e as f64)).collect();
+        let r = s.ingest(id, tok, &first, 1001.0).await.unwrap();
+        assert_eq!((r.inserted, r.duplicates, r.episodes_stored), (4, 0, 4));
+        // The same batch again (a retry after a lost answer), then an overlapping one with
+        // different values: the first-stored values stay.
+        let r = s.ingest(id, tok, &first, 1002.0).await.unwrap();
+        assert_eq!((r.inserted, r.duplicates, r.episodes_stored), (0, 4, 4));
+        let overlap: Vec<_> = (3..=8).map(|e| metrics(e, 100.0 + e as f64)).collect();
+        let r = s.ingest(id, tok, &overlap, 1003.0).await.unwrap();
+        assert_eq!((r.inserted, r.duplicates, r.episodes_stored), (4, 2, 8));
+        let eps = s.trial_episodes(g.trial.id).await.unwrap();
+        assert_eq!(eps.len(), 8);
+        assert_eq!(eps[2].mean_lift_mm, 3.0);
+        assert_eq!(eps[7].mean_lift_mm, 108.0);
+        // Summary: one trial counted once at each checkpoint, however often it was sent.
+        s.ingest(id, tok, &overlap, 1004.0).await.unwrap();
+        let data = summary::load(&s, sw, Some(2)).await.unwrap();
+        let sum = summary::summarise(&data);
+        assert_eq!(sum.checkpoints, [2, 4, 6, 8]);
+        let pts = &sum.groups[0].points;
+        assert!(pts.iter().all(|p| p.mean_lift_mm.count == 1), "{pts:?}");
+        assert_eq!(pts[1].mean_lift_mm.mean, 4.0);
+        assert_eq!(pts[3].mean_lift_mm.mean, 108.0);
+        assert_eq!(s.sweep_status(sw).await.unwrap().episodes_done, 8);
+    });
+}
+
+#[test]
+fn a_bad_row_refuses_the_whole_batch() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 1, 4).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let bad = EpisodeMetrics { episode: 2, mean_lift_mm: f64::NAN, rotations: f64::INFINITY, ..Default::default() };
+        let batch = [metrics(1, 1.0), bad, metrics(5, 1.0)];
+        match s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await {
+            Err(ApiError::Invalid(fields)) => {
+                let names: Vec<_> = fields.iter().map(|f| f.field.as_str()).collect();
+                assert_eq!(names, ["episodes[1].mean_lift_mm", "episodes[1].rotations", "episodes[2].episode"]);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(s.sweep_status(sw).await.unwrap().episodes_done, 0);
+    });
+}
+
+#[test]
+fn complete_needs_every_episode_and_finishes_the_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 2, 3).await;
+        for w in ["a", "b"] {
+            let g = s.claim(w, 0, 1000.0).await.unwrap().0.unwrap();
+            s.ingest(g.lease.id, &g.lease.token, &[metrics(1, 1.0), metrics(3, 3.0)], 1001.0).await.unwrap();
+            assert!(matches!(s.complete(g.lease.id, &g.lease.token, 1002.0).await, Err(ApiError::IncompleteTrial { stored: 2, total: 3 })));
+            assert_eq!(s.sweep_status(sw).await.unwrap().state, "running");
+            s.ingest(g.lease.id, &g.lease.token, &[metrics(2, 2.0)], 1003.0).await.unwrap();
+            let end = s.complete(g.lease.id, &g.lease.token, 1004.0).await.unwrap();
+            assert_eq!(end.trial_state, "done");
+            // A completed lease is no longer current.
+            assert_eq!(not_current(s.heartbeat(g.lease.id, &g.lease.token, 1005.0).await), "completed");
+        }
+        let st = s.sweep_status(sw).await.unwrap();
+        assert_eq!((st.state.as_str(), st.trials.done, st.episodes_done, st.episodes_total), ("done", 2, 6, 6));
+    });
+}
+
+#[test]
+fn re_leased_trial_resumes_from_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        sweep(&s, 1, 10).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        assert!(g.checkpoint.is_none());
+        let batch: Vec<_> = (1..=6).map(|e| metrics(e, 1.0)).collect();
+        s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
+        s.put_checkpoint(g.lease.id, &g.lease.token, 5, b"weights-after-5", 1002.0).await.unwrap();
+        // An older checkpoint arriving late does not replace the newer one.
+        s.put_checkpoint(g.lease.id, &g.lease.token, 3, b"weights-after-3", 1002.5).await.unwrap();
+        s.release(g.lease.id, &g.lease.token, 1003.0).await.unwrap();
+        let g2 = s.claim("b", 1, 1004.0).await.unwrap().0.unwrap();
+        let ck = g2.checkpoint.unwrap();
+        assert_eq!((ck.episode, ck.bytes, g2.episodes_stored), (5, 15, 6));
+        let (episode, bytes) = s.get_checkpoint(g2.lease.id, &g2.lease.token, 1005.0).await.unwrap();
+        assert_eq!((episode, bytes.as_slice()), (5, &b"weights-after-5"[..]));
+    });
+}
+
+#[test]
+fn cancelled_sweep_stops_its_leases_and_hands_out_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 3, 4).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        s.cancel_sweep(sw, 1001.0).await.unwrap();
+        assert_eq!(not_current(s.heartbeat(g.lease.id, &g.lease.token, 1002.0).await), "cancelled");
+        assert!(s.claim("a", 0, 1002.0).await.unwrap().0.is_none());
+        let st = s.sweep_status(sw).await.unwrap();
+        assert_eq!((st.state.as_str(), st.trials.cancelled), ("cancelled", 3));
+        assert!(matches!(s.cancel_sweep(sw, 1003.0).await, Err(ApiError::Conflict(_))));
+    });
+}
+
+#[test]
+fn concurrent_claims_never_hand_out_a_trial_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        sweep(&s, 20, 4).await;
+        let mut tasks = Vec::new();
+        for w in 0..8 {
+            let s = s.clone();
+            tasks.push(tokio::spawn(async move {
+                let mut got = Vec::new();
+                while let Some(g) = s.claim(&format!("w{w}"), 0, 1000.0).await.unwrap().0 {
+                    got.push(g.trial.id.0);
+                }
+                got
+            }));
+        }
+        let mut all = Vec::new();
+        for t in tasks {
+            all.extend(t.await.unwrap());
+        }
+        all.sort();
+        assert_eq!(all, (1..=20).collect::<Vec<i64>>());
+    });
+}
+
+#[test]
+fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let req: SweepRequest = serde_json::from_value(serde_json::json!({
+            "name": "two", "curricula": ["C1", "C5"], "tactile": ["3d"], "objects": ["O1"], "seeds": 3, "episodes": 4
+        }))
+        .unwrap();
+        let sw = s.create_sweep(&req.resolve().unwrap(), 1000.0).await.unwrap();
+        while let Some(g) = s.claim("a", 0, 1000.0).await.unwrap().0 {
+            let (row, _) = s.trial(g.trial.id).await.unwrap();
+            // C5 lifts 10 mm more than C1; seeds spread by 1 mm; rotations are negative for C1.
+            let base = if row.curriculum == "C5" { 10.0 } else { 0.0 } + row.seed as f64;
+            let batch: Vec<_> = (1..=4)
+                .map(|e| EpisodeMetrics { episode: e, mean_lift_mm: base + e as f64, rotations: if row.curriculum == "C1" { -1.0 } else { 2.0 }, ..Default::default() })
+                .collect();
+            s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
+            s.complete(g.lease.id, &g.lease.token, 1002.0).await.unwrap();
+        }
+        let sum = summary::summarise(&summary::load(&s, sw, None).await.unwrap());
+        assert!(sum.rotations_clipped_at_zero);
+        assert_eq!(sum.checkpoints, [1, 2, 3, 4]);
+        let c1 = sum.groups.iter().find(|g| g.curriculum == "C1").unwrap();
+        let last = c1.points.last().unwrap();
+        // Seeds 1, 2, 3 → lifts 5, 6, 7 at episode 4: mean 6, sd 1, ci 4.303/sqrt(3).
+        assert_eq!((last.episode, last.mean_lift_mm.count), (4, 3));
+        assert!((last.mean_lift_mm.mean - 6.0).abs() < 1e-12 && (last.mean_lift_mm.sd - 1.0).abs() < 1e-12);
+        assert!((last.mean_lift_mm.ci95 - 4.303 / 3f64.sqrt()).abs() < 1e-9);
+        assert_eq!(last.rotations.mean, 0.0);
+        assert_eq!(sum.finals.len(), 6);
+        // Paired by seed, C1 − C5 is exactly −10 mm; ANOVA finds curriculum matters.
+        let paired = sum.paired.iter().find(|p| p.metric == "mean_lift_mm").unwrap();
+        assert_eq!((paired.a.as_str(), paired.b.as_str(), paired.difference.count), ("C1", "C5", 3));
+        assert!((paired.difference.mean + 10.0).abs() < 1e-12 && paired.difference.sd.abs() < 1e-12);
+        let anova = sum.anova.iter().find(|a| a.metric == "mean_lift_mm").unwrap();
+        assert!(anova.f.unwrap() > 100.0 && anova.p.unwrap() < 1e-3, "{anova:?}");
+    });
+}
