@@ -20,7 +20,7 @@ const CURRICULA: [&str; 2] = ["C1", "C3"];
 const TACTILE: [&str; 2] = ["none", "3d"];
 
 /// Kills and reaps a child process when dropped, so a failing test leaves nothing running.
-struct Running(Child, &'static str);
+struct Running(Child);
 
 impl Drop for Running {
     fn drop(&mut self) {
@@ -116,7 +116,7 @@ fn start_coordinator(dir: &Path) -> (Running, String) {
         .stderr(log)
         .spawn()
         .expect("start `waddington serve`");
-    let mut server = Running(child, "serve");
+    let mut server = Running(child);
     let base = format!("http://{listen}");
     let http = Http::new(&base);
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -137,13 +137,13 @@ fn start_coordinator(dir: &Path) -> (Running, String) {
 fn start_worker(base: &str, dir: &Path) -> Running {
     let log = std::fs::File::create(dir.join("work.log")).unwrap();
     let child = Command::new(env!("CARGO_BIN_EXE_waddington"))
-        .args(["work", "--server", base, "--slots", "2"])
+        .args(["work", "--server", base, "--slots", "2", "--batch-episodes", "2", "--name", "browser-test-worker"])
         .env_remove("WADDINGTON_WORKER_TOKEN")
         .stdout(log.try_clone().unwrap())
         .stderr(log)
         .spawn()
         .expect("start `waddington work`");
-    Running(child, "work")
+    Running(child)
 }
 
 #[test]
@@ -192,7 +192,7 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
         .expect("start node");
     let stdout = browser.stdout.take().unwrap();
     let stderr = browser.stderr.take().unwrap();
-    let browser = Running(browser, "node");
+    let browser = Running(browser);
     let (lines_tx, lines) = mpsc::channel::<String>();
     std::thread::spawn(move || {
         for line in BufReader::new(stdout).lines().map_while(Result::ok) {

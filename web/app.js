@@ -532,6 +532,9 @@ function sentence(metric, ranked, show, pick) {
   if (ranked.length > 1) {
     text += ", then " + ranked.slice(1).map((r) => `${curriculumLabel(r.curriculum)} (${show(pick(r))})`).join(", ");
     const a = pick(first), b = pick(second);
+    if (Math.abs(a.mean - b.mean) < 1e-9) {
+      return `By final ${metric}, ${ranked.filter((r) => Math.abs(pick(r).mean - a.mean) < 1e-9).map((r) => curriculumLabel(r.curriculum)).join(" and ")} are tied (${show(a)}).`;
+    }
     const clear = a.count > 1 && b.count > 1 && a.mean - a.ci95 > b.mean + b.ci95;
     text += clear
       ? `; ${first.curriculum} is ahead of ${second.curriculum} beyond their 95% intervals.`

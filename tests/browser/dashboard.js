@@ -109,7 +109,7 @@ async function main() {
     const ranked = await page.$$eval(".ranking-table tbody tr", (rows) => rows.map((r) => r.getAttribute("data-curriculum")));
     check(ranked.length > 0 && (!curricula.length || ranked.length === panels.length * curricula.length), `the ranking lists each curriculum per tactile mode (${ranked})`);
     const words = await page.locator(".ranking-text").first().innerText();
-    check(/ranks first/.test(words) && /95%/.test(words), `the ranking says it in words: "${words.slice(0, 120)}…"`);
+    check(/ranks first|are tied/.test(words) && /lift success/.test(words) && /rotations/.test(words), `the ranking says it in words: "${words.slice(0, 120)}…"`);
     const rows = await page.locator("#trials-table tbody tr").count();
     check(rows === total, `the trials table has every trial (${rows})`);
     await page.screenshot({ path: path.join(shots, "4-sweep.png"), fullPage: true });

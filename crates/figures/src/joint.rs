@@ -33,7 +33,7 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let max_rot = finals.iter().map(|p| p.rotations.max(0.0)).fold(0.0, f64::max);
     let lift_lo = finals.iter().map(|p| p.mean_lift_mm.min(p.desired_lift_mm - 4.0)).fold(f64::INFINITY, f64::min);
     let lift_hi = finals.iter().map(|p| p.mean_lift_mm.max(p.desired_lift_mm + 4.0)).fold(f64::NEG_INFINITY, f64::max);
-    let x_range = 0.0..(max_rot * 1.12).max(0.5);
+    let x_range = 0.0..(max_rot * 1.12).max(0.05);
     let y_range = canvas::padded(lift_lo.min(0.0), lift_hi, 10.0);
     let r_lo = finals.iter().map(|p| p.cumulative_reward).fold(f64::INFINITY, f64::min);
     let r_hi = finals.iter().map(|p| p.cumulative_reward).fold(f64::NEG_INFINITY, f64::max);

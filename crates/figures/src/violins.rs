@@ -127,13 +127,21 @@ fn draw_panel(root: &Area, area: &Area, marks: &mut Marks, object: &str, measure
         Measure::LiftDistance => (lo.min(-crate::BAND_HALF_WIDTH_MM), hi.max(crate::BAND_HALF_WIDTH_MM)),
         Measure::Rotations => (lo.min(0.0), hi),
     };
+    let y_range = match measure {
+        Measure::LiftDistance => canvas::padded(lo, hi, 1.0),
+        // Rotations are clipped at 0: the axis starts there.
+        Measure::Rotations => {
+            let r = canvas::padded(0.0, hi, 0.05);
+            (-0.02 * (r.end - 0.0).abs())..r.end
+        }
+    };
     let k = groups.curricula.len();
     let mut chart = ChartBuilder::on(area)
         .caption(format!("{} · {object}", measure.caption()), (FONT, 17))
         .margin(8)
         .x_label_area_size(46)
         .y_label_area_size(54)
-        .build_cartesian_2d(-0.5..(k as f64 - 0.5), canvas::padded(lo, hi, 1.0))?;
+        .build_cartesian_2d(-0.5..(k as f64 - 0.5), y_range)?;
     chart
         .configure_mesh()
         .x_labels(0)

@@ -82,7 +82,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let all = paths.iter().flat_map(|p| &p.points);
     let max_rot = all.clone().map(|p| p.rotations).fold(0.0, f64::max);
     let max_lift = all.map(|p| p.lift_success_pct).fold(0.0, f64::max);
-    let x_range = 0.0..(max_rot * 1.12).max(0.5);
+    // Small early-learning values keep a readable scale instead of a fixed minimum of turns.
+    let x_range = 0.0..(max_rot * 1.12).max(0.05);
     let y_range = 0.0..if max_lift > 60.0 { 100.0 } else { (max_lift * 1.2).max(5.0) };
 
     let cols = tactiles.len() as u32;
