@@ -1,0 +1,184 @@
+//! The coordinator and workers as real processes on loopback: sweeps finish with exactly one
+//! row per episode, and neither a worker killed mid-trial nor a coordinator restarted mid-sweep
+//! loses or duplicates data.
+
+mod common;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::{Duration, Instant};
+
+use common::*;
+use serde_json::{json, Value};
+
+/// Metric columns of the CSV keyed by (curriculum, tactile, object, seed, episode), so two
+/// coordinators' exports compare whatever their trial ids.
+fn rows_by_key(csv: &str) -> BTreeMap<(String, String, String, String, u32), Vec<String>> {
+    let (header, rows) = parse_csv(csv);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"));
+    let (cur, tac, obj, seed, ep) = (col("curriculum"), col("tactile"), col("object"), col("seed"), col("episode"));
+    let mut out = BTreeMap::new();
+    for r in rows {
+        let key = (r[cur].clone(), r[tac].clone(), r[obj].clone(), r[seed].clone(), r[ep].parse().unwrap());
+        // Everything but the trial id (coordinators number trials independently).
+        let metrics = r[1..].to_vec();
+        assert!(out.insert(key.clone(), metrics).is_none(), "duplicate row for {key:?}");
+    }
+    out
+}
+
+/// Runs `sweep` on a fresh coordinator with one undisturbed worker; returns its CSV.
+fn undisturbed_csv(name: &str, sweep: &Value) -> String {
+    let dir = temp_dir(name);
+    let c = Coordinator::start(&dir, free_port(), &[]);
+    let id = c.post_sweep(sweep);
+    let mut w = c.worker("calm", &[]);
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
+    assert_eq!(s["state"], "done", "{s}");
+    c.get_text(&format!("/api/sweeps/{id}/episodes.csv"))
+}
+
+fn trial_of(c: &Coordinator, sweep: i64) -> Value {
+    let trials = c.get(&format!("/api/sweeps/{sweep}/trials"));
+    let list = trials.as_array().or_else(|| trials["trials"].as_array()).expect("trial list").clone();
+    assert_eq!(list.len(), 1);
+    list[0].clone()
+}
+
+fn wait_for_episodes(c: &Coordinator, trial: i64, at_least: u64, timeout: Duration) {
+    let end = Instant::now() + timeout;
+    loop {
+        let t = c.get(&format!("/api/trials/{trial}"));
+        if t["episodes_stored"].as_u64().unwrap_or(0) >= at_least {
+            return;
+        }
+        assert!(Instant::now() < end, "trial {trial} did not reach {at_least} episodes: {t}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn two_workers_finish_a_sweep_with_exactly_one_row_per_episode() {
+    let dir = temp_dir("two-workers");
+    let c = Coordinator::start(&dir, free_port(), &[]);
+    let mut a = c.worker("a", &[]);
+    let mut b = c.worker("b", &[]);
+    let id = c.post_sweep(&json!({
+        "name": "two workers", "curricula": ["C1", "C3", "C5"], "tactile": ["none"], "objects": ["O1"],
+        "seeds": 2, "episodes": 8, "steps_per_episode": 400, "lr_schedule": "piecewise"
+    }));
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut a, &mut b]);
+    assert_eq!(s["state"], "done", "{s}");
+    assert_eq!(s["trials"]["done"], 6);
+    assert_eq!(s["episodes_done"], 48);
+    assert_eq!(s["episodes_total"], 48);
+
+    let csv = c.get_text(&format!("/api/sweeps/{id}/episodes.csv"));
+    let (header, _) = parse_csv(&csv);
+    assert_eq!(&header[..6], ["trial_id", "curriculum", "tactile", "object", "seed", "episode"], "users' scripts rely on this");
+    let rows = rows_by_key(&csv);
+    assert_eq!(rows.len(), 48);
+    for seed in ["1", "2"] {
+        for cur in ["C1", "C3", "C5"] {
+            let eps: BTreeSet<u32> = rows.keys().filter(|k| k.0 == cur && k.3 == seed).map(|k| k.4).collect();
+            assert_eq!(eps, (1..=8).collect::<BTreeSet<u32>>(), "{cur} seed {seed}");
+        }
+    }
+    let trials = c.get(&format!("/api/sweeps/{id}/trials"));
+    let list = trials.as_array().or_else(|| trials["trials"].as_array()).unwrap().clone();
+    let workers: BTreeSet<String> =
+        list.iter().map(|t| t["worker"].as_str().unwrap_or("").split(':').next().unwrap().to_string()).collect();
+    assert_eq!(workers, BTreeSet::from(["a".to_string(), "b".to_string()]), "both workers should have run trials");
+}
+
+#[test]
+fn worker_killed_mid_trial_is_resumed_from_its_checkpoint_with_identical_data() {
+    let sweep = json!({
+        "name": "kill", "curricula": ["C2"], "tactile": ["3d"], "objects": ["O1"], "seeds": [7],
+        "episodes": 14, "steps_per_episode": 1000, "lr_schedule": "piecewise", "checkpoint_every": 3
+    });
+    let dir = temp_dir("kill-worker");
+    let c = Coordinator::start(&dir, free_port(), &["--lease-ttl-s", "2"]);
+    let id = c.post_sweep(&sweep);
+    let trial = trial_of(&c, id)["id"].as_i64().unwrap();
+
+    let mut first = c.worker("doomed", &[]);
+    wait_for_episodes(&c, trial, 7, Duration::from_secs(120));
+    first.sigkill();
+    let stored_at_kill = c.get(&format!("/api/trials/{trial}"))["episodes_stored"].as_u64().unwrap();
+    assert!(stored_at_kill < 14, "the trial finished before the kill; make it longer");
+
+    let mut second = c.worker("rescuer", &[]);
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut second]);
+    assert_eq!(s["state"], "done", "{s}");
+    let t = c.get(&format!("/api/trials/{trial}"));
+    assert_eq!(t["attempts"], 1, "the expired lease counts one attempt: {t}");
+    let log = second.log_text();
+    let resumed_from: u64 = log
+        .split("resume from Some(")
+        .nth(1)
+        .and_then(|rest| rest.split(')').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("the rescuer should resume from a checkpoint, log:\n{log}"));
+    assert!(resumed_from > 0 && resumed_from % 3 == 0 && resumed_from <= stored_at_kill, "resumed from {resumed_from}");
+
+    let disturbed = rows_by_key(&c.get_text(&format!("/api/sweeps/{id}/episodes.csv")));
+    let calm = rows_by_key(&undisturbed_csv("kill-worker-calm", &sweep));
+    assert_eq!(disturbed.len(), 14);
+    assert_eq!(disturbed, calm, "a resumed trial must give the same metrics, bit for bit");
+}
+
+#[test]
+fn coordinator_restarted_mid_sweep_loses_nothing() {
+    let sweep = json!({
+        "name": "restart", "curricula": ["C1", "C4"], "tactile": ["none"], "objects": ["O2"], "seeds": [3],
+        "episodes": 10, "steps_per_episode": 800, "lr_schedule": "linear", "checkpoint_every": 2
+    });
+    let dir = temp_dir("restart-coordinator");
+    let port = free_port();
+    let mut c = Coordinator::start(&dir, port, &[]);
+    let id = c.post_sweep(&sweep);
+    let mut w = c.worker("steady", &[]);
+    // Let some episodes land, then take the coordinator away for a while.
+    let end = Instant::now() + Duration::from_secs(120);
+    while c.get(&format!("/api/sweeps/{id}"))["episodes_done"].as_u64().unwrap() < 4 {
+        assert!(Instant::now() < end, "no progress");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    c.proc.sigkill();
+    std::thread::sleep(Duration::from_secs(2));
+    c = Coordinator::start(&dir, port, &[]);
+
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
+    assert_eq!(s["state"], "done", "{s}");
+    assert_eq!(s["episodes_done"], 20);
+    assert!(w.log_text().contains("unreachable") || w.log_text().contains("could not send"), "the worker should have seen the outage");
+    let restarted = rows_by_key(&c.get_text(&format!("/api/sweeps/{id}/episodes.csv")));
+    let calm = rows_by_key(&undisturbed_csv("restart-calm", &sweep));
+    assert_eq!(restarted.len(), 20);
+    assert_eq!(restarted, calm);
+}
+
+#[test]
+fn sigterm_checkpoints_and_releases_so_the_next_worker_resumes_without_an_attempt() {
+    let dir = temp_dir("sigterm");
+    let c = Coordinator::start(&dir, free_port(), &[]);
+    let id = c.post_sweep(&json!({
+        "name": "sigterm", "curricula": ["C3"], "tactile": ["none"], "objects": ["O1"], "seeds": [2],
+        "episodes": 12, "steps_per_episode": 1000, "checkpoint_every": 100
+    }));
+    let trial = trial_of(&c, id)["id"].as_i64().unwrap();
+    let mut first = c.worker("polite", &[]);
+    wait_for_episodes(&c, trial, 1, Duration::from_secs(120));
+    first.sigterm();
+    let status = first.wait_exit(Duration::from_secs(60)).expect("worker exits on SIGTERM");
+    assert!(status.success(), "{status}\n{}", first.log_text());
+    let t = c.get(&format!("/api/trials/{trial}"));
+    assert_eq!(t["state"], "queued", "released back to the queue: {t}");
+    assert_eq!(t["attempts"], 0, "a release is not a failed attempt: {t}");
+
+    let mut second = c.worker("next", &[]);
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut second]);
+    assert_eq!(s["state"], "done", "{s}");
+    assert!(second.log_text().contains("resume from Some("), "{}", second.log_text());
+    assert_eq!(c.get(&format!("/api/trials/{trial}"))["episodes_stored"], 12);
+}
