@@ -90,8 +90,9 @@ pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i6
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<String, std::io::Error>>(4);
     let store = state.store.clone();
     tokio::spawn(async move {
-        let mut header = String::from("trial_id,curriculum,tactile,object,seed,lr_schedule");
-        for c in EpisodeMetrics::COLUMNS {
+        // Users' scripts rely on the header starting trial_id,curriculum,tactile,object,seed,episode.
+        let mut header = String::from("trial_id,curriculum,tactile,object,seed,episode,lr_schedule");
+        for c in &EpisodeMetrics::COLUMNS[1..] {
             header.push(',');
             header.push_str(c);
         }
@@ -107,12 +108,12 @@ pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i6
                     return;
                 }
             };
-            let prefix = format!("{},{},{},{},{},{}", t.id.0, csv_field(&t.curriculum), csv_field(&t.tactile), csv_field(&t.object), t.seed, t.lr_schedule);
+            let prefix = format!("{},{},{},{},{}", t.id.0, csv_field(&t.curriculum), csv_field(&t.tactile), csv_field(&t.object), t.seed);
             let mut chunk = String::with_capacity(rows.len() * 200);
             for m in rows {
                 chunk.push_str(&prefix);
                 let v = m.values();
-                chunk.push_str(&format!(",{}", m.episode));
+                chunk.push_str(&format!(",{},{}", m.episode, t.lr_schedule));
                 for x in &v[1..] {
                     chunk.push_str(&format!(",{x}"));
                 }
