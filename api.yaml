@@ -537,6 +537,7 @@ components:
         name: {type: string}
         state: {type: string, enum: [queued, running, done, cancelled, failed]}
         created_at: {type: number, description: unix seconds}
+        finished_at: {type: [number, 'null']}
         trials:
           type: object
           properties:
@@ -558,11 +559,16 @@ components:
       properties:
         id: {type: integer}
         sweep_id: {type: integer}
+        idx: {type: integer, description: position in the sweep's queue (seeds vary slowest)}
         curriculum: {type: string}
         tactile: {type: string}
         object: {type: string}
         seed: {type: integer}
         lr_schedule: {type: string}
+        desired_lift_mm: {type: number}
+        episodes: {type: integer, description: episodes in the trial}
+        checkpoint_episode: {type: [integer, 'null']}
+        fail_reason: {type: string, description: present once failed}
         state: {type: string, enum: [queued, running, done, failed, cancelled]}
         attempts: {type: integer, description: failed attempts so far (expired or failed leases)}
         worker: {type: [string, 'null']}
@@ -657,8 +663,11 @@ components:
       type: object
       properties:
         sweep_id: {type: integer}
+        name: {type: string}
+        state: {type: string}
         every: {type: integer}
-        episodes_total: {type: integer}
+        episodes_total: {type: integer, description: episodes per trial}
+        switch_after_episodes: {type: array, items: {type: integer}}
         checkpoints: {type: array, items: {type: integer}}
         rotations_clipped_at_zero: {type: boolean, const: true}
         groups:
