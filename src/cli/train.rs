@@ -1,22 +1,207 @@
-//! SKELETON: being written.
+//! `train` (one trial, locally), `bench ppo-pendulum` (the proof that PPO learns) and
+//! `bench trial` (end-to-end samples per second at the paper's PPO settings).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use experiment::{Curriculum, EpisodeMetrics, LrSchedule, ObjectSpec, TactileMode, TrialSpec};
+use indicatif::{ProgressBar, ProgressStyle};
+use worker::trial::{run_trial, Checkpoint, Control, TrialSink};
 
 #[derive(clap::Args)]
-pub struct TrainArgs {}
-
-#[derive(clap::Args)]
-pub struct BenchPendulumArgs {}
-
-#[derive(clap::Args)]
-pub struct BenchTrialArgs {}
-
-pub fn run(_args: TrainArgs) -> anyhow::Result<()> {
-    anyhow::bail!("train: not yet written")
+pub struct TrainArgs {
+    /// Curriculum preset C1–C5 (two halves, switching at the middle episode).
+    #[arg(long, default_value = "C3")]
+    pub curriculum: String,
+    /// Tactile mode: none, 3d, normal or binary.
+    #[arg(long, default_value = "3d")]
+    pub tactile: String,
+    /// Ball preset O1–O4.
+    #[arg(long, default_value = "O1")]
+    pub object: String,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 2000)]
+    pub episodes: u32,
+    /// Control steps per episode (= PPO rollout length).
+    #[arg(long, default_value_t = 1000)]
+    pub steps_per_episode: u32,
+    /// constant, linear or piecewise (the paper's curriculum-based scheduler).
+    #[arg(long, default_value = "piecewise")]
+    pub lr_schedule: String,
+    /// Adam step size before the schedule's multiplier (SPEC default 1e-5).
+    #[arg(long)]
+    pub learning_rate: Option<f64>,
+    /// CSV file with one row per episode (columns `EpisodeMetrics::COLUMNS`).
+    #[arg(long, default_value = "metrics.csv")]
+    pub out: PathBuf,
+    /// Write the final policy here (safetensors), for `sim --controller policy`.
+    #[arg(long)]
+    pub save_policy: Option<PathBuf>,
+    /// Write the latest checkpoint here every `--checkpoint-every` episodes.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    #[arg(long, default_value_t = 10)]
+    pub checkpoint_every: u32,
+    /// Resume from a checkpoint file written by `--checkpoint`; rows are appended to `--out`.
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
 }
 
-pub fn bench_pendulum(_args: BenchPendulumArgs) -> anyhow::Result<()> {
-    anyhow::bail!("bench ppo-pendulum: not yet written")
+/// Builds the trial a `train` invocation describes.
+fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
+    let tactile = TactileMode::parse(&a.tactile).with_context(|| format!("unknown tactile mode {:?}", a.tactile))?;
+    let object = ObjectSpec::preset(&a.object).with_context(|| format!("unknown object {:?}", a.object))?;
+    let lr_schedule = LrSchedule::parse(&a.lr_schedule).with_context(|| format!("unknown LR schedule {:?}", a.lr_schedule))?;
+    let mut spec = TrialSpec::paper(&a.curriculum, tactile, object, a.seed, a.episodes).with_context(|| format!("unknown curriculum {:?}", a.curriculum))?;
+    if a.episodes < 2 {
+        bail!("--episodes must be at least 2 (one per curriculum half)");
+    }
+    spec.steps_per_episode = a.steps_per_episode;
+    spec.lr_schedule = lr_schedule;
+    spec.checkpoint_every = if a.checkpoint.is_some() { a.checkpoint_every } else { 0 };
+    if let Some(lr) = a.learning_rate {
+        spec.ppo.learning_rate = lr;
+    }
+    Ok(spec)
 }
 
-pub fn bench_trial(_args: BenchTrialArgs) -> anyhow::Result<()> {
-    anyhow::bail!("bench trial: not yet written")
+/// Writes rows to the CSV, draws the progress bar, saves checkpoints.
+struct CliSink {
+    csv: std::io::BufWriter<std::fs::File>,
+    bar: ProgressBar,
+    checkpoint: Option<PathBuf>,
+    error: Option<anyhow::Error>,
+}
+
+impl TrialSink for CliSink {
+    fn on_episode(&mut self, m: &EpisodeMetrics) -> Control {
+        let row: Vec<String> = m.values().iter().enumerate().map(|(i, v)| if i == 0 { m.episode.to_string() } else { v.to_string() }).collect();
+        if let Err(e) = writeln!(self.csv, "{}", row.join(",")).and_then(|_| self.csv.flush()) {
+            self.error = Some(e.into());
+            return Control::Stop;
+        }
+        self.bar.set_position(m.episode as u64);
+        self.bar.set_message(format!(
+            "reward {:8.1}  lift {:5.1} mm  in band {:5.1}%  rotations {:6.2}  lr×{:.3}",
+            m.cumulative_reward, m.mean_lift_mm, m.lift_success_pct, m.rotations, m.lr_mult
+        ));
+        Control::Continue
+    }
+
+    fn on_checkpoint(&mut self, ck: &Checkpoint) -> Control {
+        if let Some(path) = &self.checkpoint {
+            // Write-then-rename, so an interrupted write never leaves a torn checkpoint.
+            let tmp = path.with_extension("tmp");
+            if let Err(e) = std::fs::write(&tmp, ck.as_bytes()).and_then(|_| std::fs::rename(&tmp, path)) {
+                self.error = Some(e.into());
+                return Control::Stop;
+            }
+        }
+        Control::Continue
+    }
+}
+
+pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    super::init_tracing();
+    ppo::init_single_thread();
+    let spec = trial_spec(&args)?;
+    let resume = match &args.resume {
+        Some(p) => Some(Checkpoint::from_bytes(&std::fs::read(p).with_context(|| format!("reading {}", p.display()))?)?),
+        None => None,
+    };
+    let csv = if resume.is_some() {
+        std::fs::OpenOptions::new().append(true).open(&args.out)
+    } else {
+        std::fs::File::create(&args.out).and_then(|mut f| writeln!(f, "{}", EpisodeMetrics::COLUMNS.join(",")).map(|_| f))
+    }
+    .with_context(|| format!("opening {}", args.out.display()))?;
+    let bar = ProgressBar::new(spec.episodes as u64);
+    bar.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} episodes, ETA {eta}  {msg}").expect("valid template").progress_chars("=> "));
+    bar.set_position(resume.as_ref().map_or(0, |c| c.episodes_done() as u64));
+    bar.reset_eta();
+    tracing::info!(
+        curriculum = %spec.curriculum.label(), tactile = spec.tactile.as_str(), object = %spec.object.id,
+        seed = spec.seed, episodes = spec.episodes, steps_per_episode = spec.steps_per_episode, "training"
+    );
+    let mut sink = CliSink { csv: std::io::BufWriter::new(csv), bar, checkpoint: args.checkpoint.clone(), error: None };
+    let end = run_trial(&spec, resume.as_ref(), &mut sink)?;
+    sink.bar.finish();
+    if let Some(e) = sink.error {
+        return Err(e);
+    }
+    if let Some(p) = &args.save_policy {
+        end.policy.save(p).with_context(|| format!("writing {}", p.display()))?;
+        println!("policy={}", p.display());
+    }
+    let secs = (end.rollout_time + end.update_time).as_secs_f64();
+    println!("episodes={} rollout_s={:.1} update_s={:.1} metrics={}", end.episodes_done, end.rollout_time.as_secs_f64(), end.update_time.as_secs_f64(), args.out.display());
+    let _ = secs;
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct BenchPendulumArgs {
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Environment steps of training.
+    #[arg(long, default_value_t = 200_000)]
+    pub steps: u64,
+}
+
+/// Trains PPO on Pendulum-v1 with [`ppo::pendulum::PendulumConfig::tuned`] and prints the
+/// mean return of 10 deterministic evaluation episodes last (`mean_return=<value>`).
+pub fn bench_pendulum(args: BenchPendulumArgs) -> anyhow::Result<()> {
+    ppo::init_single_thread();
+    let cfg = ppo::pendulum::PendulumConfig::tuned();
+    let t0 = Instant::now();
+    let mut updates = 0u32;
+    let report = ppo::pendulum::train(&cfg, args.seed, args.steps, &mut |steps, recent| {
+        updates += 1;
+        if updates % 10 == 0 {
+            println!("steps={steps} train_return_last10={recent:.1}");
+        }
+    })?;
+    println!("untrained_mean_return={:.1} steps={} seconds={:.1}", report.initial_mean_return, report.steps, t0.elapsed().as_secs_f64());
+    println!("mean_return={:.1}", report.mean_return);
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct BenchTrialArgs {
+    #[arg(long, default_value_t = 5)]
+    pub episodes: u32,
+    #[arg(long, default_value_t = 1000)]
+    pub steps_per_episode: u32,
+}
+
+struct Discard;
+impl TrialSink for Discard {
+    fn on_episode(&mut self, _: &EpisodeMetrics) -> Control {
+        Control::Continue
+    }
+    fn on_checkpoint(&mut self, _: &Checkpoint) -> Control {
+        Control::Continue
+    }
+}
+
+/// A fixed short trial (C3, 3D force, O1, seed 1) at the paper's PPO settings: 1,000-step
+/// rollouts, 8 epochs, minibatch 64. Prints the rollout/update split, then `samples_per_s=`.
+pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
+    ppo::init_single_thread();
+    let mut spec = TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), 1, args.episodes.max(2)).expect("C3 is a preset");
+    spec.curriculum = Curriculum::preset("C3", spec.episodes).expect("C3 is a preset");
+    spec.steps_per_episode = args.steps_per_episode;
+    spec.checkpoint_every = 0;
+    let t0 = Instant::now();
+    let end = run_trial(&spec, None, &mut Discard)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let samples = spec.episodes as f64 * spec.steps_per_episode as f64;
+    let (r, u) = (end.rollout_time.as_secs_f64(), end.update_time.as_secs_f64());
+    println!("episodes={} samples={samples} wall_s={wall:.2}", spec.episodes);
+    println!("rollout_s={r:.2} ({:.0}%, {:.1} µs/sample)  update_s={u:.2} ({:.0}%, {:.1} µs/sample)", 100.0 * r / (r + u), 1e6 * r / samples, 100.0 * u / (r + u), 1e6 * u / samples);
+    println!("samples_per_s={:.0}", samples / wall);
+    Ok(())
 }

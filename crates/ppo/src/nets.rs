@@ -4,8 +4,12 @@
 //! store). Two forwards read them: a hand-written one for rollouts (batch 1, no allocation
 //! beyond two hidden buffers) and candle's for the update, where autograd needs it. They agree
 //! to ~1e-6 (tested); both are deterministic.
+//!
+//! Both use [`fast_tanh`], a rational approximation that the compiler vectorises, instead of
+//! libm's scalar `tanhf`: at batch 64, `tanhf` took about two thirds of a candle minibatch
+//! step. It is within 3e-7 of tanh everywhere.
 
-use candle_core::{Device, Tensor, Var};
+use candle_core::{CpuStorage, CustomOp1, Device, Layout, Shape, Tensor, Var};
 use experiment::ppo_config::InitScheme;
 use rand_chacha::ChaCha8Rng;
 
@@ -119,9 +123,9 @@ impl Mlp {
         let mut h2 = vec![0f32; l2.n_out];
         let mut y = vec![0f32; l3.n_out];
         l1.forward_into(x, &mut h1);
-        h1.iter_mut().for_each(|v| *v = v.tanh());
+        h1.iter_mut().for_each(|v| *v = fast_tanh(*v));
         l2.forward_into(&h1, &mut h2);
-        h2.iter_mut().for_each(|v| *v = v.tanh());
+        h2.iter_mut().for_each(|v| *v = fast_tanh(*v));
         l3.forward_into(&h2, &mut y);
         y
     }
@@ -165,9 +169,50 @@ impl MlpVars {
     /// `x` is `[batch, n_in]`; returns `[batch, n_out]`.
     pub fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
         let v = &self.vars;
-        let h = x.matmul(v[0].as_tensor())?.broadcast_add(v[1].as_tensor())?.tanh()?;
-        let h = h.matmul(v[2].as_tensor())?.broadcast_add(v[3].as_tensor())?.tanh()?;
+        let h = x.matmul(v[0].as_tensor())?.broadcast_add(v[1].as_tensor())?.apply_op1(FastTanh)?;
+        let h = h.matmul(v[2].as_tensor())?.broadcast_add(v[3].as_tensor())?.apply_op1(FastTanh)?;
         h.matmul(v[4].as_tensor())?.broadcast_add(v[5].as_tensor())
+    }
+}
+
+/// tanh(x) as the ratio of an odd degree-13 and an even degree-6 polynomial on x clamped to
+/// ±7.9988 (Eigen's `generic_fast_tanh_float` coefficients); absolute error < 3e-7.
+/// Plain multiplies and adds, no fused multiply-add: the same bits on every run.
+#[inline]
+pub fn fast_tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.998_811_7;
+    const A: [f32; 7] = [4.893_524_6e-3, 6.372_619_3e-4, 1.485_722_4e-5, 5.122_297e-8, -8.604_671_5e-11, 2.000_187_9e-13, -2.760_768_5e-16];
+    const B: [f32; 4] = [4.893_525_2e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = A[6];
+    for &c in A[..6].iter().rev() {
+        p = p * x2 + c;
+    }
+    let mut q = B[3];
+    for &c in B[..3].iter().rev() {
+        q = q * x2 + c;
+    }
+    x * p / q
+}
+
+/// [`fast_tanh`] as a candle op, with d tanh = 1 − tanh².
+struct FastTanh;
+
+impl CustomOp1 for FastTanh {
+    fn name(&self) -> &'static str {
+        "fast-tanh"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let (CpuStorage::F32(v), Some((start, end))) = (storage, layout.contiguous_offsets()) else {
+            candle_core::bail!("fast-tanh takes a contiguous f32 tensor")
+        };
+        Ok((CpuStorage::F32(v[start..end].iter().map(|&x| fast_tanh(x)).collect()), layout.shape().clone()))
+    }
+
+    fn bwd(&self, _arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> candle_core::Result<Option<Tensor>> {
+        Ok(Some(grad_res.mul(&res.sqr()?.affine(-1.0, 1.0)?)?))
     }
 }
 
@@ -210,4 +255,9 @@ impl ObsNorm {
             .map(|(&o, (&m, &v))| ((o as f64 - m) / (v + 1e-8).sqrt()).clamp(-5.0, 5.0) as f32)
             .collect()
     }
+}
+
+/// [`fast_tanh`] on a tensor, differentiable.
+pub fn tanh_tensor(x: &Tensor) -> candle_core::Result<Tensor> {
+    x.apply_op1(FastTanh)
 }

@@ -134,3 +134,22 @@ fn short_pendulum_run_clearly_beats_the_untrained_policy() {
     assert!(report.initial_mean_return < -900.0, "untrained: {}", report.initial_mean_return);
     assert!(report.mean_return > report.initial_mean_return + 400.0, "untrained {} → trained {}", report.initial_mean_return, report.mean_return);
 }
+
+#[test]
+fn fast_tanh_and_its_gradient_match_candles_tanh() {
+    for i in -2000..=2000 {
+        let x = i as f32 * 0.01;
+        let err = (ppo::nets::fast_tanh(x) as f64 - (x as f64).tanh()).abs();
+        assert!(err < 1e-6, "tanh({x}) off by {err}");
+    }
+    let xs: Vec<f32> = (0..64).map(|i| (i as f32 - 32.0) * 0.15).collect();
+    let grad = |fast: bool| -> Vec<f32> {
+        let v = candle_core::Var::from_tensor(&Tensor::from_slice(&xs, 64, &Device::Cpu).unwrap()).unwrap();
+        let y = if fast { ppo::nets::tanh_tensor(v.as_tensor()).unwrap() } else { v.as_tensor().tanh().unwrap() };
+        let g = (y * 3.0).unwrap().sum_all().unwrap().backward().unwrap();
+        g.get(v.as_tensor()).unwrap().to_vec1().unwrap()
+    };
+    for (a, b) in grad(true).iter().zip(grad(false)) {
+        assert!((a - b).abs() < 2e-6, "{a} vs {b}");
+    }
+}
