@@ -29,6 +29,19 @@ impl Finger {
     }
 }
 
+/// How the ball's x spring and its three viscous dampings are integrated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BallDampingModel {
+    /// As motors of a joint from a fixed anchor to the ball (spring and dampers on x, damper
+    /// on z and on the y rotation), solved implicitly by rapier together with the contacts:
+    /// stable for any coefficient, and exact in steady states (a ball driven at ω feels c·ω).
+    SolverMotors,
+    /// An exact exponential decay exp(−c/m·dt) of each velocity before every sub-step, and an
+    /// explicit spring force: exact free decay, but a driven ball feels only
+    /// (1 − e^{−c dt/m})/(dt/m) of the damping force.
+    ExactDecay,
+}
+
 /// Every physical parameter of the world, with SPEC defaults. Lengths in m, masses in kg,
 /// angles in rad, times in s.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,6 +84,7 @@ pub struct SimConfig {
     /// rapier's length unit: its tolerances (allowed penetration 0.005·unit, contact prediction
     /// 0.02·unit) scale with it; 1 m would allow 5 mm of penetration, too coarse for this hand.
     pub length_unit_m: f64,
+    pub ball_damping: BallDampingModel,
     pub steps_per_episode: u32,
 
     /// Uniform reset noise: ± this on every finger joint.
@@ -113,6 +127,7 @@ impl Default for SimConfig {
             substeps: 5,
             solver_iterations: 4,
             length_unit_m: 0.1,
+            ball_damping: BallDampingModel::SolverMotors,
             steps_per_episode: 1000,
             reset_joint_noise_rad: 0.01,
             reset_slide_noise_m: 0.002,

@@ -46,16 +46,16 @@ impl Controller {
 #[derive(Debug, Clone)]
 pub struct LiftScript {
     /// Slide actions: while grasping (low) and while holding (raised).
-    low_action: f32,
-    hold_action: f32,
+    pub low_action: f32,
+    pub hold_action: f32,
     /// Finger actions while open and while closed (q1, q2).
-    open: [f32; 2],
-    closed: [f32; 2],
+    pub open: [f32; 2],
+    pub closed: [f32; 2],
     /// Control steps at which the fingers close and the palm starts to rise.
-    close_at: u32,
-    raise_at: u32,
+    pub close_at: u32,
+    pub raise_at: u32,
     /// Control steps over which the palm target ramps up.
-    raise_steps: u32,
+    pub raise_steps: u32,
 }
 
 impl LiftScript {
@@ -66,12 +66,17 @@ impl LiftScript {
         // Lift wanted: the ball centre from its radius up to z_d.
         let lift = config.desired_centre_height_m - object.radius_m;
         let sag_loaded = (config.hand_mass_kg() + object.mass_kg) * g / k;
-        let hold_slide = low_slide + lift + sag_loaded;
+        // The grasp holds the ball's centre this far below where the palm's travel alone would
+        // put it: 8 mm for the 50 g balls, about 19 mm for the 5 g ones, which the closing
+        // fingers squeeze higher (measured for this grasp with a grid over hold heights).
+        let light = (1.0 - object.mass_kg / 0.050).clamp(0.0, 1.0);
+        let grasp_drop = 0.008 + 0.012 * light;
+        let hold_slide = low_slide + lift + sag_loaded - grasp_drop;
         LiftScript {
             low_action: -1.0,
             hold_action: config.slide_action(hold_slide) as f32,
             open: [-0.4, -1.0],
-            closed: [0.5, 0.6],
+            closed: [0.4, 0.2],
             close_at: 120,
             raise_at: 170,
             raise_steps: 60,

@@ -4,7 +4,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
-use crate::config::{Finger, SimConfig};
+use crate::config::{BallDampingModel, Finger, SimConfig};
 use crate::metrics::{EpisodeStats, MetricsAccumulator};
 use crate::sensing::{self, PadForce};
 use crate::world::{self, HandPose, World};
@@ -73,6 +73,8 @@ pub struct HandEnv {
     /// Unwrapped ball angle about y, and the wrapped angle it was last read at.
     theta: f64,
     theta_wrapped: f64,
+    /// θ at the start of the episode, so rotations count from there.
+    theta_start: f64,
     pads: [PadForce; 3],
     rot_term: f64,
     lift_term: f64,
@@ -93,6 +95,7 @@ impl HandEnv {
             steps: 0,
             theta: 0.0,
             theta_wrapped: 0.0,
+            theta_start: 0.0,
             pads: [PadForce::default(); 3],
             rot_term: 0.0,
             lift_term: 0.0,
@@ -144,6 +147,7 @@ impl HandEnv {
         self.steps = 0;
         self.theta = 0.0;
         self.theta_wrapped = 0.0;
+        self.theta_start = 0.0;
         self.pads = [PadForce::default(); 3];
         self.metrics = MetricsAccumulator::default();
         self.rot_term = 0.0;
@@ -162,6 +166,7 @@ impl HandEnv {
         body.set_linvel(Vec3::new(ball.vx_m_s as f32, 0.0, ball.vz_m_s as f32), true);
         body.set_angvel(Vec3::new(0.0, ball.wy_rad_s as f32, 0.0), true);
         self.theta = ball.theta_rad;
+        self.theta_start = ball.theta_rad;
         self.theta_wrapped = wrapped_y_angle(body.rotation());
         self.lift_term = self.lift_term_now();
     }
@@ -194,7 +199,7 @@ impl HandEnv {
         let lift_mm = (ball.z_m - self.object.radius_m) * 1000.0;
         let (band_lo, band_hi) = self.lift_band_mm();
         let contact = pads.iter().any(|p| p.touching_ball);
-        self.metrics.record(lift_mm, band_lo, band_hi, contact, self.theta);
+        self.metrics.record(lift_mm, band_lo, band_hi, contact, self.theta - self.theta_start);
 
         Step {
             obs: self.observe(),
@@ -285,20 +290,9 @@ impl HandEnv {
 
     /// One physics sub-step: the ball's spring and dampings, then rapier.
     fn substep(&mut self) {
-        let [ex, ez, etheta] = self.decay;
-        let k = self.object.x_stiffness_n_per_m as f32;
-        let body = &mut self.world.physics.bodies[self.world.ball];
-        // Dampings as an exact exponential decay over the sub-step, applied before rapier
-        // integrates gravity and contacts: stable however stiff (O1's spin: τ ≈ 5 ms), exact
-        // for the spin-down, and it leaves static contact forces exact (no damping at rest).
-        let v = body.linvel();
-        let w = body.angvel();
-        body.set_linvel(Vec3::new(v.x * ex, 0.0, v.z * ez), false);
-        body.set_angvel(Vec3::new(0.0, w.y * etheta, 0.0), false);
-        body.reset_forces(false);
-        let x = body.translation().x;
-        body.add_force(Vec3::new(-k * x, 0.0, 0.0), false);
-
+        if self.config.ball_damping == BallDampingModel::ExactDecay {
+            self.decay_ball_velocities();
+        }
         self.world.physics.step();
 
         let wrapped = wrapped_y_angle(self.world.physics.bodies[self.world.ball].rotation());
@@ -310,6 +304,22 @@ impl HandEnv {
         }
         self.theta += delta;
         self.theta_wrapped = wrapped;
+    }
+
+    fn decay_ball_velocities(&mut self) {
+        let [ex, ez, etheta] = self.decay;
+        let k = self.object.x_stiffness_n_per_m as f32;
+        let body = &mut self.world.physics.bodies[self.world.ball];
+        // Dampings as an exact exponential decay over the sub-step, applied before rapier
+        // integrates gravity and contacts: stable however stiff (O1's spin: τ ≈ 5 ms), exact
+        // for a free spin-down, and static contact forces stay exact (no damping at rest).
+        let v = body.linvel();
+        let w = body.angvel();
+        body.set_linvel(Vec3::new(v.x * ex, 0.0, v.z * ez), false);
+        body.set_angvel(Vec3::new(0.0, w.y * etheta, 0.0), false);
+        body.reset_forces(false);
+        let x = body.translation().x;
+        body.add_force(Vec3::new(-k * x, 0.0, 0.0), false);
     }
 
     fn lift_term_now(&self) -> f64 {

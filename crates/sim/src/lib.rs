@@ -22,7 +22,7 @@ pub mod metrics;
 pub mod sensing;
 pub mod world;
 
-pub use config::{Finger, SimConfig};
+pub use config::{BallDampingModel, Finger, SimConfig};
 pub use controllers::Controller;
 pub use env::{BallState, HandEnv, State, Step, ACTION_DIM};
 pub use experiment::{ObjectSpec, TactileMode};

@@ -5,7 +5,7 @@
 
 use rapier3d::prelude::*;
 
-use crate::config::{Finger, SimConfig};
+use crate::config::{BallDampingModel, Finger, SimConfig};
 use crate::ObjectSpec;
 
 const HAND: Group = Group::GROUP_1;
@@ -149,6 +149,23 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         ball,
         &mut physics.bodies,
     );
+
+    if config.ball_damping == BallDampingModel::SolverMotors {
+        let origin = physics.bodies.insert(RigidBodyBuilder::fixed());
+        let f = |v: f64| v as f32;
+        // A motor with zero coefficients would be a rigid lock in rapier: leave such axes free.
+        let mut joint = GenericJointBuilder::new(JointAxesMask::empty()).contacts_enabled(false);
+        let (k, cx) = (f(object.x_stiffness_n_per_m), f(object.x_damping_ns_per_m));
+        if k > 0.0 || cx > 0.0 {
+            joint = joint.motor_model(JointAxis::LinX, MotorModel::ForceBased).motor_position(JointAxis::LinX, 0.0, k, cx);
+        }
+        for (axis, c) in [(JointAxis::LinZ, object.z_damping_ns_per_m), (JointAxis::AngY, object.rot_damping_nms_per_rad)] {
+            if c > 0.0 {
+                joint = joint.motor_model(axis, MotorModel::ForceBased).motor_velocity(axis, 0.0, f(c));
+            }
+        }
+        physics.impulse_joints.insert(origin, ball, joint, true);
+    }
 
     World { physics, palm, slide, fingers, ball, ball_collider }
 }
