@@ -1,11 +1,11 @@
 //! Fig. 4: boxplots of the cumulative reward at each checkpoint episode, a box per curriculum
-//! side by side, a panel per tactile mode (× object). Boxes show the quartiles and median;
+//! side by side, a panel per tactile mode (× object × LR schedule when there are several). Boxes show the quartiles and median;
 //! whiskers reach the furthest trial within 1.5 × IQR; trials beyond are drawn as dots.
 
 use plotters::prelude::*;
 
 use crate::canvas::{self, Area, DrawResult, Glyph, LegendEntry, Marks, FONT};
-use crate::palette::{curriculum_colour, curriculum_label, curriculum_rank, tactile_label, tactile_rank};
+use crate::palette::{curriculum_colour, curriculum_label, curriculum_rank, schedule_rank, tactile_label, tactile_rank};
 use crate::{FigureData, FigureError, TrialPoint};
 
 const PANEL_W: u32 = 960;
@@ -42,11 +42,13 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
         return Err(FigureError::NoData);
     }
     let curricula: Vec<String> = canvas::distinct(&pts, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
-    let rows: Vec<(String, String)> = canvas::distinct(&pts, |p| (p.object.clone(), tactile_rank(&p.tactile)))
-        .into_iter()
-        .map(|(o, (_, t))| (o, t))
-        .collect();
+    let rows: Vec<(String, String, String)> =
+        canvas::distinct(&pts, |p| (p.object.clone(), schedule_rank(&p.lr_schedule), tactile_rank(&p.tactile)))
+            .into_iter()
+            .map(|(o, (_, s), (_, t))| (o, s, t))
+            .collect();
     let several_objects = canvas::distinct(&pts, |p| p.object.clone()).len() > 1;
+    let several_schedules = canvas::distinct(&pts, |p| p.lr_schedule.clone()).len() > 1;
     let episodes = canvas::distinct(&pts, |p| p.episode);
     let gap = episodes.windows(2).map(|w| (w[1] - w[0]) as f64).fold(f64::INFINITY, f64::min);
     let gap = if gap.is_finite() { gap } else { episodes[0].max(1) as f64 };
@@ -66,13 +68,13 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     canvas::render_svg("reward-boxplots", data.complete, size, |root, marks| {
         let body = canvas::header(root, &title, &legend, marks)?;
         let panels = body.margin(0, 0, 10, 10).split_evenly((rows.len(), 1));
-        for (area, (object, tactile)) in panels.iter().zip(&rows) {
-            let mut caption = tactile_label(tactile);
-            if several_objects {
-                caption.push_str(&format!(" · {object}"));
-            }
-            let in_panel: Vec<&TrialPoint> =
-                pts.iter().copied().filter(|p| &p.object == object && &p.tactile == tactile).collect();
+        for (area, (object, schedule, tactile)) in panels.iter().zip(&rows) {
+            let caption = canvas::panel_caption(&tactile_label(tactile), object, several_objects, schedule, several_schedules);
+            let in_panel: Vec<&TrialPoint> = pts
+                .iter()
+                .copied()
+                .filter(|p| &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile)
+                .collect();
             let layout = Layout { curricula: &curricula, episodes: &episodes, box_w };
             draw_panel(area, marks, &caption, object, tactile, &in_panel, &layout, x_range.clone(), y_range.clone())?;
         }

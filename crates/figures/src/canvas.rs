@@ -258,3 +258,16 @@ pub(crate) fn tick(v: &f64) -> String {
         format!("{:.2}", v)
     }
 }
+
+/// A panel's title: what it shows, then the object and the LR schedule when the figure has
+/// several of them.
+pub(crate) fn panel_caption(what: &str, object: &str, several_objects: bool, schedule: &str, several_schedules: bool) -> String {
+    let mut c = what.to_string();
+    if several_objects {
+        c.push_str(&format!(" · {object}"));
+    }
+    if several_schedules {
+        c.push_str(&format!(" · {schedule} LR"));
+    }
+    c
+}

@@ -1,13 +1,13 @@
 //! Fig. 3: the final joint distribution. Per trial at its latest episode, mean lift (mm)
 //! against completed rotations, each point coloured by that episode's cumulative reward;
-//! a panel per curriculum (columns) and tactile mode × object (rows), the desired lift band
+//! a panel per curriculum (columns) and object × LR schedule × tactile mode (rows), the desired lift band
 //! drawn as a green box.
 
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::canvas::{self, band_colour, Area, DrawResult, Glyph, LegendEntry, Marks, FONT};
-use crate::palette::{curriculum_colour, curriculum_label, curriculum_rank, tactile_label, tactile_rank, viridis};
+use crate::palette::{curriculum_colour, curriculum_label, curriculum_rank, schedule_rank, tactile_label, tactile_rank, viridis};
 use crate::{FigureData, FigureError, TrialPoint};
 
 const PANEL_W: u32 = 330;
@@ -24,11 +24,13 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
         return Err(FigureError::NoData);
     }
     let curricula: Vec<String> = canvas::distinct(&finals, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
-    let rows: Vec<(String, String)> = canvas::distinct(&finals, |p| (p.object.clone(), tactile_rank(&p.tactile)))
-        .into_iter()
-        .map(|(o, (_, t))| (o, t))
-        .collect();
+    let rows: Vec<(String, String, String)> =
+        canvas::distinct(&finals, |p| (p.object.clone(), schedule_rank(&p.lr_schedule), tactile_rank(&p.tactile)))
+            .into_iter()
+            .map(|(o, (_, s), (_, t))| (o, s, t))
+            .collect();
     let several_objects = canvas::distinct(&finals, |p| p.object.clone()).len() > 1;
+    let several_schedules = canvas::distinct(&finals, |p| p.lr_schedule.clone()).len() > 1;
 
     let max_rot = finals.iter().map(|p| p.rotations.max(0.0)).fold(0.0, f64::max);
     let lift_lo = finals.iter().map(|p| p.mean_lift_mm.min(p.desired_lift_mm - 4.0)).fold(f64::INFINITY, f64::min);
@@ -51,17 +53,17 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
         let body = canvas::header(root, &title, &legend, marks)?;
         let (grid, bar) = body.split_horizontally(cols * PANEL_W + 10);
         let panels = grid.margin(0, 0, 10, 0).split_evenly((rows.len(), cols as usize));
-        for (r, (object, tactile)) in rows.iter().enumerate() {
+        for (r, (object, schedule, tactile)) in rows.iter().enumerate() {
             for (c, curriculum) in curricula.iter().enumerate() {
                 let pts: Vec<&TrialPoint> = finals
                     .iter()
                     .copied()
-                    .filter(|p| &p.object == object && &p.tactile == tactile && &p.curriculum == curriculum)
+                    .filter(|p| {
+                        &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile && &p.curriculum == curriculum
+                    })
                     .collect();
-                let mut caption = format!("{} · {}", curriculum_label(curriculum), tactile_label(tactile));
-                if several_objects {
-                    caption.push_str(&format!(" · {object}"));
-                }
+                let what = format!("{} · {}", curriculum_label(curriculum), tactile_label(tactile));
+                let caption = canvas::panel_caption(&what, object, several_objects, schedule, several_schedules);
                 let desired = pts.first().map(|p| p.desired_lift_mm).or_else(|| {
                     finals.iter().find(|p| &p.object == object).map(|p| p.desired_lift_mm)
                 });

@@ -7,7 +7,7 @@
 use plotters::prelude::*;
 
 use crate::canvas::{self, band_colour, Area, DrawResult, Glyph, LegendEntry, Marks, FONT};
-use crate::palette::{curriculum_colour, curriculum_rank, tactile_label, tactile_rank};
+use crate::palette::{curriculum_colour, curriculum_rank, schedule_rank, tactile_label, tactile_rank};
 use crate::{FigureData, FigureError, TrialPoint};
 
 const PANEL_W: u32 = 560;
@@ -82,11 +82,13 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     if pts.is_empty() {
         return Err(FigureError::NoData);
     }
-    let objects = canvas::distinct(&pts, |p| p.object.clone());
+    let rows: Vec<(String, String)> =
+        canvas::distinct(&pts, |p| (p.object.clone(), schedule_rank(&p.lr_schedule))).into_iter().map(|(o, (_, s))| (o, s)).collect();
+    let several_schedules = canvas::distinct(&pts, |p| p.lr_schedule.clone()).len() > 1;
     let curricula: Vec<String> = canvas::distinct(&pts, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
     let tactiles: Vec<String> = canvas::distinct(&pts, |p| tactile_rank(&p.tactile)).into_iter().map(|(_, t)| t).collect();
 
-    let size = (2 * PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + objects.len() as u32 * PANEL_H);
+    let size = (2 * PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + rows.len() as u32 * PANEL_H);
     let mut legend: Vec<LegendEntry> = tactiles
         .iter()
         .enumerate()
@@ -101,12 +103,14 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
 
     canvas::render_svg("violins", data.complete, size, |root, marks| {
         let body = canvas::header(root, &title, &legend, marks)?;
-        let panels = body.margin(0, 0, 10, 10).split_evenly((objects.len(), 2));
-        for (r, object) in objects.iter().enumerate() {
-            let in_row: Vec<&TrialPoint> = pts.iter().copied().filter(|p| &p.object == object).collect();
+        let panels = body.margin(0, 0, 10, 10).split_evenly((rows.len(), 2));
+        for (r, (object, schedule)) in rows.iter().enumerate() {
+            let in_row: Vec<&TrialPoint> = pts.iter().copied().filter(|p| &p.object == object && &p.lr_schedule == schedule).collect();
             for (c, measure) in [Measure::LiftDistance, Measure::Rotations].into_iter().enumerate() {
+                let caption = canvas::panel_caption(&format!("{} · {object}", measure.caption()), object, false, schedule, several_schedules);
                 let groups = Groups { curricula: &curricula, tactiles: &tactiles };
-                draw_panel(root, &panels[r * 2 + c], marks, object, measure, &in_row, &groups)?;
+                let panel = Panel { caption: &caption, object, schedule, measure };
+                draw_panel(root, &panels[r * 2 + c], marks, &panel, &in_row, &groups)?;
             }
         }
         Ok(())
@@ -118,26 +122,57 @@ struct Groups<'a> {
     tactiles: &'a [String],
 }
 
-fn draw_panel(root: &Area, area: &Area, marks: &mut Marks, object: &str, measure: Measure, pts: &[&TrialPoint], groups: &Groups) -> DrawResult {
-    marks.open(area, &[("class", "violin-panel"), ("data-object", object), ("data-measure", measure.name())])?;
-    let values: Vec<f64> = pts.iter().map(|p| measure.value(p)).collect();
-    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let (lo, hi) = match measure {
-        Measure::LiftDistance => (lo.min(-crate::BAND_HALF_WIDTH_MM), hi.max(crate::BAND_HALF_WIDTH_MM)),
-        Measure::Rotations => (lo.min(0.0), hi),
-    };
+struct Panel<'a> {
+    caption: &'a str,
+    object: &'a str,
+    schedule: &'a str,
+    measure: Measure,
+}
+
+/// One violin: its slot, sample and density outline.
+struct Violin {
+    curriculum: usize,
+    tactile: usize,
+    sample: Vec<f64>,
+    density: Vec<(f64, f64)>,
+}
+
+fn draw_panel(root: &Area, area: &Area, marks: &mut Marks, panel: &Panel, pts: &[&TrialPoint], groups: &Groups) -> DrawResult {
+    let measure = panel.measure;
+    marks.open(
+        area,
+        &[("class", "violin-panel"), ("data-object", panel.object), ("data-lr-schedule", panel.schedule), ("data-measure", measure.name())],
+    )?;
+    let mut violins = Vec::new();
+    for (ci, curriculum) in groups.curricula.iter().enumerate() {
+        for (ti, tactile) in groups.tactiles.iter().enumerate() {
+            let sample: Vec<f64> =
+                pts.iter().filter(|p| &p.curriculum == curriculum && &p.tactile == tactile).map(|p| measure.value(p)).collect();
+            if sample.is_empty() {
+                continue;
+            }
+            let mut density = violin_density(&sample);
+            if let Measure::Rotations = measure {
+                // Rotations are clipped at 0, so no density below it.
+                density.retain(|&(y, _)| y >= 0.0);
+            }
+            violins.push(Violin { curriculum: ci, tactile: ti, sample, density });
+        }
+    }
+    let extent = violins.iter().flat_map(|v| v.sample.iter().copied().chain(v.density.iter().map(|d| d.0)));
+    let lo = extent.clone().fold(f64::INFINITY, f64::min);
+    let hi = extent.fold(f64::NEG_INFINITY, f64::max);
     let y_range = match measure {
-        Measure::LiftDistance => canvas::padded(lo, hi, 1.0),
+        Measure::LiftDistance => canvas::padded(lo.min(-crate::BAND_HALF_WIDTH_MM), hi.max(crate::BAND_HALF_WIDTH_MM), 1.0),
         // Rotations are clipped at 0: the axis starts there.
         Measure::Rotations => {
-            let r = canvas::padded(0.0, hi, 0.05);
-            (-0.02 * (r.end - 0.0).abs())..r.end
+            let r = canvas::padded(0.0, hi.max(0.0), 0.05);
+            (-0.02 * r.end)..r.end
         }
     };
     let k = groups.curricula.len();
     let mut chart = ChartBuilder::on(area)
-        .caption(format!("{} · {object}", measure.caption()), (FONT, 17))
+        .caption(panel.caption, (FONT, 17))
         .margin(8)
         .x_label_area_size(46)
         .y_label_area_size(54)
@@ -159,40 +194,36 @@ fn draw_panel(root: &Area, area: &Area, marks: &mut Marks, object: &str, measure
         chart.draw_series([Rectangle::new(band, band_colour().mix(0.15).filled())])?;
         chart.draw_series([Rectangle::new(band, band_colour().stroke_width(2))])?;
     }
-    let t = groups.tactiles.len() as f64;
-    let slot = 0.84 / t;
-    let mut labels = Vec::new();
-    for (ci, curriculum) in groups.curricula.iter().enumerate() {
+    let labels: Vec<_> = groups
+        .curricula
+        .iter()
+        .enumerate()
+        .map(|(ci, c)| (chart.backend_coord(&(ci as f64, chart.y_range().start)), c.clone(), curriculum_colour(c)))
+        .collect();
+    let slot = 0.84 / groups.tactiles.len() as f64;
+    for v in &violins {
+        let curriculum = &groups.curricula[v.curriculum];
+        let tactile = &groups.tactiles[v.tactile];
         let colour = curriculum_colour(curriculum);
-        let (lx, ly) = chart.backend_coord(&(ci as f64, chart.y_range().start));
-        labels.push(((lx, ly), curriculum.clone(), colour));
-        for (ti, tactile) in groups.tactiles.iter().enumerate() {
-            let sample: Vec<f64> =
-                pts.iter().filter(|p| &p.curriculum == curriculum && &p.tactile == tactile).map(|p| measure.value(p)).collect();
-            if sample.is_empty() {
-                continue;
-            }
-            let centre = ci as f64 - 0.42 + slot * (ti as f64 + 0.5);
-            let n = sample.len().to_string();
-            marks.open(area, &[("class", "violin"), ("data-curriculum", curriculum), ("data-tactile", tactile), ("data-trials", &n)])?;
-            let density = violin_density(&sample);
-            let alpha = TACTILE_ALPHA[ti.min(3)];
-            if density.len() > 1 {
-                let peak = density.iter().map(|d| d.1).fold(0.0, f64::max);
-                let half = slot * 0.46;
-                let mut outline: Vec<(f64, f64)> = density.iter().map(|&(y, d)| (centre + half * d / peak, y)).collect();
-                outline.extend(density.iter().rev().map(|&(y, d)| (centre - half * d / peak, y)));
-                chart.draw_series([Polygon::new(outline.clone(), colour.mix(alpha).filled())])?;
-                outline.push(outline[0]);
-                chart.draw_series([PathElement::new(outline, colour.stroke_width(1))])?;
-            }
-            if let Some([_, q1, median, q3, _]) = experiment::stats::quartiles(&sample) {
-                let w = slot * 0.06;
-                chart.draw_series([Rectangle::new([(centre - w, q1), (centre + w, q3)], WHITE.mix(0.9).filled())])?;
-                chart.draw_series([PathElement::new(vec![(centre - slot * 0.2, median), (centre + slot * 0.2, median)], BLACK.stroke_width(2))])?;
-            }
-            marks.close(area)?;
+        let centre = v.curriculum as f64 - 0.42 + slot * (v.tactile as f64 + 0.5);
+        let n = v.sample.len().to_string();
+        marks.open(area, &[("class", "violin"), ("data-curriculum", curriculum), ("data-tactile", tactile), ("data-trials", &n)])?;
+        let alpha = TACTILE_ALPHA[v.tactile.min(3)];
+        if v.density.len() > 1 {
+            let peak = v.density.iter().map(|d| d.1).fold(0.0, f64::max);
+            let half = slot * 0.46;
+            let mut outline: Vec<(f64, f64)> = v.density.iter().map(|&(y, d)| (centre + half * d / peak, y)).collect();
+            outline.extend(v.density.iter().rev().map(|&(y, d)| (centre - half * d / peak, y)));
+            chart.draw_series([Polygon::new(outline.clone(), colour.mix(alpha).filled())])?;
+            outline.push(outline[0]);
+            chart.draw_series([PathElement::new(outline, colour.stroke_width(1))])?;
         }
+        if let Some([_, q1, median, q3, _]) = experiment::stats::quartiles(&v.sample) {
+            let w = slot * 0.06;
+            chart.draw_series([Rectangle::new([(centre - w, q1), (centre + w, q3)], WHITE.mix(0.9).filled())])?;
+            chart.draw_series([PathElement::new(vec![(centre - slot * 0.2, median), (centre + slot * 0.2, median)], BLACK.stroke_width(2))])?;
+        }
+        marks.close(area)?;
     }
     canvas::category_labels(root, &labels)?;
     marks.close(area)?;

@@ -1,7 +1,7 @@
 //! Fig. 2: the Waddington trajectories. Per object × tactile mode × curriculum, the mean over
 //! trials of (completed rotations, lift success %) at each checkpoint episode, drawn as an
 //! arrowed path in the direction of increasing episodes; one panel per tactile mode (a row per
-//! object when there are several). Negative rotations are clipped to 0 before averaging.
+//! object and per LR schedule when there are several). Negative rotations are clipped to 0 before averaging.
 
 use std::collections::BTreeMap;
 
@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::canvas::{self, arrowhead, diamond, Area, DrawResult, Glyph, LegendEntry, Marks, FONT};
-use crate::palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, curriculum_rank, tactile_label, tactile_rank};
+use crate::palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, curriculum_rank, schedule_rank, tactile_label, tactile_rank};
 use crate::{FigureData, FigureError, TrialPoint};
 
 const PANEL_W: u32 = 480;
@@ -30,21 +30,23 @@ pub struct PathPoint {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Path {
     pub object: String,
+    pub lr_schedule: String,
     pub tactile: String,
     pub curriculum: String,
     /// In increasing episode order.
     pub points: Vec<PathPoint>,
 }
 
-/// The paths of Fig. 2, ordered by object, tactile mode (paper order) and curriculum.
+/// The paths of Fig. 2, ordered by object, LR schedule, tactile mode (paper order) and
+/// curriculum.
 pub fn waddington_paths(checkpoints: &[TrialPoint]) -> Vec<Path> {
-    type Key = (String, (usize, String), (usize, String));
+    type Key = (String, (usize, String), (usize, String), (usize, String));
     let mut groups: BTreeMap<Key, BTreeMap<u32, (usize, f64, f64)>> = BTreeMap::new();
     for p in checkpoints {
         if !(p.rotations.is_finite() && p.lift_success_pct.is_finite()) {
             continue;
         }
-        let key = (p.object.clone(), tactile_rank(&p.tactile), curriculum_rank(&p.curriculum));
+        let key = (p.object.clone(), schedule_rank(&p.lr_schedule), tactile_rank(&p.tactile), curriculum_rank(&p.curriculum));
         let acc = groups.entry(key).or_default().entry(p.episode).or_insert((0, 0.0, 0.0));
         acc.0 += 1;
         acc.1 += p.rotations.max(0.0);
@@ -52,8 +54,9 @@ pub fn waddington_paths(checkpoints: &[TrialPoint]) -> Vec<Path> {
     }
     groups
         .into_iter()
-        .map(|((object, (_, tactile), (_, curriculum)), by_episode)| Path {
+        .map(|((object, (_, lr_schedule), (_, tactile), (_, curriculum)), by_episode)| Path {
             object,
+            lr_schedule,
             tactile,
             curriculum,
             points: by_episode
@@ -74,7 +77,10 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     if paths.is_empty() {
         return Err(FigureError::NoData);
     }
-    let objects = canvas::distinct(&paths, |p| p.object.clone());
+    let rows: Vec<(String, String)> =
+        canvas::distinct(&paths, |p| (p.object.clone(), schedule_rank(&p.lr_schedule))).into_iter().map(|(o, (_, s))| (o, s)).collect();
+    let several_objects = canvas::distinct(&paths, |p| p.object.clone()).len() > 1;
+    let several_schedules = canvas::distinct(&paths, |p| p.lr_schedule.clone()).len() > 1;
     let tactiles: Vec<String> = canvas::distinct(&paths, |p| tactile_rank(&p.tactile)).into_iter().map(|(_, t)| t).collect();
     let curricula: Vec<String> =
         canvas::distinct(&paths, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
@@ -87,8 +93,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let y_range = 0.0..if max_lift > 60.0 { 100.0 } else { (max_lift * 1.2).max(5.0) };
 
     let cols = tactiles.len() as u32;
-    let rows = objects.len() as u32;
-    let size = (cols * PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + rows * PANEL_H);
+    let row_count = rows.len() as u32;
+    let size = (cols * PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + row_count * PANEL_H);
     let mut legend: Vec<LegendEntry> = curricula
         .iter()
         .map(|c| LegendEntry { colour: curriculum_colour(c), glyph: Glyph::Line, text: curriculum_label(c) })
@@ -100,21 +106,28 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
 
     canvas::render_svg("waddington", data.complete, size, |root, marks| {
         let body = canvas::header(root, &title, &legend, marks)?;
-        let panels = body.margin(0, 0, 10, 10).split_evenly((rows as usize, cols as usize));
-        for (r, object) in objects.iter().enumerate() {
+        let panels = body.margin(0, 0, 10, 10).split_evenly((rows.len(), cols as usize));
+        for (r, (object, schedule)) in rows.iter().enumerate() {
             for (c, tactile) in tactiles.iter().enumerate() {
                 let area = &panels[r * cols as usize + c];
-                let in_panel: Vec<&Path> = paths.iter().filter(|p| &p.object == object && &p.tactile == tactile).collect();
-                let caption = if objects.len() > 1 {
-                    format!("{} · {object}", tactile_label(tactile))
-                } else {
-                    tactile_label(tactile)
-                };
-                draw_panel(root, area, marks, &caption, object, tactile, &in_panel, data, x_range.clone(), y_range.clone())?;
+                let in_panel: Vec<&Path> = paths
+                    .iter()
+                    .filter(|p| &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile)
+                    .collect();
+                let caption = canvas::panel_caption(&tactile_label(tactile), object, several_objects, schedule, several_schedules);
+                let panel = Panel { caption: &caption, object, schedule, tactile };
+                draw_panel(root, area, marks, &panel, &in_panel, data, x_range.clone(), y_range.clone())?;
             }
         }
         Ok(())
     })
+}
+
+struct Panel<'a> {
+    caption: &'a str,
+    object: &'a str,
+    schedule: &'a str,
+    tactile: &'a str,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -122,18 +135,26 @@ fn draw_panel(
     root: &Area,
     area: &Area,
     marks: &mut Marks,
-    caption: &str,
-    object: &str,
-    tactile: &str,
+    panel: &Panel,
     paths: &[&Path],
     data: &FigureData,
     x_range: std::ops::Range<f64>,
     y_range: std::ops::Range<f64>,
 ) -> DrawResult {
+    let Panel { object, schedule, tactile, .. } = *panel;
     let count = paths.len().to_string();
-    marks.open(area, &[("class", "waddington-panel"), ("data-object", object), ("data-tactile", tactile), ("data-paths", &count)])?;
+    marks.open(
+        area,
+        &[
+            ("class", "waddington-panel"),
+            ("data-object", object),
+            ("data-lr-schedule", schedule),
+            ("data-tactile", tactile),
+            ("data-paths", &count),
+        ],
+    )?;
     let mut chart = ChartBuilder::on(area)
-        .caption(caption, (FONT, 18))
+        .caption(panel.caption, (FONT, 18))
         .margin(8)
         .x_label_area_size(44)
         .y_label_area_size(54)
@@ -152,7 +173,7 @@ fn draw_panel(
     for path in paths {
         let colour = curriculum_colour(&path.curriculum);
         let episodes: Vec<String> = path.points.iter().map(|p| p.episode.to_string()).collect();
-        let id = format!("path-{object}-{tactile}-{}", path.curriculum);
+        let id = format!("path-{object}-{schedule}-{tactile}-{}", path.curriculum);
         marks.open(
             area,
             &[
@@ -160,6 +181,7 @@ fn draw_panel(
                 ("id", &id),
                 ("data-curriculum", &path.curriculum),
                 ("data-object", object),
+                ("data-lr-schedule", schedule),
                 ("data-tactile", tactile),
                 ("data-colour", curriculum_colour_hex(&path.curriculum)),
                 ("data-episodes", &episodes.join(",")),

@@ -92,7 +92,7 @@ fn waddington_has_one_path_per_curriculum_in_each_tactile_panel() {
     assert_eq!(svg.matches("class=\"curriculum-path\"").count(), 10);
     for c in CURRICULA {
         for t in TACTILE {
-            assert!(svg.contains(&format!("id=\"path-O1-{t}-{c}\"")), "missing path {c} {t}");
+            assert!(svg.contains(&format!("id=\"path-O1-piecewise-{t}-{c}\"")), "missing path {c} {t}");
         }
     }
     assert!(svg.contains("data-episodes=\"250,500,750,1000,1250,1500,1750,2000\""));
@@ -116,6 +116,31 @@ fn waddington_means_clip_negative_rotations_to_zero() {
     let last = c1.points.last().unwrap();
     // Mean of 3·4 − 0.5 + 0.1·seed over seeds 0–3 = 11.65.
     assert!((last.rotations - 11.65).abs() < 1e-9);
+}
+
+#[test]
+fn each_lr_schedule_gets_its_own_row_of_panels_and_paths() {
+    let mut data = sweep(true);
+    let constant: Vec<TrialPoint> =
+        data.checkpoints.iter().map(|p| TrialPoint { lr_schedule: "constant".into(), trial_id: p.trial_id + 1000, ..p.clone() }).collect();
+    data.checkpoints.extend(constant);
+    let finals: Vec<TrialPoint> =
+        data.finals.iter().map(|p| TrialPoint { lr_schedule: "constant".into(), trial_id: p.trial_id + 1000, ..p.clone() }).collect();
+    data.finals.extend(finals);
+
+    let paths = figures::waddington_paths(&data.checkpoints);
+    assert_eq!(paths.len(), 20);
+    assert!(paths.iter().all(|p| p.points.iter().all(|q| q.count == 4)), "schedules were mixed in one path");
+    let svg = render(Figure::Waddington, &data).unwrap();
+    assert_eq!(svg.matches("class=\"waddington-panel\"").count(), 4);
+    assert!(svg.contains("id=\"path-O1-constant-3d-C2\"") && svg.contains("No-tactile · constant LR"));
+    let joint = render(Figure::Joint, &data).unwrap();
+    assert_eq!(joint.matches("class=\"joint-panel\"").count(), 20);
+    let boxes = render(Figure::RewardBoxplots, &data).unwrap();
+    assert_eq!(boxes.matches("class=\"boxplot-panel\"").count(), 4);
+    let violins = render(Figure::Violins, &data).unwrap();
+    assert_eq!(violins.matches("class=\"violin-panel\"").count(), 4);
+    assert_eq!(violins.matches("data-trials=\"4\"").count(), 40);
 }
 
 #[test]
