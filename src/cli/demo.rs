@@ -182,9 +182,21 @@ fn follow(http: &ureq::Agent, base: &str, id: &str, children: &mut Children) -> 
             .unwrap()
             .progress_chars("=> "),
     );
+    // Without a terminal the bar is hidden, so print a line now and then instead.
+    let plain = !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut last_line = Instant::now();
     loop {
         ensure_running(children)?;
         let s = get_json(http, &format!("{base}/api/sweeps/{id}"))?;
+        if plain && last_line.elapsed() >= Duration::from_secs(10) {
+            last_line = Instant::now();
+            let t = &s["trials"];
+            eprintln!(
+                "{}/{} episodes; trials: {} done, {} running, {} queued, {} failed; ETA {:.0} s",
+                s["episodes_done"], s["episodes_total"], t["done"], t["running"], t["queued"], t["failed"],
+                s["eta_s"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
         bar.set_length(s["episodes_total"].as_u64().unwrap_or(1).max(1));
         bar.set_position(s["episodes_done"].as_u64().unwrap_or(0));
         let t = &s["trials"];
