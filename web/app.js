@@ -381,7 +381,7 @@ async function viewSweep(id) {
         .flatMap((f, i) => [i ? ", " : "", h("a", { href: figureUrl(id, f.name), download: `${status.name}-${f.name}.svg` }, `${f.name}.svg`)])));
   drawHead();
 
-  const running = h("div", { class: "notice running-note", hidden: status.state === "done" },
+  const running = h("div", { class: "notice running-note", hidden: status.state !== "running" && status.state !== "queued" },
     "This sweep is still running: the figures and the ranking show the data so far and refresh as results arrive.");
   const ranking = h("section", { class: "ranking", id: "ranking" });
   const figures = h("section", { id: "figures" });
@@ -401,6 +401,10 @@ async function viewSweep(id) {
   let trialRows = new Map();
   let busy = false;
   let stale = false;
+  let lastFigures = 0;
+  // Figures are drawn by the server from every trial's checkpoints: re-read them less often
+  // than the table and the ranking.
+  const FIGURE_EVERY_MS = 12000;
   const refresh = async () => {
     if (busy) { stale = true; return; }
     busy = true;
@@ -408,7 +412,10 @@ async function viewSweep(id) {
       const [summary, list] = await Promise.all([api(`/api/sweeps/${id}/summary`), api(`/api/sweeps/${id}/trials`)]);
       drawRanking(ranking, summary, status);
       trialRows = drawTrials(trials, list.trials, status);
-      await drawFigures(id, figureBoxes, summary);
+      if (Date.now() - lastFigures >= FIGURE_EVERY_MS || status.state !== "running") {
+        lastFigures = Date.now();
+        await drawFigures(id, figureBoxes, summary);
+      }
     } catch (err) {
       ranking.replaceChildren(h("div", { class: "error-box" }, `Could not load the results: ${err.message}`));
     } finally {
@@ -419,14 +426,15 @@ async function viewSweep(id) {
   await refresh();
 
   // Live: the header follows every sweep event; results are re-read when episodes arrive,
-  // at most every few seconds.
+  // at most every few seconds, and once more when the sweep ends.
   let lastEpisodes = status.episodes_done;
+  let lastState = status.state;
   let lastRefresh = Date.now();
   onLive((ev) => {
     if (ev.type === "sweep" && ev.data.id === Number(id)) {
       status = ev.data;
       drawHead();
-      running.hidden = status.state === "done";
+      running.hidden = status.state !== "running" && status.state !== "queued";
     } else if (ev.type === "trial" && ev.data.sweep_id === Number(id)) {
       const row = trialRows.get(ev.data.trial_id);
       if (row) {
@@ -437,8 +445,10 @@ async function viewSweep(id) {
     }
   });
   every(2000, () => {
-    if (status.episodes_done !== lastEpisodes && Date.now() - lastRefresh > 4000) {
+    const ended = status.state !== lastState && status.state !== "running" && status.state !== "queued";
+    if (ended || (status.episodes_done !== lastEpisodes && Date.now() - lastRefresh > 4000)) {
       lastEpisodes = status.episodes_done;
+      lastState = status.state;
       lastRefresh = Date.now();
       refresh();
     }
