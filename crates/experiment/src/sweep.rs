@@ -470,10 +470,11 @@ mod tests {
         let def = SweepRequest { preset: Some("paper".into()), ..Default::default() }.resolve().unwrap();
         assert_eq!(def.trial_count(), 2400);
         assert_eq!(def.episodes, 2000);
-        let req: SweepRequest = serde_json::from_str(r#"{"preset": "quick", "seeds": 3, "ppo": {"epochs": 4}}"#).unwrap();
+        let req: SweepRequest = serde_json::from_str(r#"{"preset": "quick", "seeds": 2, "ppo": {"epochs": 4}}"#).unwrap();
         let def = req.resolve().unwrap();
-        assert_eq!(def.trial_count(), 15);
-        assert_eq!(def.ppo.learning_rate, 3e-4, "the preset's PPO override survives a partial override");
+        assert_eq!(def.trial_count(), 10);
+        assert_eq!(def.ppo.learning_rate, 1e-3, "the preset's PPO override survives a partial override");
+        assert_eq!(def.ppo.ent_coef, 0.0);
         assert_eq!(def.ppo.epochs, 4);
     }
 
