@@ -145,9 +145,24 @@ impl Agent {
         let logp = gaussian::log_prob(&mean, log_std, &b.actions)?;
         let log_ratio = (&logp - &b.old_logp)?;
         let ratio = log_ratio.exp()?;
-        let surr1 = (&ratio * &b.adv)?;
-        let surr2 = (ratio.clamp(1.0 - eps, 1.0 + eps)? * &b.adv)?;
-        let policy_loss = surr1.minimum(&surr2)?.mean_all()?.neg()?;
+        // min(r·Â, clip(r)·Â) is r·Â where that term is the smaller one and a constant
+        // elsewhere, so its gradient is that of mean(mask·r·Â). Choosing the mask from the
+        // ratio's values (rather than with candle's clamp/minimum ops, whose backward is a
+        // dozen ops each) gives the same gradient, including at ties, at a fraction of the cost.
+        let (r, adv): (Vec<f32>, Vec<f32>) = (ratio.to_vec1()?, b.adv.to_vec1()?);
+        let mut surrogate = 0f64;
+        let masked_adv: Vec<f32> = r
+            .iter()
+            .zip(&adv)
+            .map(|(&r, &a)| {
+                let (unclipped, clipped) = (r * a, r.clamp(1.0 - eps as f32, 1.0 + eps as f32) * a);
+                surrogate += unclipped.min(clipped) as f64;
+                if unclipped <= clipped { a } else { 0.0 }
+            })
+            .collect();
+        let masked_adv = Tensor::from_vec(masked_adv, r.len(), &self.dev)?;
+        let policy_loss_grad = (&ratio * &masked_adv)?.mean_all()?.neg()?;
+        let policy_loss = -surrogate / r.len() as f64;
 
         // Entropy bonus S (state-independent for a fixed-variance-per-dimension Gaussian).
         let entropy = gaussian::entropy(log_std)?;
@@ -161,7 +176,8 @@ impl Agent {
             (&v - &b.ret)?.sqr()?.mean_all()?
         };
 
-        let loss = ((&policy_loss - (&entropy * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
+        // The differentiable loss; its value differs from L only by the constant clipped terms.
+        let loss = ((&policy_loss_grad - (&entropy * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
         let grads = loss.backward()?;
         let mut g: Vec<Vec<f32>> = Vec::with_capacity(13);
         for var in self.vars() {
@@ -185,9 +201,9 @@ impl Agent {
         let lr: Vec<f32> = log_ratio.to_vec1()?;
         let m = lr.len() as f64;
         let approx_kl = lr.iter().map(|&x| (x as f64).exp() - 1.0 - x as f64).sum::<f64>() / m;
-        let clip_frac = lr.iter().filter(|&&x| ((x as f64).exp() - 1.0).abs() > eps).count() as f64 / m;
+        let clip_frac = r.iter().filter(|&&x| (x as f64 - 1.0).abs() > eps).count() as f64 / m;
         Ok(UpdateStats {
-            policy_loss: policy_loss.to_scalar::<f32>()? as f64,
+            policy_loss,
             value_loss: value_loss.to_scalar::<f32>()? as f64,
             entropy: entropy.to_scalar::<f32>()? as f64,
             approx_kl,
