@@ -248,15 +248,15 @@ pub(crate) fn on_white(colour: RGBColor, alpha: f64) -> RGBColor {
     RGBColor(m(colour.0), m(colour.1), m(colour.2))
 }
 
-/// Axis tick text: whole numbers without a decimal point, others with as few digits as read well.
+/// Axis tick text: whole numbers without a decimal point, others with up to four decimals and
+/// no trailing zeros (0.005, 0.015, 2.5).
 pub(crate) fn tick(v: &f64) -> String {
     if (v - v.round()).abs() < 1e-9 {
-        format!("{:.0}", v)
-    } else if (v * 10.0 - (v * 10.0).round()).abs() < 1e-6 {
-        format!("{:.1}", v)
-    } else {
-        format!("{:.2}", v)
+        return format!("{:.0}", v);
     }
+    let text = format!("{:.4}", v);
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    if text == "-0" { "0".to_string() } else { text.to_string() }
 }
 
 /// A panel's title: what it shows, then the object and the LR schedule when the figure has
@@ -270,4 +270,23 @@ pub(crate) fn panel_caption(what: &str, object: &str, several_objects: bool, sch
         c.push_str(&format!(" · {schedule} LR"));
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_keep_small_steps_apart() {
+        let ticks: Vec<String> = [0.0, 0.005, 0.01, 0.015, 2.5, 100.0, -0.00001].iter().map(tick).collect();
+        assert_eq!(ticks, ["0", "0.005", "0.01", "0.015", "2.5", "100", "0"]);
+    }
+
+    #[test]
+    fn group_placeholders_become_g_elements() {
+        let mut marks = Marks::default();
+        marks.tags.push("<g class=\"a\">".into());
+        let svg = "<svg>\n<text x=\"0\">\n@@wadd-open-0@@\n</text>\n<circle/>\n<text x=\"0\">\n@@wadd-close@@\n</text>\n<text>\nkept\n</text>\n</svg>\n";
+        assert_eq!(marks.apply(svg), "<svg>\n<g class=\"a\">\n<circle/>\n</g>\n<text>\nkept\n</text>\n</svg>\n");
+    }
 }
