@@ -71,7 +71,6 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
             let panel = Panel { caption: &caption, curriculum, tactile, object };
             draw_panel(area, marks, &panel, by_schedule, data, x_range.clone(), y_range.clone())?;
         }
-        let _ = root;
         Ok(())
     })
 }

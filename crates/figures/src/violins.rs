@@ -24,7 +24,7 @@ pub fn violin_density(values: &[f64]) -> Vec<(f64, f64)> {
         return Vec::new();
     }
     let bw = 1.06 * d.sd * (values.len() as f64).powf(-0.2);
-    if !(bw > 1e-9) {
+    if bw.is_nan() || bw <= 1e-9 {
         return vec![(d.mean, 1.0)];
     }
     let lo = values.iter().copied().fold(f64::INFINITY, f64::min) - bw;
