@@ -1,15 +1,197 @@
-//! SKELETON: being written.
+//! `sim` (one episode with a chosen controller, as a per-step CSV trace) and `bench sim`
+//! (µs per physics sub-step and control steps per second under the random controller).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use sim::{BallState, Controller, HandEnv, ObjectSpec, SimConfig, TactileMode, TRACE_COLUMNS};
 
 #[derive(clap::Args)]
-pub struct SimArgs {}
-
-#[derive(clap::Args)]
-pub struct BenchSimArgs {}
-
-pub fn run(_args: SimArgs) -> anyhow::Result<()> {
-    anyhow::bail!("sim: not yet written")
+pub struct SimArgs {
+    /// idle (hand up, fingers open), random (seeded uniform actions), lift (scripted grasp:
+    /// lower, close, raise) or policy (a trained policy file, with --policy).
+    #[arg(long, default_value = "lift")]
+    pub controller: String,
+    /// Policy file (safetensors) for `--controller policy`.
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
+    /// Ball preset O1–O4; the --mass … --rot-damping flags override its values.
+    #[arg(long, default_value = "O1")]
+    pub object: String,
+    #[arg(long)]
+    pub mass: Option<f64>,
+    #[arg(long)]
+    pub radius: Option<f64>,
+    /// x spring stiffness (N/m).
+    #[arg(long)]
+    pub x_stiffness: Option<f64>,
+    /// Viscous dampings: x and z (N·s/m), y rotation (N·m·s/rad).
+    #[arg(long)]
+    pub x_damping: Option<f64>,
+    #[arg(long)]
+    pub z_damping: Option<f64>,
+    #[arg(long)]
+    pub rot_damping: Option<f64>,
+    /// Tactile mode of the observation: none, 3d, normal or binary (the trace's pad columns
+    /// are the 3D force in every mode).
+    #[arg(long, default_value = "3d")]
+    pub tactile: String,
+    /// Seeds the reset noise and the random controller.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// CSV trace file (default: stdout).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Initial ball centre x (m).
+    #[arg(long, default_value_t = 0.0)]
+    pub ball_x: f64,
+    /// Initial ball centre z (m); default: resting on the floor (z = radius).
+    #[arg(long)]
+    pub ball_z: Option<f64>,
+    /// Initial ball velocities: x, z (m/s), y rotation (rad/s).
+    #[arg(long, default_value_t = 0.0)]
+    pub ball_vx: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub ball_vz: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub ball_wy: f64,
+    /// Simulated time (s); 10 s = one SPEC episode.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Coefficients of the trace's reward columns (default: C3's, (0.51, 0.49)).
+    #[arg(long, default_value_t = 0.51)]
+    pub c_r: f64,
+    #[arg(long, default_value_t = 0.49)]
+    pub c_l: f64,
 }
 
-pub fn bench(_args: BenchSimArgs) -> anyhow::Result<()> {
-    anyhow::bail!("bench sim: not yet written")
+#[derive(clap::Args)]
+pub struct BenchSimArgs {
+    /// Ball preset O1–O4.
+    #[arg(long, default_value = "O1")]
+    pub object: String,
+    /// Tactile modes to measure, comma-separated.
+    #[arg(long, default_value = "none,3d")]
+    pub tactile: String,
+    /// Control steps measured per mode (episodes of 1,000 steps, resets included).
+    #[arg(long, default_value_t = 20_000)]
+    pub steps: u32,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+fn object_from(a: &SimArgs) -> anyhow::Result<ObjectSpec> {
+    let mut o = ObjectSpec::preset(&a.object).with_context(|| format!("unknown object {:?} (O1–O4)", a.object))?;
+    let overrides = [a.mass, a.radius, a.x_stiffness, a.x_damping, a.z_damping, a.rot_damping];
+    if overrides.iter().any(Option::is_some) {
+        o.id = format!("{}*", o.id);
+    }
+    o.mass_kg = a.mass.unwrap_or(o.mass_kg);
+    o.radius_m = a.radius.unwrap_or(o.radius_m);
+    o.x_stiffness_n_per_m = a.x_stiffness.unwrap_or(o.x_stiffness_n_per_m);
+    o.x_damping_ns_per_m = a.x_damping.unwrap_or(o.x_damping_ns_per_m);
+    o.z_damping_ns_per_m = a.z_damping.unwrap_or(o.z_damping_ns_per_m);
+    o.rot_damping_nms_per_rad = a.rot_damping.unwrap_or(o.rot_damping_nms_per_rad);
+    let errors = o.validate();
+    if !errors.is_empty() {
+        let lines: Vec<String> = errors.into_iter().map(|(f, why)| format!("{f} {why}")).collect();
+        bail!("invalid ball: {}", lines.join("; "));
+    }
+    Ok(o)
+}
+
+fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
+    TactileMode::parse(s).with_context(|| format!("unknown tactile mode {s:?} (none, 3d, normal, binary)"))
+}
+
+pub fn run(args: SimArgs) -> anyhow::Result<()> {
+    let object = object_from(&args)?;
+    let tactile = tactile_from(&args.tactile)?;
+    if !(args.seconds > 0.0 && args.seconds.is_finite()) {
+        bail!("--seconds must be positive");
+    }
+    let mut config = SimConfig::default();
+    let steps = (args.seconds / config.control_dt_s).round().max(1.0) as u32;
+    config.steps_per_episode = steps;
+    let mut controller = match args.controller.as_str() {
+        "idle" => Controller::idle(),
+        "random" => Controller::random(args.seed),
+        "lift" => Controller::lift(&config, &object),
+        "policy" => match &args.policy {
+            None => bail!("policy controller needs --policy FILE"),
+            Some(path) => bail!("policy controller: loading {} is not wired to the ppo crate yet", path.display()),
+        },
+        other => bail!("unknown controller {other:?} (idle, random, lift, policy)"),
+    };
+
+    let mut env = HandEnv::new(config, object.clone(), tactile);
+    let mut obs = env.reset(args.seed);
+    let ball = BallState {
+        x_m: args.ball_x,
+        z_m: args.ball_z.unwrap_or(object.radius_m),
+        theta_rad: 0.0,
+        vx_m_s: args.ball_vx,
+        vz_m_s: args.ball_vz,
+        wy_rad_s: args.ball_wy,
+    };
+    if ball != (BallState { z_m: object.radius_m, ..BallState::default() }) {
+        env.set_ball_state(&ball);
+    }
+
+    let mut out: Box<dyn Write> = match &args.out {
+        Some(path) => Box::new(std::io::BufWriter::new(
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
+        )),
+        None => Box::new(std::io::BufWriter::new(std::io::stdout().lock())),
+    };
+    writeln!(out, "{}", TRACE_COLUMNS.join(","))?;
+    for step in 0..steps {
+        let action = controller.act(step, &obs);
+        obs = env.step(&action).obs;
+        let row: Vec<String> = env.state().trace_values(args.c_r, args.c_l).iter().map(|v| format!("{v}")).collect();
+        writeln!(out, "{}", row.join(","))?;
+    }
+    out.flush()?;
+    let s = env.episode_stats();
+    eprintln!(
+        "object={} controller={} tactile={} seed={} steps={} mean_lift_mm={:.2} max_lift_mm={:.2} lift_success_pct={:.1} rotations={:.3} contact_pct={:.1}",
+        object.id, args.controller, tactile.as_str(), args.seed, s.steps, s.mean_lift_mm, s.max_lift_mm, s.lift_success_pct, s.rotations, s.contact_pct
+    );
+    Ok(())
+}
+
+pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
+    let object = ObjectSpec::preset(&args.object).with_context(|| format!("unknown object {:?} (O1–O4)", args.object))?;
+    let config = SimConfig::default();
+    println!(
+        "object={} joints=impulse substep_ms={} substeps={} solver_iterations={} steps={} (one thread, random controller)",
+        object.id,
+        config.dt_s() * 1000.0,
+        config.substeps,
+        config.solver_iterations,
+        args.steps
+    );
+    for name in args.tactile.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let tactile = tactile_from(name)?;
+        let mut env = HandEnv::new(config.clone(), object.clone(), tactile);
+        let mut controller = Controller::random(args.seed);
+        let per_episode = config.steps_per_episode;
+        let mut obs = env.reset(args.seed);
+        let start = Instant::now();
+        for i in 0..args.steps {
+            let step = env.step(&controller.act(i % per_episode, &obs));
+            obs = if step.done { env.reset(args.seed + 1 + (i / per_episode) as u64) } else { step.obs };
+        }
+        let secs = start.elapsed().as_secs_f64();
+        let us_per_substep = secs * 1e6 / (args.steps as f64 * config.substeps as f64);
+        println!(
+            "tactile={} us_per_substep={:.2} control_steps_per_s={:.0}",
+            tactile.as_str(),
+            us_per_substep,
+            args.steps as f64 / secs
+        );
+    }
+    Ok(())
 }

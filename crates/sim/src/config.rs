@@ -81,10 +81,17 @@ pub struct SimConfig {
     pub substeps: u32,
     /// rapier's `num_solver_iterations` per sub-step.
     pub solver_iterations: u32,
+    /// rapier's `num_internal_stabilization_iterations` (position-error passes per sub-step).
+    pub stabilization_iterations: u32,
+    /// rapier's `warmstart_joints`: start each joint solve from the last sub-step's impulses.
+    pub warmstart_joints: bool,
     /// rapier's length unit: its tolerances (allowed penetration 0.005·unit, contact prediction
     /// 0.02·unit) scale with it; 1 m would allow 5 mm of penetration, too coarse for this hand.
     pub length_unit_m: f64,
     pub ball_damping: BallDampingModel,
+    /// rapier's continuous collision detection for fast bodies (off: nothing here moves a
+    /// collider's size in one 2 ms sub-step).
+    pub continuous_collision: bool,
     pub steps_per_episode: u32,
 
     /// Uniform reset noise: ± this on every finger joint.
@@ -125,9 +132,12 @@ impl Default for SimConfig {
             pad_start_m: 0.030,
             control_dt_s: 0.010,
             substeps: 5,
-            solver_iterations: 4,
+            solver_iterations: 3,
+            stabilization_iterations: 1,
+            warmstart_joints: false,
             length_unit_m: 0.1,
             ball_damping: BallDampingModel::SolverMotors,
+            continuous_collision: false,
             steps_per_episode: 1000,
             reset_joint_noise_rad: 0.01,
             reset_slide_noise_m: 0.002,

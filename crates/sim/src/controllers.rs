@@ -72,11 +72,13 @@ impl LiftScript {
         let light = (1.0 - object.mass_kg / 0.050).clamp(0.0, 1.0);
         let grasp_drop = 0.008 + 0.012 * light;
         let hold_slide = low_slide + lift + sag_loaded - grasp_drop;
+        // Close the base joints further on the larger ball (measured by the same grid).
+        let q1_closed = if object.radius_m >= 0.0325 { 0.6 } else { 0.4 };
         LiftScript {
             low_action: -1.0,
             hold_action: config.slide_action(hold_slide) as f32,
             open: [-0.4, -1.0],
-            closed: [0.4, 0.2],
+            closed: [q1_closed, 0.2],
             close_at: 120,
             raise_at: 170,
             raise_steps: 60,

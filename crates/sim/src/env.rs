@@ -260,6 +260,26 @@ impl HandEnv {
         &self.world
     }
 
+    /// The largest separation of a hand joint's two anchors (m): how far the iterative impulse
+    /// joints have let a link drift off its hinge (or the palm off its slide axis).
+    pub fn joint_drift_m(&self) -> f64 {
+        let bodies = &self.world.physics.bodies;
+        let joints = &self.world.physics.impulse_joints;
+        let hinges = self.world.fingers.iter().flat_map(|f| [f.q1, f.q2]);
+        let mut worst: f64 = 0.0;
+        for handle in std::iter::once(self.world.slide).chain(hinges) {
+            let Some(joint) = joints.get(handle) else { continue };
+            let a1 = *bodies[joint.body1()].position() * joint.data.local_anchor1();
+            let a2 = *bodies[joint.body2()].position() * joint.data.local_anchor2();
+            let mut d = a2 - a1;
+            if handle == self.world.slide {
+                d.z = 0.0; // the slide's own travel is not drift
+            }
+            worst = worst.max(d.length() as f64);
+        }
+        worst
+    }
+
     /// Total contact force on the ball in the last sub-step, world frame (N).
     pub fn ball_contact_force(&self) -> [f64; 3] {
         sensing::ball_contact_force(&self.world)

@@ -6,6 +6,7 @@
 //! - [`sensing`]: contact forces on the fingertip pads, read back from rapier's solver.
 //! - [`metrics`]: [`EpisodeStats`] (SPEC §5), from the state, not from the reward.
 //! - [`controllers`]: scripted controllers (idle, random, lift).
+//! - [`trace`]: the per-control-step trace columns of `waddington sim`.
 //!
 //! Joint formulation: rapier *impulse* joints (not the reduced-coordinate multibody). They are
 //! about twice as fast per sub-step in this scene, and the ball's y translation can be locked
@@ -20,6 +21,7 @@ pub mod controllers;
 pub mod env;
 pub mod metrics;
 pub mod sensing;
+pub mod trace;
 pub mod world;
 
 pub use config::{BallDampingModel, Finger, SimConfig};
@@ -28,3 +30,4 @@ pub use env::{BallState, HandEnv, State, Step, ACTION_DIM};
 pub use experiment::{ObjectSpec, TactileMode};
 pub use metrics::EpisodeStats;
 pub use sensing::PadForce;
+pub use trace::TRACE_COLUMNS;

@@ -60,9 +60,15 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
     let params = &mut physics.integration_parameters;
     params.dt = config.dt_s() as f32;
     params.num_solver_iterations = config.solver_iterations.max(1) as usize;
+    params.num_internal_stabilization_iterations = config.stabilization_iterations as usize;
+    params.warmstart_joints = config.warmstart_joints;
     params.length_unit = config.length_unit_m as f32;
     // Coulomb friction writes the tangential impulses the 3D pad sensors read.
     params.friction_model = FrictionModel::Coulomb;
+    if !config.continuous_collision {
+        params.max_ccd_substeps = 0;
+    }
+    physics.physics_pipeline.counters.disable();
     let friction = config.friction as f32;
 
     // Floor: the plane z = 0.

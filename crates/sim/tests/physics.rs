@@ -111,18 +111,21 @@ fn palm_servo_sags_by_hand_weight_over_stiffness() {
 }
 
 #[test]
-fn joints_stay_within_limits_under_random_actions() {
-    // Impulse-joint limits are soft: the overshoot allowed is 3° on the hinges and 2 mm on
-    // the slide, over three random episodes.
+fn joints_stay_within_limits_and_on_their_hinges_under_random_actions() {
+    // Impulse joints are solved iteratively, so limits are soft and links drift: allowed are
+    // 3° of hinge-limit overshoot, 2 mm on the slide's limits and 1 mm of anchor separation,
+    // over three random episodes (measured at 3 solver iterations: 1.5°, < 0.1 mm, 0.5 mm).
     let config = SimConfig::default();
     let mut worst_deg: f64 = 0.0;
     let mut worst_slide_mm: f64 = 0.0;
+    let mut worst_drift_mm: f64 = 0.0;
     for seed in 0..3 {
         let mut env = HandEnv::new(config.clone(), ObjectSpec::o1(), TactileMode::None);
         let mut controller = Controller::random(seed);
         let mut obs = env.reset(seed);
         for step in 0..1000 {
             obs = env.step(&controller.act(step, &obs)).obs;
+            worst_drift_mm = worst_drift_mm.max(env.joint_drift_m() * 1000.0);
             let q = env.state().joint_pos;
             let [lo, hi] = config.slide_range_m;
             worst_slide_mm = worst_slide_mm.max((lo - q[0]).max(q[0] - hi) * 1000.0);
@@ -137,6 +140,7 @@ fn joints_stay_within_limits_under_random_actions() {
     }
     assert!(worst_deg < 3.0, "hinge limit overshoot {worst_deg}°");
     assert!(worst_slide_mm < 2.0, "slide limit overshoot {worst_slide_mm} mm");
+    assert!(worst_drift_mm < 1.0, "joint anchors {worst_drift_mm} mm apart");
 }
 
 #[test]
