@@ -27,6 +27,9 @@ pub struct DemoArgs {
     /// Sweep preset to submit.
     #[arg(long, default_value = "quick")]
     pub preset: String,
+    /// Submit this sweep definition (JSON file) instead of the preset.
+    #[arg(long)]
+    pub sweep: Option<PathBuf>,
     /// Keep the coordinator serving the dashboard after the sweep ends, until Ctrl-C.
     #[arg(long)]
     pub keep_serving: bool,
@@ -93,7 +96,12 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         .context("starting the worker")?;
     children.0.push(("worker", worker));
 
-    let sweep = post_json(&http, &format!("{base}/api/sweeps"), &json!({"preset": args.preset, "name": format!("demo ({})", args.preset)}))?;
+    let definition = match &args.sweep {
+        Some(path) => serde_json::from_str(&fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?)
+            .with_context(|| format!("{} is not JSON", path.display()))?,
+        None => json!({"preset": args.preset, "name": format!("demo ({})", args.preset)}),
+    };
+    let sweep = post_json(&http, &format!("{base}/api/sweeps"), &definition)?;
     let id = sweep["id"].as_str().map(str::to_string).unwrap_or_else(|| sweep["id"].to_string());
     println!("Dashboard: {base}/#/sweep/{id}");
     println!("Sweep {id}: {} trials, {} workers slots; logs in {}", sweep["trials"], slots, out.display());

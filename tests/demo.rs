@@ -1,0 +1,39 @@
+//! `waddington demo` end to end, on a tiny sweep so it takes seconds: it must start its own
+//! coordinator and worker, follow the sweep to the end, and leave the CSV, the summary and the
+//! figures where it says.
+
+mod common;
+
+use std::process::Command;
+
+#[test]
+fn demo_runs_a_sweep_to_the_end_and_saves_csv_summary_and_figures() {
+    let dir = common::temp_dir("demo");
+    let sweep = dir.join("tiny.json");
+    std::fs::write(
+        &sweep,
+        r#"{"name": "tiny demo", "curricula": ["C1", "C2"], "tactile": ["3d"], "objects": ["O1"],
+            "seeds": 1, "episodes": 4, "steps_per_episode": 100}"#,
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let out = Command::new(common::BIN)
+        .args(["demo", "--port", "0", "--slots", "2", "--out-dir", out_dir.to_str().unwrap(), "--sweep", sweep.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "demo failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("Dashboard: http://127.0.0.1:"), "{stdout}");
+    assert!(stdout.contains("ended: done"), "{stdout}");
+
+    let csv = std::fs::read_to_string(out_dir.join("episodes.csv")).unwrap();
+    assert!(csv.starts_with("trial_id,curriculum,tactile,object,seed,episode"));
+    assert_eq!(csv.lines().count(), 1 + 2 * 4, "one row per episode");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
+    assert!(summary.is_object());
+    let waddington = std::fs::read_to_string(out_dir.join("figures/waddington.svg")).unwrap();
+    assert!(waddington.starts_with("<svg") || waddington.contains("<svg"));
+    for name in ["waddington.svg", "joint.svg", "reward-boxplots.svg", "violins.svg"] {
+        assert!(stdout.contains(name), "the demo should say where {name} is:\n{stdout}");
+    }
+}
