@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use experiment::{Curriculum, EpisodeMetrics, LrSchedule, ObjectSpec, TactileMode, TrialSpec};
+use experiment::{EpisodeMetrics, LrSchedule, ObjectSpec, TactileMode, TrialSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use worker::trial::{run_trial, Checkpoint, Control, TrialSink};
 
@@ -55,10 +55,10 @@ fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     let tactile = TactileMode::parse(&a.tactile).with_context(|| format!("unknown tactile mode {:?}", a.tactile))?;
     let object = ObjectSpec::preset(&a.object).with_context(|| format!("unknown object {:?}", a.object))?;
     let lr_schedule = LrSchedule::parse(&a.lr_schedule).with_context(|| format!("unknown LR schedule {:?}", a.lr_schedule))?;
-    let mut spec = TrialSpec::paper(&a.curriculum, tactile, object, a.seed, a.episodes).with_context(|| format!("unknown curriculum {:?}", a.curriculum))?;
     if a.episodes < 2 {
         bail!("--episodes must be at least 2 (one per curriculum half)");
     }
+    let mut spec = TrialSpec::paper(&a.curriculum, tactile, object, a.seed, a.episodes).with_context(|| format!("unknown curriculum {:?}", a.curriculum))?;
     spec.steps_per_episode = a.steps_per_episode;
     spec.lr_schedule = lr_schedule;
     spec.checkpoint_every = if a.checkpoint.is_some() { a.checkpoint_every } else { 0 };
@@ -136,9 +136,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         end.policy.save(p).with_context(|| format!("writing {}", p.display()))?;
         println!("policy={}", p.display());
     }
-    let secs = (end.rollout_time + end.update_time).as_secs_f64();
     println!("episodes={} rollout_s={:.1} update_s={:.1} metrics={}", end.episodes_done, end.rollout_time.as_secs_f64(), end.update_time.as_secs_f64(), args.out.display());
-    let _ = secs;
     Ok(())
 }
 
@@ -192,7 +190,6 @@ impl TrialSink for Discard {
 pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
     ppo::init_single_thread();
     let mut spec = TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), 1, args.episodes.max(2)).expect("C3 is a preset");
-    spec.curriculum = Curriculum::preset("C3", spec.episodes).expect("C3 is a preset");
     spec.steps_per_episode = args.steps_per_episode;
     spec.checkpoint_every = 0;
     let t0 = Instant::now();

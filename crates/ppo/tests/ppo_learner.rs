@@ -50,8 +50,8 @@ fn hand_written_forward_matches_candle_to_1e_6() {
 
 #[test]
 fn same_seed_and_config_give_bit_identical_training() {
-    let run = |seed| {
-        let mut agent = Agent::new(OBS, ACT, fast_config(), seed).unwrap();
+    let run = |seed, cfg: PpoConfig| {
+        let mut agent = Agent::new(OBS, ACT, cfg, seed).unwrap();
         let mut stats = Vec::new();
         for k in 0..3 {
             let r = toy_rollout(&mut agent, 200, k);
@@ -59,12 +59,17 @@ fn same_seed_and_config_give_bit_identical_training() {
         }
         (agent.state_bytes(), stats)
     };
-    let (a, sa) = run(7);
-    let (b, sb) = run(7);
-    let (c, _) = run(8);
+    let (a, sa) = run(7, fast_config());
+    let (b, sb) = run(7, fast_config());
+    let (c, _) = run(8, fast_config());
     assert_eq!(sa, sb);
     assert!(a == b, "same seed must give the same state bytes");
     assert!(a != c, "another seed must give another run");
+    // The CleanRL-style options change the run, and keep it reproducible.
+    let extras = PpoConfig { minibatch_adv_norm: true, max_grad_norm: Some(0.5), init: InitScheme::Orthogonal, ..fast_config() };
+    let (d, sd) = run(7, extras.clone());
+    assert!(d == run(7, extras).0 && d != a);
+    assert!(sd.iter().all(|s| s.policy_loss.is_finite() && s.approx_kl >= 0.0 && (0.0..=1.0).contains(&s.clip_frac)));
 }
 
 #[test]
