@@ -170,6 +170,7 @@ fn draw_panel(
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
 
+    let mut labels = Vec::new();
     for path in paths {
         let colour = curriculum_colour(&path.curriculum);
         let episodes: Vec<String> = path.points.iter().map(|p| p.episode.to_string()).collect();
@@ -214,13 +215,34 @@ fn draw_panel(
             } else {
                 root.draw(&Circle::new(at, 4, colour.filled()))?;
             }
-            root.draw_text(
-                &p.episode.to_string(),
-                &TextStyle::from((FONT, 11)).color(&colour.mix(0.9)).pos(Pos::new(HPos::Left, VPos::Bottom)),
-                (at.0 + 5, at.1 - 4),
-            )?;
+            // Ends and the switch are labelled first, so they win where labels would overlap.
+            let last = path.points.last().map(|q| q.episode) == Some(p.episode);
+            let first = path.points.first().map(|q| q.episode) == Some(p.episode);
+            let rank = if last { 0 } else if first { 1 } else if switch_marked.contains(&p.episode) { 2 } else { 3 };
+            labels.push((rank, at, p.episode, colour));
         }
         marks.close(area)?;
+    }
+    draw_episode_labels(root, area, marks, labels)?;
+    marks.close(area)?;
+    Ok(())
+}
+
+/// Episode numbers beside the markers, skipping any that would overlap one already placed
+/// (the naive SVG font is estimated at ~6 px per digit, 11 px high).
+fn draw_episode_labels(root: &Area, area: &Area, marks: &mut Marks, mut labels: Vec<(u8, (i32, i32), u32, RGBColor)>) -> DrawResult {
+    labels.sort_by_key(|l| l.0);
+    marks.open(area, &[("class", "episode-labels")])?;
+    let mut placed: Vec<(i32, i32, i32, i32)> = Vec::new();
+    for (_, at, episode, colour) in labels {
+        let text = episode.to_string();
+        let (x0, y1) = (at.0 + 5, at.1 - 4);
+        let rect = (x0, y1 - 11, x0 + 6 * text.len() as i32, y1);
+        if placed.iter().any(|r| rect.0 < r.2 && r.0 < rect.2 && rect.1 < r.3 && r.1 < rect.3) {
+            continue;
+        }
+        placed.push(rect);
+        root.draw_text(&text, &TextStyle::from((FONT, 11)).color(&colour.mix(0.9)).pos(Pos::new(HPos::Left, VPos::Bottom)), (x0, y1))?;
     }
     marks.close(area)?;
     Ok(())

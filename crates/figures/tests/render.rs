@@ -247,3 +247,20 @@ fn figure_names_round_trip_through_urls() {
     }
     assert_eq!(Figure::parse("nope.svg"), None);
 }
+
+#[test]
+fn waddington_episode_labels_do_not_pile_up_where_paths_coincide() {
+    // Early learning: every curriculum still at (0 turns, 0 %), so all markers coincide.
+    let mut data = sweep(false);
+    for p in &mut data.checkpoints {
+        p.rotations = -0.1;
+        p.lift_success_pct = 0.0;
+    }
+    let svg = render(Figure::Waddington, &data).unwrap();
+    let labels = svg.split("class=\"episode-labels\"").skip(1).map(|g| g.split("</g>").next().unwrap().matches("<text").count());
+    for n in labels {
+        assert!((1..=2).contains(&n), "{n} episode labels on one spot");
+    }
+    // Every path is still drawn, with all its markers.
+    assert_eq!(svg.matches("class=\"curriculum-path\"").count(), 10);
+}
