@@ -58,6 +58,9 @@ pub struct BenchIngestArgs {
     /// Database file (default: a fresh file in the temp directory, removed afterwards).
     #[arg(long)]
     pub db: Option<PathBuf>,
+    /// Only time the summary of this sweep id in `--db` (kept from an earlier run).
+    #[arg(long, requires = "db")]
+    pub summary_of: Option<i64>,
 }
 
 fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
@@ -91,6 +94,12 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
 
 pub fn bench_ingest(args: BenchIngestArgs) -> anyhow::Result<()> {
     super::init_tracing();
+    if let (Some(sweep), Some(db)) = (args.summary_of, &args.db) {
+        let mut ms = runtime()?.block_on(server::bench::time_summary(db, sweep, args.summary_runs)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        ms.sort_by(f64::total_cmp);
+        println!("summary_ms_median={:.1} summary_ms_max={:.1}", ms[ms.len() / 2], ms[ms.len() - 1]);
+        return Ok(());
+    }
     let (db, temporary) = match args.db {
         Some(p) => (p, false),
         None => (std::env::temp_dir().join(format!("waddington-bench-ingest-{}.db", std::process::id())), true),

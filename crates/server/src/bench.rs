@@ -109,15 +109,20 @@ pub async fn run(config: BenchConfig) -> Result<BenchReport, ApiError> {
 
     let mut times = Vec::new();
     let mut groups = 0;
+    let mut parts = [0.0f64; 3];
     for _ in 0..config.summary_runs.max(1) {
         let t = Instant::now();
         let data = summary::load(&store, sweep, None).await?;
+        let loaded = t.elapsed();
         let s = summary::summarise(&data);
+        let summarised = t.elapsed();
         let body = serde_json::to_vec(&s).map_err(|e| ApiError::Internal(e.to_string()))?;
         std::hint::black_box(body);
         times.push(t.elapsed());
+        parts = [loaded.as_secs_f64() * 1e3, (summarised - loaded).as_secs_f64() * 1e3, (t.elapsed() - summarised).as_secs_f64() * 1e3];
         groups = s.groups.len();
     }
+    tracing::info!(load_ms = parts[0], summarise_ms = parts[1], serialise_ms = parts[2], "last summary run");
     times.sort();
     let ms = |d: Duration| d.as_secs_f64() * 1000.0;
     Ok(BenchReport {
@@ -129,4 +134,18 @@ pub async fn run(config: BenchConfig) -> Result<BenchReport, ApiError> {
         summary_ms_max: ms(*times.last().unwrap_or(&Duration::ZERO)),
         summary_groups: groups,
     })
+}
+
+/// Times only the summary of an existing sweep (e.g. a database kept by an earlier run).
+pub async fn time_summary(db: &std::path::Path, sweep: i64, runs: u32) -> Result<Vec<f64>, ApiError> {
+    let store = Store::open(db, LeasePolicy { ttl_s: 3600.0, max_attempts: 3 }).await?;
+    let mut out = Vec::new();
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        let data = summary::load(&store, crate::store::SweepId(sweep), None).await?;
+        let s = summary::summarise(&data);
+        std::hint::black_box(serde_json::to_vec(&s).map_err(|e| ApiError::Internal(e.to_string()))?);
+        out.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(out)
 }

@@ -100,6 +100,8 @@ pub struct TrialRow {
     pub id: TrialId,
     pub sweep_id: SweepId,
     pub idx: i64,
+    /// Object × tactile × curriculum × lr schedule combination, numbered in queue order.
+    pub cell: i64,
     pub curriculum: String,
     pub tactile: String,
     pub object: String,
@@ -127,6 +129,32 @@ pub struct PointRow {
     pub mean_lift_mm: f64,
     pub lift_success_pct: f64,
     pub rotations: f64,
+}
+
+/// One trial's factors and its latest episode's summary metrics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialFinal {
+    pub id: i64,
+    pub cell: i64,
+    pub curriculum: String,
+    pub tactile: String,
+    pub object: String,
+    pub seed: i64,
+    pub lr_schedule: String,
+    pub desired_lift_mm: f64,
+    pub last_episode: u32,
+    /// Lift success %, mean lift mm, rotations (signed), cumulative reward at `last_episode`.
+    pub latest: Option<[f64; 4]>,
+}
+
+/// Sums over one cell's trials at one episode; `sums[i]` is (Σx, Σx²) of
+/// [`crate::summary::METRICS`]`[i]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellSums {
+    pub cell: i64,
+    pub episode: u32,
+    pub count: u64,
+    pub sums: [(f64, f64); 4],
 }
 
 /// A granted lease, as the worker receives it.
@@ -198,6 +226,7 @@ struct CurrentLease {
     sweep_id: i64,
     episodes: i64,
     point_every: i64,
+    cell: i64,
 }
 
 pub fn now_s() -> f64 {
@@ -234,7 +263,10 @@ impl Store {
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
             .busy_timeout(Duration::from_secs(10))
-            .foreign_keys(true);
+            .foreign_keys(true)
+            // Rows cross from SQLite's thread in batches of this many; the default (50) costs a
+            // thread hand-off per 50 rows, which dominates a summary on a busy machine.
+            .row_buffer_size(4096);
         let pool = SqlitePoolOptions::new().max_connections(8).connect_with(options).await?;
         sqlx::migrate!("../../migrations").run(&pool).await.map_err(|e| ApiError::Internal(format!("migrations: {e}")))?;
         Ok(Store { pool, policy })
@@ -275,14 +307,19 @@ impl Store {
         .bind(now)
         .fetch_one(&mut *tx)
         .await?;
+        let mut cells: std::collections::HashMap<(String, &str, String, &str), usize> = std::collections::HashMap::new();
         for (idx, spec) in trials.iter().enumerate() {
             let spec_json = serde_json::to_string(spec).map_err(|e| ApiError::Internal(e.to_string()))?;
+            let key = (spec.object.id.clone(), spec.tactile.as_str(), spec.curriculum.id.clone(), spec.lr_schedule.as_str());
+            let next = cells.len();
+            let cell = *cells.entry(key).or_insert(next);
             sqlx::query(
-                "INSERT INTO trials (sweep_id, idx, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO trials (sweep_id, idx, cell, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at)
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
             )
             .bind(id)
             .bind(idx as i64)
+            .bind(cell as i64)
             .bind(&spec.curriculum.id)
             .bind(spec.tactile.as_str())
             .bind(&spec.object.id)
@@ -403,7 +440,7 @@ impl Store {
     // ----- trials -----
 
     const TRIAL_COLUMNS: &'static str = "id, sweep_id, idx, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, state, attempts, worker,
-         last_episode, episodes_done, episodes, latest, fail_reason, checkpoint_episode";
+         last_episode, episodes_done, episodes, latest, fail_reason, checkpoint_episode, cell";
 
     fn trial_row(r: &sqlx::sqlite::SqliteRow) -> TrialRow {
         let latest: Option<String> = r.get(15);
@@ -426,6 +463,7 @@ impl Store {
             latest: latest.and_then(|s| serde_json::from_str(&s).ok()),
             fail_reason: r.get(16),
             checkpoint_episode: r.get(17),
+            cell: r.get(18),
         }
     }
 
@@ -444,7 +482,7 @@ impl Store {
     pub async fn trial(&self, id: TrialId) -> Result<(TrialRow, serde_json::Value), ApiError> {
         let sql = format!("SELECT {}, spec FROM trials WHERE id = ?", Self::TRIAL_COLUMNS);
         let row = sqlx::query(&sql).bind(id.0).fetch_optional(&self.pool).await?.ok_or_else(|| ApiError::NotFound(format!("trial {}", id.0)))?;
-        let spec: String = row.get(18);
+        let spec: String = row.get(19);
         Ok((Self::trial_row(&row), serde_json::from_str(&spec).unwrap_or(serde_json::Value::Null)))
     }
 
@@ -528,6 +566,78 @@ impl Store {
                 mean_lift_mm: r.get(3),
                 lift_success_pct: r.get(4),
                 rotations: r.get(5),
+            })
+            .collect())
+    }
+
+    /// Every trial's factors and latest summary metrics, in queue order (404 for no sweep).
+    pub async fn trial_finals(&self, sweep: SweepId) -> Result<Vec<TrialFinal>, ApiError> {
+        let rows = sqlx::query(
+            "SELECT id, cell, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, last_episode,
+                    latest_reward, latest_lift_mm, latest_success_pct, latest_rotations
+             FROM trials WHERE sweep_id = ? ORDER BY idx",
+        )
+        .bind(sweep.0)
+        .fetch_all(&self.pool)
+        .await?;
+        Ok(rows
+            .iter()
+            .map(|r| {
+                let latest = match (r.get::<Option<f64>, _>(9), r.get::<Option<f64>, _>(10), r.get::<Option<f64>, _>(11), r.get::<Option<f64>, _>(12)) {
+                    (Some(reward), Some(lift), Some(success), Some(rot)) => Some([success, lift, rot, reward]),
+                    _ => None,
+                };
+                TrialFinal {
+                    id: r.get(0),
+                    cell: r.get(1),
+                    curriculum: r.get(2),
+                    tactile: r.get(3),
+                    object: r.get(4),
+                    seed: r.get(5),
+                    lr_schedule: r.get(6),
+                    desired_lift_mm: r.get(7),
+                    last_episode: r.get::<i64, _>(8) as u32,
+                    latest,
+                }
+            })
+            .collect())
+    }
+
+    /// Per cell and checkpoint episode (`every, 2·every, …` and the last), the count, sums and
+    /// sums of squares of the summary's metrics over trials, rotations clipped at 0.
+    /// Aggregated in SQL from trial_points' covering index when `every` is a multiple of the
+    /// sweep's point interval, otherwise (slowly) from the episode rows.
+    pub async fn cell_sums(&self, meta: &SweepMeta, every: u32) -> Result<Vec<CellSums>, ApiError> {
+        const AGG: &str = "count(*),
+             sum(lift_success_pct), sum(lift_success_pct * lift_success_pct),
+             sum(mean_lift_mm), sum(mean_lift_mm * mean_lift_mm),
+             sum(max(rotations, 0.0)), sum(max(rotations, 0.0) * max(rotations, 0.0)),
+             sum(cumulative_reward), sum(cumulative_reward * cumulative_reward)";
+        let rows = if every % meta.point_every.max(1) == 0 {
+            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(format!("SELECT cell, episode, {AGG} FROM trial_points WHERE sweep_id = "));
+            q.push_bind(meta.id.0).push(" AND episode IN (");
+            let mut list = q.separated(", ");
+            for e in crate::summary::checkpoints(every, meta.episodes) {
+                list.push_bind(e as i64);
+            }
+            q.push(") GROUP BY cell, episode");
+            q.build().fetch_all(&self.pool).await?
+        } else {
+            let sql = format!(
+                "SELECT cell, episode, {AGG} FROM
+                     (SELECT t.cell AS cell, e.episode AS episode, e.lift_success_pct AS lift_success_pct, e.mean_lift_mm AS mean_lift_mm,
+                             e.rotations AS rotations, e.cumulative_reward AS cumulative_reward
+                      FROM trials t JOIN episodes e ON e.trial_id = t.id
+                      WHERE t.sweep_id = ?1 AND (e.episode % ?2 = 0 OR e.episode = ?3))
+                 GROUP BY cell, episode"
+            );
+            sqlx::query(&sql).bind(meta.id.0).bind(every as i64).bind(meta.episodes as i64).fetch_all(&self.pool).await?
+        };
+        Ok(rows
+            .iter()
+            .map(|r| {
+                let pair = |i: usize| (r.get::<f64, _>(3 + 2 * i), r.get::<f64, _>(4 + 2 * i));
+                CellSums { cell: r.get(0), episode: r.get::<i64, _>(1) as u32, count: r.get::<i64, _>(2) as u64, sums: [pair(0), pair(1), pair(2), pair(3)] }
             })
             .collect())
     }
@@ -679,14 +789,14 @@ impl Store {
 
     /// Checks that `lease_id` is current and `token` is its token.
     async fn current_lease(&self, tx: &mut Transaction<'static, Sqlite>, lease_id: LeaseId, token: &str, now: f64) -> Result<CurrentLease, ApiError> {
-        let row: Option<(i64, String, String, f64, i64, i64, Option<i64>, i64)> = sqlx::query_as(
-            "SELECT l.trial_id, l.token, l.state, l.expires_at, t.sweep_id, t.episodes, t.lease_id, s.point_every
+        let row: Option<(i64, String, String, f64, i64, i64, Option<i64>, i64, i64)> = sqlx::query_as(
+            "SELECT l.trial_id, l.token, l.state, l.expires_at, t.sweep_id, t.episodes, t.lease_id, s.point_every, t.cell
              FROM leases l JOIN trials t ON t.id = l.trial_id JOIN sweeps s ON s.id = t.sweep_id WHERE l.id = ?",
         )
         .bind(lease_id.0)
         .fetch_optional(&mut **tx)
         .await?;
-        let Some((trial_id, real_token, state, expires_at, sweep_id, episodes, trial_lease, point_every)) = row else {
+        let Some((trial_id, real_token, state, expires_at, sweep_id, episodes, trial_lease, point_every, cell)) = row else {
             return Err(ApiError::NotFound(format!("lease {}", lease_id.0)));
         };
         let not_current = |state: &str| Err(ApiError::LeaseNotCurrent { lease_id: lease_id.0, state: state.to_string() });
@@ -702,7 +812,7 @@ impl Store {
         if trial_lease != Some(lease_id.0) {
             return not_current("superseded");
         }
-        Ok(CurrentLease { id: lease_id.0, trial_id, sweep_id, episodes, point_every })
+        Ok(CurrentLease { id: lease_id.0, trial_id, sweep_id, episodes, point_every, cell })
     }
 
     async fn renew(&self, tx: &mut Transaction<'static, Sqlite>, lease: &CurrentLease, now: f64) -> Result<f64, ApiError> {
@@ -751,10 +861,11 @@ impl Store {
         let points: Vec<&EpisodeMetrics> = batch.iter().filter(|m| m.episode % every == 0 || m.episode == total).collect();
         for chunk in points.chunks(INSERT_CHUNK) {
             let mut q: QueryBuilder<Sqlite> =
-                QueryBuilder::new("INSERT INTO trial_points (sweep_id, trial_id, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations) ");
+                QueryBuilder::new("INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations) ");
             q.push_values(chunk, |mut b, m| {
                 b.push_bind(lease.sweep_id)
                     .push_bind(lease.trial_id)
+                    .push_bind(lease.cell)
                     .push_bind(m.episode as i64)
                     .push_bind(m.cumulative_reward)
                     .push_bind(m.mean_lift_mm)
@@ -765,25 +876,30 @@ impl Store {
             q.build().execute(&mut *tx).await?;
         }
 
-        let latest = batch.iter().max_by_key(|m| m.episode);
-        let (max_episode, latest_json) = match latest {
-            Some(m) => (m.episode as i64, serde_json::to_string(m).ok()),
-            None => (0, None),
-        };
-        // SET expressions all see the row's old values, so the CASE compares with the old last.
+        let latest = batch.iter().max_by_key(|m| m.episode).copied().unwrap_or_default();
+        let latest_json = serde_json::to_string(&latest).ok();
+        // SET expressions all see the row's old values, so each CASE compares with the old last.
         let episodes_stored: i64 = sqlx::query_scalar(
             "UPDATE trials SET
                  episodes_done = episodes_done + ?1,
                  latest = CASE WHEN ?2 > last_episode THEN ?3 ELSE latest END,
+                 latest_reward = CASE WHEN ?2 > last_episode THEN ?6 ELSE latest_reward END,
+                 latest_lift_mm = CASE WHEN ?2 > last_episode THEN ?7 ELSE latest_lift_mm END,
+                 latest_success_pct = CASE WHEN ?2 > last_episode THEN ?8 ELSE latest_success_pct END,
+                 latest_rotations = CASE WHEN ?2 > last_episode THEN ?9 ELSE latest_rotations END,
                  last_episode = max(last_episode, ?2),
                  updated_at = ?4
              WHERE id = ?5 RETURNING episodes_done",
         )
         .bind(inserted as i64)
-        .bind(max_episode)
+        .bind(latest.episode as i64)
         .bind(latest_json)
         .bind(now)
         .bind(lease.trial_id)
+        .bind(latest.cumulative_reward)
+        .bind(latest.mean_lift_mm)
+        .bind(latest.lift_success_pct)
+        .bind(latest.rotations)
         .fetch_one(&mut *tx)
         .await?;
         self.renew(&mut tx, &lease, now).await?;

@@ -9,14 +9,10 @@ use experiment::stats::Describe;
 use serde::Serialize;
 
 use crate::error::ApiError;
-use crate::store::{PointRow, Store, SweepId, SweepMeta, TrialRow};
+use crate::store::{CellSums, Store, SweepId, SweepMeta, TrialFinal, TrialRow};
 
 /// The four metrics summarised, in the summary's order.
 pub const METRICS: [&str; 4] = ["lift_success_pct", "mean_lift_mm", "rotations", "cumulative_reward"];
-
-fn metric_values(p: &PointRow) -> [f64; 4] {
-    [p.lift_success_pct, p.mean_lift_mm, p.rotations.max(0.0), p.cumulative_reward]
-}
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -92,13 +88,6 @@ pub struct Paired {
     pub difference: Describe,
 }
 
-/// Group key: object, tactile, curriculum, lr schedule — ordered by first appearance in the queue.
-type Key = (String, String, String, String);
-
-fn key(t: &TrialRow) -> Key {
-    (t.object.clone(), t.tactile.clone(), t.curriculum.clone(), t.lr_schedule.clone())
-}
-
 /// Checkpoint episodes: every multiple of `every` up to `total`, and `total`.
 pub fn checkpoints(every: u32, total: u32) -> Vec<u32> {
     let mut out: Vec<u32> = (1..=total / every.max(1)).map(|k| k * every).collect();
@@ -108,69 +97,61 @@ pub fn checkpoints(every: u32, total: u32) -> Vec<u32> {
     out
 }
 
-/// Everything read from the store for one sweep's summary or figures.
+/// Everything read from the store for one sweep's summary.
 pub struct SweepData {
     pub meta: SweepMeta,
     pub every: u32,
-    pub trials: Vec<TrialRow>,
-    pub points: Vec<PointRow>,
+    pub trials: Vec<TrialFinal>,
+    pub cells: Vec<CellSums>,
+}
+
+fn resolve_every(meta: &SweepMeta, every: Option<u32>) -> Result<u32, ApiError> {
+    match every {
+        None => Ok(meta.default_every()),
+        Some(0) => Err(ApiError::field("every", "must be at least 1")),
+        Some(e) if e > meta.episodes => Err(ApiError::field("every", format!("must be at most the trial length {}", meta.episodes))),
+        Some(e) => Ok(e),
+    }
 }
 
 pub async fn load(store: &Store, sweep: SweepId, every: Option<u32>) -> Result<SweepData, ApiError> {
     let meta = store.sweep_meta(sweep).await?;
-    let every = match every {
-        None => meta.default_every(),
-        Some(0) => return Err(ApiError::field("every", "must be at least 1")),
-        Some(e) if e > meta.episodes => return Err(ApiError::field("every", format!("must be at most the trial length {}", meta.episodes))),
-        Some(e) => e,
-    };
-    let trials = store.trials_of(sweep).await?;
-    let points = store.points(&meta, every).await?;
-    Ok(SweepData { meta, every, trials, points })
+    let every = resolve_every(&meta, every)?;
+    let trials = store.trial_finals(sweep).await?;
+    let cells = store.cell_sums(&meta, every).await?;
+    Ok(SweepData { meta, every, trials, cells })
 }
 
 pub fn summarise(data: &SweepData) -> Summary {
     let meta = &data.meta;
-    let by_id: HashMap<i64, &TrialRow> = data.trials.iter().map(|t| (t.id.0, t)).collect();
-    let mut order: Vec<Key> = Vec::new();
-    let mut seen: HashMap<Key, usize> = HashMap::new();
+    // Cells in queue order, named by their first trial.
+    let mut names: BTreeMap<i64, &TrialFinal> = BTreeMap::new();
     for t in &data.trials {
-        let k = key(t);
-        if !seen.contains_key(&k) {
-            seen.insert(k.clone(), order.len());
-            order.push(k);
-        }
+        names.entry(t.cell).or_insert(t);
     }
-
-    // (group, episode) -> per metric (count, sum, sum of squares)
-    let mut sums: HashMap<(usize, u32), [(u64, f64, f64); 4]> = HashMap::new();
-    for p in &data.points {
-        let Some(t) = by_id.get(&p.trial_id) else { continue };
-        let g = seen[&key(t)];
-        let slot = sums.entry((g, p.episode)).or_default();
-        for (s, v) in slot.iter_mut().zip(metric_values(p)) {
-            s.0 += 1;
-            s.1 += v;
-            s.2 += v * v;
-        }
+    let mut by_cell: BTreeMap<i64, Vec<&CellSums>> = BTreeMap::new();
+    for c in &data.cells {
+        by_cell.entry(c.cell).or_default().push(c);
     }
     let cps = checkpoints(data.every, meta.episodes);
-    let groups = order
+    let groups = names
         .iter()
-        .enumerate()
-        .map(|(g, (object, tactile, curriculum, lr))| Group {
-            object: object.clone(),
-            tactile: tactile.clone(),
-            curriculum: curriculum.clone(),
-            lr_schedule: lr.clone(),
-            points: cps
-                .iter()
-                .filter_map(|&e| {
-                    let s = sums.get(&(g, e))?;
-                    let d = |i: usize| Describe::from_sums(s[i].0, s[i].1, s[i].2);
-                    Some(GroupPoint { episode: e, lift_success_pct: d(0), mean_lift_mm: d(1), rotations: d(2), cumulative_reward: d(3) })
-                })
-                .collect(),
+        .map(|(cell, t)| {
+            let mut sums: Vec<&CellSums> = by_cell.get(cell).cloned().unwrap_or_default();
+            sums.sort_by_key(|c| c.episode);
+            Group {
+                object: t.object.clone(),
+                tactile: t.tactile.clone(),
+                curriculum: t.curriculum.clone(),
+                lr_schedule: t.lr_schedule.clone(),
+                points: sums
+                    .iter()
+                    .map(|c| {
+                        let d = |i: usize| Describe::from_sums(c.count, c.sums[i].0, c.sums[i].1);
+                        GroupPoint { episode: c.episode, lift_success_pct: d(0), mean_lift_mm: d(1), rotations: d(2), cumulative_reward: d(3) }
+                    })
+                    .collect(),
+            }
         })
         .collect();
 
@@ -178,25 +159,25 @@ pub fn summarise(data: &SweepData) -> Summary {
         .trials
         .iter()
         .filter_map(|t| {
-            let m = t.latest.as_ref()?;
+            let [lift_success_pct, mean_lift_mm, rotations, cumulative_reward] = t.latest?;
             Some(FinalPoint {
-                trial_id: t.id.0,
+                trial_id: t.id,
                 curriculum: t.curriculum.clone(),
                 tactile: t.tactile.clone(),
                 object: t.object.clone(),
                 seed: t.seed,
                 lr_schedule: t.lr_schedule.clone(),
-                episode: m.episode,
-                cumulative_reward: m.cumulative_reward,
-                mean_lift_mm: m.mean_lift_mm,
-                lift_success_pct: m.lift_success_pct,
-                rotations: m.rotations,
+                episode: t.last_episode,
+                cumulative_reward,
+                mean_lift_mm,
+                lift_success_pct,
+                rotations,
                 desired_lift_mm: t.desired_lift_mm,
             })
         })
         .collect();
 
-    let (anova, paired) = tests_at_last_episode(data, &by_id);
+    let (anova, paired) = tests_at_last_episode(data);
     Summary {
         sweep_id: meta.id,
         name: meta.name.clone(),
@@ -215,12 +196,12 @@ pub fn summarise(data: &SweepData) -> Summary {
 
 /// One-way ANOVA of curriculum and paired-by-seed differences between curricula, per
 /// object × tactile × lr schedule, over trials that reached the last episode.
-fn tests_at_last_episode(data: &SweepData, by_id: &HashMap<i64, &TrialRow>) -> (Vec<Anova>, Vec<Paired>) {
+fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
     let last = data.meta.episodes;
     // cell -> curriculum (in queue order) -> seed -> values
     let mut cells: BTreeMap<(String, String, String), Vec<(String, BTreeMap<i64, [f64; 4]>)>> = BTreeMap::new();
-    for p in data.points.iter().filter(|p| p.episode == last) {
-        let Some(t) = by_id.get(&p.trial_id) else { continue };
+    for t in &data.trials {
+        let Some(m) = t.latest.filter(|_| t.last_episode == last) else { continue };
         let cell = cells.entry((t.object.clone(), t.tactile.clone(), t.lr_schedule.clone())).or_default();
         let idx = match cell.iter().position(|(c, _)| *c == t.curriculum) {
             Some(i) => i,
@@ -229,7 +210,7 @@ fn tests_at_last_episode(data: &SweepData, by_id: &HashMap<i64, &TrialRow>) -> (
                 cell.len() - 1
             }
         };
-        cell[idx].1.insert(t.seed, metric_values(p));
+        cell[idx].1.insert(t.seed, [m[0], m[1], m[2].max(0.0), m[3]]);
     }
     let mut anova = Vec::new();
     let mut paired = Vec::new();
@@ -377,9 +358,10 @@ fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
 /// The figures' input, from the same data as the summary plus per-episode lift bands read at
 /// the sweep's finer point interval.
 pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::FigureData, ApiError> {
-    let data = load(store, sweep, None).await?;
-    let meta = &data.meta;
-    let by_id: HashMap<i64, &TrialRow> = data.trials.iter().map(|t| (t.id.0, t)).collect();
+    let meta = store.sweep_meta(sweep).await?;
+    let trials = store.trials_of(sweep).await?;
+    let points = store.points(&meta, meta.default_every()).await?;
+    let by_id: HashMap<i64, &TrialRow> = trials.iter().map(|t| (t.id.0, t)).collect();
     let point = |t: &TrialRow, episode: u32, r: f64, lift: f64, success: f64, rot: f64| figures::TrialPoint {
         trial_id: t.id.0,
         curriculum: t.curriculum.clone(),
@@ -394,31 +376,25 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::Figur
         rotations: rot,
         desired_lift_mm: t.desired_lift_mm,
     };
-    let mut checkpoints: Vec<figures::TrialPoint> = data
-        .points
+    let mut checkpoints: Vec<figures::TrialPoint> = points
         .iter()
         .filter_map(|p| by_id.get(&p.trial_id).map(|t| point(t, p.episode, p.cumulative_reward, p.mean_lift_mm, p.lift_success_pct, p.rotations)))
         .collect();
     checkpoints.sort_by_key(|p| (p.trial_id, p.episode));
-    let finals = data
-        .trials
+    let finals = trials
         .iter()
         .filter_map(|t| t.latest.as_ref().map(|m| point(t, m.episode, m.cumulative_reward, m.mean_lift_mm, m.lift_success_pct, m.rotations)))
         .collect();
 
-    let fine = store.points(meta, meta.point_every.max(1)).await?;
-    let mut bands: BTreeMap<(usize, u32), (u64, f64, f64)> = BTreeMap::new();
-    let mut order: Vec<&TrialRow> = Vec::new();
-    let mut index: HashMap<Key, usize> = HashMap::new();
-    for t in &data.trials {
-        index.entry(key(t)).or_insert_with(|| {
-            order.push(t);
-            order.len() - 1
-        });
+    let fine = store.points(&meta, meta.point_every.max(1)).await?;
+    let mut bands: BTreeMap<(i64, u32), (u64, f64, f64)> = BTreeMap::new();
+    let mut first_of_cell: HashMap<i64, &TrialRow> = HashMap::new();
+    for t in &trials {
+        first_of_cell.entry(t.cell).or_insert(t);
     }
     for p in &fine {
         let Some(t) = by_id.get(&p.trial_id) else { continue };
-        let s = bands.entry((index[&key(t)], p.episode)).or_default();
+        let s = bands.entry((t.cell, p.episode)).or_default();
         s.0 += 1;
         s.1 += p.mean_lift_mm;
         s.2 += p.mean_lift_mm * p.mean_lift_mm;
@@ -426,7 +402,7 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::Figur
     let lift_bands = bands
         .into_iter()
         .map(|((g, episode), (n, sum, sq))| {
-            let t = order[g];
+            let t = first_of_cell[&g];
             let d = Describe::from_sums(n, sum, sq);
             figures::EpisodeBand {
                 curriculum: t.curriculum.clone(),

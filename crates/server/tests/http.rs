@@ -46,10 +46,14 @@ fn presets_are_accepted_and_overridden_by_fields() {
     let s = TestServer::start();
     let (status, v) = s.post("/api/sweeps", &[], &json!({"preset": "paper"}));
     assert_eq!((status, v["trials"].as_i64()), (201, Some(2400)), "{v}");
+    // The quick preset is tuned in experiment::sweep; the answer must follow it, with seeds overridden.
+    let quick = experiment::sweep::SweepRequest { seeds: Some(experiment::sweep::Seeds::Count(1)), ..experiment::sweep::SweepRequest::quick() }.resolve().unwrap();
     let (status, v) = s.post("/api/sweeps", &[], &json!({"preset": "quick", "name": "q", "seeds": 1}));
-    assert_eq!((status, v["trials"].as_i64()), (201, Some(5)), "{v}");
-    assert_eq!(v["definition"]["ppo"]["learning_rate"], 3e-4);
-    assert_eq!(v["definition"]["episodes"], 60);
+    assert_eq!((status, v["trials"].as_u64()), (201, Some(quick.trial_count())), "{v}");
+    assert_eq!(v["name"], "q");
+    assert_eq!(v["definition"]["seeds"], json!([1]));
+    assert_eq!(v["definition"]["ppo"]["learning_rate"], quick.ppo.learning_rate);
+    assert_eq!(v["definition"]["episodes"], quick.episodes);
 }
 
 /// A worker's whole life over HTTP: lease, stream metrics (with a retry), checkpoint,

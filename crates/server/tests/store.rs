@@ -334,3 +334,28 @@ fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
         assert!(anova.f.unwrap() > 100.0 && anova.p.unwrap() < 1e-3, "{anova:?}");
     });
 }
+
+#[test]
+fn summary_at_an_interval_off_the_point_grid_reads_the_episode_rows_and_agrees() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        // 80 episodes: trial_points keeps every 2nd episode, so every=3 must use the episode rows.
+        let sw = sweep(&s, 2, 80).await;
+        while let Some(g) = s.claim("a", 0, 1000.0).await.unwrap().0 {
+            let batch: Vec<_> = (1..=80).map(|e| metrics(e, e as f64 + g.trial.id.0 as f64)).collect();
+            s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
+        }
+        let off_grid = summary::summarise(&summary::load(&s, sw, Some(3)).await.unwrap());
+        let on_grid = summary::summarise(&summary::load(&s, sw, Some(6)).await.unwrap());
+        assert_eq!(off_grid.checkpoints.len(), 27);
+        assert_eq!(*off_grid.checkpoints.last().unwrap(), 80);
+        let at = |sum: &summary::Summary, e: u32| sum.groups[0].points.iter().find(|p| p.episode == e).unwrap().mean_lift_mm;
+        for e in [6, 12, 78, 80] {
+            assert_eq!(at(&off_grid, e), at(&on_grid, e), "episode {e}");
+        }
+        // Trials 1 and 2 lift e+1 and e+2 mm: mean e+1.5.
+        assert_eq!(at(&off_grid, 9).mean, 10.5);
+        assert_eq!(at(&off_grid, 9).count, 2);
+    });
+}
