@@ -179,19 +179,33 @@ pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
         let mut controller = Controller::random(args.seed);
         let per_episode = config.steps_per_episode;
         let mut obs = env.reset(args.seed);
-        let start = Instant::now();
+        let (wall_start, cpu_start) = (Instant::now(), thread_cpu_s());
         for i in 0..args.steps {
             let step = env.step(&controller.act(i % per_episode, &obs));
             obs = if step.done { env.reset(args.seed + 1 + (i / per_episode) as u64) } else { step.obs };
         }
-        let secs = start.elapsed().as_secs_f64();
-        let us_per_substep = secs * 1e6 / (args.steps as f64 * config.substeps as f64);
+        let wall = wall_start.elapsed().as_secs_f64();
+        // On a shared machine wall time includes waiting for a core; the thread's own CPU time
+        // is the figure per core.
+        let cpu = match (cpu_start, thread_cpu_s()) {
+            (Some(a), Some(b)) if b > a => b - a,
+            _ => wall,
+        };
+        let substeps = args.steps as f64 * config.substeps as f64;
         println!(
-            "tactile={} us_per_substep={:.2} control_steps_per_s={:.0}",
+            "tactile={} us_per_substep={:.2} control_steps_per_s={:.0} wall_control_steps_per_s={:.0}",
             tactile.as_str(),
-            us_per_substep,
-            args.steps as f64 / secs
+            cpu * 1e6 / substeps,
+            args.steps as f64 / cpu,
+            args.steps as f64 / wall
         );
     }
     Ok(())
+}
+
+/// CPU time this thread has run (s), from Linux's schedstat; None elsewhere.
+fn thread_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }

@@ -29,6 +29,16 @@ impl Finger {
     }
 }
 
+/// How the hand's slide and hinges are simulated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointFormulation {
+    /// rapier impulse joints: constraints between free bodies, solved iteratively. Faster;
+    /// links drift a fraction of a mm off their hinges and limits are soft (≈ 1–2°).
+    Impulse,
+    /// rapier multibody joints: reduced coordinates, exact hinges and limits, slower.
+    Multibody,
+}
+
 /// How the ball's x spring and its three viscous dampings are integrated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BallDampingModel {
@@ -76,6 +86,10 @@ pub struct SimConfig {
     /// The pad is the distal link from this distance from its hinge to the tip.
     pub pad_start_m: f64,
 
+    pub joints: JointFormulation,
+    /// With multibody joints only: the ball's y is held by this spring (critically damped)
+    /// instead of a lock.
+    pub ball_y_spring_n_per_m: f64,
     pub control_dt_s: f64,
     /// Physics sub-steps per control step (dt = control_dt / substeps).
     pub substeps: u32,
@@ -130,6 +144,8 @@ impl Default for SimConfig {
             finger_stiffness_nm_per_rad: 0.275,
             finger_damping_nms_per_rad: 0.0055,
             pad_start_m: 0.030,
+            joints: JointFormulation::Impulse,
+            ball_y_spring_n_per_m: 2000.0,
             control_dt_s: 0.010,
             substeps: 5,
             solver_iterations: 3,

@@ -264,18 +264,17 @@ impl HandEnv {
     /// joints have let a link drift off its hinge (or the palm off its slide axis).
     pub fn joint_drift_m(&self) -> f64 {
         let bodies = &self.world.physics.bodies;
-        let joints = &self.world.physics.impulse_joints;
-        let hinges = self.world.fingers.iter().flat_map(|f| [f.q1, f.q2]);
-        let mut worst: f64 = 0.0;
-        for handle in std::iter::once(self.world.slide).chain(hinges) {
-            let Some(joint) = joints.get(handle) else { continue };
-            let a1 = *bodies[joint.body1()].position() * joint.data.local_anchor1();
-            let a2 = *bodies[joint.body2()].position() * joint.data.local_anchor2();
-            let mut d = a2 - a1;
-            if handle == self.world.slide {
-                d.z = 0.0; // the slide's own travel is not drift
-            }
-            worst = worst.max(d.length() as f64);
+        let at = |body: RigidBodyHandle, local: Vec3| *bodies[body].position() * local;
+        let palm = bodies[self.world.palm].translation();
+        // The slide: the palm's centre off the vertical through the mount.
+        let mut worst = (palm.x.hypot(palm.y)) as f64;
+        let tip = Vec3::new(0.0, 0.0, -self.config.link_length_m as f32);
+        for parts in &self.world.fingers {
+            let b = self.config.finger_bases_m[parts.finger as usize];
+            let base = Vec3::new(b[0] as f32, b[1] as f32, b[2] as f32);
+            let q1 = at(self.world.palm, base) - at(parts.proximal, Vec3::ZERO);
+            let q2 = at(parts.proximal, tip) - at(parts.distal, Vec3::ZERO);
+            worst = worst.max(q1.length() as f64).max(q2.length() as f64);
         }
         worst
     }
@@ -287,24 +286,20 @@ impl HandEnv {
 
     fn set_targets(&mut self, a: &[f64; ACTION_DIM]) {
         let c = &self.config;
+        let (kp, cp) = (c.palm_stiffness_n_per_m as f32, c.palm_damping_ns_per_m as f32);
+        let (kf, cf) = (c.finger_stiffness_nm_per_rad as f32, c.finger_damping_nms_per_rad as f32);
         let slide = c.slide_target_m(a[0]) as f32;
-        let joints = &mut self.world.physics.impulse_joints;
-        if let Some(j) = joints.get_mut(self.world.slide, true) {
-            j.data.set_motor_position(JointAxis::LinX, slide, c.palm_stiffness_n_per_m as f32, c.palm_damping_ns_per_m as f32);
-        }
-        for parts in &self.world.fingers {
-            let i = parts.finger as usize;
-            for (joint, handle) in [parts.q1, parts.q2].into_iter().enumerate() {
-                let target = c.joint_target_rad(parts.finger, joint, a[1 + 2 * i + joint]) as f32;
-                if let Some(j) = joints.get_mut(handle, true) {
-                    j.data.set_motor_position(
-                        JointAxis::AngX,
-                        target,
-                        c.finger_stiffness_nm_per_rad as f32,
-                        c.finger_damping_nms_per_rad as f32,
-                    );
-                }
-            }
+        let targets: [[f32; 2]; 3] = std::array::from_fn(|i| {
+            let finger = Finger::ALL[i];
+            std::array::from_fn(|joint| c.joint_target_rad(finger, joint, a[1 + 2 * i + joint]) as f32)
+        });
+        let world = &mut self.world;
+        // The joint frames put the slide's travel on its local x and each hinge about its x.
+        world.set_servo(world.slide, JointAxis::LinX, slide, kp, cp);
+        for i in 0..3 {
+            let parts = world.fingers[i];
+            world.set_servo(parts.q1, JointAxis::AngX, targets[i][0], kf, cf);
+            world.set_servo(parts.q2, JointAxis::AngX, targets[i][1], kf, cf);
         }
     }
 

@@ -24,7 +24,7 @@ pub mod sensing;
 pub mod trace;
 pub mod world;
 
-pub use config::{BallDampingModel, Finger, SimConfig};
+pub use config::{BallDampingModel, Finger, JointFormulation, SimConfig};
 pub use controllers::Controller;
 pub use env::{BallState, HandEnv, State, Step, ACTION_DIM};
 pub use experiment::{ObjectSpec, TactileMode};

@@ -5,7 +5,7 @@
 
 use rapier3d::prelude::*;
 
-use crate::config::{BallDampingModel, Finger, SimConfig};
+use crate::config::{BallDampingModel, Finger, JointFormulation, SimConfig};
 use crate::ObjectSpec;
 
 const HAND: Group = Group::GROUP_1;
@@ -16,14 +16,21 @@ fn groups(member: Group, filter: Group) -> InteractionGroups {
     InteractionGroups::new(member, filter, InteractionTestMode::And)
 }
 
+/// A joint of the hand, in whichever formulation the world uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HandJoint {
+    Impulse(ImpulseJointHandle),
+    Multibody(MultibodyJointHandle),
+}
+
 /// One finger's bodies, hinges and its pad collider (the distal link's).
 #[derive(Debug, Clone, Copy)]
 pub struct FingerParts {
     pub finger: Finger,
     pub proximal: RigidBodyHandle,
     pub distal: RigidBodyHandle,
-    pub q1: ImpulseJointHandle,
-    pub q2: ImpulseJointHandle,
+    pub q1: HandJoint,
+    pub q2: HandJoint,
     pub distal_collider: ColliderHandle,
 }
 
@@ -31,7 +38,7 @@ pub struct FingerParts {
 pub struct World {
     pub physics: PhysicsWorld,
     pub palm: RigidBodyHandle,
-    pub slide: ImpulseJointHandle,
+    pub slide: HandJoint,
     pub fingers: [FingerParts; 3],
     pub ball: RigidBodyHandle,
     pub ball_collider: ColliderHandle,
@@ -52,6 +59,42 @@ fn finger_link_poses(config: &SimConfig, palm_z: f64, base: [f64; 3], q: [f64; 2
     let hinge2 = hinge1 + rot1 * Vec3::new(0.0, 0.0, -config.link_length_m as f32);
     let rot2 = Rotation::from_rotation_y((q[0] + q[1]) as f32);
     (Pose::from_parts(hinge1, rot1), Pose::from_parts(hinge2, rot2))
+}
+
+impl World {
+    /// Sets a hand joint's position servo (`axis` is LinX for the slide, AngX for a hinge).
+    pub fn set_servo(&mut self, joint: HandJoint, axis: JointAxis, target: f32, stiffness: f32, damping: f32) {
+        let physics = &mut self.physics;
+        match joint {
+            HandJoint::Impulse(h) => {
+                if let Some(j) = physics.impulse_joints.get_mut(h, true) {
+                    j.data.set_motor_position(axis, target, stiffness, damping);
+                }
+            }
+            HandJoint::Multibody(h) => {
+                if let Some((mb, link)) = physics.multibody_joints.get_mut(h) {
+                    if let Some(link) = mb.link_mut(link) {
+                        link.joint.data.set_motor_position(axis, target, stiffness, damping);
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn insert_joint(physics: &mut PhysicsWorld, formulation: JointFormulation, parent: RigidBodyHandle, child: RigidBodyHandle, joint: GenericJoint) -> HandJoint {
+    match formulation {
+        JointFormulation::Impulse => HandJoint::Impulse(physics.impulse_joints.insert(parent, child, joint, true)),
+        JointFormulation::Multibody => {
+            let h = physics.multibody_joints.insert(parent, child, joint, true).expect("the hand is a tree");
+            // rapier gives every multibody DOF a hidden 0.1 N·m·s/rad damping: clear it, the
+            // servos carry the SPEC's damping.
+            if let Some((mb, _)) = physics.multibody_joints.get_mut(h) {
+                mb.damping_mut().fill(0.0);
+            }
+            HandJoint::Multibody(h)
+        }
+    }
 }
 
 pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World {
@@ -102,7 +145,7 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         .motor_model(MotorModel::ForceBased)
         .motor_position(pose.slide_m as f32, config.palm_stiffness_n_per_m as f32, config.palm_damping_ns_per_m as f32)
         .contacts_enabled(false);
-    let slide = physics.impulse_joints.insert(anchor, palm, slide_joint, true);
+    let slide = insert_joint(&mut physics, config.joints, anchor, palm, slide_joint.build().into());
 
     let link = |physics: &mut PhysicsWorld, pose: Pose| {
         let body = physics.bodies.insert(RigidBodyBuilder::dynamic().pose(pose).can_sleep(false));
@@ -126,7 +169,7 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
             .motor_model(MotorModel::ForceBased)
             .motor_position(q0 as f32, config.finger_stiffness_nm_per_rad as f32, config.finger_damping_nms_per_rad as f32)
             .contacts_enabled(false);
-        physics.impulse_joints.insert(parent, child, joint, true)
+        insert_joint(physics, config.joints, parent, child, joint.build().into())
     };
 
     let fingers = Finger::ALL.map(|finger| {
@@ -142,13 +185,16 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         FingerParts { finger, proximal, distal, q1, q2, distal_collider }
     });
 
-    // The ball: x and z translation and y rotation only.
+    // The ball: x and z translation and y rotation only. Against a multibody hand a locked y
+    // wastes grip friction sideways and grasps fail, so there a stiff y spring holds it instead.
     let radius = object.radius_m as f32;
+    let y_spring = config.joints == JointFormulation::Multibody;
+    let mut locked = LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Z;
+    if !y_spring {
+        locked |= LockedAxes::TRANSLATION_LOCKED_Y;
+    }
     let ball = physics.bodies.insert(
-        RigidBodyBuilder::dynamic()
-            .translation(Vec3::new(0.0, 0.0, radius))
-            .locked_axes(LockedAxes::TRANSLATION_LOCKED_Y | LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Z)
-            .can_sleep(false),
+        RigidBodyBuilder::dynamic().translation(Vec3::new(0.0, 0.0, radius)).locked_axes(locked).can_sleep(false),
     );
     let ball_collider = physics.colliders.insert_with_parent(
         ColliderBuilder::ball(radius).mass(object.mass_kg as f32).friction(friction).collision_groups(groups(BALL, HAND | FLOOR)),
@@ -156,20 +202,30 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         &mut physics.bodies,
     );
 
-    if config.ball_damping == BallDampingModel::SolverMotors {
-        let origin = physics.bodies.insert(RigidBodyBuilder::fixed());
+    // The ball's spring and dampers (and, against a multibody hand, its y spring) as motors of
+    // one joint from a fixed origin; a motor with zero coefficients would be a rigid lock in
+    // rapier, so such axes stay free.
+    let solver_motors = config.ball_damping == BallDampingModel::SolverMotors;
+    if solver_motors || y_spring {
         let f = |v: f64| v as f32;
-        // A motor with zero coefficients would be a rigid lock in rapier: leave such axes free.
         let mut joint = GenericJointBuilder::new(JointAxesMask::empty()).contacts_enabled(false);
-        let (k, cx) = (f(object.x_stiffness_n_per_m), f(object.x_damping_ns_per_m));
-        if k > 0.0 || cx > 0.0 {
-            joint = joint.motor_model(JointAxis::LinX, MotorModel::ForceBased).motor_position(JointAxis::LinX, 0.0, k, cx);
+        if y_spring {
+            let k = config.ball_y_spring_n_per_m;
+            let c = 2.0 * (k * object.mass_kg).sqrt(); // critically damped
+            joint = joint.motor_model(JointAxis::LinY, MotorModel::ForceBased).motor_position(JointAxis::LinY, 0.0, f(k), f(c));
         }
-        for (axis, c) in [(JointAxis::LinZ, object.z_damping_ns_per_m), (JointAxis::AngY, object.rot_damping_nms_per_rad)] {
-            if c > 0.0 {
-                joint = joint.motor_model(axis, MotorModel::ForceBased).motor_velocity(axis, 0.0, f(c));
+        if solver_motors {
+            let (k, cx) = (f(object.x_stiffness_n_per_m), f(object.x_damping_ns_per_m));
+            if k > 0.0 || cx > 0.0 {
+                joint = joint.motor_model(JointAxis::LinX, MotorModel::ForceBased).motor_position(JointAxis::LinX, 0.0, k, cx);
+            }
+            for (axis, c) in [(JointAxis::LinZ, object.z_damping_ns_per_m), (JointAxis::AngY, object.rot_damping_nms_per_rad)] {
+                if c > 0.0 {
+                    joint = joint.motor_model(axis, MotorModel::ForceBased).motor_velocity(axis, 0.0, f(c));
+                }
             }
         }
+        let origin = physics.bodies.insert(RigidBodyBuilder::fixed());
         physics.impulse_joints.insert(origin, ball, joint, true);
     }
 
