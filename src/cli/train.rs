@@ -48,6 +48,9 @@ pub struct TrainArgs {
     /// Resume from a checkpoint file written by `--checkpoint`; rows are appended to `--out`.
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Stop after this episode, writing a checkpoint first (with `--checkpoint`).
+    #[arg(long)]
+    pub stop_after: Option<u32>,
 }
 
 /// Builds the trial a `train` invocation describes.
@@ -73,6 +76,7 @@ struct CliSink {
     csv: std::io::BufWriter<std::fs::File>,
     bar: ProgressBar,
     checkpoint: Option<PathBuf>,
+    stop_after: Option<u32>,
     error: Option<anyhow::Error>,
 }
 
@@ -88,6 +92,9 @@ impl TrialSink for CliSink {
             "reward {:8.1}  lift {:5.1} mm  in band {:5.1}%  rotations {:6.2}  lr×{:.3}",
             m.cumulative_reward, m.mean_lift_mm, m.lift_success_pct, m.rotations, m.lr_mult
         ));
+        if self.stop_after == Some(m.episode) {
+            return Control::CheckpointAndStop;
+        }
         Control::Continue
     }
 
@@ -112,7 +119,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         Some(p) => Some(Checkpoint::from_bytes(&std::fs::read(p).with_context(|| format!("reading {}", p.display()))?)?),
         None => None,
     };
-    let csv = if resume.is_some() {
+    let csv = if let Some(ck) = &resume {
+        keep_rows_up_to(&args.out, ck.episodes_done())?;
         std::fs::OpenOptions::new().append(true).open(&args.out)
     } else {
         std::fs::File::create(&args.out).and_then(|mut f| writeln!(f, "{}", EpisodeMetrics::COLUMNS.join(",")).map(|_| f))
@@ -126,7 +134,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         curriculum = %spec.curriculum.label(), tactile = spec.tactile.as_str(), object = %spec.object.id,
         seed = spec.seed, episodes = spec.episodes, steps_per_episode = spec.steps_per_episode, "training"
     );
-    let mut sink = CliSink { csv: std::io::BufWriter::new(csv), bar, checkpoint: args.checkpoint.clone(), error: None };
+    let mut sink = CliSink { csv: std::io::BufWriter::new(csv), bar, checkpoint: args.checkpoint.clone(), stop_after: args.stop_after, error: None };
     let end = run_trial(&spec, resume.as_ref(), &mut sink)?;
     sink.bar.finish();
     if let Some(e) = sink.error {
@@ -138,6 +146,21 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     }
     println!("episodes={} rollout_s={:.1} update_s={:.1} metrics={}", end.episodes_done, end.rollout_time.as_secs_f64(), end.update_time.as_secs_f64(), args.out.display());
     Ok(())
+}
+
+/// Drops the rows a crashed run wrote after its last checkpoint, so the resumed run's rows
+/// follow on without duplicates.
+fn keep_rows_up_to(path: &std::path::Path, episodes_done: u32) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {} to resume it", path.display()))?;
+    let mut kept = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let episode = line.split(',').next().and_then(|e| e.parse::<u32>().ok());
+        if i == 0 || episode.is_some_and(|e| e <= episodes_done) {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    std::fs::write(path, kept).with_context(|| format!("rewriting {}", path.display()))
 }
 
 #[derive(clap::Args)]
