@@ -141,8 +141,8 @@ paths:
     get:
       summary: Every stored episode row of the sweep with its trial's factors (streamed CSV).
       description: |
-        Header: `trial_id,curriculum,tactile,object,seed,lr_schedule,` then
-        `EpisodeMetrics::COLUMNS` (`episode,c_r,c_l,lr_mult,cumulative_reward,…`).
+        Header: `trial_id,curriculum,tactile,object,seed,episode,lr_schedule,` then the rest of
+        `EpisodeMetrics::COLUMNS` (`c_r,c_l,lr_mult,cumulative_reward,…,clip_frac`).
         Rows ordered by trial id, then episode.
       parameters: [{$ref: '#/components/parameters/SweepId'}]
       responses:
@@ -560,6 +560,7 @@ components:
         id: {type: integer}
         sweep_id: {type: integer}
         idx: {type: integer, description: position in the sweep's queue (seeds vary slowest)}
+        cell: {type: integer, description: the object × tactile × curriculum × lr schedule combination, numbered in queue order}
         curriculum: {type: string}
         tactile: {type: string}
         object: {type: string}

@@ -141,7 +141,7 @@ fn expired_trial_resumes_from_checkpoint_and_survives_a_coordinator_restart() {
     assert_eq!((status["state"].as_str(), status["episodes_done"].as_i64()), (Some("done"), Some(8)));
     let mut csv = a.get(format!("{}/api/sweeps/{sweep}/episodes.csv", c.base)).call().unwrap();
     let csv = csv.body_mut().read_to_string().unwrap();
-    assert!(csv.starts_with("trial_id,curriculum,tactile,object,seed,"));
+    assert!(csv.starts_with("trial_id,curriculum,tactile,object,seed,episode,"));
     assert_eq!(csv.lines().count(), 9);
     let summary = get(&a, format!("{}/api/sweeps/{sweep}/summary", c.base));
     assert_eq!(summary["groups"][0]["points"].as_array().unwrap().last().unwrap()["mean_lift_mm"]["mean"], 12.0);

@@ -102,7 +102,8 @@ fn worker_protocol_runs_a_sweep_to_done_over_http() {
     let (status, csv) = s.get_text(&format!("/api/sweeps/{id}/episodes.csv"), &[]);
     assert_eq!(status, 200);
     let lines: Vec<_> = csv.lines().collect();
-    assert!(lines[0].starts_with("trial_id,curriculum,tactile,object,seed,episode") || lines[0].starts_with("trial_id,curriculum,tactile,object,seed,lr_schedule,episode"), "{}", lines[0]);
+    assert!(lines[0].starts_with("trial_id,curriculum,tactile,object,seed,episode,lr_schedule,c_r,c_l,"), "{}", lines[0]);
+    assert!(lines[1].starts_with("1,C1,none,O1,1,1,piecewise,0.51,0.49,"), "{}", lines[1]);
     assert_eq!(lines.len(), 1 + 48);
     assert_eq!(lines[1].split(',').count(), lines[0].split(',').count());
 
