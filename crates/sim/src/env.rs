@@ -167,7 +167,7 @@ impl HandEnv {
         body.set_angvel(Vec3::new(0.0, ball.wy_rad_s as f32, 0.0), true);
         self.theta = ball.theta_rad;
         self.theta_start = ball.theta_rad;
-        self.theta_wrapped = wrapped_y_angle(body.rotation());
+        self.theta_wrapped = hinge_angle(*body.rotation());
         self.lift_term = self.lift_term_now();
     }
 
@@ -310,14 +310,9 @@ impl HandEnv {
         }
         self.world.physics.step();
 
-        let wrapped = wrapped_y_angle(self.world.physics.bodies[self.world.ball].rotation());
-        let mut delta = wrapped - self.theta_wrapped;
-        if delta > std::f64::consts::PI {
-            delta -= std::f64::consts::TAU;
-        } else if delta < -std::f64::consts::PI {
-            delta += std::f64::consts::TAU;
-        }
-        self.theta += delta;
+        // Unwrap: the ball turns far less than π per 2 ms sub-step.
+        let wrapped = hinge_angle(*self.world.physics.bodies[self.world.ball].rotation());
+        self.theta += wrap_to_pi(wrapped - self.theta_wrapped);
         self.theta_wrapped = wrapped;
     }
 
@@ -404,17 +399,17 @@ fn damping_decay(config: &SimConfig, object: &ObjectSpec) -> [f32; 3] {
 }
 
 /// The angle about y of a rotation that is (nearly) about y, in (−π, π].
-fn hinge_angle(rel: Rotation) -> f64 {
-    let angle = 2.0 * (rel.y as f64).atan2(rel.w as f64);
-    if angle > std::f64::consts::PI {
-        angle - std::f64::consts::TAU
-    } else if angle <= -std::f64::consts::PI {
-        angle + std::f64::consts::TAU
+fn hinge_angle(rot: Rotation) -> f64 {
+    wrap_to_pi(2.0 * (rot.y as f64).atan2(rot.w as f64))
+}
+
+fn wrap_to_pi(angle: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if angle > PI {
+        angle - TAU
+    } else if angle <= -PI {
+        angle + TAU
     } else {
         angle
     }
-}
-
-fn wrapped_y_angle(rot: &Rotation) -> f64 {
-    hinge_angle(*rot)
 }

@@ -8,11 +8,23 @@
 //! - [`controllers`]: scripted controllers (idle, random, lift).
 //! - [`trace`]: the per-control-step trace columns of `waddington sim`.
 //!
-//! Joint formulation: rapier *impulse* joints (not the reduced-coordinate multibody). They are
-//! about twice as fast per sub-step in this scene, and the ball's y translation can be locked
-//! with `LockedAxes` without the sideways grip loss multibody joints show. The price: joint
-//! error is corrected iteratively, so links drift a little from their hinges and limits can be
-//! overshot by a few degrees under load (measured in the tests and the crate report).
+//! Conventions: z up, SI units; hinge angles about +y (index and middle close with negative
+//! angles, the thumb with positive ones; actions are mapped so +1 closes every finger). Pad
+//! forces are what the pad exerts on what it touches, in the pad frame (t1 along the distal
+//! link toward its tip, t2 along the hinge axis, n the inward normal, positive when pressing),
+//! averaged over the control step's sub-steps.
+//!
+//! Joint formulation: rapier *impulse* joints by default ([`JointFormulation`]). Measured with
+//! the random controller on O1 (one thread, 2 ms sub-steps, 3 solver iterations): ≈ 20 µs per
+//! sub-step (≈ 9,500 control steps/s), at most 0.5 mm of hinge-anchor drift and 1.5° of
+//! limit overshoot. Multibody joints keep hinges and limits exact but cost ≈ 35 µs per
+//! sub-step (≈ 5,600 control steps/s), and the scripted grasp tuned on impulse joints does
+//! not transfer to them. Four iterations: 24 µs, 0.36 mm, 1.1°.
+//!
+//! The ball's x spring and three dampings are, by default, motors of a joint from a fixed
+//! origin ([`BallDampingModel::SolverMotors`]), solved implicitly by rapier with the contacts:
+//! stable for any coefficient, static and steady states exact, free spin-down rate low by
+//! 6 % (O1) to 15 % (O4) at this sub-step while the angle it turns is within 2 %.
 //!
 //! **Architecture Invariant:** no I/O, no serde_json, no HTTP: plain structs in, plain structs out.
 

@@ -13,6 +13,27 @@ fn observation_length_follows_the_tactile_mode() {
 }
 
 #[test]
+fn tactile_observations_are_the_pad_forces_in_the_pad_frame() {
+    let config = SimConfig::default();
+    let object = ObjectSpec::o1();
+    for mode in [TactileMode::Force3d, TactileMode::Normal] {
+        let mut env = HandEnv::new(config.clone(), object.clone(), mode);
+        let mut controller = Controller::lift(&config, &object);
+        let mut obs = env.reset(1);
+        for step in 0..300 {
+            obs = env.step(&controller.act(step, &obs)).obs;
+        }
+        let pads = env.pad_forces();
+        let want: Vec<f32> = match mode {
+            TactileMode::Force3d => pads.iter().flat_map(|p| [p.t1 as f32, p.t2 as f32, p.n as f32]).collect(),
+            _ => pads.iter().map(|p| p.n as f32).collect(),
+        };
+        assert_eq!(&obs[14..], &want[..]);
+        assert!(pads.iter().all(|p| p.n > 0.0), "the grasp presses every pad: {pads:?}");
+    }
+}
+
+#[test]
 fn binary_touch_reads_one_exactly_when_a_pad_is_pressed() {
     let config = SimConfig::default();
     let object = ObjectSpec::o1();

@@ -72,6 +72,42 @@ fn free_spin_decays_at_rate_c_over_i() {
 }
 
 #[test]
+fn spun_ball_turns_omega0_times_i_over_c_before_stopping_on_every_object() {
+    // ∫ω dt = ω0·I/c for a free spin-down. The implicit damper's rate is low by 6–15 % on
+    // the stiffest balls (O3, O4: c/I = 408, 556 s⁻¹ at 0.67 ms solver sub-steps), but the
+    // angle turned, which is what rotations count, must be within 3 %.
+    for object in ObjectSpec::presets() {
+        let want = 20.0 * object.inertia_kg_m2() / object.rot_damping_nms_per_rad;
+        let free = ObjectSpec { x_stiffness_n_per_m: 0.0, ..object.clone() };
+        let mut env = HandEnv::new(SimConfig::default(), free, TactileMode::None);
+        env.reset(0);
+        env.set_ball_state(&BallState { x_m: 0.2, z_m: 0.6, wy_rad_s: 20.0, ..Default::default() });
+        for _ in 0..10 {
+            env.step(&OPEN_TOP);
+        }
+        let turned = env.ball_state().theta_rad;
+        assert!((turned / want - 1.0).abs() < 0.03, "{}: turned {turned} rad, ω0·I/c = {want} rad", object.id);
+    }
+}
+
+#[test]
+fn exact_decay_option_spins_down_exactly() {
+    // The alternative damping model: ω(t) = ω0·e^{−(c/I)t} to 1e-4 (f32 rounding).
+    let object = ObjectSpec::o1();
+    let rate = object.rot_damping_nms_per_rad / object.inertia_kg_m2();
+    let config = SimConfig { ball_damping: BallDampingModel::ExactDecay, ..SimConfig::default() };
+    let mut env = HandEnv::new(config, springless_o1(), TactileMode::None);
+    env.reset(0);
+    env.set_ball_state(&BallState { x_m: 0.2, z_m: 0.6, wy_rad_s: 20.0, ..Default::default() });
+    for step in 1..=3 {
+        env.step(&OPEN_TOP);
+        let want = 20.0 * (-rate * 0.01 * step as f64).exp();
+        let got = env.ball_state().wy_rad_s;
+        assert!((got / want - 1.0).abs() < 1e-4, "step {step}: ω = {got}, want {want}");
+    }
+}
+
+#[test]
 fn x_spring_restores_the_ball_as_a_damped_oscillator() {
     // m·x'' = −k·x − c·x' from x0 at rest (the ball in free air, falling beside nothing):
     // x(t) = x0·e^{−ζω0 t}·(cos ωd t + ζ/√(1−ζ²)·sin ωd t). Tolerance 0.3 mm on x0 = 20 mm.
@@ -184,6 +220,7 @@ fn pads_carry_the_ball_weight_while_the_hand_holds_it_still() {
             continue; // something other than a pad touches the ball
         }
         checked += 1;
+        assert!(pads.iter().all(|p| p.n >= 0.0), "a pad pulls: {pads:?}");
         assert!((pad_z - weight).abs() < 0.02 * weight, "step {step}: pads lift {pad_z} N, weight {weight} N");
     }
     assert!(checked >= 100, "only {checked} still, pad-only holding steps");
