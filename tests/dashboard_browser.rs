@@ -2,7 +2,7 @@
 //! with a fresh SQLite file, a small sweep trained for real by a worker, and headless Chromium
 //! (Debian's `chromium`, driven by playwright-core from `tests/browser/dashboard.js`) looking
 //! at the sweep list while the worker runs, the sweep page's figures, a trial's curves and the
-//! new-sweep form. Screenshots are kept in `target/dashboard-screenshots/`.
+//! new-sweep form (refusing an invalid sweep, then creating one from the quick preset). Screenshots are kept in `target/dashboard-screenshots/`.
 //!
 //! Needs: `node`, `/usr/bin/chromium` (or `$CHROMIUM`) and `npm ci --prefix tests/browser`;
 //! without them the test fails and says what is missing.
@@ -185,6 +185,7 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
         .env("EXPECT_CURRICULA", CURRICULA.join(","))
         .env("EXPECT_TACTILE", TACTILE.join(","))
         .env("DONE_TIMEOUT_S", "600")
+        .env("QUICK_PRESET_JSON", serde_json::to_string(&experiment::sweep::SweepRequest::quick()).unwrap())
         .current_dir(&browser_dir)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -257,7 +258,7 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
         shots.display(),
         std::fs::read_to_string(dir.join("serve.log")).unwrap_or_default().lines().rev().take(40).collect::<Vec<_>>().join("\n")
     );
-    for shot in ["1-sweeps-queued.png", "3-sweeps-done.png", "4-sweep.png", "5-waddington.png", "7-form-refused.png"] {
+    for shot in ["1-sweeps-queued.png", "3-sweeps-done.png", "4-sweep.png", "5-waddington.png", "7-form-refused.png", "8-form-created.png"] {
         assert!(shots.join(shot).exists(), "screenshot {shot} was not kept");
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -222,11 +222,12 @@ async function viewSweeps() {
 // #/new
 
 // The presets' values, shown in the form when a preset is picked (experiment::sweep::
-// SweepRequest::quick/paper); the request also names the preset, so the server applies what
-// the form does not show (e.g. the quick preset's learning rate).
+// SweepRequest::quick/paper, checked by tests/dashboard_presets.rs). With a preset, the request
+// names it and carries only the fields the user changed, so the server's preset decides the
+// rest (including what the form does not show, e.g. the quick preset's PPO settings).
 const PRESETS = {
-  quick: { name: "quick", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["3d"], objects: ["O1"], seeds: 2,
-    episodes: 60, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 5 },
+  quick: { name: "quick", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["3d"], objects: ["O1"], seeds: 3,
+    episodes: 120, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 5 },
   paper: { name: "paper", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
     episodes: 2000, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 10 },
 };
@@ -262,6 +263,7 @@ function viewNew() {
   );
 
   const fill = (preset) => {
+    for (const box of form.querySelectorAll("[data-field]")) delete box.dataset.dirty;
     const p = PRESETS[preset];
     if (!p) return;
     form.elements.name.value = p.name;
@@ -271,6 +273,13 @@ function viewNew() {
     for (const key of ["seeds", "episodes", "steps_per_episode", "checkpoint_every"]) form.elements[key].value = p[key];
   };
   presetSelect.addEventListener("change", () => fill(presetSelect.value));
+  // A field the user touches overrides the preset.
+  const touched = (ev) => {
+    const box = ev.target.closest("[data-field]");
+    if (box && box.dataset.field !== "preset") box.dataset.dirty = "true";
+  };
+  form.addEventListener("input", touched);
+  form.addEventListener("change", touched);
   fill("quick");
   form.elements.token.value = localStorage.getItem("waddington-admin-token") || "";
 
@@ -297,7 +306,8 @@ function viewNew() {
   app.replaceChildren(h("h1", {}, "New sweep"), form);
 }
 
-/** The request as the API takes it (SweepDefinition): the preset plus every field shown. */
+/** The request as the API takes it (SweepDefinition): with a preset, the preset and the fields
+ *  the user changed; without one, every field. */
 function formBody(form) {
   const checked = (key) => [...form.querySelectorAll(`input[name=${key}]:checked`)].map((b) => b.value);
   const number = (key) => {
@@ -316,8 +326,12 @@ function formBody(form) {
     checkpoint_every: number("checkpoint_every"),
   };
   const preset = form.elements.preset.value;
-  if (preset) body.preset = preset;
-  return body;
+  if (!preset) return body;
+  const changed = { preset };
+  for (const [key, value] of Object.entries(body)) {
+    if (form.querySelector(`[data-field="${key}"][data-dirty]`)) changed[key] = value;
+  }
+  return changed;
 }
 
 function clearErrors(form, summary) {
