@@ -219,6 +219,11 @@ pub struct TrialChange {
     pub attempts: i64,
 }
 
+/// id, sweep_id, attempts, spec, checkpoint_episode, checkpoint length, episodes_done, last_episode.
+type QueuedTrial = (i64, i64, i64, String, Option<i64>, Option<i64>, i64, i64);
+/// trial_id, token, state, expires_at, sweep_id, episodes, the trial's lease_id, point_every, cell.
+type LeaseRow = (i64, String, String, f64, i64, i64, Option<i64>, i64, i64);
+
 /// The current lease, as checked at the start of every worker call.
 struct CurrentLease {
     id: i64,
@@ -535,7 +540,7 @@ impl Store {
     /// Read from trial_points when `every` is a multiple of the sweep's point interval,
     /// otherwise (slowly) from the episode rows.
     pub async fn points(&self, meta: &SweepMeta, every: u32) -> Result<Vec<PointRow>, ApiError> {
-        let rows = if every % meta.point_every.max(1) == 0 {
+        let rows = if every.is_multiple_of(meta.point_every.max(1)) {
             sqlx::query(
                 "SELECT trial_id, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations FROM trial_points
                  WHERE sweep_id = ? AND (episode % ? = 0 OR episode = ?)",
@@ -613,7 +618,7 @@ impl Store {
              sum(mean_lift_mm), sum(mean_lift_mm * mean_lift_mm),
              sum(max(rotations, 0.0)), sum(max(rotations, 0.0) * max(rotations, 0.0)),
              sum(cumulative_reward), sum(cumulative_reward * cumulative_reward)";
-        let rows = if every % meta.point_every.max(1) == 0 {
+        let rows = if every.is_multiple_of(meta.point_every.max(1)) {
             let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(format!("SELECT cell, episode, {AGG} FROM trial_points WHERE sweep_id = "));
             q.push_bind(meta.id.0).push(" AND episode IN (");
             let mut list = q.separated(", ");
@@ -726,7 +731,7 @@ impl Store {
     pub async fn claim(&self, worker: &str, slot: u32, now: f64) -> Result<(Option<LeaseGrant>, Vec<TrialChange>), ApiError> {
         let mut tx = self.begin_immediate().await?;
         let changes = self.expire_stale_in(&mut tx, now).await?;
-        let next: Option<(i64, i64, i64, String, Option<i64>, Option<i64>, i64, i64)> = sqlx::query_as(
+        let next: Option<QueuedTrial> = sqlx::query_as(
             "SELECT id, sweep_id, attempts, spec, checkpoint_episode, length(checkpoint), episodes_done, last_episode
              FROM trials WHERE state = 'queued' ORDER BY sweep_id, idx LIMIT 1",
         )
@@ -789,7 +794,7 @@ impl Store {
 
     /// Checks that `lease_id` is current and `token` is its token.
     async fn current_lease(&self, tx: &mut Transaction<'static, Sqlite>, lease_id: LeaseId, token: &str, now: f64) -> Result<CurrentLease, ApiError> {
-        let row: Option<(i64, String, String, f64, i64, i64, Option<i64>, i64, i64)> = sqlx::query_as(
+        let row: Option<LeaseRow> = sqlx::query_as(
             "SELECT l.trial_id, l.token, l.state, l.expires_at, t.sweep_id, t.episodes, t.lease_id, s.point_every, t.cell
              FROM leases l JOIN trials t ON t.id = l.trial_id JOIN sweeps s ON s.id = t.sweep_id WHERE l.id = ?",
         )

@@ -194,12 +194,14 @@ pub fn summarise(data: &SweepData) -> Summary {
     }
 }
 
+/// One curriculum's trials in a cell: seed → the summary's metrics at the last episode.
+type BySeed = BTreeMap<i64, [f64; 4]>;
+
 /// One-way ANOVA of curriculum and paired-by-seed differences between curricula, per
 /// object × tactile × lr schedule, over trials that reached the last episode.
 fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
     let last = data.meta.episodes;
-    // cell -> curriculum (in queue order) -> seed -> values
-    let mut cells: BTreeMap<(String, String, String), Vec<(String, BTreeMap<i64, [f64; 4]>)>> = BTreeMap::new();
+    let mut cells: BTreeMap<(String, String, String), Vec<(String, BySeed)>> = BTreeMap::new();
     for t in &data.trials {
         let Some(m) = t.latest.filter(|_| t.last_episode == last) else { continue };
         let cell = cells.entry((t.object.clone(), t.tactile.clone(), t.lr_schedule.clone())).or_default();

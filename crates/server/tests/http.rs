@@ -426,3 +426,22 @@ fn api_yaml_and_router_agree_route_by_route() {
         assert_ne!(status, 405, "{method} {path} is not routed for its method");
     }
 }
+
+#[test]
+fn checkpoints_have_their_own_size_limit() {
+    let s = TestServer::start_with(|c| {
+        c.max_body_bytes = 64 << 10;
+        c.max_checkpoint_bytes = 256 << 10;
+    });
+    create_tiny(&s);
+    let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
+    let path = format!("/api/leases/{lease}/checkpoint?episode=3");
+    let big = vec![7u8; 200 << 10];
+    let (st, v) = s.send("PUT", &path, &lease_hdr(&token), "application/octet-stream", &big);
+    assert_eq!((st, v["bytes"].as_u64()), (200, Some(200 << 10)), "a checkpoint above the JSON limit is accepted: {v}");
+    let too_big = vec![7u8; 300 << 10];
+    let (st, v) = s.send("PUT", &path, &lease_hdr(&token), "application/octet-stream", &too_big);
+    assert_eq!((st, v["code"].as_str()), (413, Some("payload_too_large")), "{v}");
+    let (_, bytes, episode) = s.get_bytes(&format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token));
+    assert_eq!((bytes.len(), episode.as_deref()), (200 << 10, Some("3")), "the refused upload left the stored checkpoint alone");
+}
