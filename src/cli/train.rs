@@ -34,6 +34,9 @@ pub struct TrainArgs {
     /// Adam step size before the schedule's multiplier (SPEC default 1e-5).
     #[arg(long)]
     pub learning_rate: Option<f64>,
+    /// Entropy-bonus coefficient (SPEC default 0.02).
+    #[arg(long)]
+    pub ent_coef: Option<f64>,
     /// CSV file with one row per episode (columns `EpisodeMetrics::COLUMNS`).
     #[arg(long, default_value = "metrics.csv")]
     pub out: PathBuf,
@@ -67,6 +70,9 @@ fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     spec.checkpoint_every = if a.checkpoint.is_some() { a.checkpoint_every } else { 0 };
     if let Some(lr) = a.learning_rate {
         spec.ppo.learning_rate = lr;
+    }
+    if let Some(c) = a.ent_coef {
+        spec.ppo.ent_coef = c;
     }
     Ok(spec)
 }
