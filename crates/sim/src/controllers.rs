@@ -13,7 +13,7 @@ pub enum Controller {
     /// Palm held at the top, fingers open: the hand never touches the ball.
     Idle,
     /// Seeded uniform actions in [−1, 1].
-    Random(ChaCha8Rng),
+    Random(Box<ChaCha8Rng>),
     /// A scripted grasp: lower, close, raise to hold the ball in the lift band.
     Lift(LiftScript),
 }
@@ -24,7 +24,7 @@ impl Controller {
     }
 
     pub fn random(seed: u64) -> Self {
-        Controller::Random(ChaCha8Rng::seed_from_u64(seed))
+        Controller::Random(Box::new(ChaCha8Rng::seed_from_u64(seed)))
     }
 
     pub fn lift(config: &SimConfig, object: &crate::ObjectSpec) -> Self {

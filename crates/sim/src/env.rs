@@ -296,10 +296,9 @@ impl HandEnv {
         let world = &mut self.world;
         // The joint frames put the slide's travel on its local x and each hinge about its x.
         world.set_servo(world.slide, JointAxis::LinX, slide, kp, cp);
-        for i in 0..3 {
-            let parts = world.fingers[i];
-            world.set_servo(parts.q1, JointAxis::AngX, targets[i][0], kf, cf);
-            world.set_servo(parts.q2, JointAxis::AngX, targets[i][1], kf, cf);
+        for (parts, [q1, q2]) in world.fingers.into_iter().zip(targets) {
+            world.set_servo(parts.q1, JointAxis::AngX, q1, kf, cf);
+            world.set_servo(parts.q2, JointAxis::AngX, q2, kf, cf);
         }
     }
 

@@ -143,3 +143,29 @@ fn scripted_lift_holds_o1_in_the_band_for_half_an_episode() {
         assert!(stats.lift_success_pct >= 50.0, "seed {seed}: {stats:?}");
     }
 }
+
+#[test]
+fn environments_run_on_worker_threads() {
+    fn assert_send<T: Send>() {}
+    assert_send::<HandEnv>();
+    let handle = std::thread::spawn(|| {
+        let mut env = HandEnv::new(SimConfig::default(), ObjectSpec::o3(), TactileMode::Force3d);
+        env.reset(4);
+        env.step(&[0.0; 7]).obs.len()
+    });
+    assert_eq!(handle.join().unwrap(), 23);
+}
+
+#[test]
+fn trace_row_has_a_value_per_column_in_si_units() {
+    let mut env = HandEnv::new(SimConfig::default(), ObjectSpec::o1(), TactileMode::None);
+    env.reset(0);
+    env.step(&[1.0, -1.0, -1.0, -1.0, -1.0, -1.0, -1.0]);
+    let state = env.state();
+    let row = state.trace_values(0.5, 0.25);
+    assert_eq!(row.len(), TRACE_COLUMNS.len());
+    assert_eq!(TRACE_COLUMNS[0], "t");
+    assert!((row[0] - 0.01).abs() < 1e-12);
+    assert_eq!(row[2], state.ball.z_m);
+    assert_eq!(row[24], 0.25 * state.lift_term);
+}
