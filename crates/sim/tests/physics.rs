@@ -279,3 +279,25 @@ fn random_episodes_stay_finite_on_every_object() {
         }
     }
 }
+
+#[test]
+fn extreme_user_balls_within_validation_ranges_stay_finite() {
+    // The corners ObjectSpec::validate accepts: the lightest, smallest ball with the largest
+    // dampings (c/I ≈ 2.5e8 s⁻¹), and the heaviest, largest one with none.
+    let corners = [
+        ObjectSpec { id: "tiny".into(), mass_kg: 1e-4, radius_m: 0.01, x_stiffness_n_per_m: 1e3, x_damping_ns_per_m: 1e2, z_damping_ns_per_m: 1e2, rot_damping_nms_per_rad: 1.0 },
+        ObjectSpec { id: "huge".into(), mass_kg: 1.0, radius_m: 0.055, x_stiffness_n_per_m: 0.0, x_damping_ns_per_m: 0.0, z_damping_ns_per_m: 0.0, rot_damping_nms_per_rad: 0.0 },
+    ];
+    for object in corners {
+        assert!(object.validate().is_empty());
+        let mut env = env(object.clone());
+        let mut controller = Controller::random(9);
+        let mut obs = env.reset(9);
+        for step in 0..500 {
+            obs = env.step(&controller.act(step, &obs)).obs;
+            let b = env.ball_state();
+            assert!(obs.iter().all(|v| v.is_finite()), "{} step {step}", object.id);
+            assert!(b.z_m.is_finite() && b.z_m > 0.0 && b.z_m < 1.0 && b.x_m.abs() < 1.0, "{} step {step}: {b:?}", object.id);
+        }
+    }
+}
