@@ -58,6 +58,9 @@ pub struct BenchIngestArgs {
     /// Database file (default: a fresh file in the temp directory, removed afterwards).
     #[arg(long)]
     pub db: Option<PathBuf>,
+    /// Go through a real coordinator on a loopback port (JSON over HTTP) instead of the store.
+    #[arg(long)]
+    pub http: bool,
     /// Only time the summary of this sweep id in `--db` (kept from an earlier run).
     #[arg(long, requires = "db")]
     pub summary_of: Option<i64>,
@@ -93,6 +96,10 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
 }
 
 pub fn bench_ingest(args: BenchIngestArgs) -> anyhow::Result<()> {
+    // Per-trial info lines would swamp the figures; RUST_LOG still wins.
+    if std::env::var_os("RUST_LOG").is_none() {
+        std::env::set_var("RUST_LOG", "warn");
+    }
     super::init_tracing();
     if let (Some(sweep), Some(db)) = (args.summary_of, &args.db) {
         let mut ms = runtime()?.block_on(server::bench::time_summary(db, sweep, args.summary_runs)).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -111,6 +118,7 @@ pub fn bench_ingest(args: BenchIngestArgs) -> anyhow::Result<()> {
         batch: args.batch,
         workers: args.workers,
         summary_runs: args.summary_runs,
+        http: args.http,
     };
     let report = runtime()?.block_on(server::bench::run(config)).map_err(|e| anyhow::anyhow!("{e}"));
     if temporary {
@@ -119,7 +127,8 @@ pub fn bench_ingest(args: BenchIngestArgs) -> anyhow::Result<()> {
         }
     }
     let r = report?;
-    println!("trials={} episodes_per_trial={} batch={} workers={}", r.trials, args.episodes, args.batch, args.workers);
+    let path = if args.http { "http" } else { "store" };
+    println!("trials={} episodes_per_trial={} batch={} workers={} path={path}", r.trials, args.episodes, args.batch, args.workers);
     println!("rows={} ingest_s={:.2} rows_per_s={:.0}", r.rows, r.ingest_s, r.rows_per_s);
     println!("summary_groups={} summary_ms_median={:.1} summary_ms_max={:.1}", r.summary_groups, r.summary_ms_median, r.summary_ms_max);
     Ok(())

@@ -25,6 +25,9 @@ pub struct BenchConfig {
     pub workers: u32,
     /// Summary queries to time.
     pub summary_runs: u32,
+    /// Go through a real coordinator on a loopback port (JSON over HTTP/1.1 keep-alive)
+    /// instead of calling the store directly.
+    pub http: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -78,33 +81,8 @@ pub async fn run(config: BenchConfig) -> Result<BenchReport, ApiError> {
     };
     let def = req.resolve().map_err(ApiError::Invalid)?;
     let sweep = store.create_sweep(&def, now_s()).await?;
-    let total = config.episodes;
-    let batch = config.batch.max(1);
-
     let started = Instant::now();
-    let mut tasks = Vec::new();
-    for w in 0..config.workers.max(1) {
-        let store = store.clone();
-        tasks.push(tokio::spawn(async move {
-            let mut rows = 0u64;
-            loop {
-                let (grant, _) = store.claim(&format!("bench-{w}"), 0, now_s()).await?;
-                let Some(g) = grant else { return Ok::<u64, ApiError>(rows) };
-                let mut next = 1;
-                while next <= total {
-                    let end = (next + batch - 1).min(total);
-                    let episodes: Vec<EpisodeMetrics> = (next..=end).map(|e| synthetic_episode(g.trial.id.0, e, total)).collect();
-                    rows += store.ingest(g.lease.id, &g.lease.token, &episodes, now_s()).await?.inserted;
-                    next = end + 1;
-                }
-                store.complete(g.lease.id, &g.lease.token, now_s()).await?;
-            }
-        }));
-    }
-    let mut rows = 0;
-    for t in tasks {
-        rows += t.await.map_err(|e| ApiError::Internal(e.to_string()))??;
-    }
+    let rows = if config.http { ingest_over_http(&config, store.clone()).await? } else { ingest_direct(&config, &store).await? };
     let ingest_s = started.elapsed().as_secs_f64();
 
     let mut times = Vec::new();
@@ -148,4 +126,142 @@ pub async fn time_summary(db: &std::path::Path, sweep: i64, runs: u32) -> Result
         out.push(t.elapsed().as_secs_f64() * 1e3);
     }
     Ok(out)
+}
+
+async fn ingest_direct(config: &BenchConfig, store: &Store) -> Result<u64, ApiError> {
+    let total = config.episodes;
+    let batch = config.batch.max(1);
+    let mut tasks = Vec::new();
+    for w in 0..config.workers.max(1) {
+        let store = store.clone();
+        tasks.push(tokio::spawn(async move {
+            let mut rows = 0u64;
+            loop {
+                let (grant, _) = store.claim(&format!("bench-{w}"), 0, now_s()).await?;
+                let Some(g) = grant else { return Ok::<u64, ApiError>(rows) };
+                let mut next = 1;
+                while next <= total {
+                    let end = (next + batch - 1).min(total);
+                    let episodes: Vec<EpisodeMetrics> = (next..=end).map(|e| synthetic_episode(g.trial.id.0, e, total)).collect();
+                    rows += store.ingest(g.lease.id, &g.lease.token, &episodes, now_s()).await?.inserted;
+                    next = end + 1;
+                }
+                store.complete(g.lease.id, &g.lease.token, now_s()).await?;
+            }
+        }));
+    }
+    let mut rows = 0;
+    for t in tasks {
+        rows += t.await.map_err(|e| ApiError::Internal(e.to_string()))??;
+    }
+    Ok(rows)
+}
+
+/// The same work through the HTTP surface: one keep-alive connection per worker task.
+async fn ingest_over_http(config: &BenchConfig, store: Store) -> Result<u64, ApiError> {
+    use std::sync::Arc;
+    let (stop, shutdown) = tokio::sync::watch::channel(false);
+    let mut server_config = crate::Config::new(config.db.clone(), "127.0.0.1:0".parse().expect("address"));
+    server_config.lease_ttl = Duration::from_secs(3600);
+    let state = crate::AppState { store, config: Arc::new(server_config), events: crate::events::Events::new(), shutdown };
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.map_err(|e| ApiError::Internal(e.to_string()))?;
+    let addr = listener.local_addr().map_err(|e| ApiError::Internal(e.to_string()))?;
+    let app = crate::router(state);
+    let mut on_stop = stop.subscribe();
+    let server = tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(async move {
+                let _ = on_stop.wait_for(|s| *s).await;
+            })
+            .await
+    });
+    let total = config.episodes;
+    let batch = config.batch.max(1);
+    let mut tasks = Vec::new();
+    for w in 0..config.workers.max(1) {
+        tasks.push(tokio::spawn(async move {
+            let mut conn = RawHttp::connect(addr).await?;
+            let mut rows = 0u64;
+            loop {
+                let (status, body) = conn.call("POST", "/api/leases", None, &format!("{{\"worker\": \"bench-{w}\", \"slot\": 0}}")).await?;
+                if status == 204 {
+                    return Ok::<u64, ApiError>(rows);
+                }
+                let grant: serde_json::Value = serde_json::from_slice(&body).map_err(|e| ApiError::Internal(format!("claim answer: {e}")))?;
+                let (lease, token, trial) = (grant["lease"]["id"].as_i64().unwrap_or(0), grant["lease"]["token"].as_str().unwrap_or("").to_string(), grant["trial"]["id"].as_i64().unwrap_or(0));
+                let mut next = 1;
+                while next <= total {
+                    let end = (next + batch - 1).min(total);
+                    let episodes: Vec<EpisodeMetrics> = (next..=end).map(|e| synthetic_episode(trial, e, total)).collect();
+                    let json = serde_json::to_string(&serde_json::json!({ "episodes": episodes })).map_err(|e| ApiError::Internal(e.to_string()))?;
+                    let (status, body) = conn.call("POST", &format!("/api/leases/{lease}/episodes"), Some(&token), &json).await?;
+                    if status != 200 {
+                        return Err(ApiError::Internal(format!("episodes answered {status}: {}", String::from_utf8_lossy(&body))));
+                    }
+                    let r: serde_json::Value = serde_json::from_slice(&body).map_err(|e| ApiError::Internal(e.to_string()))?;
+                    rows += r["inserted"].as_u64().unwrap_or(0);
+                    next = end + 1;
+                }
+                // An empty body: the handler reads none, and an unread body would end the keep-alive.
+                conn.call("POST", &format!("/api/leases/{lease}/complete"), Some(&token), "").await?;
+            }
+        }));
+    }
+    let mut rows = 0;
+    let mut failure = None;
+    for t in tasks {
+        match t.await.map_err(|e| ApiError::Internal(e.to_string())).and_then(|r| r) {
+            Ok(n) => rows += n,
+            Err(e) => failure = Some(e),
+        }
+    }
+    let _ = stop.send(true);
+    let _ = server.await;
+    failure.map_or(Ok(rows), Err)
+}
+
+/// A minimal HTTP/1.1 keep-alive client, enough for the benchmark's JSON calls.
+struct RawHttp {
+    stream: tokio::io::BufReader<tokio::net::TcpStream>,
+}
+
+impl RawHttp {
+    async fn connect(addr: std::net::SocketAddr) -> Result<Self, ApiError> {
+        let stream = tokio::net::TcpStream::connect(addr).await.map_err(|e| ApiError::Internal(e.to_string()))?;
+        let _ = stream.set_nodelay(true);
+        Ok(RawHttp { stream: tokio::io::BufReader::new(stream) })
+    }
+
+    async fn call(&mut self, method: &str, path: &str, lease_token: Option<&str>, json: &str) -> Result<(u16, Vec<u8>), ApiError> {
+        use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt};
+        let io = |e: std::io::Error| ApiError::Internal(format!("bench http: {e}"));
+        let token = lease_token.map(|t| format!("x-lease-token: {t}\r\n")).unwrap_or_default();
+        let head = format!(
+            "{method} {path} HTTP/1.1\r\nhost: bench\r\ncontent-type: application/json\r\n{token}content-length: {}\r\n\r\n",
+            json.len()
+        );
+        let s = self.stream.get_mut();
+        s.write_all(head.as_bytes()).await.map_err(io)?;
+        s.write_all(json.as_bytes()).await.map_err(io)?;
+        let mut line = String::new();
+        self.stream.read_line(&mut line).await.map_err(io)?;
+        let status: u16 = line.split_whitespace().nth(1).and_then(|c| c.parse().ok()).ok_or_else(|| ApiError::Internal(format!("bad status line {line:?}")))?;
+        let mut length = 0usize;
+        loop {
+            line.clear();
+            self.stream.read_line(&mut line).await.map_err(io)?;
+            let l = line.trim_end();
+            if l.is_empty() {
+                break;
+            }
+            if let Some((k, v)) = l.split_once(':') {
+                if k.eq_ignore_ascii_case("content-length") {
+                    length = v.trim().parse().unwrap_or(0);
+                }
+            }
+        }
+        let mut body = vec![0u8; length];
+        self.stream.read_exact(&mut body).await.map_err(io)?;
+        Ok((status, body))
+    }
 }
