@@ -187,7 +187,7 @@ pub fn bench_pendulum(args: BenchPendulumArgs) -> anyhow::Result<()> {
     let mut updates = 0u32;
     let report = ppo::pendulum::train(&cfg, args.seed, args.steps, &mut |steps, recent| {
         updates += 1;
-        if updates % 10 == 0 {
+        if updates.is_multiple_of(10) {
             println!("steps={steps} train_return_last10={recent:.1}");
         }
     })?;

@@ -69,14 +69,14 @@ fn orthogonal(rows: usize, cols: usize, rng: &mut ChaCha8Rng) -> Vec<f64> {
     // n vectors of length m, orthonormalised.
     let mut v: Vec<Vec<f64>> = (0..n).map(|_| (0..m).map(|_| standard_normal(rng)).collect()).collect();
     for k in 0..n {
-        for j in 0..k {
-            let d: f64 = (0..m).map(|i| v[k][i] * v[j][i]).sum();
-            for i in 0..m {
-                v[k][i] -= d * v[j][i];
-            }
+        let (done, rest) = v.split_at_mut(k);
+        let vk = &mut rest[0];
+        for vj in done.iter() {
+            let d: f64 = vk.iter().zip(vj).map(|(a, b)| a * b).sum();
+            vk.iter_mut().zip(vj).for_each(|(a, b)| *a -= d * b);
         }
-        let norm = v[k].iter().map(|x| x * x).sum::<f64>().sqrt();
-        v[k].iter_mut().for_each(|x| *x /= norm);
+        let norm = vk.iter().map(|x| x * x).sum::<f64>().sqrt();
+        vk.iter_mut().for_each(|x| *x /= norm);
     }
     let mut out = vec![0.0; rows * cols];
     for r in 0..rows {
@@ -179,6 +179,7 @@ impl MlpVars {
 /// ±7.9988 (Eigen's `generic_fast_tanh_float` coefficients); absolute error < 3e-7.
 /// Plain multiplies and adds, no fused multiply-add: the same bits on every run.
 #[inline]
+#[allow(clippy::excessive_precision)] // Eigen's coefficients, as published
 pub fn fast_tanh(x: f32) -> f32 {
     const CLAMP: f32 = 7.998_811_7;
     const A: [f32; 7] = [4.893_524_6e-3, 6.372_619_3e-4, 1.485_722_4e-5, 5.122_297e-8, -8.604_671_5e-11, 2.000_187_9e-13, -2.760_768_5e-16];
