@@ -116,12 +116,24 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
     let steps = (args.seconds / config.control_dt_s).round().max(1.0) as u32;
     config.steps_per_episode = steps;
     let mut controller = match args.controller.as_str() {
-        "idle" => Controller::idle(),
-        "random" => Controller::random(args.seed),
-        "lift" => Controller::lift(&config, &object),
+        "idle" => Driver::Scripted(Controller::idle()),
+        "random" => Driver::Scripted(Controller::random(args.seed)),
+        "lift" => Driver::Scripted(Controller::lift(&config, &object)),
         "policy" => match &args.policy {
             None => bail!("policy controller needs --policy FILE"),
-            Some(path) => bail!("policy controller: loading {} is not wired to the ppo crate yet", path.display()),
+            Some(path) => {
+                let policy = ppo::Policy::load(path).with_context(|| format!("loading policy {}", path.display()))?;
+                if policy.obs_dim() != tactile.obs_dim() {
+                    bail!(
+                        "the policy in {} observes {} values but --tactile {} gives {}; pass the tactile mode it was trained with",
+                        path.display(),
+                        policy.obs_dim(),
+                        tactile.as_str(),
+                        tactile.obs_dim()
+                    );
+                }
+                Driver::Policy(policy)
+            }
         },
         other => bail!("unknown controller {other:?} (idle, random, lift, policy)"),
     };
@@ -160,6 +172,22 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         object.id, args.controller, tactile.as_str(), args.seed, s.steps, s.mean_lift_mm, s.max_lift_mm, s.lift_success_pct, s.rotations, s.contact_pct
     );
     Ok(())
+}
+
+/// What chooses the actions: a scripted controller, or a trained policy's mean action
+/// (deterministic replay).
+enum Driver {
+    Scripted(Controller),
+    Policy(ppo::Policy),
+}
+
+impl Driver {
+    fn act(&mut self, step: u32, obs: &[f32]) -> Vec<f32> {
+        match self {
+            Driver::Scripted(c) => c.act(step, obs).to_vec(),
+            Driver::Policy(p) => p.act_mean(obs),
+        }
+    }
 }
 
 pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
