@@ -11,6 +11,13 @@
 //! Determinism: every random number (initialisation, action noise, minibatch shuffles) comes
 //! from ChaCha8 streams of the one seed; kernels run on one thread (see [`init_single_thread`]).
 //!
+//! Speed (paper settings, 23 observations, 7 actions): acting is a hand-written forward over
+//! the master parameters (≈ 2.5 µs per step with sampling); the update is candle with two
+//! changes that keep its results deterministic: a vectorisable tanh as a custom op (libm's
+//! scalar `tanhf` was two thirds of a minibatch step) and the clipped surrogate's gradient
+//! taken through a mask computed from the ratio (candle's clamp/minimum backward is a dozen
+//! ops each). A minibatch step of 64 costs ≈ 0.4 ms, ≈ 40–55 µs per sample at 8 epochs.
+//!
 //! **Architecture Invariant:** no I/O except reading and writing policy files; no serde_json.
 
 pub mod adam;

@@ -113,8 +113,8 @@ pub struct PendulumReport {
     pub train_returns: Vec<f64>,
 }
 
-/// Return of each of `episodes` deterministic episodes; episode i starts from `eval_seed(i)`,
-/// the same for every training seed.
+/// Return of each of `episodes` deterministic (mean-action) episodes; episode i starts from a
+/// fixed seed, the same for every training seed, so runs are compared on the same starts.
 pub fn evaluate(policy: &Policy, episodes: u32) -> Vec<f64> {
     (0..episodes)
         .map(|i| {
