@@ -157,11 +157,14 @@ paths:
       summary: Waddington trajectories (SPEC §6.1), final per-trial points and tests of curriculum.
       description: |
         For each object × tactile × curriculum × lr schedule group, at checkpoint episodes
-        (`every`, default episodes/8 — 250 for the paper's 2,000 — plus always the last episode),
+        (`every`; by default about an eighth of the trial on the stored point grid — 250 for the
+        paper's 2,000 episodes; always plus the last episode),
         the mean, sd, count and 95% CI over trials of lift success (%), mean lift (mm), completed
         rotations (negatives clipped to 0, as in the figures) and cumulative reward. A trial
         contributes to a checkpoint once it has reached it. Read from a per-trial checkpoint
-        table written at ingestion, so it answers fast at paper scale.
+        table written at ingestion (every episodes/40-th episode and the last), so it answers
+        fast at paper scale; an `every` off that grid is computed from the episode rows (slower).
+        `every` outside 1..=episodes is a 422 naming `every`.
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
         - name: every
