@@ -445,3 +445,17 @@ fn checkpoints_have_their_own_size_limit() {
     let (_, bytes, episode) = s.get_bytes(&format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token));
     assert_eq!((bytes.len(), episode.as_deref()), (200 << 10, Some("3")), "the refused upload left the stored checkpoint alone");
 }
+
+#[test]
+fn summary_interval_out_of_range_is_refused_naming_every() {
+    let s = TestServer::start();
+    let id = create_tiny(&s);
+    for every in ["0", "7"] {
+        let (st, v) = s.get(&format!("/api/sweeps/{id}/summary?every={every}"), &[]);
+        assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("every")), "{v}");
+    }
+    let (st, v) = s.get(&format!("/api/sweeps/{id}/summary?every=6"), &[]);
+    assert_eq!((st, v["checkpoints"].clone()), (200, json!([6])));
+    // No episodes yet: groups exist, with no points.
+    assert!(v["groups"].as_array().unwrap().iter().all(|g| g["points"] == json!([])));
+}
