@@ -94,18 +94,19 @@ fn two_workers_finish_a_sweep_with_exactly_one_row_per_episode() {
 fn worker_killed_mid_trial_is_resumed_from_its_checkpoint_with_identical_data() {
     let sweep = json!({
         "name": "kill", "curricula": ["C2"], "tactile": ["3d"], "objects": ["O1"], "seeds": [7],
-        "episodes": 14, "steps_per_episode": 1000, "lr_schedule": "piecewise", "checkpoint_every": 3
+        "episodes": 30, "steps_per_episode": 1000, "lr_schedule": "piecewise", "checkpoint_every": 3
     });
     let dir = temp_dir("kill-worker");
     let c = Coordinator::start(&dir, free_port(), &["--lease-ttl-s", "2"]);
     let id = c.post_sweep(&sweep);
     let trial = trial_of(&c, id)["id"].as_i64().unwrap();
 
-    let mut first = c.worker("doomed", &[]);
+    // Metrics sent after every episode, so the kill lands mid-trial however fast the machine.
+    let mut first = c.worker("doomed", &["--batch-episodes", "1"]);
     wait_for_episodes(&c, trial, 7, Duration::from_secs(120));
     first.sigkill();
     let stored_at_kill = c.get(&format!("/api/trials/{trial}"))["episodes_stored"].as_u64().unwrap();
-    assert!(stored_at_kill < 14, "the trial finished before the kill; make it longer");
+    assert!(stored_at_kill < 30, "the trial finished before the kill; make it longer");
 
     let mut second = c.worker("rescuer", &[]);
     let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut second]);
@@ -123,7 +124,7 @@ fn worker_killed_mid_trial_is_resumed_from_its_checkpoint_with_identical_data() 
 
     let disturbed = rows_by_key(&c.get_text(&format!("/api/sweeps/{id}/episodes.csv")));
     let calm = rows_by_key(&undisturbed_csv("kill-worker-calm", &sweep));
-    assert_eq!(disturbed.len(), 14);
+    assert_eq!(disturbed.len(), 30);
     assert_eq!(disturbed, calm, "a resumed trial must give the same metrics, bit for bit");
 }
 
@@ -131,30 +132,36 @@ fn worker_killed_mid_trial_is_resumed_from_its_checkpoint_with_identical_data() 
 fn coordinator_restarted_mid_sweep_loses_nothing() {
     let sweep = json!({
         "name": "restart", "curricula": ["C1", "C4"], "tactile": ["none"], "objects": ["O2"], "seeds": [3],
-        "episodes": 10, "steps_per_episode": 800, "lr_schedule": "linear", "checkpoint_every": 2
+        "episodes": 24, "steps_per_episode": 800, "lr_schedule": "linear", "checkpoint_every": 2
     });
     let dir = temp_dir("restart-coordinator");
     let port = free_port();
     let mut c = Coordinator::start(&dir, port, &[]);
     let id = c.post_sweep(&sweep);
-    let mut w = c.worker("steady", &[]);
-    // Let some episodes land, then take the coordinator away for a while.
+    let mut w = c.worker("steady", &["--batch-episodes", "1"]);
+    // Let some episodes land, then take the coordinator away for a while, mid-trial.
     let end = Instant::now() + Duration::from_secs(120);
-    while c.get(&format!("/api/sweeps/{id}"))["episodes_done"].as_u64().unwrap() < 4 {
+    let mut done_at_kill;
+    loop {
+        done_at_kill = c.get(&format!("/api/sweeps/{id}"))["episodes_done"].as_u64().unwrap();
+        if done_at_kill >= 4 {
+            break;
+        }
         assert!(Instant::now() < end, "no progress");
         std::thread::sleep(Duration::from_millis(50));
     }
     c.proc.sigkill();
+    assert!(done_at_kill < 24, "the first trial finished before the restart; make it longer");
     std::thread::sleep(Duration::from_secs(2));
     c = Coordinator::start(&dir, port, &[]);
 
     let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
     assert_eq!(s["state"], "done", "{s}");
-    assert_eq!(s["episodes_done"], 20);
+    assert_eq!(s["episodes_done"], 48);
     assert!(w.log_text().contains("unreachable") || w.log_text().contains("could not send"), "the worker should have seen the outage");
     let restarted = rows_by_key(&c.get_text(&format!("/api/sweeps/{id}/episodes.csv")));
     let calm = rows_by_key(&undisturbed_csv("restart-calm", &sweep));
-    assert_eq!(restarted.len(), 20);
+    assert_eq!(restarted.len(), 48);
     assert_eq!(restarted, calm);
 }
 
@@ -164,10 +171,10 @@ fn sigterm_checkpoints_and_releases_so_the_next_worker_resumes_without_an_attemp
     let c = Coordinator::start(&dir, free_port(), &[]);
     let id = c.post_sweep(&json!({
         "name": "sigterm", "curricula": ["C3"], "tactile": ["none"], "objects": ["O1"], "seeds": [2],
-        "episodes": 12, "steps_per_episode": 1000, "checkpoint_every": 100
+        "episodes": 40, "steps_per_episode": 1000, "checkpoint_every": 100
     }));
     let trial = trial_of(&c, id)["id"].as_i64().unwrap();
-    let mut first = c.worker("polite", &[]);
+    let mut first = c.worker("polite", &["--batch-episodes", "1"]);
     wait_for_episodes(&c, trial, 1, Duration::from_secs(120));
     first.sigterm();
     let status = first.wait_exit(Duration::from_secs(60)).expect("worker exits on SIGTERM");
@@ -180,5 +187,5 @@ fn sigterm_checkpoints_and_releases_so_the_next_worker_resumes_without_an_attemp
     let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut second]);
     assert_eq!(s["state"], "done", "{s}");
     assert!(second.log_text().contains("resume from Some("), "{}", second.log_text());
-    assert_eq!(c.get(&format!("/api/trials/{trial}"))["episodes_stored"], 12);
+    assert_eq!(c.get(&format!("/api/trials/{trial}"))["episodes_stored"], 40);
 }

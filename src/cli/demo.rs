@@ -104,7 +104,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let sweep = post_json(&http, &format!("{base}/api/sweeps"), &definition)?;
     let id = sweep["id"].as_str().map(str::to_string).unwrap_or_else(|| sweep["id"].to_string());
     println!("Dashboard: {base}/#/sweep/{id}");
-    println!("Sweep {id}: {} trials, {} workers slots; logs in {}", sweep["trials"], slots, out.display());
+    println!("Sweep {id}: {} trials, {} worker slots; logs in {}", sweep["trials"], slots, out.display());
 
     let status = follow(&http, &base, &id, &mut children)?;
     let state = status["state"].as_str().unwrap_or("?").to_string();

@@ -29,6 +29,8 @@ pub struct WorkArgs {
 }
 
 pub fn run(args: WorkArgs) -> anyhow::Result<()> {
+    // Before any thread starts: candle's matmuls run single-threaded per slot.
+    ppo::init_single_thread();
     super::init_tracing();
     let shutdown = Arc::new(AtomicBool::new(false));
     // SIGTERM / SIGINT: checkpoint, upload, release the leases, exit.

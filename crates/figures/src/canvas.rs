@@ -141,9 +141,13 @@ pub(crate) fn header<'a>(root: &Area<'a>, title: &str, legend: &[LegendEntry], m
     let (top, rest) = root.split_vertically(TITLE_H);
     marks.open(&top, &[("class", "figure-title")])?;
     let (w, _) = top.dim_in_pixel();
+    // Narrow figures (one panel) get a smaller title rather than one cut off at both sides:
+    // an average glyph is about 0.44 of the font size wide in the SVG.
+    let chars = title.chars().count().max(1) as f64;
+    let size = ((w as f64 - 16.0) / (0.44 * chars)).clamp(9.0, 20.0);
     top.draw_text(
         title,
-        &TextStyle::from((FONT, 20).into_font()).color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center)),
+        &TextStyle::from((FONT, size).into_font()).color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center)),
         (w as i32 / 2, TITLE_H as i32 / 2 + 2),
     )?;
     marks.close(&top)?;
