@@ -227,7 +227,7 @@ async function viewSweeps() {
 // rest (including what the form does not show, e.g. the quick preset's PPO settings).
 const PRESETS = {
   quick: { name: "quick", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["3d"], objects: ["O1"], seeds: 3,
-    episodes: 120, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 5 },
+    episodes: 200, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 5 },
   paper: { name: "paper", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
     episodes: 2000, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 10 },
 };

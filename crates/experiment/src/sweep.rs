@@ -148,8 +148,8 @@ impl SweepRequest {
     /// A small sweep meant to show curricula diverging within minutes on a laptop. Tune it here:
     /// this is the one place its values live.
     ///
-    /// C1–C5 × 3D-force × O1 × 3 seeds × 120 episodes of 1,000 steps (1.8 M samples, about
-    /// 4 minutes on 2 cores). The paper's step size (1e-5) needs hundreds of episodes before
+    /// C1–C5 × 3D-force × O1 × 3 seeds × 200 episodes of 1,000 steps (3 M samples, about
+    /// 4–5 minutes on 2 cores). The paper's step size (1e-5) needs hundreds of episodes before
     /// anything moves, so this uses 1e-3; at that rate the SPEC's entropy bonus (0.02) makes the
     /// policy's standard deviation grow without bound (measured: entropy 11 → 21 nats over 200
     /// episodes, nothing learned), so it is off. What diverges in this budget is rotation:
@@ -163,7 +163,7 @@ impl SweepRequest {
             tactile: Some(vec!["3d".to_string()]),
             objects: Some(vec![ObjectRef::Preset("O1".to_string())]),
             seeds: Some(Seeds::Count(3)),
-            episodes: Some(120),
+            episodes: Some(200),
             steps_per_episode: Some(1000),
             lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
             ppo: Some(PpoOverrides { learning_rate: Some(1e-3), ent_coef: Some(0.0), ..Default::default() }),
