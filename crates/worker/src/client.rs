@@ -355,6 +355,7 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: Lease, shutdown: &A
         pending_checkpoint: None,
         backoff: Backoff::new(config.max_backoff),
         next_try: Instant::now(),
+        refused: None,
     };
     let result = run_trial(&lease.spec, resume.as_ref(), &mut sink);
 
@@ -362,6 +363,10 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: Lease, shutdown: &A
         _ if flags.lost.load(Ordering::Relaxed) => {
             tracing::warn!(trial_id, "lease lost; dropping the trial");
             Ok(())
+        }
+        _ if sink.refused.is_some() => {
+            let reason = sink.refused.take().unwrap_or_default();
+            end_lease(c, &lease.lease, "fail", Some(&reason), shutdown, config)
         }
         Ok(end) => {
             // Everything must reach the coordinator before the lease ends.
@@ -470,6 +475,8 @@ struct UploadSink<'a> {
     backoff: Backoff,
     /// Earliest time of the next attempt after a failure.
     next_try: Instant,
+    /// Why the coordinator refused our rows, if it did; the trial then fails.
+    refused: Option<String>,
 }
 
 impl UploadSink<'_> {
@@ -486,12 +493,15 @@ impl UploadSink<'_> {
                     self.flags.lost.store(true, Ordering::Relaxed);
                     return false;
                 }
-                Reply::Unreachable(e) | Reply::Fatal(ClientError::Refused { body: e, .. }) => {
+                Reply::Unreachable(e) => {
                     tracing::warn!(lease = self.lease.id, "could not send {} episodes ({e}); keeping them", self.buffer.len());
                     return false;
                 }
+                // The coordinator refuses the rows themselves (e.g. a non-finite metric):
+                // resending cannot help, so the trial is reported failed.
                 Reply::Fatal(e) => {
-                    tracing::error!("{e}");
+                    tracing::error!(lease = self.lease.id, "episodes refused: {e}");
+                    self.refused = Some(e.to_string());
                     return false;
                 }
             }
@@ -544,7 +554,7 @@ impl UploadSink<'_> {
             if self.try_flush() {
                 return true;
             }
-            if self.flags.lost.load(Ordering::Relaxed) {
+            if self.flags.lost.load(Ordering::Relaxed) || self.refused.is_some() {
                 return false;
             }
             if self.shutdown.load(Ordering::Relaxed) && Instant::now() > deadline {
@@ -564,7 +574,7 @@ impl TrialSink for UploadSink<'_> {
             self.oldest.get_or_insert_with(Instant::now);
         }
         self.flush_if_due(false);
-        if self.flags.lost.load(Ordering::Relaxed) {
+        if self.flags.lost.load(Ordering::Relaxed) || self.refused.is_some() {
             Control::Stop
         } else if self.shutdown.load(Ordering::Relaxed) {
             Control::CheckpointAndStop
@@ -576,7 +586,7 @@ impl TrialSink for UploadSink<'_> {
     fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control {
         self.pending_checkpoint = Some(checkpoint.clone());
         self.flush_if_due(true);
-        if self.flags.lost.load(Ordering::Relaxed) {
+        if self.flags.lost.load(Ordering::Relaxed) || self.refused.is_some() {
             Control::Stop
         } else if self.shutdown.load(Ordering::Relaxed) {
             // The runner stops after this checkpoint; the caller drains and releases.
