@@ -64,13 +64,28 @@ fn stop_gracefully(child: &mut Child) {
 }
 
 pub fn run(args: DemoArgs) -> anyhow::Result<()> {
+    // Read the definition first, so a bad file fails before anything starts.
+    let definition: Value = match &args.sweep {
+        Some(path) => serde_json::from_str(&fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?)
+            .with_context(|| format!("{} is not JSON", path.display()))?,
+        None => json!({"preset": args.preset, "name": format!("demo ({})", args.preset)}),
+    };
     let out = &args.out_dir;
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let db = out.join("waddington.db");
     for suffix in ["", "-wal", "-shm"] {
         let _ = fs::remove_file(format!("{}{suffix}", db.display()));
     }
-    let port = if args.port == 0 { free_port()? } else { args.port };
+    let port = match args.port {
+        0 => free_port()?,
+        // A busy default port should not stop the demo: take any free one and say so.
+        p if TcpListener::bind(("127.0.0.1", p)).is_err() => {
+            let free = free_port()?;
+            eprintln!("port {p} is busy; using {free}");
+            free
+        }
+        p => p,
+    };
     let base = format!("http://127.0.0.1:{port}");
     let exe = std::env::current_exe()?;
     let slots = args.slots.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
@@ -96,11 +111,6 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         .context("starting the worker")?;
     children.0.push(("worker", worker));
 
-    let definition = match &args.sweep {
-        Some(path) => serde_json::from_str(&fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?)
-            .with_context(|| format!("{} is not JSON", path.display()))?,
-        None => json!({"preset": args.preset, "name": format!("demo ({})", args.preset)}),
-    };
     let sweep = post_json(&http, &format!("{base}/api/sweeps"), &definition)?;
     let id = sweep["id"].as_str().map(str::to_string).unwrap_or_else(|| sweep["id"].to_string());
     println!("Dashboard: {base}/#/sweep/{id}");
