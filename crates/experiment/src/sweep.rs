@@ -244,6 +244,11 @@ impl SweepRequest {
                 for (i, c) in list.iter().enumerate() {
                     let resolved = match c {
                         CurriculumRef::Preset(id) => match Curriculum::preset(id, episodes.max(1)) {
+                            // A preset has two halves, so it needs at least 2 episodes.
+                            Some(_) if episodes < 2 => {
+                                err(&format!("curricula[{i}]"), format!("preset {id} switches at the half and needs episodes of at least 2, got {episodes}"));
+                                continue;
+                            }
                             Some(c) => c,
                             None => {
                                 err(&format!("curricula[{i}]"), format!("unknown curriculum {id:?}; presets are C1 to C5, or give {{\"id\", \"phases\"}}"));

@@ -176,6 +176,10 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     config.check_exposure()?;
     let policy = LeasePolicy { ttl_s: config.lease_ttl.as_secs_f64(), max_attempts: config.max_attempts.max(1) as i64 };
     let store = Store::open(&config.db, policy).await?;
+    let extended = store.extend_active_leases(store::now_s()).await?;
+    if extended > 0 {
+        tracing::info!(leases = extended, "gave active leases a fresh TTL after start-up");
+    }
     let listener = TcpListener::bind(config.listen).await.map_err(|e| ApiError::Internal(format!("bind {}: {e}", config.listen)))?;
     let addr = listener.local_addr().map_err(|e| ApiError::Internal(e.to_string()))?;
     let (stop, shutdown) = watch::channel(false);

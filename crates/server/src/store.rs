@@ -285,6 +285,17 @@ impl Store {
         Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
     }
 
+    /// At start-up, gives every active lease a full TTL from `now`: while the coordinator was
+    /// down no worker could heartbeat, and their leases must not expire (and count a failed
+    /// attempt) for that. A worker that really died still expires one TTL later.
+    pub async fn extend_active_leases(&self, now: f64) -> Result<u64, ApiError> {
+        let r = sqlx::query("UPDATE leases SET expires_at = MAX(expires_at, ?) WHERE state = 'active'")
+            .bind(now + self.policy.ttl_s)
+            .execute(&self.pool)
+            .await?;
+        Ok(r.rows_affected())
+    }
+
     pub async fn ping(&self) -> Result<(), ApiError> {
         sqlx::query("SELECT 1").execute(&self.pool).await?;
         Ok(())
@@ -1001,16 +1012,35 @@ impl Store {
     }
 }
 
-/// Every row's episode in 1..=total and every value finite; field names are JSON paths.
+/// Largest magnitude accepted for any metric: far beyond any real episode, and small enough
+/// that the summary's sums of squares stay finite.
+const MAX_METRIC_ABS: f64 = 1e9;
+
+/// Every row's episode in 1..=total and unique in the batch, every value finite and of a
+/// sane size, percentages in [0, 100], the clip fraction in [0, 1], the LR multiplier not
+/// negative and the lift part of the reward not positive; field names are JSON paths.
 fn validate_batch(batch: &[EpisodeMetrics], total: u32) -> Result<(), ApiError> {
     let mut errors = Vec::new();
+    let mut seen = std::collections::HashSet::with_capacity(batch.len());
     for (i, m) in batch.iter().enumerate() {
         if m.episode == 0 || m.episode > total {
             errors.push(FieldError { field: format!("episodes[{i}].episode"), message: format!("must be 1 to {total}, got {}", m.episode) });
+        } else if !seen.insert(m.episode) {
+            errors.push(FieldError { field: format!("episodes[{i}].episode"), message: format!("episode {} appears twice in the batch", m.episode) });
         }
         for (name, v) in EpisodeMetrics::COLUMNS.iter().zip(m.values()).skip(1) {
+            let range = match *name {
+                "lift_success_pct" | "contact_pct" => Some((0.0, 100.0)),
+                "clip_frac" => Some((0.0, 1.0)),
+                "lr_mult" => Some((0.0, MAX_METRIC_ABS)),
+                "reward_lift" => Some((-MAX_METRIC_ABS, 0.0)),
+                _ => None,
+            };
+            let (lo, hi) = range.unwrap_or((-MAX_METRIC_ABS, MAX_METRIC_ABS));
             if !v.is_finite() {
                 errors.push(FieldError { field: format!("episodes[{i}].{name}"), message: format!("must be finite, got {v}") });
+            } else if v < lo || v > hi {
+                errors.push(FieldError { field: format!("episodes[{i}].{name}"), message: format!("must be in [{lo}, {hi}], got {v}") });
             }
         }
         if errors.len() >= 20 {

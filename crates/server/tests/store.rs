@@ -26,7 +26,7 @@ async fn sweep(store: &Store, seeds: u64, episodes: u32) -> SweepId {
 }
 
 fn metrics(episode: u32, lift: f64) -> EpisodeMetrics {
-    EpisodeMetrics { episode, mean_lift_mm: lift, lift_success_pct: lift * 2.0, rotations: lift - 5.0, cumulative_reward: -lift, ..Default::default() }
+    EpisodeMetrics { episode, mean_lift_mm: lift, lift_success_pct: (lift * 2.0).min(100.0), rotations: lift - 5.0, cumulative_reward: -lift, ..Default::default() }
 }
 
 fn not_current(r: Result<impl std::fmt::Debug, ApiError>) -> String {
@@ -357,5 +357,41 @@ fn summary_at_an_interval_off_the_point_grid_reads_the_episode_rows_and_agrees()
         // Trials 1 and 2 lift e+1 and e+2 mm: mean e+1.5.
         assert_eq!(at(&off_grid, 9).mean, 10.5);
         assert_eq!(at(&off_grid, 9).count, 2);
+    });
+}
+
+#[test]
+fn restart_gives_active_leases_a_fresh_ttl_instead_of_failing_their_attempts() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        sweep(&s, 1, 4).await;
+        s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        // The coordinator comes back long after the lease would have expired.
+        let back = 1000.0 + 5.0 * TTL;
+        assert_eq!(s.extend_active_leases(back).await.unwrap(), 1);
+        assert!(s.expire_stale(back + TTL - 1.0).await.unwrap().is_empty(), "the live worker keeps its lease");
+        // A worker that really died still loses it one TTL later, with the attempt counted.
+        let changes = s.expire_stale(back + TTL + 1.0).await.unwrap();
+        assert_eq!((changes.len(), changes[0].attempts), (1, 1));
+    });
+}
+
+#[test]
+fn batches_with_out_of_range_or_repeated_rows_are_refused_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 1, 4).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let bad_pct = EpisodeMetrics { lift_success_pct: 150.0, ..metrics(1, 1.0) };
+        let huge = EpisodeMetrics { cumulative_reward: 1e200, ..metrics(2, 1.0) };
+        for batch in [vec![bad_pct], vec![huge], vec![metrics(1, 1.0), metrics(1, 2.0)]] {
+            match s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await {
+                Err(ApiError::Invalid(fields)) => assert!(fields[0].field.starts_with("episodes["), "{fields:?}"),
+                other => panic!("expected invalid, got {other:?}"),
+            }
+        }
+        assert_eq!(s.trials_of(sw).await.unwrap()[0].episodes_stored, 0, "nothing stored");
     });
 }

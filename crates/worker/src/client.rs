@@ -444,6 +444,12 @@ fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: &str, reason: Option<&str>
             Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => return Ok(()),
             Reply::LeaseLost => return Ok(()),
             Reply::Fatal(ClientError::Unauthorized(b)) => return Err(ClientError::Unauthorized(b)),
+            // "complete" refused (422 incomplete_trial: some row is missing): give the trial
+            // back, so it is re-leased at once and resumed, instead of lingering to expiry.
+            Reply::Fatal(e) if how == "complete" => {
+                tracing::error!(lease = lease.id, "complete refused ({e}); releasing the trial");
+                return end_lease(c, lease, "release", None, shutdown, config);
+            }
             Reply::Fatal(e) => {
                 tracing::error!(lease = lease.id, "{how} refused: {e}");
                 return Ok(());
@@ -458,6 +464,9 @@ fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: &str, reason: Option<&str>
         }
     }
 }
+
+/// Episode rows per request: about 250 kB of JSON, far below the coordinator's limits.
+const MAX_ROWS_PER_REQUEST: usize = 500;
 
 /// Sends a trial's output to the coordinator as it is produced.
 struct UploadSink<'a> {
@@ -483,11 +492,16 @@ impl UploadSink<'_> {
     /// One attempt to send the buffer and then any pending checkpoint. Returns true when
     /// nothing is left to send. Marks the lease lost on 409.
     fn try_flush(&mut self) -> bool {
-        if !self.buffer.is_empty() {
-            match self.c.send_episodes(self.lease, &self.buffer) {
+        while !self.buffer.is_empty() {
+            // Chunks stay well under the coordinator's batch and body limits, however much
+            // piled up during an outage.
+            let n = self.buffer.len().min(MAX_ROWS_PER_REQUEST);
+            match self.c.send_episodes(self.lease, &self.buffer[..n]) {
                 Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => {
-                    self.buffer.clear();
-                    self.oldest = None;
+                    self.buffer.drain(..n);
+                    if self.buffer.is_empty() {
+                        self.oldest = None;
+                    }
                 }
                 Reply::LeaseLost => {
                     self.flags.lost.store(true, Ordering::Relaxed);
