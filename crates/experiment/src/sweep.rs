@@ -484,6 +484,16 @@ mod tests {
     }
 
     #[test]
+    fn preset_curricula_need_two_episodes() {
+        let req: SweepRequest = serde_json::from_str(
+            r#"{"name": "one", "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": 1, "episodes": 1}"#,
+        )
+        .unwrap();
+        let errors = req.resolve().unwrap_err();
+        assert_eq!(errors[0].field, "curricula[0]", "{errors:?}");
+    }
+
+    #[test]
     fn custom_curriculum_must_sum_to_episodes() {
         let req: SweepRequest = serde_json::from_str(
             r#"{"name": "c", "curricula": [{"id": "mine", "phases": [{"episodes": 3, "c_r": 0.51, "c_l": 0.0}, {"episodes": 3, "c_r": 0.0, "c_l": 0.49}]}],
