@@ -518,6 +518,11 @@ components:
             - {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
         ppo: {type: object, description: PpoConfig fields to override (hidden, gamma, lambda, epochs, minibatch, clip, ent_coef, vf_coef, learning_rate, adam_eps, log_std_init, init, obs_norm, max_grad_norm, minibatch_adv_norm, clip_value)}
         checkpoint_every: {type: integer, minimum: 0, description: the worker checkpoints after every this many episodes (default 10)}
+        lr_phase_scales:
+          type: array
+          maxItems: 16
+          items: {type: number, minimum: 0, maximum: 10}
+          description: per-phase scales of the piecewise LR scheduler (the paper's φ, η, …); missing entries are 1
     ResolvedSweep:
       type: object
       description: the definition after presets and defaults, as stored

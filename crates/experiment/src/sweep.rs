@@ -122,6 +122,8 @@ pub struct SweepRequest {
     pub ppo: Option<PpoOverrides>,
     /// The worker checkpoints after every this many episodes.
     pub checkpoint_every: Option<u32>,
+    /// Per-phase scales of the piecewise LR scheduler (the paper's φ, η, …; default all 1).
+    pub lr_phase_scales: Option<Vec<f64>>,
 }
 
 /// The presets' names.
@@ -142,6 +144,7 @@ impl SweepRequest {
             lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
             ppo: None,
             checkpoint_every: Some(10),
+            lr_phase_scales: None,
         }
     }
 
@@ -168,6 +171,7 @@ impl SweepRequest {
             lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
             ppo: Some(PpoOverrides { learning_rate: Some(1e-3), ent_coef: Some(0.0), ..Default::default() }),
             checkpoint_every: Some(5),
+            lr_phase_scales: None,
         }
     }
 
@@ -196,6 +200,7 @@ impl SweepRequest {
                 (b, s) => s.or(b),
             },
             checkpoint_every: self.checkpoint_every.or(base.checkpoint_every),
+            lr_phase_scales: self.lr_phase_scales.or(base.lr_phase_scales),
         }
     }
 
@@ -234,6 +239,16 @@ impl SweepRequest {
         let checkpoint_every = req.checkpoint_every.unwrap_or(10);
         if checkpoint_every > MAX_EPISODES {
             err("checkpoint_every", format!("must be 0 to {MAX_EPISODES}, got {checkpoint_every}"));
+        }
+
+        let lr_phase_scales = req.lr_phase_scales.clone().unwrap_or_default();
+        if lr_phase_scales.len() > 16 {
+            err("lr_phase_scales", format!("at most 16 scales, got {}", lr_phase_scales.len()));
+        }
+        for (i, v) in lr_phase_scales.iter().enumerate() {
+            if !v.is_finite() || !(0.0..=10.0).contains(v) {
+                err(&format!("lr_phase_scales[{i}]"), format!("must be a finite number in [0, 10], got {v}"));
+            }
         }
 
         let mut curricula = Vec::new();
@@ -379,7 +394,7 @@ impl SweepRequest {
         if !errors.is_empty() {
             return Err(errors);
         }
-        Ok(SweepDef { name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedules, ppo, checkpoint_every })
+        Ok(SweepDef { name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedules, ppo, checkpoint_every, lr_phase_scales })
     }
 }
 
@@ -404,6 +419,9 @@ pub struct SweepDef {
     pub lr_schedules: Vec<LrSchedule>,
     pub ppo: PpoConfig,
     pub checkpoint_every: u32,
+    /// Per-phase scales of the piecewise scheduler; empty means 1 for every phase.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lr_phase_scales: Vec<f64>,
 }
 
 impl SweepDef {
@@ -439,6 +457,7 @@ impl SweepDef {
                                 ppo: self.ppo.clone(),
                                 lr_schedule,
                                 checkpoint_every: self.checkpoint_every,
+                                lr_phase_scales: self.lr_phase_scales.clone(),
                             });
                         }
                     }
@@ -481,6 +500,14 @@ mod tests {
         assert_eq!(def.ppo.learning_rate, 1e-3, "the preset's PPO override survives a partial override");
         assert_eq!(def.ppo.ent_coef, 0.0);
         assert_eq!(def.ppo.epochs, 4);
+    }
+
+    #[test]
+    fn lr_phase_scales_reach_every_trial_and_bad_ones_are_named() {
+        let ok: SweepRequest = serde_json::from_str(r#"{"preset": "quick", "lr_phase_scales": [1.0, 0.5]}"#).unwrap();
+        assert!(ok.resolve().unwrap().expand().iter().all(|t| t.lr_scales() == [1.0, 0.5]));
+        let bad: SweepRequest = serde_json::from_str(r#"{"preset": "quick", "lr_phase_scales": [1.0, -2.0]}"#).unwrap();
+        assert_eq!(bad.resolve().unwrap_err()[0].field, "lr_phase_scales[1]");
     }
 
     #[test]

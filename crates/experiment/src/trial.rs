@@ -68,6 +68,10 @@ pub struct TrialSpec {
     pub lr_schedule: LrSchedule,
     /// A checkpoint is taken after every this many episodes (0: never).
     pub checkpoint_every: u32,
+    /// Scale of the piecewise LR scheduler in each curriculum phase (the paper's φ, η, …);
+    /// missing entries, and an empty list, mean 1.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lr_phase_scales: Vec<f64>,
 }
 
 impl TrialSpec {
@@ -83,7 +87,13 @@ impl TrialSpec {
             ppo: PpoConfig::default(),
             lr_schedule: LrSchedule::Piecewise,
             checkpoint_every: 10,
+            lr_phase_scales: Vec::new(),
         })
+    }
+
+    /// The piecewise scheduler's scale for each phase (1 where none is given).
+    pub fn lr_scales(&self) -> Vec<f64> {
+        (0..self.curriculum.phases.len()).map(|k| self.lr_phase_scales.get(k).copied().unwrap_or(1.0)).collect()
     }
 
     /// Cumulative sample counts at the end of each curriculum phase (T_1, …, T).

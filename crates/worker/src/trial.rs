@@ -207,7 +207,7 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
     };
 
     let phase_ends = spec.phase_end_samples();
-    let scales = vec![1.0; phase_ends.len()];
+    let scales = spec.lr_scales();
     let mut rollout = Rollout::new(obs_dim, ACT_DIM);
     let (mut rollout_time, mut update_time) = (Duration::ZERO, Duration::ZERO);
     let mut clipped = [0f32; ACT_DIM];

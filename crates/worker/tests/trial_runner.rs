@@ -114,3 +114,12 @@ fn spec_whose_episodes_disagree_with_its_curriculum_is_invalid() {
     spec.curriculum = Curriculum::preset("C2", 6).unwrap();
     assert!(matches!(run_trial(&spec, None, &mut Recorder::default()), Err(TrialError::InvalidSpec(_))));
 }
+
+#[test]
+fn piecewise_phase_scales_multiply_each_phase_of_the_schedule() {
+    let mut spec = short_trial(4, 1);
+    // φ = 1, η = 2: the second phase starts at 2·(1 − t/T) instead of 1·(1 − t/T).
+    spec.lr_phase_scales = vec![1.0, 2.0];
+    let lr: Vec<f64> = run(&spec, None).metrics.iter().map(|m| m.lr_mult).collect();
+    assert_eq!(lr, [1.0, 0.5, 0.0, 0.5]);
+}
