@@ -383,8 +383,13 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::Figur
         .filter_map(|p| by_id.get(&p.trial_id).map(|t| point(t, p.episode, p.cumulative_reward, p.mean_lift_mm, p.lift_success_pct, p.rotations)))
         .collect();
     checkpoints.sort_by_key(|p| (p.trial_id, p.episode));
+    // While the sweep runs, each trial's latest episode is its "final" so far (the figures say
+    // so); once it has ended, only trials that reached the last episode are final points, so
+    // a trial that failed half-way is not drawn as an end point.
+    let running = matches!(meta.state.as_str(), "queued" | "running");
     let finals = trials
         .iter()
+        .filter(|t| running || t.last_episode == i64::from(meta.episodes))
         .filter_map(|t| t.latest.as_ref().map(|m| point(t, m.episode, m.cumulative_reward, m.mean_lift_mm, m.lift_success_pct, m.rotations)))
         .collect();
 
