@@ -455,7 +455,8 @@ components:
             Stable: `malformed_json` (400), `bad_request` (400), `unauthorized` (401),
             `not_found` (404), `method_not_allowed` (405), `lease_not_current` (409),
             `conflict` (409), `no_data` (409), `payload_too_large` (413),
-            `unsupported_media_type` (415), `invalid` (422), `incomplete_trial` (422), `internal` (500).
+            `unsupported_media_type` (415), `invalid` (422), `incomplete_trial` (422), `internal` (500),
+            `timeout` (503: the request took over 30 s; retry).
         message: {type: string}
         fields:
           type: array

@@ -40,6 +40,9 @@ pub enum ApiError {
     Invalid(Vec<FieldError>),
     #[error("trial has {stored} of {total} episodes stored; send the rest before completing")]
     IncompleteTrial { stored: i64, total: i64 },
+    /// The request took longer than the coordinator allows; safe to retry.
+    #[error("the request took longer than {0} s")]
+    Timeout(u64),
     #[error("database: {0}")]
     Database(#[from] sqlx::Error),
     #[error("{0}")]
@@ -66,6 +69,7 @@ impl ApiError {
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid(_) | ApiError::IncompleteTrial { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::Timeout(_) => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -85,6 +89,7 @@ impl ApiError {
             ApiError::UnsupportedMediaType(_) => "unsupported_media_type",
             ApiError::Invalid(_) => "invalid",
             ApiError::IncompleteTrial { .. } => "incomplete_trial",
+            ApiError::Timeout(_) => "timeout",
             ApiError::Database(_) | ApiError::Internal(_) => "internal",
         }
     }

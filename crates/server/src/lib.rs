@@ -142,7 +142,8 @@ pub fn router(state: AppState) -> Router {
         .route("/api", any(no_route))
         .route("/api/{*rest}", any(no_route))
         .method_not_allowed_fallback(method_not_allowed)
-        .layer(DefaultBodyLimit::max(state.config.max_body_bytes));
+        .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
+        .layer(axum::middleware::from_fn(request_timeout));
     let app = match &state.config.web_dir {
         Some(dir) => api.fallback_service(ServeDir::new(dir).append_index_html_on_directories(true)),
         None => api.fallback(no_route),
@@ -204,6 +205,18 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     });
     tracing::info!(%addr, "coordinator listening");
     Ok(Running { addr, stop, task })
+}
+
+/// How long a request may take before it is answered 503 `timeout` (streamed bodies — the
+/// CSV export, the event stream — only need their headers out within it).
+pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
+
+async fn request_timeout(req: axum::extract::Request, next: axum::middleware::Next) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    match tokio::time::timeout(REQUEST_TIMEOUT, next.run(req)).await {
+        Ok(response) => response,
+        Err(_) => ApiError::Timeout(REQUEST_TIMEOUT.as_secs()).into_response(),
+    }
 }
 
 /// Resolves on SIGINT or SIGTERM.
