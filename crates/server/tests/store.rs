@@ -395,3 +395,31 @@ fn batches_with_out_of_range_or_repeated_rows_are_refused_whole() {
         assert_eq!(s.trials_of(sw).await.unwrap()[0].episodes_stored, 0, "nothing stored");
     });
 }
+
+#[test]
+fn figures_of_an_ended_sweep_take_only_full_length_trials_as_final_points() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 2, 4).await;
+        let mut t = 1000.0;
+        // Trial A fails after two episodes, three times over; trial B finishes.
+        let mut full = None;
+        while let Some(g) = s.claim("a", 0, t).await.unwrap().0 {
+            t += 1.0;
+            if full.is_none() && g.trial.attempt == 1 && g.trial.id != s.trials_of(sw).await.unwrap()[0].id {
+                let batch: Vec<_> = (1..=4).map(|e| metrics(e, e as f64)).collect();
+                s.ingest(g.lease.id, &g.lease.token, &batch, t).await.unwrap();
+                s.complete(g.lease.id, &g.lease.token, t).await.unwrap();
+                full = Some(g.trial.id);
+            } else {
+                s.ingest(g.lease.id, &g.lease.token, &[metrics(1, 1.0), metrics(2, 2.0)], t).await.unwrap();
+                s.fail(g.lease.id, &g.lease.token, "boom", t).await.unwrap();
+            }
+        }
+        let data = summary::figure_data(&s, sw).await.unwrap();
+        assert!(data.complete, "the sweep has ended");
+        let finals: Vec<i64> = data.finals.iter().map(|p| p.trial_id).collect();
+        assert_eq!(finals, vec![full.unwrap().0], "the failed trial is not drawn as an end point");
+    });
+}
