@@ -226,8 +226,8 @@ async function viewSweeps() {
 // names it and carries only the fields the user changed, so the server's preset decides the
 // rest (including what the form does not show, e.g. the quick preset's PPO settings).
 const PRESETS = {
-  quick: { name: "quick", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["3d"], objects: ["O1"], seeds: 3,
-    episodes: 200, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 5 },
+  quick: { name: "quick", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: ["O1"], seeds: 3,
+    episodes: 160, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 5 },
   paper: { name: "paper", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
     episodes: 2000, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 10 },
 };

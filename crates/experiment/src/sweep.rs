@@ -151,8 +151,8 @@ impl SweepRequest {
     /// A small sweep meant to show curricula diverging within minutes on a laptop. Tune it here:
     /// this is the one place its values live.
     ///
-    /// C1–C5 × 3D-force × O1 × 3 seeds × 200 episodes of 1,000 steps (3 M samples, about
-    /// 4–5 minutes on 2 cores). The paper's step size (1e-5) needs hundreds of episodes before
+    /// C1–C5 × No-tactile/3D-force × O1 × 3 seeds × 160 episodes of 1,000 steps (4.8 M
+    /// samples, about 7 minutes on 2 cores), so both panels of the paper's Fig. 2 are drawn. The paper's step size (1e-5) needs hundreds of episodes before
     /// anything moves, so this uses 1e-3; at that rate the SPEC's entropy bonus (0.02) makes the
     /// policy's standard deviation grow without bound (measured: entropy 11 → 21 nats over 200
     /// episodes, nothing learned), so it is off. What diverges in this budget is rotation:
@@ -163,10 +163,10 @@ impl SweepRequest {
             name: Some("quick".to_string()),
             preset: None,
             curricula: Some(crate::curriculum::PRESET_IDS.iter().map(|c| CurriculumRef::Preset(c.to_string())).collect()),
-            tactile: Some(vec!["3d".to_string()]),
+            tactile: Some(vec!["none".to_string(), "3d".to_string()]),
             objects: Some(vec![ObjectRef::Preset("O1".to_string())]),
             seeds: Some(Seeds::Count(3)),
-            episodes: Some(200),
+            episodes: Some(160),
             steps_per_episode: Some(1000),
             lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
             ppo: Some(PpoOverrides { learning_rate: Some(1e-3), ent_coef: Some(0.0), ..Default::default() }),
@@ -496,7 +496,7 @@ mod tests {
         assert_eq!(def.episodes, 2000);
         let req: SweepRequest = serde_json::from_str(r#"{"preset": "quick", "seeds": 2, "ppo": {"epochs": 4}}"#).unwrap();
         let def = req.resolve().unwrap();
-        assert_eq!(def.trial_count(), 10);
+        assert_eq!(def.trial_count(), 20);
         assert_eq!(def.ppo.learning_rate, 1e-3, "the preset's PPO override survives a partial override");
         assert_eq!(def.ppo.ent_coef, 0.0);
         assert_eq!(def.ppo.epochs, 4);
