@@ -107,17 +107,7 @@ fn draw_panel(
         .x_label_area_size(42)
         .y_label_area_size(60)
         .build_cartesian_2d(x_range, y_range)?;
-    chart
-        .configure_mesh()
-        .x_desc("episode")
-        .y_desc("cumulative reward (sum over the episode)")
-        .axis_desc_style((FONT, 14))
-        .label_style((FONT, 12))
-        .x_label_formatter(&canvas::tick)
-        .y_label_formatter(&canvas::tick)
-        .disable_x_mesh()
-        .light_line_style(RGBColor(238, 238, 238))
-        .draw()?;
+    canvas::mesh(&mut chart, "episode", "cumulative reward (sum over the episode)").disable_x_mesh().draw()?;
     let k = layout.curricula.len() as f64;
     for (ci, curriculum) in layout.curricula.iter().enumerate() {
         let colour = curriculum_colour(curriculum);

@@ -254,6 +254,25 @@ pub(crate) fn on_white(colour: RGBColor, alpha: f64) -> RGBColor {
 
 /// Axis tick text: whole numbers without a decimal point, others with up to four decimals and
 /// no trailing zeros (0.005, 0.015, 2.5).
+/// The house style of every panel's axes: labelled axes, shared tick formatting, a light
+/// grid. Callers add what differs (e.g. `.disable_x_mesh()`) and call `.draw()`.
+pub(crate) fn mesh<'a, 'b, DB: DrawingBackend>(
+    chart: &'b mut ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    x_desc: &str,
+    y_desc: &str,
+) -> plotters::chart::MeshStyle<'a, 'b, plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64, DB> {
+    let mut style = chart.configure_mesh();
+    style
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .axis_desc_style((FONT, 14))
+        .label_style((FONT, 12))
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .light_line_style(RGBColor(238, 238, 238));
+    style
+}
+
 pub(crate) fn tick(v: &f64) -> String {
     if (v - v.round()).abs() < 1e-9 {
         return format!("{:.0}", v);

@@ -109,16 +109,8 @@ fn draw_panel(
         .x_label_area_size(40)
         .y_label_area_size(48)
         .build_cartesian_2d(x_range.clone(), y_range)?;
-    chart
-        .configure_mesh()
-        .x_desc("completed rotations (turns)")
-        .y_desc("mean lift (mm)")
-        .axis_desc_style((FONT, 13))
-        .label_style((FONT, 11))
-        .x_label_formatter(&canvas::tick)
-        .y_label_formatter(&canvas::tick)
-        .light_line_style(RGBColor(238, 238, 238))
-        .draw()?;
+    // Small multiples: slightly smaller type than the other figures.
+    canvas::mesh(&mut chart, "completed rotations (turns)", "mean lift (mm)").axis_desc_style((FONT, 13)).label_style((FONT, 11)).draw()?;
     if let Some(d) = panel.desired {
         let band = [(x_range.start, d - crate::BAND_HALF_WIDTH_MM), (x_range.end, d + crate::BAND_HALF_WIDTH_MM)];
         chart.draw_series([Rectangle::new(band, band_colour().mix(0.15).filled())])?;

@@ -101,16 +101,7 @@ fn draw_panel(
         .x_label_area_size(42)
         .y_label_area_size(56)
         .build_cartesian_2d(x_range.clone(), y_range.clone())?;
-    chart
-        .configure_mesh()
-        .x_desc("episode")
-        .y_desc("mean lift (mm)")
-        .axis_desc_style((FONT, 14))
-        .label_style((FONT, 12))
-        .x_label_formatter(&canvas::tick)
-        .y_label_formatter(&canvas::tick)
-        .light_line_style(RGBColor(238, 238, 238))
-        .draw()?;
+    canvas::mesh(&mut chart, "episode", "mean lift (mm)").draw()?;
     if let Some(d) = by_schedule.values().flatten().next().map(|b| b.desired_lift_mm) {
         let band = [(x_range.start, d - crate::BAND_HALF_WIDTH_MM), (x_range.end, d + crate::BAND_HALF_WIDTH_MM)];
         chart.draw_series([Rectangle::new(band, band_colour().mix(0.15).filled())])?;

@@ -177,18 +177,7 @@ fn draw_panel(root: &Area, area: &Area, marks: &mut Marks, panel: &Panel, pts: &
         .x_label_area_size(46)
         .y_label_area_size(54)
         .build_cartesian_2d(-0.5..(k as f64 - 0.5), y_range)?;
-    chart
-        .configure_mesh()
-        .x_labels(0)
-        .x_desc("curriculum")
-        .y_desc(measure.axis())
-        .axis_desc_style((FONT, 14))
-        .label_style((FONT, 12))
-        .x_label_formatter(&canvas::tick)
-        .y_label_formatter(&canvas::tick)
-        .disable_x_mesh()
-        .light_line_style(RGBColor(238, 238, 238))
-        .draw()?;
+    canvas::mesh(&mut chart, "curriculum", measure.axis()).x_labels(0).disable_x_mesh().draw()?;
     if let Measure::LiftDistance = measure {
         let band = [(-0.5, -crate::BAND_HALF_WIDTH_MM), (k as f64 - 0.5, crate::BAND_HALF_WIDTH_MM)];
         chart.draw_series([Rectangle::new(band, band_colour().mix(0.15).filled())])?;

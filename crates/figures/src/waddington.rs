@@ -159,16 +159,7 @@ fn draw_panel(
         .x_label_area_size(44)
         .y_label_area_size(54)
         .build_cartesian_2d(x_range, y_range)?;
-    chart
-        .configure_mesh()
-        .x_desc("completed rotations per episode (turns)")
-        .y_desc("lift success (% of steps in band)")
-        .axis_desc_style((FONT, 14))
-        .label_style((FONT, 12))
-        .x_label_formatter(&canvas::tick)
-        .y_label_formatter(&canvas::tick)
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()?;
+    canvas::mesh(&mut chart, "completed rotations per episode (turns)", "lift success (% of steps in band)").draw()?;
 
     let mut labels = Vec::new();
     for path in paths {
