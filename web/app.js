@@ -89,7 +89,7 @@ function cssVar(name) {
 }
 
 /** A curriculum's colour: the CSS custom property for C1–C5, else one of the extra colours
- *  chosen by the same FNV-1a hash of the id as crates/figures uses. */
+ *  chosen by the same FNV-1a hash of the id as figures/ uses. */
 function curriculumColour(id) {
   const upper = String(id).toUpperCase();
   if (PRESET_CURRICULA[upper]) return cssVar(`--curriculum-${upper}`);

@@ -375,7 +375,7 @@ fn event_stream_reports_sweep_progress() {
 
 /// The paths and methods of api.yaml, read with a small indentation-based reader.
 fn api_yaml_routes() -> BTreeSet<(String, String)> {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../api.yaml")).unwrap();
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../api.yaml")).unwrap();
     let mut out = BTreeSet::new();
     let mut in_paths = false;
     let mut path = None;

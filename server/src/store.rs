@@ -273,7 +273,7 @@ impl Store {
             // thread hand-off per 50 rows, which dominates a summary on a busy machine.
             .row_buffer_size(4096);
         let pool = SqlitePoolOptions::new().max_connections(8).connect_with(options).await?;
-        sqlx::migrate!("../../migrations").run(&pool).await.map_err(|e| ApiError::Internal(format!("migrations: {e}")))?;
+        sqlx::migrate!("../migrations").run(&pool).await.map_err(|e| ApiError::Internal(format!("migrations: {e}")))?;
         Ok(Store { pool, policy })
     }
 
