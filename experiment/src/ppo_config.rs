@@ -49,6 +49,17 @@ pub struct PpoConfig {
     pub minibatch_adv_norm: bool,
     /// Clip value-function updates with the same range as the policy.
     pub clip_value: bool,
+    /// Control steps per rollout (one update each); 0 means one episode per rollout (SPEC §4).
+    /// Otherwise rollouts cross episode ends as PPO1's `traj_segment_generator` does: the value
+    /// is bootstrapped at a cut and is 0 at the time limit.
+    pub rollout_steps: u32,
+    /// The LR multiplier's phase ends in samples, fixed (the authors' 1M, 2M); empty means the
+    /// curriculum's phase ends scaled to the trial's length (SPEC §4).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub lr_phase_end_samples: Vec<u64>,
+    /// Keep the policy's log σ within [low, high] (a remedy for σ growing without bound); none
+    /// by default, as in PPO1.
+    pub log_std_range: Option<[f64; 2]>,
 }
 
 impl Default for PpoConfig {
@@ -70,6 +81,9 @@ impl Default for PpoConfig {
             max_grad_norm: None,
             minibatch_adv_norm: false,
             clip_value: false,
+            rollout_steps: 0,
+            lr_phase_end_samples: Vec::new(),
+            log_std_range: None,
         }
     }
 }
@@ -99,6 +113,17 @@ impl PpoConfig {
         }
         if !(1..=100).contains(&self.epochs) {
             errors.push(("epochs", format!("must be 1 to 100, got {}", self.epochs)));
+        }
+        if self.rollout_steps > 1_000_000 {
+            errors.push(("rollout_steps", format!("must be 0 (one episode) to 1000000, got {}", self.rollout_steps)));
+        }
+        if self.lr_phase_end_samples.len() > 16 || self.lr_phase_end_samples.windows(2).any(|w| w[0] >= w[1]) || self.lr_phase_end_samples.first() == Some(&0) {
+            errors.push(("lr_phase_end_samples", "must be at most 16 increasing positive sample counts".to_string()));
+        }
+        if let Some([lo, hi]) = self.log_std_range {
+            if !lo.is_finite() || !hi.is_finite() || lo >= hi || lo < -20.0 || hi > 5.0 {
+                errors.push(("log_std_range", format!("must be [low, high] with -20 <= low < high <= 5, got [{lo}, {hi}]")));
+            }
         }
         if !(1..=100_000).contains(&self.minibatch) {
             errors.push(("minibatch", format!("must be 1 to 100000, got {}", self.minibatch)));

@@ -4,8 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::ppo_config::InitScheme;
-use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig, TactileMode, TrialSpec};
+use crate::params::{self, Overrides};
+use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig, Profile, SimConfig, TactileMode, TrialSpec};
 
 /// Most trials one sweep may expand into (the paper's study is 2,400).
 pub const MAX_TRIALS: u64 = 10_000;
@@ -59,49 +59,28 @@ impl<T: Clone> OneOrMany<T> {
     }
 }
 
-/// PPO fields a sweep overrides; the others keep the preset's (or SPEC §4's) values.
+/// One study variant of a sweep: a profile and world/PPO overrides, crossed with every other
+/// factor like a curriculum is. Its name is a column of the CSV and a grouping of the summary.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PpoOverrides {
-    pub hidden: Option<usize>,
-    pub gamma: Option<f64>,
-    pub lambda: Option<f64>,
-    pub epochs: Option<u32>,
-    pub minibatch: Option<usize>,
-    pub clip: Option<f64>,
-    pub ent_coef: Option<f64>,
-    pub vf_coef: Option<f64>,
-    pub learning_rate: Option<f64>,
-    pub adam_eps: Option<f64>,
-    pub log_std_init: Option<f64>,
-    pub init: Option<InitScheme>,
-    pub obs_norm: Option<bool>,
-    pub max_grad_norm: Option<f64>,
-    pub minibatch_adv_norm: Option<bool>,
-    pub clip_value: Option<bool>,
+pub struct VariantRequest {
+    pub name: Option<String>,
+    /// Replaces the sweep's profile for this variant.
+    pub profile: Option<String>,
+    /// Laid over the sweep's `world` overrides, key by key.
+    pub world: Option<Overrides>,
+    /// Laid over the sweep's `ppo` overrides, key by key.
+    pub ppo: Option<Overrides>,
 }
 
-impl PpoOverrides {
-    /// `base` with every field given here replaced.
-    pub fn apply(&self, base: &PpoConfig) -> PpoConfig {
-        let mut c = base.clone();
-        macro_rules! set {
-            ($($f:ident),*) => { $( if let Some(v) = self.$f { c.$f = v; } )* };
-        }
-        set!(hidden, gamma, lambda, epochs, minibatch, clip, ent_coef, vf_coef, learning_rate, adam_eps, log_std_init, init, obs_norm, minibatch_adv_norm, clip_value);
-        if let Some(g) = self.max_grad_norm {
-            c.max_grad_norm = Some(g);
-        }
-        c
-    }
-
-    /// Later fields win: `self` overridden by `other`.
-    fn merged(&self, other: &PpoOverrides) -> PpoOverrides {
-        macro_rules! pick {
-            ($($f:ident),*) => { PpoOverrides { $( $f: other.$f.or(self.$f), )* } };
-        }
-        pick!(hidden, gamma, lambda, epochs, minibatch, clip, ent_coef, vf_coef, learning_rate, adam_eps, log_std_init, init, obs_norm, max_grad_norm, minibatch_adv_norm, clip_value)
-    }
+/// A resolved variant: the world and learner its trials run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Variant {
+    /// "" when the sweep lists no variants.
+    pub name: String,
+    pub profile: Profile,
+    pub world: SimConfig,
+    pub ppo: PpoConfig,
 }
 
 /// A sweep as posted by a user (`POST /api/sweeps`). Every field is optional here; validation
@@ -119,7 +98,15 @@ pub struct SweepRequest {
     pub episodes: Option<u32>,
     pub steps_per_episode: Option<u32>,
     pub lr_schedule: Option<OneOrMany<String>>,
-    pub ppo: Option<PpoOverrides>,
+    /// The study profile (`paper`, `authors`, `lift`): the world and learner every trial starts
+    /// from. Distinct from `preset`, which chooses the factors.
+    pub profile: Option<String>,
+    /// World fields (any of `SimConfig`'s) laid over the profile's.
+    pub world: Option<Overrides>,
+    /// PPO fields (any of `PpoConfig`'s) laid over the profile's.
+    pub ppo: Option<Overrides>,
+    /// Variants crossed with the other factors; none means one unnamed variant.
+    pub variants: Option<Vec<VariantRequest>>,
     /// The worker checkpoints after every this many episodes.
     pub checkpoint_every: Option<u32>,
     /// Per-phase scales of the piecewise LR scheduler (the paper's φ, η, …; default all 1).
@@ -142,7 +129,10 @@ impl SweepRequest {
             episodes: Some(2000),
             steps_per_episode: Some(1000),
             lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
+            profile: None,
+            world: None,
             ppo: None,
+            variants: None,
             checkpoint_every: Some(10),
             lr_phase_scales: None,
         }
@@ -169,7 +159,10 @@ impl SweepRequest {
             episodes: Some(160),
             steps_per_episode: Some(1000),
             lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
-            ppo: Some(PpoOverrides { learning_rate: Some(1e-3), ent_coef: Some(0.0), ..Default::default() }),
+            profile: None,
+            world: None,
+            ppo: Some(serde_json::from_str(r#"{"learning_rate": 1e-3, "ent_coef": 0.0}"#).expect("valid JSON")),
+            variants: None,
             checkpoint_every: Some(5),
             lr_phase_scales: None,
         }
@@ -195,10 +188,10 @@ impl SweepRequest {
             episodes: self.episodes.or(base.episodes),
             steps_per_episode: self.steps_per_episode.or(base.steps_per_episode),
             lr_schedule: self.lr_schedule.or(base.lr_schedule),
-            ppo: match (base.ppo, self.ppo) {
-                (Some(b), Some(s)) => Some(b.merged(&s)),
-                (b, s) => s.or(b),
-            },
+            profile: self.profile.or(base.profile),
+            world: merged(base.world, self.world),
+            ppo: merged(base.ppo, self.ppo),
+            variants: self.variants.or(base.variants),
             checkpoint_every: self.checkpoint_every.or(base.checkpoint_every),
             lr_phase_scales: self.lr_phase_scales.or(base.lr_phase_scales),
         }
@@ -379,12 +372,81 @@ impl SweepRequest {
             }
         }
 
-        let ppo = req.ppo.as_ref().map(|o| o.apply(&PpoConfig::default())).unwrap_or_default();
-        for (f, m) in ppo.validate() {
-            err(&format!("ppo.{f}"), m);
+        let sweep_profile = match req.profile.as_deref() {
+            None => Profile::Paper,
+            Some(p) => Profile::parse(p).unwrap_or_else(|| {
+                err("profile", format!("unknown profile {p:?}; expected one of {:?}", Profile::ALL.map(Profile::as_str)));
+                Profile::Paper
+            }),
+        };
+        let empty = Overrides::new();
+        let (sweep_world, sweep_ppo) = (req.world.as_ref().unwrap_or(&empty), req.ppo.as_ref().unwrap_or(&empty));
+        let mut variants = Vec::new();
+        let given: Vec<(String, VariantRequest)> = match &req.variants {
+            None => vec![(String::new(), VariantRequest::default())],
+            Some(list) if list.is_empty() || list.len() > 32 => {
+                err("variants", "must list 1 to 32 variants".to_string());
+                Vec::new()
+            }
+            Some(list) => list.iter().enumerate().map(|(i, v)| (format!("variants[{i}]."), v.clone())).collect(),
+        };
+        for (path, v) in &given {
+            let name = v.name.clone().unwrap_or_default();
+            if !path.is_empty() {
+                if !is_printable_id(&name) {
+                    err(&format!("{path}name"), "is required: 1 to 64 printable characters, not starting with = + - @".to_string());
+                } else if variants.iter().any(|k: &Variant| k.name == name) {
+                    err(&format!("{path}name"), format!("variant {name:?} appears twice"));
+                }
+            }
+            let profile = match v.profile.as_deref() {
+                None => sweep_profile,
+                Some(p) => Profile::parse(p).unwrap_or_else(|| {
+                    err(&format!("{path}profile"), format!("unknown profile {p:?}; expected one of {:?}", Profile::ALL.map(Profile::as_str)));
+                    sweep_profile
+                }),
+            };
+            let world_over = params::merge(sweep_world, v.world.as_ref().unwrap_or(&empty));
+            let ppo_over = params::merge(sweep_ppo, v.ppo.as_ref().unwrap_or(&empty));
+            // A key given in the variant is named under it; one from the sweep, at the top.
+            let field = |section: &str, key: &str, own: &Option<Overrides>| {
+                if own.as_ref().is_some_and(|o| o.contains_key(key)) { format!("{path}{section}.{key}") } else { format!("{section}.{key}") }
+            };
+            if world_over.contains_key("steps_per_episode") {
+                err(&field("world", "steps_per_episode", &v.world), "is the trial's: set steps_per_episode at the top of the sweep".to_string());
+            }
+            let world = match params::apply(&profile.world(), &world_over) {
+                Ok(w) => {
+                    for (f, m) in w.validate() {
+                        err(&format!("{}world.{f}", if v.world.is_some() { path.as_str() } else { "" }), m);
+                    }
+                    w
+                }
+                Err(list) => {
+                    for (k, m) in list {
+                        err(&field("world", &k, &v.world), m);
+                    }
+                    profile.world()
+                }
+            };
+            let ppo = match params::apply(&profile.ppo(), &ppo_over) {
+                Ok(p) => {
+                    for (f, m) in p.validate() {
+                        err(&format!("{}ppo.{f}", if v.ppo.is_some() { path.as_str() } else { "" }), m);
+                    }
+                    p
+                }
+                Err(list) => {
+                    for (k, m) in list {
+                        err(&field("ppo", &k, &v.ppo), m);
+                    }
+                    profile.ppo()
+                }
+            };
+            variants.push(Variant { name, profile, world, ppo });
         }
 
-        let trials = curricula.len() as u64 * tactile.len() as u64 * objects.len() as u64 * seeds.len() as u64 * lr_schedules.len() as u64;
+        let trials = variants.len() as u64 * curricula.len() as u64 * tactile.len() as u64 * objects.len() as u64 * seeds.len() as u64 * lr_schedules.len() as u64;
         if trials > MAX_TRIALS {
             err("trials", format!("the sweep expands into {trials} trials; at most {MAX_TRIALS} are allowed"));
         } else if trials * episodes as u64 > MAX_EPISODE_ROWS {
@@ -394,8 +456,22 @@ impl SweepRequest {
         if !errors.is_empty() {
             return Err(errors);
         }
-        Ok(SweepDef { name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedules, ppo, checkpoint_every, lr_phase_scales })
+        Ok(SweepDef { name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedules, variants, checkpoint_every, lr_phase_scales })
     }
+}
+
+/// Later maps win, key by key (a preset's overrides under the request's).
+fn merged(base: Option<Overrides>, over: Option<Overrides>) -> Option<Overrides> {
+    match (base, over) {
+        (Some(b), Some(o)) => Some(params::merge(&b, &o)),
+        (b, o) => o.or(b),
+    }
+}
+
+/// Names users give (variant names): printable, not empty, and not text a spreadsheet would
+/// evaluate as a formula.
+pub fn is_printable_id(s: &str) -> bool {
+    !s.trim().is_empty() && s.chars().count() <= 64 && !s.chars().any(char::is_control) && !s.starts_with(['=', '+', '-', '@'])
 }
 
 /// One bad field of a request.
@@ -417,7 +493,8 @@ pub struct SweepDef {
     pub episodes: u32,
     pub steps_per_episode: u32,
     pub lr_schedules: Vec<LrSchedule>,
-    pub ppo: PpoConfig,
+    /// One or more; a sweep without variants has one named "".
+    pub variants: Vec<Variant>,
     pub checkpoint_every: u32,
     /// Per-phase scales of the piecewise scheduler; empty means 1 for every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -426,7 +503,7 @@ pub struct SweepDef {
 
 impl SweepDef {
     pub fn trial_count(&self) -> u64 {
-        (self.curricula.len() * self.tactile.len() * self.objects.len() * self.seeds.len() * self.lr_schedules.len()) as u64
+        (self.variants.len() * self.curricula.len() * self.tactile.len() * self.objects.len() * self.seeds.len() * self.lr_schedules.len()) as u64
     }
 
     /// 1-based episodes after which a curriculum switches phase, common to all curricula of the
@@ -443,22 +520,27 @@ impl SweepDef {
     pub fn expand(&self) -> Vec<TrialSpec> {
         let mut out = Vec::with_capacity(self.trial_count() as usize);
         for &seed in &self.seeds {
-            for object in &self.objects {
-                for &tactile in &self.tactile {
-                    for curriculum in &self.curricula {
-                        for &lr_schedule in &self.lr_schedules {
-                            out.push(TrialSpec {
-                                curriculum: curriculum.clone(),
-                                tactile,
-                                object: object.clone(),
-                                seed,
-                                episodes: self.episodes,
-                                steps_per_episode: self.steps_per_episode,
-                                ppo: self.ppo.clone(),
-                                lr_schedule,
-                                checkpoint_every: self.checkpoint_every,
-                                lr_phase_scales: self.lr_phase_scales.clone(),
-                            });
+            for variant in &self.variants {
+                for object in &self.objects {
+                    for &tactile in &self.tactile {
+                        for curriculum in &self.curricula {
+                            for &lr_schedule in &self.lr_schedules {
+                                out.push(TrialSpec {
+                                    curriculum: curriculum.clone(),
+                                    tactile,
+                                    object: object.clone(),
+                                    seed,
+                                    episodes: self.episodes,
+                                    steps_per_episode: self.steps_per_episode,
+                                    ppo: variant.ppo.clone(),
+                                    lr_schedule,
+                                    checkpoint_every: self.checkpoint_every,
+                                    lr_phase_scales: self.lr_phase_scales.clone(),
+                                    profile: variant.profile,
+                                    variant: variant.name.clone(),
+                                    world: variant.world.clone(),
+                                });
+                            }
                         }
                     }
                 }
@@ -497,9 +579,9 @@ mod tests {
         let req: SweepRequest = serde_json::from_str(r#"{"preset": "quick", "seeds": 2, "ppo": {"epochs": 4}}"#).unwrap();
         let def = req.resolve().unwrap();
         assert_eq!(def.trial_count(), 20);
-        assert_eq!(def.ppo.learning_rate, 1e-3, "the preset's PPO override survives a partial override");
-        assert_eq!(def.ppo.ent_coef, 0.0);
-        assert_eq!(def.ppo.epochs, 4);
+        assert_eq!(def.variants[0].ppo.learning_rate, 1e-3, "the preset's PPO override survives a partial override");
+        assert_eq!(def.variants[0].ppo.ent_coef, 0.0);
+        assert_eq!(def.variants[0].ppo.epochs, 4);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig};
+use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig, Profile, SimConfig};
 
 /// What the policy senses at the fingertips, beyond the 14 joint positions and velocities.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -72,6 +72,16 @@ pub struct TrialSpec {
     /// missing entries, and an empty list, mean 1.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lr_phase_scales: Vec<f64>,
+    /// The profile the world and learner started from (for display; `world` and `ppo` are
+    /// what runs).
+    #[serde(default)]
+    pub profile: Profile,
+    /// The sweep variant this trial belongs to ("" when the sweep has none).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub variant: String,
+    /// The world's parameters; `steps_per_episode` above wins over the world's own.
+    #[serde(default)]
+    pub world: SimConfig,
 }
 
 impl TrialSpec {
@@ -88,7 +98,43 @@ impl TrialSpec {
             lr_schedule: LrSchedule::Piecewise,
             checkpoint_every: 10,
             lr_phase_scales: Vec::new(),
+            profile: Profile::Paper,
+            variant: String::new(),
+            world: SimConfig::default(),
         })
+    }
+
+    /// The same trial under another profile's world and learner.
+    pub fn with_profile(mut self, profile: Profile) -> Self {
+        self.profile = profile;
+        self.world = profile.world();
+        self.ppo = profile.ppo();
+        self
+    }
+
+    /// The world the simulator builds: `world` with this trial's episode length.
+    pub fn sim_config(&self) -> SimConfig {
+        SimConfig { steps_per_episode: self.steps_per_episode, ..self.world.clone() }
+    }
+
+    /// Checks the whole spec (the worker runs this before a trial, the coordinator before it
+    /// stores one); one "field: reason" per problem.
+    pub fn validate(&self) -> Vec<String> {
+        let mut errors: Vec<String> = Vec::new();
+        errors.extend(self.curriculum.validate().into_iter().map(|(f, r)| format!("curriculum.{f}: {r}")));
+        errors.extend(self.object.validate().into_iter().map(|(f, r)| format!("object.{f}: {r}")));
+        errors.extend(self.ppo.validate().into_iter().map(|(f, r)| format!("ppo.{f}: {r}")));
+        errors.extend(self.world.validate().into_iter().map(|(f, r)| format!("world.{f}: {r}")));
+        if self.episodes == 0 {
+            errors.push("episodes: must be at least 1".into());
+        }
+        if self.curriculum.total_episodes() != self.episodes {
+            errors.push(format!("episodes: {} but the curriculum has {}", self.episodes, self.curriculum.total_episodes()));
+        }
+        if self.steps_per_episode == 0 {
+            errors.push("steps_per_episode: must be at least 1".into());
+        }
+        errors
     }
 
     /// The piecewise scheduler's scale for each phase (1 where none is given).
@@ -96,8 +142,12 @@ impl TrialSpec {
         (0..self.curriculum.phases.len()).map(|k| self.lr_phase_scales.get(k).copied().unwrap_or(1.0)).collect()
     }
 
-    /// Cumulative sample counts at the end of each curriculum phase (T_1, …, T).
+    /// Cumulative sample counts at the end of each LR phase (T_1, …, T): the curriculum's phase
+    /// ends, or the learner's fixed ones (`ppo.lr_phase_end_samples`, the authors' code).
     pub fn phase_end_samples(&self) -> Vec<u64> {
+        if !self.ppo.lr_phase_end_samples.is_empty() {
+            return self.ppo.lr_phase_end_samples.clone();
+        }
         let mut end = 0u64;
         self.curriculum
             .phases

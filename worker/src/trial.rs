@@ -19,10 +19,7 @@ use std::time::{Duration, Instant};
 use experiment::{EpisodeMetrics, TrialSpec};
 use ppo::{Agent, Policy, Rollout, StepEnd};
 use serde::{Deserialize, Serialize};
-use sim::{HandEnv, SimConfig};
-
-/// Actions of the hand: palm slide, then q1, q2 of index, middle and thumb.
-pub const ACT_DIM: usize = 7;
+use sim::{HandEnv, ACTION_DIM};
 
 /// What the sink wants the runner to do next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -157,19 +154,7 @@ pub fn episode_seed(trial_seed: u64, episode: u32) -> u64 {
 }
 
 fn validate(spec: &TrialSpec) -> Result<(), TrialError> {
-    let mut errors: Vec<String> = Vec::new();
-    errors.extend(spec.curriculum.validate().into_iter().map(|(f, r)| format!("curriculum.{f}: {r}")));
-    errors.extend(spec.object.validate().into_iter().map(|(f, r)| format!("object.{f}: {r}")));
-    errors.extend(spec.ppo.validate().into_iter().map(|(f, r)| format!("ppo.{f}: {r}")));
-    if spec.episodes == 0 {
-        errors.push("episodes: must be at least 1".into());
-    }
-    if spec.curriculum.total_episodes() != spec.episodes {
-        errors.push(format!("episodes: {} but the curriculum has {}", spec.episodes, spec.curriculum.total_episodes()));
-    }
-    if spec.steps_per_episode == 0 {
-        errors.push("steps_per_episode: must be at least 1".into());
-    }
+    let errors = spec.validate();
     if errors.is_empty() {
         Ok(())
     } else {
@@ -180,8 +165,7 @@ fn validate(spec: &TrialSpec) -> Result<(), TrialError> {
 /// Runs `spec` from the start, or from `resume`, handing metrics and checkpoints to `sink`.
 pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn TrialSink) -> Result<TrialEnd, TrialError> {
     validate(spec)?;
-    let sim_config = SimConfig { steps_per_episode: spec.steps_per_episode, ..SimConfig::default() };
-    let mut env = HandEnv::new(sim_config, spec.object.clone(), spec.tactile);
+    let mut env = HandEnv::new(spec.sim_config(), spec.object.clone(), spec.tactile);
     let obs_dim = env.obs_dim();
     let header_of = |episodes_done: u32, samples_done: u64| Header {
         format: CHECKPOINT_FORMAT.to_string(),
@@ -195,7 +179,7 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
     };
 
     let (mut agent, mut episodes_done, mut samples_done) = match resume {
-        None => (Agent::new(obs_dim, ACT_DIM, spec.ppo.clone(), spec.seed)?, 0, 0),
+        None => (Agent::new(obs_dim, ACTION_DIM, spec.ppo.clone(), spec.seed)?, 0, 0),
         Some(ck) => {
             let h = &ck.header;
             let want = header_of(h.episodes_done, h.samples_done);
@@ -208,9 +192,9 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
 
     let phase_ends = spec.phase_end_samples();
     let scales = spec.lr_scales();
-    let mut rollout = Rollout::new(obs_dim, ACT_DIM);
+    let mut rollout = Rollout::new(obs_dim, ACTION_DIM);
     let (mut rollout_time, mut update_time) = (Duration::ZERO, Duration::ZERO);
-    let mut clipped = [0f32; ACT_DIM];
+    let mut clipped = [0f32; ACTION_DIM];
 
     while episodes_done < spec.episodes {
         let episode = episodes_done; // 0-based

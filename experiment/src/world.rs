@@ -1,0 +1,298 @@
+//! Every physical and numerical parameter of the world (SPEC §1–2), with the SPEC's defaults, as
+//! plain data: a sweep names any field under `"world"` and the simulator builds from it.
+//! [`SimConfig::validate`] checks every value and names the field.
+
+use serde::{Deserialize, Serialize};
+
+/// Which finger, in the order of the action and observation vectors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Finger {
+    Index,
+    Middle,
+    Thumb,
+}
+
+impl Finger {
+    pub const ALL: [Finger; 3] = [Finger::Index, Finger::Middle, Finger::Thumb];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Finger::Index => "index",
+            Finger::Middle => "middle",
+            Finger::Thumb => "thumb",
+        }
+    }
+
+    /// +1 when a positive hinge angle (about +y) swings the fingertip toward the palm centre.
+    /// Index and middle sit at −x, so they close with negative angles; the thumb mirrors them.
+    pub fn closing_sign(self) -> f64 {
+        match self {
+            Finger::Index | Finger::Middle => -1.0,
+            Finger::Thumb => 1.0,
+        }
+    }
+}
+
+/// How the hand's slide and hinges are simulated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointFormulation {
+    /// rapier impulse joints: constraints between free bodies, solved iteratively. Faster;
+    /// links drift a fraction of a mm off their hinges and limits are soft (≈ 1–2°).
+    Impulse,
+    /// rapier multibody joints: reduced coordinates, exact hinges and limits, slower.
+    Multibody,
+}
+
+/// How the ball's x spring and its three viscous dampings are integrated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BallDampingModel {
+    /// As motors of a joint from a fixed anchor to the ball (spring and dampers on x, damper
+    /// on z and on the y rotation), solved implicitly by rapier together with the contacts:
+    /// stable for any coefficient, and exact in steady states (a ball driven at ω feels c·ω).
+    SolverMotors,
+    /// An exact exponential decay exp(−c/m·dt) of each velocity before every sub-step, and an
+    /// explicit spring force: exact free decay, but a driven ball feels only
+    /// (1 − e^{−c dt/m})/(dt/m) of the damping force.
+    ExactDecay,
+}
+
+/// Every physical parameter of the world, with SPEC defaults. Lengths in m, masses in kg,
+/// angles in rad, times in s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimConfig {
+    pub gravity_m_s2: f64,
+    /// Sliding friction of the floor, the fingers, the palm and the ball (rapier averages pairs).
+    pub friction: f64,
+
+    pub palm_radius_m: f64,
+    pub palm_thickness_m: f64,
+    pub palm_mass_kg: f64,
+    /// Height of the slide's zero above the floor; palm height = mount + slide.
+    pub mount_height_m: f64,
+    /// Travel of the vertical slide, relative to the mount.
+    pub slide_range_m: [f64; 2],
+    /// Slide position at the start of an episode (palm at 0.200 m).
+    pub slide_start_m: f64,
+    pub palm_stiffness_n_per_m: f64,
+    pub palm_damping_ns_per_m: f64,
+
+    pub link_length_m: f64,
+    pub link_radius_m: f64,
+    pub link_mass_kg: f64,
+    /// Hinge of each finger's base link in the palm frame: index, middle, thumb.
+    pub finger_bases_m: [[f64; 3]; 3],
+    /// Base ("MCP") hinge range, the same for every finger.
+    pub q1_range_rad: [f64; 2],
+    /// Middle ("PIP") hinge range of index and middle; the thumb's is mirrored.
+    pub q2_range_rad: [f64; 2],
+    pub finger_stiffness_nm_per_rad: f64,
+    pub finger_damping_nms_per_rad: f64,
+    /// The pad is the distal link from this distance from its hinge to the tip.
+    pub pad_start_m: f64,
+
+    pub joints: JointFormulation,
+    /// With multibody joints only: the ball's y is held by this spring (critically damped)
+    /// instead of a lock.
+    pub ball_y_spring_n_per_m: f64,
+    pub control_dt_s: f64,
+    /// Physics sub-steps per control step (dt = control_dt / substeps).
+    pub substeps: u32,
+    /// rapier's `num_solver_iterations` per sub-step.
+    pub solver_iterations: u32,
+    /// rapier's `num_internal_stabilization_iterations` (position-error passes per sub-step).
+    pub stabilization_iterations: u32,
+    /// rapier's `warmstart_joints`: start each joint solve from the last sub-step's impulses.
+    pub warmstart_joints: bool,
+    /// rapier's length unit: its tolerances (allowed penetration 0.005·unit, contact prediction
+    /// 0.02·unit) scale with it; 1 m would allow 5 mm of penetration, too coarse for this hand.
+    pub length_unit_m: f64,
+    pub ball_damping: BallDampingModel,
+    /// rapier's continuous collision detection for fast bodies (off: nothing here moves a
+    /// collider's size in one 2 ms sub-step).
+    pub continuous_collision: bool,
+    pub steps_per_episode: u32,
+
+    /// Uniform reset noise: ± this on every finger joint.
+    pub reset_joint_noise_rad: f64,
+    /// Uniform reset noise: ± this on the slide.
+    pub reset_slide_noise_m: f64,
+
+    /// z_d: desired ball-centre height (SPEC §2).
+    pub desired_centre_height_m: f64,
+    /// κ: scale of the lift penalty (m⁻¹).
+    pub lift_penalty_scale_per_m: f64,
+    /// Half-width of the lift band counted as success (mm).
+    pub lift_band_half_width_mm: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        let deg = std::f64::consts::PI / 180.0;
+        SimConfig {
+            gravity_m_s2: 9.81,
+            friction: 1.0,
+            palm_radius_m: 0.060,
+            palm_thickness_m: 0.002,
+            palm_mass_kg: 0.100,
+            mount_height_m: 0.300,
+            slide_range_m: [-0.170, 0.015],
+            slide_start_m: -0.100,
+            palm_stiffness_n_per_m: 60.0,
+            palm_damping_ns_per_m: 1.1,
+            link_length_m: 0.050,
+            link_radius_m: 0.005,
+            link_mass_kg: 0.034,
+            finger_bases_m: [[-0.040, 0.025, 0.0], [-0.040, -0.025, 0.0], [0.040, 0.0, 0.0]],
+            q1_range_rad: [-45.0 * deg, 45.0 * deg],
+            q2_range_rad: [-90.0 * deg, 0.0],
+            finger_stiffness_nm_per_rad: 0.275,
+            finger_damping_nms_per_rad: 0.0055,
+            pad_start_m: 0.030,
+            joints: JointFormulation::Impulse,
+            ball_y_spring_n_per_m: 2000.0,
+            control_dt_s: 0.010,
+            substeps: 5,
+            solver_iterations: 3,
+            stabilization_iterations: 1,
+            warmstart_joints: false,
+            length_unit_m: 0.1,
+            ball_damping: BallDampingModel::SolverMotors,
+            continuous_collision: false,
+            steps_per_episode: 1000,
+            reset_joint_noise_rad: 0.01,
+            reset_slide_noise_m: 0.002,
+            desired_centre_height_m: crate::DESIRED_CENTRE_HEIGHT_M,
+            lift_penalty_scale_per_m: crate::LIFT_PENALTY_SCALE_PER_M,
+            lift_band_half_width_mm: crate::LIFT_BAND_HALF_WIDTH_MM,
+        }
+    }
+}
+
+impl SimConfig {
+    /// The authors' world as their released code ran it (SPEC §8; `docs/profiles.md` gives each
+    /// value's source): MuJoCo's 0.01 s timestep × frame_skip 5 = 50 ms control steps (here 25
+    /// rapier sub-steps of 2 ms), 0.068 kg links, uniform ±0.1 reset noise.
+    pub fn authors() -> Self {
+        SimConfig {
+            control_dt_s: 0.050,
+            substeps: 25,
+            link_mass_kg: crate::profile::AUTHORS_LINK_MASS_KG,
+            reset_joint_noise_rad: 0.1,
+            reset_slide_noise_m: 0.1,
+            ..SimConfig::default()
+        }
+    }
+
+    /// Checks every value; returns (field, reason) pairs. Ranges are wide (a researcher may
+    /// explore), but exclude what the simulator cannot build or would step unstably.
+    pub fn validate(&self) -> Vec<(&'static str, String)> {
+        let mut errors = Vec::new();
+        let mut range = |field: &'static str, v: f64, lo: f64, hi: f64| {
+            if !v.is_finite() || v < lo || v > hi {
+                errors.push((field, format!("must be a finite number in [{lo}, {hi}], got {v}")));
+            }
+        };
+        range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0);
+        range("friction", self.friction, 0.0, 10.0);
+        range("palm_radius_m", self.palm_radius_m, 0.01, 0.5);
+        range("palm_thickness_m", self.palm_thickness_m, 0.0005, 0.1);
+        range("palm_mass_kg", self.palm_mass_kg, 1e-4, 100.0);
+        range("mount_height_m", self.mount_height_m, 0.05, 2.0);
+        range("slide_range_m[0]", self.slide_range_m[0], -2.0, 2.0);
+        range("slide_range_m[1]", self.slide_range_m[1], -2.0, 2.0);
+        range("slide_start_m", self.slide_start_m, -2.0, 2.0);
+        range("palm_stiffness_n_per_m", self.palm_stiffness_n_per_m, 0.0, 1e6);
+        range("palm_damping_ns_per_m", self.palm_damping_ns_per_m, 0.0, 1e4);
+        range("link_length_m", self.link_length_m, 0.005, 0.5);
+        range("link_radius_m", self.link_radius_m, 0.001, 0.1);
+        range("link_mass_kg", self.link_mass_kg, 1e-4, 10.0);
+        for base in &self.finger_bases_m {
+            for &c in base {
+                range("finger_bases_m", c, -0.5, 0.5);
+            }
+        }
+        let pi = std::f64::consts::PI;
+        range("q1_range_rad[0]", self.q1_range_rad[0], -pi, pi);
+        range("q1_range_rad[1]", self.q1_range_rad[1], -pi, pi);
+        range("q2_range_rad[0]", self.q2_range_rad[0], -pi, pi);
+        range("q2_range_rad[1]", self.q2_range_rad[1], -pi, pi);
+        range("finger_stiffness_nm_per_rad", self.finger_stiffness_nm_per_rad, 0.0, 1e4);
+        range("finger_damping_nms_per_rad", self.finger_damping_nms_per_rad, 0.0, 1e3);
+        range("pad_start_m", self.pad_start_m, 0.0, self.link_length_m.max(0.0));
+        range("ball_y_spring_n_per_m", self.ball_y_spring_n_per_m, 0.0, 1e7);
+        range("control_dt_s", self.control_dt_s, 1e-4, 1.0);
+        range("length_unit_m", self.length_unit_m, 1e-3, 10.0);
+        range("reset_joint_noise_rad", self.reset_joint_noise_rad, 0.0, 1.0);
+        range("reset_slide_noise_m", self.reset_slide_noise_m, 0.0, 0.5);
+        range("desired_centre_height_m", self.desired_centre_height_m, 0.0, 1.0);
+        range("lift_penalty_scale_per_m", self.lift_penalty_scale_per_m, 0.0, 1e4);
+        range("lift_band_half_width_mm", self.lift_band_half_width_mm, 0.0, 1000.0);
+        let mut ordered = |field: &'static str, r: [f64; 2]| {
+            if r[0] >= r[1] {
+                errors.push((field, format!("must be [low, high] with low < high, got {r:?}")));
+            }
+        };
+        ordered("slide_range_m", self.slide_range_m);
+        ordered("q1_range_rad", self.q1_range_rad);
+        ordered("q2_range_rad", self.q2_range_rad);
+        if !(1..=1000).contains(&self.substeps) {
+            errors.push(("substeps", format!("must be 1 to 1000, got {}", self.substeps)));
+        } else if self.dt_s() > 0.01 {
+            errors.push(("substeps", format!("the physics sub-step control_dt_s / substeps must be at most 0.01 s, got {} s", self.dt_s())));
+        }
+        if !(1..=100).contains(&self.solver_iterations) {
+            errors.push(("solver_iterations", format!("must be 1 to 100, got {}", self.solver_iterations)));
+        }
+        if self.stabilization_iterations > 100 {
+            errors.push(("stabilization_iterations", format!("must be 0 to 100, got {}", self.stabilization_iterations)));
+        }
+        if !(self.slide_range_m[0]..=self.slide_range_m[1]).contains(&self.slide_start_m) {
+            errors.push(("slide_start_m", format!("must lie in slide_range_m {:?}, got {}", self.slide_range_m, self.slide_start_m)));
+        }
+        errors
+    }
+
+    /// Physics sub-step (s).
+    pub fn dt_s(&self) -> f64 {
+        self.control_dt_s / self.substeps.max(1) as f64
+    }
+
+    /// Mass of the moving hand: palm and three fingers of two links.
+    pub fn hand_mass_kg(&self) -> f64 {
+        self.palm_mass_kg + 6.0 * self.link_mass_kg
+    }
+
+    /// Hinge range of one finger's joint (`joint` 0 = q1, 1 = q2), as [lo, hi] about +y.
+    pub fn joint_range_rad(&self, finger: Finger, joint: usize) -> [f64; 2] {
+        if joint == 0 {
+            return self.q1_range_rad;
+        }
+        match finger {
+            Finger::Index | Finger::Middle => self.q2_range_rad,
+            Finger::Thumb => [-self.q2_range_rad[1], -self.q2_range_rad[0]],
+        }
+    }
+
+    /// Servo target of one finger joint for an action in [−1, 1]: −1 is the open end of the
+    /// range, +1 the closed end (toward the palm centre), so positive actions close every finger.
+    pub fn joint_target_rad(&self, finger: Finger, joint: usize, action: f64) -> f64 {
+        let [lo, hi] = self.joint_range_rad(finger, joint);
+        let (open, closed) = if finger.closing_sign() > 0.0 { (lo, hi) } else { (hi, lo) };
+        open + (closed - open) * 0.5 * (action + 1.0)
+    }
+
+    /// Servo target of the slide for an action in [−1, 1]: −1 lowest, +1 highest.
+    pub fn slide_target_m(&self, action: f64) -> f64 {
+        let [lo, hi] = self.slide_range_m;
+        lo + (hi - lo) * 0.5 * (action + 1.0)
+    }
+
+    /// The action that commands a slide target (inverse of [`SimConfig::slide_target_m`]).
+    pub fn slide_action(&self, target_m: f64) -> f64 {
+        let [lo, hi] = self.slide_range_m;
+        (2.0 * (target_m - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0)
+    }
+}
