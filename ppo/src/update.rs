@@ -196,6 +196,11 @@ impl Agent {
         let mut adam = std::mem::replace(&mut self.adam, crate::adam::Adam::new(&[], 0.0));
         adam.step(&mut self.params_mut(), &g, alpha);
         self.adam = adam;
+        // Option: project log σ back into its range after the step (a remedy for σ growing
+        // without bound when the entropy bonus outweighs a flat reward; off in every profile).
+        if let Some([lo, hi]) = self.cfg.log_std_range {
+            self.log_std.iter_mut().for_each(|x| *x = x.clamp(lo as f32, hi as f32));
+        }
         self.sync_vars()?;
 
         let lr: Vec<f32> = log_ratio.to_vec1()?;

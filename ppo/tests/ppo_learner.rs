@@ -158,3 +158,20 @@ fn fast_tanh_and_its_gradient_match_candles_tanh() {
         assert!((a - b).abs() < 2e-6, "{a} vs {b}");
     }
 }
+
+#[test]
+fn log_std_range_holds_sigma_where_the_entropy_bonus_would_push_it_out() {
+    // A large entropy bonus drives log σ up at every step; the range stops it at its top.
+    let cfg = |range| PpoConfig { ent_coef: 5.0, learning_rate: 1e-2, log_std_range: range, ..fast_config() };
+    let mut free = Agent::new(OBS, ACT, cfg(None), 4).unwrap();
+    let mut held = Agent::new(OBS, ACT, cfg(Some([-1.0, 0.25])), 4).unwrap();
+    for i in 0..5 {
+        let r = toy_rollout(&mut free, 128, i);
+        free.update(&r, 1.0).unwrap();
+        let r = toy_rollout(&mut held, 128, i);
+        held.update(&r, 1.0).unwrap();
+    }
+    assert!(free.policy().log_std().iter().all(|&x| x > 0.25), "unbounded: {:?}", free.policy().log_std());
+    assert!(held.policy().log_std().iter().all(|&x| (-1.0..=0.25).contains(&x)), "held: {:?}", held.policy().log_std());
+    assert!(held.policy().log_std().iter().any(|&x| x == 0.25));
+}

@@ -17,7 +17,7 @@
 use std::time::{Duration, Instant};
 
 use experiment::{EpisodeMetrics, TrialSpec};
-use ppo::{Agent, Policy, Rollout, StepEnd};
+use ppo::{Agent, Policy, Rollout, StepEnd, UpdateStats};
 use serde::{Deserialize, Serialize};
 use sim::{HandEnv, ACTION_DIM};
 
@@ -51,6 +51,57 @@ struct Header {
     object: String,
     tactile: String,
     obs_dim: usize,
+    /// With rollouts that cross episode ends (`ppo.rollout_steps` > 0): the steps gathered
+    /// since the last update, and what that update reported, so a resumed trial goes on exactly.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pending: Option<Pending>,
+}
+
+/// A partial rollout and the latest update's figures, as exact bit patterns.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+struct Pending {
+    obs: Vec<u32>,
+    actions: Vec<u32>,
+    rewards: Vec<u32>,
+    /// Steps of the partial rollout that ended an episode (the others continue).
+    terminal: Vec<bool>,
+    /// lr_mult, policy_loss, value_loss, entropy, approx_kl, clip_frac of the latest update.
+    last_update: [u64; 6],
+}
+
+impl Pending {
+    fn capture(rollout: &Rollout, last: &LastUpdate) -> Self {
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect();
+        Pending {
+            obs: bits(&rollout.obs),
+            actions: bits(&rollout.actions),
+            rewards: bits(&rollout.rewards),
+            terminal: rollout.ends.iter().map(|&e| e == StepEnd::Terminal).collect(),
+            last_update: [last.lr_mult, last.stats.policy_loss, last.stats.value_loss, last.stats.entropy, last.stats.approx_kl, last.stats.clip_frac].map(f64::to_bits),
+        }
+    }
+
+    fn restore(&self, rollout: &mut Rollout) -> Result<LastUpdate, TrialError> {
+        let floats = |v: &[u32]| -> Vec<f32> { v.iter().map(|&b| f32::from_bits(b)).collect() };
+        let n = self.rewards.len();
+        if self.obs.len() != n * rollout.obs_dim || self.actions.len() != n * rollout.act_dim || self.terminal.len() != n {
+            return Err(TrialError::BadCheckpoint("partial rollout has inconsistent lengths".into()));
+        }
+        let (obs, actions, rewards) = (floats(&self.obs), floats(&self.actions), floats(&self.rewards));
+        for t in 0..n {
+            let end = if self.terminal[t] { StepEnd::Terminal } else { StepEnd::Continue };
+            rollout.push(&obs[t * rollout.obs_dim..(t + 1) * rollout.obs_dim], &actions[t * rollout.act_dim..(t + 1) * rollout.act_dim], rewards[t], end, &[]);
+        }
+        let [lr_mult, policy_loss, value_loss, entropy, approx_kl, clip_frac] = self.last_update.map(f64::from_bits);
+        Ok(LastUpdate { lr_mult, stats: UpdateStats { policy_loss, value_loss, entropy, approx_kl, clip_frac, minibatch_steps: 0 } })
+    }
+}
+
+/// The multiplier and figures of the most recent update (what an episode's row reports).
+#[derive(Debug, Clone, Copy, Default)]
+struct LastUpdate {
+    lr_mult: f64,
+    stats: UpdateStats,
 }
 
 /// The full training state after `episodes_done` episodes, as one self-contained blob:
@@ -167,7 +218,7 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
     validate(spec)?;
     let mut env = HandEnv::new(spec.sim_config(), spec.object.clone(), spec.tactile);
     let obs_dim = env.obs_dim();
-    let header_of = |episodes_done: u32, samples_done: u64| Header {
+    let header_of = |episodes_done: u32, samples_done: u64, pending: Option<Pending>| Header {
         format: CHECKPOINT_FORMAT.to_string(),
         episodes_done,
         samples_done,
@@ -176,15 +227,27 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
         object: spec.object.id.clone(),
         tactile: spec.tactile.as_str().to_string(),
         obs_dim,
+        pending,
     };
+    // None: one rollout per episode (SPEC §4). Some(n): PPO1's segments of n steps that cross
+    // episode ends; a step that ends an episode bootstraps from 0 (the time limit is treated as
+    // terminal, as PPO1 does), the last step of a segment cut mid-episode from V(next obs). Each
+    // episode's row reports the latest update's figures. A trial's last partial segment is not
+    // trained on (the trial is over).
+    let horizon = (spec.ppo.rollout_steps > 0).then_some(spec.ppo.rollout_steps as usize);
 
+    let mut rollout = Rollout::new(obs_dim, ACTION_DIM);
+    let mut last = LastUpdate::default();
     let (mut agent, mut episodes_done, mut samples_done) = match resume {
         None => (Agent::new(obs_dim, ACTION_DIM, spec.ppo.clone(), spec.seed)?, 0, 0),
         Some(ck) => {
             let h = &ck.header;
-            let want = header_of(h.episodes_done, h.samples_done);
-            if *h != want || h.episodes_done > spec.episodes {
+            let want = header_of(h.episodes_done, h.samples_done, h.pending.clone());
+            if *h != want || h.episodes_done > spec.episodes || h.pending.is_some() != horizon.is_some() {
                 return Err(TrialError::CheckpointMismatch(format!("checkpoint {h:?}, trial {want:?}")));
+            }
+            if let Some(p) = &h.pending {
+                last = p.restore(&mut rollout)?;
             }
             (Agent::from_state_bytes(ck.agent_state(), spec.ppo.clone())?, h.episodes_done, h.samples_done)
         }
@@ -192,17 +255,25 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
 
     let phase_ends = spec.phase_end_samples();
     let scales = spec.lr_scales();
-    let mut rollout = Rollout::new(obs_dim, ACTION_DIM);
     let (mut rollout_time, mut update_time) = (Duration::ZERO, Duration::ZERO);
     let mut clipped = [0f32; ACTION_DIM];
+    // The update, at the schedule's multiplier for the sample count before the rollout (PPO1
+    // computes lrmult at the top of an iteration, so the first update runs at 1).
+    let update = |agent: &mut Agent, rollout: &mut Rollout, samples_done: u64, time: &mut Duration| -> Result<LastUpdate, TrialError> {
+        let t = Instant::now();
+        let lr_mult = spec.lr_schedule.multiplier(samples_done - rollout.len() as u64, &phase_ends, &scales);
+        let stats = agent.update(rollout, lr_mult)?;
+        rollout.clear();
+        *time += t.elapsed();
+        Ok(LastUpdate { lr_mult, stats })
+    };
 
     while episodes_done < spec.episodes {
         let episode = episodes_done; // 0-based
         let phase = spec.curriculum.at(episode);
 
-        // Rollout: one episode.
         let t0 = Instant::now();
-        rollout.clear();
+        let mut in_updates = Duration::ZERO;
         let mut obs = env.reset(episode_seed(spec.seed, episode));
         let (mut reward_rot, mut reward_lift) = (0.0, 0.0);
         for k in 0..spec.steps_per_episode {
@@ -213,31 +284,35 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
             let step = env.step(&clipped);
             reward_rot += phase.c_r * step.rot_term;
             reward_lift += phase.c_l * step.lift_term;
-            let last = step.done || k + 1 == spec.steps_per_episode;
-            let end = if last { StepEnd::Terminal } else { StepEnd::Continue };
+            let ends = step.done || k + 1 == spec.steps_per_episode;
+            let end = if ends { StepEnd::Terminal } else { StepEnd::Continue };
             rollout.push(&obs, &action, step.reward(phase.c_r, phase.c_l) as f32, end, &[]);
+            samples_done += 1;
             obs = step.obs;
-            if last {
+            if horizon == Some(rollout.len()) {
+                if !ends {
+                    rollout.last_obs = Some(obs.clone());
+                }
+                last = update(&mut agent, &mut rollout, samples_done, &mut in_updates)?;
+            }
+            if ends {
                 break;
             }
         }
         let stats = env.episode_stats();
-        let t1 = Instant::now();
-
-        // Update.
-        let lr_mult = spec.lr_schedule.multiplier(samples_done, &phase_ends, &scales);
-        let upd = agent.update(&rollout, lr_mult)?;
-        let t2 = Instant::now();
-        rollout_time += t1 - t0;
-        update_time += t2 - t1;
-        samples_done += rollout.len() as u64;
+        if horizon.is_none() {
+            last = update(&mut agent, &mut rollout, samples_done, &mut in_updates)?;
+        }
+        rollout_time += t0.elapsed() - in_updates;
+        update_time += in_updates;
         episodes_done += 1;
 
+        let upd = last.stats;
         let metrics = EpisodeMetrics {
             episode: episodes_done,
             c_r: phase.c_r,
             c_l: phase.c_l,
-            lr_mult,
+            lr_mult: last.lr_mult,
             cumulative_reward: reward_rot + reward_lift,
             reward_rot,
             reward_lift,
@@ -255,7 +330,8 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
         let mut control = sink.on_episode(&metrics);
         let due = spec.checkpoint_every > 0 && episodes_done % spec.checkpoint_every == 0;
         if due || control == Control::CheckpointAndStop {
-            let ck = Checkpoint::new(header_of(episodes_done, samples_done), &agent.state_bytes());
+            let pending = horizon.map(|_| Pending::capture(&rollout, &last));
+            let ck = Checkpoint::new(header_of(episodes_done, samples_done, pending), &agent.state_bytes());
             let after = sink.on_checkpoint(&ck);
             if control == Control::Continue {
                 control = after;

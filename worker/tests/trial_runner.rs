@@ -123,3 +123,64 @@ fn piecewise_phase_scales_multiply_each_phase_of_the_schedule() {
     let lr: Vec<f64> = run(&spec, None).metrics.iter().map(|m| m.lr_mult).collect();
     assert_eq!(lr, [1.0, 0.5, 0.0, 0.5]);
 }
+
+/// PPO1's segments: 50-step rollouts that cross the 120-step episodes, with the authors' fixed
+/// LR phase ends in samples.
+fn segmented_trial(episodes: u32, seed: u64) -> TrialSpec {
+    let mut spec = short_trial(episodes, seed);
+    spec.ppo.rollout_steps = 50;
+    spec.ppo.lr_phase_end_samples = vec![300, 600];
+    spec.checkpoint_every = 1;
+    spec
+}
+
+#[test]
+fn segmented_rollouts_update_every_n_steps_and_differ_from_per_episode_ones() {
+    let spec = segmented_trial(4, 1);
+    let a = run(&spec, None).metrics;
+    assert_eq!(a.len(), 4);
+    // 480 steps in 50-step segments: updates after 50, 100, …, 450, each at the multiplier of the
+    // sample count its segment started at. Episode 1 (steps 1–120) last saw the update of steps
+    // 51–100 (1 − 50/300); episode 2 that of 151–200 (1 − 150/300); episode 3 that of 301–350,
+    // which starts at the end of the first phase (0); episode 4 that of 401–450 (1 − 400/600).
+    let lr: Vec<f64> = a.iter().map(|m| m.lr_mult).collect();
+    let expect = [1.0 - 50.0 / 300.0, 1.0 - 150.0 / 300.0, 0.0, 1.0 - 400.0 / 600.0];
+    for (got, want) in lr.iter().zip(expect) {
+        assert!((got - want).abs() < 1e-12, "lr_mult {lr:?}, expected {expect:?}");
+    }
+    assert_eq!(a, run(&spec, None).metrics, "segmented trials are deterministic too");
+    assert_ne!(a, run(&short_trial(4, 1), None).metrics);
+}
+
+#[test]
+fn segmented_trial_resumes_bit_identically_from_a_checkpoint_mid_rollout() {
+    let spec = segmented_trial(5, 2);
+    let straight = run(&spec, None);
+    // After episode 1 (120 steps) the segment of steps 101–150 holds 20 steps; after episode 2,
+    // 40; after 3 (360), 10: every checkpoint falls inside a rollout.
+    for k in 0..4 {
+        let ck = Checkpoint::from_bytes(&straight.checkpoints[k].to_bytes()).unwrap();
+        let resumed = run(&spec, Some(&ck));
+        assert_eq!(resumed.metrics, straight.metrics[k + 1..], "resumed after episode {}", k + 1);
+        assert_eq!(resumed.checkpoints.last().unwrap().to_bytes(), straight.checkpoints.last().unwrap().to_bytes());
+    }
+    // A per-episode trial refuses a segmented checkpoint and vice versa.
+    let ck = straight.checkpoints[0].clone();
+    let mut per_episode = spec.clone();
+    per_episode.ppo.rollout_steps = 0;
+    assert!(run_trial(&per_episode, Some(&ck), &mut Recorder::default()).is_err());
+}
+
+#[test]
+fn trial_runs_the_world_of_its_spec() {
+    let paper = run(&short_trial(2, 1), None).metrics;
+    let mut heavy = short_trial(2, 1);
+    heavy.world.link_mass_kg = 0.068;
+    assert_ne!(paper, run(&heavy, None).metrics, "the spec's world must reach the simulator");
+    let mut bad = short_trial(2, 1);
+    bad.world.substeps = 0;
+    match run_trial(&bad, None, &mut Recorder::default()) {
+        Err(TrialError::InvalidSpec(m)) => assert!(m.contains("world.substeps"), "{m}"),
+        other => panic!("expected an invalid spec, got {:?}", other.map(|e| e.episodes_done)),
+    }
+}
