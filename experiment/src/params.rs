@@ -61,6 +61,17 @@ pub fn parse_assignment(text: &str) -> Result<(String, Value), String> {
     Ok((key.to_string(), value))
 }
 
+/// `base` with each `KEY=VALUE` of `assignments` applied (the CLI's `--world` / `--ppo`),
+/// validated; errors name the key, prefixed with `section` (`world.link_mass_kg: …`).
+pub fn apply_assignments<T: Serialize + DeserializeOwned>(base: &T, assignments: &[String], section: &str) -> Result<T, String> {
+    let mut overrides = Overrides::new();
+    for a in assignments {
+        let (k, v) = parse_assignment(a).map_err(|e| format!("--{section}: {e}"))?;
+        overrides.insert(k, v);
+    }
+    apply(base, &overrides).map_err(|errors| errors.iter().map(|(k, m)| format!("{section}.{k}: {m}")).collect::<Vec<_>>().join("; "))
+}
+
 fn strip_position(message: &str) -> String {
     match message.find(" at line ") {
         Some(i) => message[..i].to_string(),
@@ -91,6 +102,17 @@ mod tests {
         let keys: Vec<&str> = errors.iter().map(|(k, _)| k.as_str()).collect();
         assert_eq!(keys, ["epochs", "lr"], "{errors:?}");
         assert!(errors[1].1.contains("unknown key"));
+    }
+
+    #[test]
+    fn every_field_of_both_configs_can_be_overridden() {
+        // A key the base does not serialise could never be set: every field must be present.
+        let keys = |v: serde_json::Value| v.as_object().unwrap().keys().cloned().collect::<Vec<_>>();
+        assert!(keys(serde_json::to_value(PpoConfig::default()).unwrap()).contains(&"lr_phase_end_samples".to_string()));
+        assert!(keys(serde_json::to_value(PpoConfig::default()).unwrap()).contains(&"log_std_range".to_string()));
+        let p = apply(&PpoConfig::default(), &map(r#"{"lr_phase_end_samples": [1000000, 2000000], "log_std_range": [-3, 1]}"#)).unwrap();
+        assert_eq!(p.lr_phase_end_samples, [1_000_000, 2_000_000]);
+        assert_eq!(p.log_std_range, Some([-3.0, 1.0]));
     }
 
     #[test]

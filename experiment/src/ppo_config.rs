@@ -55,7 +55,6 @@ pub struct PpoConfig {
     pub rollout_steps: u32,
     /// The LR multiplier's phase ends in samples, fixed (the authors' 1M, 2M); empty means the
     /// curriculum's phase ends scaled to the trial's length (SPEC §4).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub lr_phase_end_samples: Vec<u64>,
     /// Keep the policy's log σ within [low, high] (a remedy for σ growing without bound); none
     /// by default, as in PPO1.

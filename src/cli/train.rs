@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use experiment::{EpisodeMetrics, LrSchedule, ObjectSpec, TactileMode, TrialSpec};
+use experiment::{params, EpisodeMetrics, LrSchedule, ObjectSpec, Profile, TactileMode, TrialSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use worker::trial::{run_trial, Checkpoint, Control, TrialSink};
 
@@ -21,6 +21,16 @@ pub struct TrainArgs {
     /// Ball preset O1–O4.
     #[arg(long, default_value = "O1")]
     pub object: String,
+    /// Study profile: the world and learner (paper, authors or lift; docs/profiles.md).
+    #[arg(long, default_value = "paper")]
+    pub profile: String,
+    /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
+    /// repeat for more. VALUE is JSON (numbers, true/false, [a, b]) or a bare string.
+    #[arg(long = "world", value_name = "KEY=VALUE")]
+    pub world: Vec<String>,
+    /// Override one PPO setting (any `PpoConfig` field), e.g. `--ppo rollout_steps=256`.
+    #[arg(long = "ppo", value_name = "KEY=VALUE")]
+    pub ppo: Vec<String>,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     #[arg(long, default_value_t = 2000)]
@@ -31,10 +41,11 @@ pub struct TrainArgs {
     /// constant, linear or piecewise (the paper's curriculum-based scheduler).
     #[arg(long, default_value = "piecewise")]
     pub lr_schedule: String,
-    /// Adam step size before the schedule's multiplier (SPEC default 1e-5).
+    /// Adam step size before the schedule's multiplier (the profile's by default; a shortcut
+    /// for `--ppo learning_rate=…`).
     #[arg(long)]
     pub learning_rate: Option<f64>,
-    /// Entropy-bonus coefficient (SPEC default 0.02).
+    /// Entropy-bonus coefficient (the profile's by default; `--ppo ent_coef=…`).
     #[arg(long)]
     pub ent_coef: Option<f64>,
     /// CSV file with one row per episode (columns `EpisodeMetrics::COLUMNS`).
@@ -64,7 +75,10 @@ fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     if a.episodes < 2 {
         bail!("--episodes must be at least 2 (one per curriculum half)");
     }
-    let mut spec = TrialSpec::paper(&a.curriculum, tactile, object, a.seed, a.episodes).with_context(|| format!("unknown curriculum {:?}", a.curriculum))?;
+    let profile = Profile::parse(&a.profile).with_context(|| format!("unknown profile {:?}; expected one of {:?}", a.profile, Profile::ALL.map(Profile::as_str)))?;
+    let mut spec = TrialSpec::paper(&a.curriculum, tactile, object, a.seed, a.episodes).with_context(|| format!("unknown curriculum {:?}", a.curriculum))?.with_profile(profile);
+    spec.world = params::apply_assignments(&spec.world, &a.world, "world").map_err(anyhow::Error::msg)?;
+    spec.ppo = params::apply_assignments(&spec.ppo, &a.ppo, "ppo").map_err(anyhow::Error::msg)?;
     spec.steps_per_episode = a.steps_per_episode;
     spec.lr_schedule = lr_schedule;
     spec.checkpoint_every = if a.checkpoint.is_some() { a.checkpoint_every } else { 0 };
@@ -73,6 +87,10 @@ fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     }
     if let Some(c) = a.ent_coef {
         spec.ppo.ent_coef = c;
+    }
+    let errors = spec.validate();
+    if !errors.is_empty() {
+        bail!("invalid trial: {}", errors.join("; "));
     }
     Ok(spec)
 }
@@ -137,7 +155,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     bar.set_position(resume.as_ref().map_or(0, |c| c.episodes_done() as u64));
     bar.reset_eta();
     tracing::info!(
-        curriculum = %spec.curriculum.label(), tactile = spec.tactile.as_str(), object = %spec.object.id,
+        curriculum = %spec.curriculum.label(), tactile = spec.tactile.as_str(), object = %spec.object.id, profile = spec.profile.as_str(),
         seed = spec.seed, episodes = spec.episodes, steps_per_episode = spec.steps_per_episode, "training"
     );
     let mut sink = CliSink { csv: std::io::BufWriter::new(csv), bar, checkpoint: args.checkpoint.clone(), stop_after: args.stop_after, error: None };
@@ -202,6 +220,9 @@ pub struct BenchTrialArgs {
     pub episodes: u32,
     #[arg(long, default_value_t = 1000)]
     pub steps_per_episode: u32,
+    /// Study profile whose world and learner to time (paper, authors or lift).
+    #[arg(long, default_value = "paper")]
+    pub profile: String,
 }
 
 struct Discard;
@@ -214,11 +235,12 @@ impl TrialSink for Discard {
     }
 }
 
-/// A fixed short trial (C3, 3D force, O1, seed 1) at the paper's PPO settings: 1,000-step
-/// rollouts, 8 epochs, minibatch 64. Prints the rollout/update split, then `samples_per_s=`.
+/// A fixed short trial (C3, 3D force, O1, seed 1) in a profile's world and learner (the paper's
+/// by default: 1,000-step rollouts, 8 epochs, minibatch 64). Prints the rollout/update split, then `samples_per_s=`.
 pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
     ppo::init_single_thread();
-    let mut spec = TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), 1, args.episodes.max(2)).expect("C3 is a preset");
+    let profile = Profile::parse(&args.profile).with_context(|| format!("unknown profile {:?}", args.profile))?;
+    let mut spec = TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), 1, args.episodes.max(2)).expect("C3 is a preset").with_profile(profile);
     spec.steps_per_episode = args.steps_per_episode;
     spec.checkpoint_every = 0;
     let t0 = Instant::now();
