@@ -517,13 +517,107 @@ components:
           oneOf:
             - {type: string, enum: [constant, linear, piecewise]}
             - {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
-        ppo: {type: object, description: PpoConfig fields to override (hidden, gamma, lambda, epochs, minibatch, clip, ent_coef, vf_coef, learning_rate, adam_eps, log_std_init, init, obs_norm, max_grad_norm, minibatch_adv_norm, clip_value)}
+        profile:
+          type: string
+          enum: [paper, authors, lift]
+          description: |
+            The study profile: the world and learner every trial starts from (docs/profiles.md).
+            `paper` (default) is the paper's text; `authors` the authors' released code as it ran;
+            `lift` the paper's world with the authors' link masses and a standard PPO learner.
+            Distinct from `preset`, which chooses the factors.
+        world:
+          $ref: '#/components/schemas/WorldOverrides'
+        ppo:
+          $ref: '#/components/schemas/PpoOverrides'
+        variants:
+          type: array
+          minItems: 1
+          maxItems: 32
+          description: |
+            Study variants crossed with every other factor like curricula are. Each starts from
+            its own profile (or the sweep's) and lays the sweep's `world`/`ppo` overrides, then
+            its own, over it. Each variant's name is a CSV column and a grouping of the summary.
+          items:
+            type: object
+            additionalProperties: false
+            required: [name]
+            properties:
+              name: {type: string, minLength: 1, maxLength: 64, description: 'printable; not starting with = + - @'}
+              profile: {type: string, enum: [paper, authors, lift]}
+              world: {$ref: '#/components/schemas/WorldOverrides'}
+              ppo: {$ref: '#/components/schemas/PpoOverrides'}
         checkpoint_every: {type: integer, minimum: 0, description: the worker checkpoints after every this many episodes (default 10)}
         lr_phase_scales:
           type: array
           maxItems: 16
           items: {type: number, minimum: 0, maximum: 10}
           description: per-phase scales of the piecewise LR scheduler (the paper's φ, η, …); missing entries are 1
+    WorldOverrides:
+      type: object
+      description: |
+        Any field of the world's configuration (experiment::world::SimConfig) by name, laid over
+        the profile's; an unknown key or a bad value is a 422 naming `world.KEY` (or
+        `variants[i].world.KEY`). `steps_per_episode` is the sweep's, not the world's.
+      properties:
+        gravity_m_s2: {type: number}
+        friction: {type: number}
+        palm_radius_m: {type: number}
+        palm_thickness_m: {type: number}
+        palm_mass_kg: {type: number}
+        mount_height_m: {type: number}
+        slide_range_m: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        slide_start_m: {type: number}
+        palm_stiffness_n_per_m: {type: number}
+        palm_damping_ns_per_m: {type: number}
+        link_length_m: {type: number}
+        link_radius_m: {type: number}
+        link_mass_kg: {type: number}
+        finger_bases_m: {type: array, items: {type: array, items: {type: number}}}
+        q1_range_rad: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        q2_range_rad: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        finger_stiffness_nm_per_rad: {type: number}
+        finger_damping_nms_per_rad: {type: number}
+        pad_start_m: {type: number}
+        joints: {type: string, enum: [impulse, multibody]}
+        ball_y_spring_n_per_m: {type: number}
+        control_dt_s: {type: number}
+        substeps: {type: integer}
+        solver_iterations: {type: integer}
+        stabilization_iterations: {type: integer}
+        warmstart_joints: {type: boolean}
+        length_unit_m: {type: number}
+        ball_damping: {type: string, enum: [solver_motors, exact_decay]}
+        continuous_collision: {type: boolean}
+        reset_joint_noise_rad: {type: number}
+        reset_slide_noise_m: {type: number}
+        desired_centre_height_m: {type: number}
+        lift_penalty_scale_per_m: {type: number}
+        lift_band_half_width_mm: {type: number}
+    PpoOverrides:
+      type: object
+      description: |
+        Any PPO setting (experiment::PpoConfig) by name, laid over the profile's; an unknown key
+        or a bad value is a 422 naming `ppo.KEY`.
+      properties:
+        hidden: {type: integer}
+        gamma: {type: number}
+        lambda: {type: number}
+        epochs: {type: integer}
+        minibatch: {type: integer}
+        clip: {type: number}
+        ent_coef: {type: number}
+        vf_coef: {type: number}
+        learning_rate: {type: number}
+        adam_eps: {type: number}
+        log_std_init: {type: number}
+        init: {type: string, enum: [orthogonal, normc]}
+        obs_norm: {type: boolean}
+        max_grad_norm: {type: [number, 'null']}
+        minibatch_adv_norm: {type: boolean}
+        clip_value: {type: boolean}
+        rollout_steps: {type: integer, description: 'steps per rollout; 0 = one episode (SPEC), otherwise PPO1 segments across episode ends'}
+        lr_phase_end_samples: {type: array, items: {type: integer}, description: 'LR phase ends fixed in samples (the authors: [1000000, 2000000]); empty = the curriculum''s'}
+        log_std_range: {type: [array, 'null'], items: {type: number}, description: '[low, high] bounds on log σ; null = unbounded'}
     ResolvedSweep:
       type: object
       description: the definition after presets and defaults, as stored
@@ -536,7 +630,16 @@ components:
         episodes: {type: integer}
         steps_per_episode: {type: integer}
         lr_schedules: {type: array, items: {type: string}}
-        ppo: {type: object}
+        variants:
+          type: array
+          description: one per variant (a single one named "" when the sweep lists none), fully resolved
+          items:
+            type: object
+            properties:
+              name: {type: string}
+              profile: {type: string, enum: [paper, authors, lift]}
+              world: {type: object}
+              ppo: {type: object}
         checkpoint_every: {type: integer}
     SweepStatus:
       type: object
