@@ -52,7 +52,7 @@ fn presets_are_accepted_and_overridden_by_fields() {
     assert_eq!((status, v["trials"].as_u64()), (201, Some(quick.trial_count())), "{v}");
     assert_eq!(v["name"], "q");
     assert_eq!(v["definition"]["seeds"], json!([1]));
-    assert_eq!(v["definition"]["ppo"]["learning_rate"], quick.ppo.learning_rate);
+    assert_eq!(v["definition"]["variants"][0]["ppo"]["learning_rate"], quick.variants[0].ppo.learning_rate);
     assert_eq!(v["definition"]["episodes"], quick.episodes);
 }
 
