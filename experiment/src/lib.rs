@@ -7,6 +7,7 @@
 pub mod curriculum;
 pub mod metrics;
 pub mod object;
+pub mod protocol;
 pub mod ppo_config;
 pub mod schedule;
 pub mod stats;

@@ -3,7 +3,9 @@
 use serde::{Deserialize, Serialize};
 
 /// One episode's metrics. Ball quantities come from the simulated state, not from the reward.
+/// With the `sqlx` feature, the coordinator reads it from a row by [`EpisodeMetrics::COLUMNS`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "sqlx", derive(sqlx::FromRow))]
 pub struct EpisodeMetrics {
     /// 1-based episode number within the trial.
     pub episode: u32,

@@ -29,8 +29,9 @@ pub use waddington::{waddington_paths, Path, PathPoint};
 /// Half-width of the desired lift band (mm).
 pub(crate) const BAND_HALF_WIDTH_MM: f64 = experiment::LIFT_BAND_HALF_WIDTH_MM;
 
-/// One trial's metrics at one episode (a checkpoint episode, or its last episode).
-#[derive(Debug, Clone, PartialEq)]
+/// One trial's metrics at one episode (a checkpoint episode, or its last episode). The
+/// coordinator's summary lists its final points in this same shape (hence `Serialize`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct TrialPoint {
     pub trial_id: i64,
     /// Curriculum id (C1–C5 or a user's own).

@@ -8,6 +8,9 @@ use experiment::sweep::FieldError;
 use serde_json::json;
 use thiserror::Error;
 
+use crate::model::describe_fields;
+use crate::store::StoreError;
+
 #[derive(Debug, Error)]
 pub enum ApiError {
     /// The body is not JSON at all.
@@ -36,7 +39,7 @@ pub enum ApiError {
     #[error("expected Content-Type: {0}")]
     UnsupportedMediaType(&'static str),
     /// One entry per bad field.
-    #[error("invalid request: {}", summarise(.0))]
+    #[error("invalid request: {}", describe_fields(.0))]
     Invalid(Vec<FieldError>),
     #[error("trial has {stored} of {total} episodes stored; send the rest before completing")]
     IncompleteTrial { stored: i64, total: i64 },
@@ -44,13 +47,25 @@ pub enum ApiError {
     #[error("the request took longer than {0} s")]
     Timeout(u64),
     #[error("database: {0}")]
-    Database(#[from] sqlx::Error),
+    Database(sqlx::Error),
     #[error("{0}")]
     Internal(String),
 }
 
-fn summarise(fields: &[FieldError]) -> String {
-    fields.iter().map(|f| format!("{}: {}", f.field, f.message)).collect::<Vec<_>>().join("; ")
+/// The store's refusals and failures, as the HTTP surface reports them: the one place where
+/// the store meets HTTP.
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> Self {
+        match e {
+            StoreError::NotFound(what) => ApiError::NotFound(what),
+            StoreError::LeaseNotCurrent { lease_id, state } => ApiError::LeaseNotCurrent { lease_id, state: state.to_string() },
+            StoreError::Conflict(m) => ApiError::Conflict(m),
+            StoreError::Invalid(fields) => ApiError::Invalid(fields),
+            StoreError::IncompleteTrial { stored, total } => ApiError::IncompleteTrial { stored, total },
+            StoreError::Database(e) => ApiError::Database(e),
+            e @ (StoreError::Migrations(_) | StoreError::Corrupt(_)) => ApiError::Internal(e.to_string()),
+        }
+    }
 }
 
 impl ApiError {

@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 use serde_json::json;
 use tokio::sync::broadcast;
 
-use crate::store::{SweepId, SweepStatus, TrialChange};
+use crate::model::{SweepId, SweepState, TrialChange};
+use crate::store::SweepStatus;
 use crate::AppState;
 
 /// Window over which throughput is measured.
@@ -91,10 +92,10 @@ impl Events {
         let rate = self.throughput(status.id);
         status.throughput_episodes_per_s = rate;
         let remaining = (status.episodes_total - status.episodes_done).max(0) as f64;
-        status.eta_s = match status.state.as_str() {
-            "queued" | "running" if rate > 0.0 => Some(remaining / rate),
-            "done" | "failed" | "cancelled" => Some(0.0),
-            _ => None,
+        status.eta_s = match status.state {
+            SweepState::Queued | SweepState::Running if rate > 0.0 => Some(remaining / rate),
+            SweepState::Queued | SweepState::Running => None,
+            SweepState::Done | SweepState::Failed | SweepState::Cancelled => Some(0.0),
         };
         status
     }

@@ -5,13 +5,16 @@
 //! layers are composed in one place, [`serve`] binds, runs background tasks (lease expiry,
 //! progress events) and shuts down on SIGINT/SIGTERM. Errors are one [`ApiError`] enum.
 //!
-//! **Architecture Invariant:** the SQL lives in [`store`]; handlers in [`routes`] only
-//! translate HTTP to store calls. Worker endpoints never return another trial's data.
+//! **Architecture Invariant:** the SQL lives in [`store`], which knows nothing of HTTP;
+//! handlers in [`routes`] only translate HTTP to store calls, and a `StoreError` becomes an
+//! [`ApiError`] only there. Worker endpoints never return another trial's data. The worker
+//! protocol's messages are `experiment::protocol`'s, shared with the worker.
 
-pub mod bench;
+pub mod csv;
 pub mod error;
 pub mod events;
 pub mod extract;
+pub mod model;
 pub mod routes;
 pub mod store;
 pub mod summary;

@@ -9,15 +9,16 @@ use axum::http::{header, StatusCode, Uri};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
+use experiment::protocol::{ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd};
 use experiment::sweep::SweepRequest;
-use experiment::EpisodeMetrics;
 use futures_util::stream::Stream;
 use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
 use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, OptionalJson, RawBody, WorkerAuth};
-use crate::store::{now_s, LeaseId, SweepId, TrialChange, TrialId};
+use crate::model::{LeaseId, SweepId, TrialChange, TrialId, TrialState};
+use crate::store::{now_s, LeaseEnded};
 use crate::{summary, AppState};
 
 type ApiResult<T> = Result<T, ApiError>;
@@ -84,46 +85,11 @@ pub async fn sweep_trials(State(state): State<AppState>, ApiPath(id): ApiPath<i6
     Ok(Json(json!({ "trials": trials })))
 }
 
-/// Streams the CSV trial by trial, so a paper-scale sweep never sits in memory.
+/// Streams the CSV trial by trial ([`crate::csv`]).
 pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let trials = state.store.trials_of(SweepId(id)).await?;
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<String, std::io::Error>>(4);
-    let store = state.store.clone();
-    tokio::spawn(async move {
-        // Users' scripts rely on the header starting trial_id,curriculum,tactile,object,seed,episode.
-        let mut header = String::from("trial_id,curriculum,tactile,object,seed,episode,lr_schedule");
-        for c in &EpisodeMetrics::COLUMNS[1..] {
-            header.push(',');
-            header.push_str(c);
-        }
-        header.push('\n');
-        if tx.send(Ok(header)).await.is_err() {
-            return;
-        }
-        for t in trials.iter().filter(|t| t.episodes_stored > 0) {
-            let rows = match store.episodes_between(t.id, 0, u32::MAX).await {
-                Ok(rows) => rows,
-                Err(e) => {
-                    let _ = tx.send(Err(std::io::Error::other(e.to_string()))).await;
-                    return;
-                }
-            };
-            let prefix = format!("{},{},{},{},{}", t.id.0, csv_field(&t.curriculum), csv_field(&t.tactile), csv_field(&t.object), t.seed);
-            let mut chunk = String::with_capacity(rows.len() * 200);
-            for m in rows {
-                chunk.push_str(&prefix);
-                let v = m.values();
-                chunk.push_str(&format!(",{},{}", m.episode, t.lr_schedule));
-                for x in &v[1..] {
-                    chunk.push_str(&format!(",{x}"));
-                }
-                chunk.push('\n');
-            }
-            if tx.send(Ok(chunk)).await.is_err() {
-                return;
-            }
-        }
-    });
+    tokio::spawn(crate::csv::stream(state.store.clone(), trials, tx));
     let stream = futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) });
     Ok((
         [
@@ -133,14 +99,6 @@ pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i6
         Body::from_stream(stream),
     )
         .into_response())
-}
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -214,13 +172,6 @@ pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Ite
 
 // ----- leases -----
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ClaimRequest {
-    pub worker: String,
-    pub slot: u32,
-}
-
 pub async fn claim_lease(_: WorkerAuth, State(state): State<AppState>, ApiJson(req): ApiJson<ClaimRequest>) -> ApiResult<Response> {
     if req.worker.trim().is_empty() || req.worker.len() > 128 || req.worker.chars().any(char::is_control) {
         return Err(ApiError::field("worker", "must be 1 to 128 printable characters"));
@@ -235,19 +186,12 @@ pub async fn claim_lease(_: WorkerAuth, State(state): State<AppState>, ApiJson(r
     match grant {
         None => Ok((StatusCode::NO_CONTENT, [(header::RETRY_AFTER, "2")]).into_response()),
         Some(g) => {
-            let change = TrialChange { sweep_id: g.trial.sweep_id, trial_id: g.trial.id, state: "running".into(), attempts: g.trial.attempt - 1 };
+            let change = TrialChange { sweep_id: g.trial.sweep_id, trial_id: g.trial.id, state: TrialState::Running, attempts: g.trial.attempt - 1 };
             state.events.trial_changed(&change, Some(&req.worker));
             tracing::info!(trial = g.trial.id.0, lease = g.lease.id.0, worker = %req.worker, slot = req.slot, "trial leased");
             Ok((StatusCode::CREATED, Json(g)).into_response())
         }
     }
-}
-
-#[derive(Debug, Default, Deserialize)]
-pub struct HeartbeatRequest {
-    /// Last episode the worker finished (informational).
-    #[allow(dead_code)]
-    pub episode: Option<u32>,
 }
 
 pub async fn heartbeat(
@@ -256,14 +200,9 @@ pub async fn heartbeat(
     ApiPath(id): ApiPath<i64>,
     LeaseToken(token): LeaseToken,
     OptionalJson(_req): OptionalJson<HeartbeatRequest>,
-) -> ApiResult<Json<serde_json::Value>> {
+) -> ApiResult<Json<HeartbeatReply>> {
     let expires_at = state.store.heartbeat(LeaseId(id), &token, now_s()).await?;
-    Ok(Json(json!({"expires_at": expires_at, "ttl_s": state.store.policy.ttl_s})))
-}
-
-#[derive(Debug, Deserialize)]
-pub struct EpisodeBatch {
-    pub episodes: Vec<EpisodeMetrics>,
+    Ok(Json(HeartbeatReply { expires_at, ttl_s: state.store.policy.ttl_s }))
 }
 
 pub async fn post_episodes(
@@ -272,10 +211,10 @@ pub async fn post_episodes(
     ApiPath(id): ApiPath<i64>,
     LeaseToken(token): LeaseToken,
     ApiJson(batch): ApiJson<EpisodeBatch>,
-) -> ApiResult<Json<crate::store::IngestResult>> {
+) -> ApiResult<Json<IngestReply>> {
     let r = state.store.ingest(LeaseId(id), &token, &batch.episodes, now_s()).await?;
-    state.events.episodes_stored(r.sweep_id, r.inserted);
-    Ok(Json(r))
+    state.events.episodes_stored(r.sweep_id, r.reply.inserted);
+    Ok(Json(r.reply))
 }
 
 #[derive(Debug, Deserialize)]
@@ -306,9 +245,12 @@ pub async fn get_checkpoint(
         .into_response())
 }
 
-fn ended(state: &AppState, end: &crate::store::LeaseEnd) {
-    let change = TrialChange { sweep_id: end.sweep_id, trial_id: end.trial_id, state: end.trial_state.clone(), attempts: end.attempts };
+/// Tells the dashboard, and answers the worker.
+fn ended(state: &AppState, ended: LeaseEnded) -> Json<LeaseEnd> {
+    let end = ended.reply;
+    let change = TrialChange { sweep_id: ended.sweep_id, trial_id: end.trial_id, state: end.trial_state, attempts: end.attempts };
     state.events.trial_changed(&change, None);
+    Json(end)
 }
 
 pub async fn complete(
@@ -316,11 +258,10 @@ pub async fn complete(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<i64>,
     LeaseToken(token): LeaseToken,
-) -> ApiResult<Json<crate::store::LeaseEnd>> {
+) -> ApiResult<Json<LeaseEnd>> {
     let end = state.store.complete(LeaseId(id), &token, now_s()).await?;
-    tracing::info!(trial = end.trial_id.0, lease = id, "trial done");
-    ended(&state, &end);
-    Ok(Json(end))
+    tracing::info!(trial = end.reply.trial_id.0, lease = id, "trial done");
+    Ok(ended(&state, end))
 }
 
 pub async fn release(
@@ -328,18 +269,10 @@ pub async fn release(
     State(state): State<AppState>,
     ApiPath(id): ApiPath<i64>,
     LeaseToken(token): LeaseToken,
-) -> ApiResult<Json<crate::store::LeaseEnd>> {
+) -> ApiResult<Json<LeaseEnd>> {
     let end = state.store.release(LeaseId(id), &token, now_s()).await?;
-    tracing::info!(trial = end.trial_id.0, lease = id, "trial released");
-    ended(&state, &end);
-    Ok(Json(end))
-}
-
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FailRequest {
-    #[serde(default)]
-    pub reason: String,
+    tracing::info!(trial = end.reply.trial_id.0, lease = id, "trial released");
+    Ok(ended(&state, end))
 }
 
 pub async fn fail(
@@ -348,10 +281,9 @@ pub async fn fail(
     ApiPath(id): ApiPath<i64>,
     LeaseToken(token): LeaseToken,
     OptionalJson(req): OptionalJson<FailRequest>,
-) -> ApiResult<Json<crate::store::LeaseEnd>> {
+) -> ApiResult<Json<LeaseEnd>> {
     let reason: String = req.reason.chars().take(2000).collect();
     let end = state.store.fail(LeaseId(id), &token, &reason, now_s()).await?;
-    tracing::warn!(trial = end.trial_id.0, lease = id, reason = %reason, state = %end.trial_state, "trial attempt failed");
-    ended(&state, &end);
-    Ok(Json(end))
+    tracing::warn!(trial = end.reply.trial_id.0, lease = id, reason = %reason, state = %end.reply.trial_state, "trial attempt failed");
+    Ok(ended(&state, end))
 }

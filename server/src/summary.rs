@@ -6,26 +6,25 @@
 use std::collections::{BTreeMap, HashMap};
 
 use experiment::stats::Describe;
+use figures::TrialPoint;
 use serde::Serialize;
 
-use crate::error::ApiError;
-use crate::store::{CellSums, Store, SweepId, SweepMeta, TrialFinal, TrialRow};
-
-/// The four metrics summarised, in the summary's order.
-pub const METRICS: [&str; 4] = ["lift_success_pct", "mean_lift_mm", "rotations", "cumulative_reward"];
+use crate::model::{checkpoints, CellSums, SummaryMetrics, SweepId, SweepMeta, SweepState, TrialFinal};
+use crate::store::{Store, StoreError, StoreResult, TrialRow};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub sweep_id: SweepId,
     pub name: String,
-    pub state: String,
+    pub state: SweepState,
     pub every: u32,
     pub episodes_total: u32,
     pub checkpoints: Vec<u32>,
     pub switch_after_episodes: Vec<u32>,
     pub rotations_clipped_at_zero: bool,
     pub groups: Vec<Group>,
-    pub finals: Vec<FinalPoint>,
+    /// Each trial at its latest episode (the figures' type: one definition of a trial point).
+    pub finals: Vec<TrialPoint>,
     pub anova: Vec<Anova>,
     pub paired: Vec<Paired>,
 }
@@ -46,22 +45,6 @@ pub struct GroupPoint {
     pub mean_lift_mm: Describe,
     pub rotations: Describe,
     pub cumulative_reward: Describe,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct FinalPoint {
-    pub trial_id: i64,
-    pub curriculum: String,
-    pub tactile: String,
-    pub object: String,
-    pub seed: i64,
-    pub lr_schedule: String,
-    pub episode: u32,
-    pub cumulative_reward: f64,
-    pub mean_lift_mm: f64,
-    pub lift_success_pct: f64,
-    pub rotations: f64,
-    pub desired_lift_mm: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -88,15 +71,6 @@ pub struct Paired {
     pub difference: Describe,
 }
 
-/// Checkpoint episodes: every multiple of `every` up to `total`, and `total`.
-pub fn checkpoints(every: u32, total: u32) -> Vec<u32> {
-    let mut out: Vec<u32> = (1..=total / every.max(1)).map(|k| k * every).collect();
-    if out.last() != Some(&total) {
-        out.push(total);
-    }
-    out
-}
-
 /// Everything read from the store for one sweep's summary.
 pub struct SweepData {
     pub meta: SweepMeta,
@@ -105,16 +79,16 @@ pub struct SweepData {
     pub cells: Vec<CellSums>,
 }
 
-fn resolve_every(meta: &SweepMeta, every: Option<u32>) -> Result<u32, ApiError> {
+fn resolve_every(meta: &SweepMeta, every: Option<u32>) -> StoreResult<u32> {
     match every {
         None => Ok(meta.default_every()),
-        Some(0) => Err(ApiError::field("every", "must be at least 1")),
-        Some(e) if e > meta.episodes => Err(ApiError::field("every", format!("must be at most the trial length {}", meta.episodes))),
+        Some(0) => Err(StoreError::field("every", "must be at least 1")),
+        Some(e) if e > meta.episodes => Err(StoreError::field("every", format!("must be at most the trial length {}", meta.episodes))),
         Some(e) => Ok(e),
     }
 }
 
-pub async fn load(store: &Store, sweep: SweepId, every: Option<u32>) -> Result<SweepData, ApiError> {
+pub async fn load(store: &Store, sweep: SweepId, every: Option<u32>) -> StoreResult<SweepData> {
     let meta = store.sweep_meta(sweep).await?;
     let every = resolve_every(&meta, every)?;
     let trials = store.trial_finals(sweep).await?;
@@ -147,31 +121,38 @@ pub fn summarise(data: &SweepData) -> Summary {
                 points: sums
                     .iter()
                     .map(|c| {
-                        let d = |i: usize| Describe::from_sums(c.count, c.sums[i].0, c.sums[i].1);
-                        GroupPoint { episode: c.episode, lift_success_pct: d(0), mean_lift_mm: d(1), rotations: d(2), cumulative_reward: d(3) }
+                        let d = |sum: f64, sq: f64| Describe::from_sums(c.count, sum, sq);
+                        let (s, q) = (&c.sum, &c.sum_sq);
+                        GroupPoint {
+                            episode: c.episode,
+                            lift_success_pct: d(s.lift_success_pct, q.lift_success_pct),
+                            mean_lift_mm: d(s.mean_lift_mm, q.mean_lift_mm),
+                            rotations: d(s.rotations, q.rotations),
+                            cumulative_reward: d(s.cumulative_reward, q.cumulative_reward),
+                        }
                     })
                     .collect(),
             }
         })
         .collect();
 
-    let finals: Vec<FinalPoint> = data
+    let finals: Vec<TrialPoint> = data
         .trials
         .iter()
         .filter_map(|t| {
-            let [lift_success_pct, mean_lift_mm, rotations, cumulative_reward] = t.latest?;
-            Some(FinalPoint {
-                trial_id: t.id,
+            let m = t.latest?;
+            Some(TrialPoint {
+                trial_id: t.id.0,
                 curriculum: t.curriculum.clone(),
                 tactile: t.tactile.clone(),
                 object: t.object.clone(),
-                seed: t.seed,
+                seed: t.seed as u64,
                 lr_schedule: t.lr_schedule.clone(),
                 episode: t.last_episode,
-                cumulative_reward,
-                mean_lift_mm,
-                lift_success_pct,
-                rotations,
+                cumulative_reward: m.cumulative_reward,
+                mean_lift_mm: m.mean_lift_mm,
+                lift_success_pct: m.lift_success_pct,
+                rotations: m.rotations,
                 desired_lift_mm: t.desired_lift_mm,
             })
         })
@@ -181,7 +162,7 @@ pub fn summarise(data: &SweepData) -> Summary {
     Summary {
         sweep_id: meta.id,
         name: meta.name.clone(),
-        state: meta.state.clone(),
+        state: meta.state,
         every: data.every,
         episodes_total: meta.episodes,
         checkpoints: cps,
@@ -195,7 +176,7 @@ pub fn summarise(data: &SweepData) -> Summary {
 }
 
 /// One curriculum's trials in a cell: seed → the summary's metrics at the last episode.
-type BySeed = BTreeMap<i64, [f64; 4]>;
+type BySeed = BTreeMap<i64, SummaryMetrics>;
 
 /// One-way ANOVA of curriculum and paired-by-seed differences between curricula, per
 /// object × tactile × lr schedule, over trials that reached the last episode.
@@ -212,13 +193,13 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
                 cell.len() - 1
             }
         };
-        cell[idx].1.insert(t.seed, [m[0], m[1], m[2].max(0.0), m[3]]);
+        cell[idx].1.insert(t.seed, SummaryMetrics { rotations: m.rotations.max(0.0), ..m });
     }
     let mut anova = Vec::new();
     let mut paired = Vec::new();
     for ((object, tactile, lr), curricula) in &cells {
-        for (mi, &metric) in METRICS.iter().enumerate() {
-            let groups: Vec<Vec<f64>> = curricula.iter().map(|(_, seeds)| seeds.values().map(|v| v[mi]).collect()).collect();
+        for (mi, &metric) in SummaryMetrics::NAMES.iter().enumerate() {
+            let groups: Vec<Vec<f64>> = curricula.iter().map(|(_, seeds)| seeds.values().map(|v| v.values()[mi]).collect()).collect();
             let (f, p) = one_way_anova(&groups).map_or((None, None), |(f, p)| (Some(f), Some(p)));
             anova.push(Anova {
                 object: object.clone(),
@@ -233,7 +214,7 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
             for i in 0..curricula.len() {
                 for j in i + 1..curricula.len() {
                     let diffs: Vec<f64> =
-                        curricula[i].1.iter().filter_map(|(seed, a)| curricula[j].1.get(seed).map(|b| a[mi] - b[mi])).collect();
+                        curricula[i].1.iter().filter_map(|(seed, a)| curricula[j].1.get(seed).map(|b| a.values()[mi] - b.values()[mi])).collect();
                     if diffs.is_empty() {
                         continue;
                     }
@@ -359,12 +340,12 @@ fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
 
 /// The figures' input, from the same data as the summary plus per-episode lift bands read at
 /// the sweep's finer point interval.
-pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::FigureData, ApiError> {
+pub async fn figure_data(store: &Store, sweep: SweepId) -> StoreResult<figures::FigureData> {
     let meta = store.sweep_meta(sweep).await?;
     let trials = store.trials_of(sweep).await?;
     let points = store.points(&meta, meta.default_every()).await?;
-    let by_id: HashMap<i64, &TrialRow> = trials.iter().map(|t| (t.id.0, t)).collect();
-    let point = |t: &TrialRow, episode: u32, r: f64, lift: f64, success: f64, rot: f64| figures::TrialPoint {
+    let by_id: HashMap<_, &TrialRow> = trials.iter().map(|t| (t.id, t)).collect();
+    let point = |t: &TrialRow, episode: u32, m: SummaryMetrics| TrialPoint {
         trial_id: t.id.0,
         curriculum: t.curriculum.clone(),
         tactile: t.tactile.clone(),
@@ -372,25 +353,22 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::Figur
         seed: t.seed as u64,
         lr_schedule: t.lr_schedule.clone(),
         episode,
-        cumulative_reward: r,
-        mean_lift_mm: lift,
-        lift_success_pct: success,
-        rotations: rot,
+        cumulative_reward: m.cumulative_reward,
+        mean_lift_mm: m.mean_lift_mm,
+        lift_success_pct: m.lift_success_pct,
+        rotations: m.rotations,
         desired_lift_mm: t.desired_lift_mm,
     };
-    let mut checkpoints: Vec<figures::TrialPoint> = points
-        .iter()
-        .filter_map(|p| by_id.get(&p.trial_id).map(|t| point(t, p.episode, p.cumulative_reward, p.mean_lift_mm, p.lift_success_pct, p.rotations)))
-        .collect();
+    let mut checkpoints: Vec<TrialPoint> = points.iter().filter_map(|p| by_id.get(&p.trial_id).map(|t| point(t, p.episode, p.metrics))).collect();
     checkpoints.sort_by_key(|p| (p.trial_id, p.episode));
     // While the sweep runs, each trial's latest episode is its "final" so far (the figures say
     // so); once it has ended, only trials that reached the last episode are final points, so
     // a trial that failed half-way is not drawn as an end point.
-    let running = matches!(meta.state.as_str(), "queued" | "running");
+    let running = meta.state.is_open();
     let finals = trials
         .iter()
         .filter(|t| running || t.last_episode == i64::from(meta.episodes))
-        .filter_map(|t| t.latest.as_ref().map(|m| point(t, m.episode, m.cumulative_reward, m.mean_lift_mm, m.lift_success_pct, m.rotations)))
+        .filter_map(|t| t.latest.as_ref().map(|m| point(t, m.episode, SummaryMetrics::of(m))))
         .collect();
 
     let fine = store.points(&meta, meta.point_every.max(1)).await?;
@@ -403,8 +381,8 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::Figur
         let Some(t) = by_id.get(&p.trial_id) else { continue };
         let s = bands.entry((t.cell, p.episode)).or_default();
         s.0 += 1;
-        s.1 += p.mean_lift_mm;
-        s.2 += p.mean_lift_mm * p.mean_lift_mm;
+        s.1 += p.metrics.mean_lift_mm;
+        s.2 += p.metrics.mean_lift_mm * p.metrics.mean_lift_mm;
     }
     let lift_bands = bands
         .into_iter()
@@ -426,7 +404,7 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> Result<figures::Figur
         .collect();
     Ok(figures::FigureData {
         sweep_name: meta.name.clone(),
-        complete: !matches!(meta.state.as_str(), "queued" | "running"),
+        complete: !meta.state.is_open(),
         episodes_total: meta.episodes,
         switch_after_episodes: meta.switch_after.clone(),
         checkpoints,

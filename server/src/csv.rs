@@ -1,0 +1,62 @@
+//! The sweep's episode rows as CSV (`GET /api/sweeps/{id}/episodes.csv`), streamed trial by
+//! trial so a paper-scale sweep never sits in memory.
+
+use experiment::EpisodeMetrics;
+use tokio::sync::mpsc;
+
+use crate::store::{Store, TrialRow};
+
+/// Users' scripts rely on the header starting trial_id,curriculum,tactile,object,seed,episode.
+pub fn header() -> String {
+    let mut header = String::from("trial_id,curriculum,tactile,object,seed,episode,lr_schedule");
+    for c in &EpisodeMetrics::COLUMNS[1..] {
+        header.push(',');
+        header.push_str(c);
+    }
+    header.push('\n');
+    header
+}
+
+/// One trial's rows.
+pub fn rows(t: &TrialRow, episodes: &[EpisodeMetrics]) -> String {
+    let prefix = format!("{},{},{},{},{}", t.id, field(&t.curriculum), field(&t.tactile), field(&t.object), t.seed);
+    let mut chunk = String::with_capacity(episodes.len() * 200);
+    for m in episodes {
+        chunk.push_str(&prefix);
+        chunk.push_str(&format!(",{},{}", m.episode, t.lr_schedule));
+        for x in &m.values()[1..] {
+            chunk.push_str(&format!(",{x}"));
+        }
+        chunk.push('\n');
+    }
+    chunk
+}
+
+/// Sends the header and then each trial's rows into `tx`, reading one trial at a time; stops
+/// when the receiver is gone, and ends with the error when a read fails.
+pub async fn stream(store: Store, trials: Vec<TrialRow>, tx: mpsc::Sender<Result<String, std::io::Error>>) {
+    if tx.send(Ok(header())).await.is_err() {
+        return;
+    }
+    for t in trials.iter().filter(|t| t.episodes_stored > 0) {
+        let chunk = match store.episodes_between(t.id, 0, u32::MAX).await {
+            Ok(episodes) => rows(t, &episodes),
+            Err(e) => {
+                let _ = tx.send(Err(std::io::Error::other(e.to_string()))).await;
+                return;
+            }
+        };
+        if tx.send(Ok(chunk)).await.is_err() {
+            return;
+        }
+    }
+}
+
+/// A field quoted when it must be (RFC 4180).
+fn field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}

@@ -1,0 +1,194 @@
+//! Ingestion: a lease's episode rows, stored exactly once per (trial, episode) with the
+//! trial's checkpoint points (the summary's inputs), and its checkpoints.
+
+use std::collections::HashSet;
+
+use experiment::protocol::IngestReply;
+use experiment::sweep::FieldError;
+use experiment::EpisodeMetrics;
+use sqlx::{QueryBuilder, Sqlite};
+
+use super::trials::episode_columns;
+use super::{Store, StoreError, StoreResult};
+use crate::model::{LeaseId, SweepId, TrialId};
+
+/// Most episode rows in one ingestion batch.
+pub const MAX_BATCH: usize = 10_000;
+/// Rows per multi-row INSERT (18 parameters each, well under SQLite's limit).
+const INSERT_CHUNK: usize = 100;
+
+/// An ingestion's answer, and where the rows went (for the events, not sent to the worker).
+#[derive(Debug, Clone)]
+pub struct Ingested {
+    pub sweep_id: SweepId,
+    pub trial_id: TrialId,
+    pub reply: IngestReply,
+}
+
+impl Store {
+    /// Stores a batch of episode rows, exactly once per (trial, episode), and the trial's
+    /// checkpoint points with them. A bad row refuses the whole batch.
+    pub async fn ingest(&self, lease_id: LeaseId, token: &str, batch: &[EpisodeMetrics], now: f64) -> StoreResult<Ingested> {
+        if batch.len() > MAX_BATCH {
+            return Err(StoreError::field("episodes", format!("at most {MAX_BATCH} episodes per batch, got {}", batch.len())));
+        }
+        let mut tx = self.begin_immediate().await?;
+        let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
+        validate_batch(batch, lease.episodes as u32)?;
+
+        let mut inserted = 0u64;
+        let insert_episodes = format!("INSERT INTO episodes (trial_id, {}) ", episode_columns());
+        for chunk in batch.chunks(INSERT_CHUNK) {
+            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(&insert_episodes);
+            q.push_values(chunk, |mut b, m| {
+                b.push_bind(lease.trial_id).push_bind(m.episode as i64);
+                for v in &m.values()[1..] {
+                    b.push_bind(*v);
+                }
+            });
+            q.push(" ON CONFLICT DO NOTHING");
+            inserted += q.build().execute(&mut *tx).await?.rows_affected();
+        }
+
+        let every = lease.point_every.max(1) as u32;
+        let total = lease.episodes as u32;
+        let points: Vec<&EpisodeMetrics> = batch.iter().filter(|m| m.episode % every == 0 || m.episode == total).collect();
+        for chunk in points.chunks(INSERT_CHUNK) {
+            let mut q: QueryBuilder<Sqlite> =
+                QueryBuilder::new("INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations) ");
+            q.push_values(chunk, |mut b, m| {
+                b.push_bind(lease.sweep_id)
+                    .push_bind(lease.trial_id)
+                    .push_bind(lease.cell)
+                    .push_bind(m.episode as i64)
+                    .push_bind(m.cumulative_reward)
+                    .push_bind(m.mean_lift_mm)
+                    .push_bind(m.lift_success_pct)
+                    .push_bind(m.rotations);
+            });
+            q.push(" ON CONFLICT DO NOTHING");
+            q.build().execute(&mut *tx).await?;
+        }
+
+        let latest = batch.iter().max_by_key(|m| m.episode).copied().unwrap_or_default();
+        let latest_json = serde_json::to_string(&latest).ok();
+        // SET expressions all see the row's old values, so each CASE compares with the old last.
+        let episodes_stored: i64 = sqlx::query_scalar(
+            "UPDATE trials SET
+                 episodes_done = episodes_done + ?1,
+                 latest = CASE WHEN ?2 > last_episode THEN ?3 ELSE latest END,
+                 latest_reward = CASE WHEN ?2 > last_episode THEN ?6 ELSE latest_reward END,
+                 latest_lift_mm = CASE WHEN ?2 > last_episode THEN ?7 ELSE latest_lift_mm END,
+                 latest_success_pct = CASE WHEN ?2 > last_episode THEN ?8 ELSE latest_success_pct END,
+                 latest_rotations = CASE WHEN ?2 > last_episode THEN ?9 ELSE latest_rotations END,
+                 last_episode = max(last_episode, ?2),
+                 updated_at = ?4
+             WHERE id = ?5 RETURNING episodes_done",
+        )
+        .bind(inserted as i64)
+        .bind(latest.episode as i64)
+        .bind(latest_json)
+        .bind(now)
+        .bind(lease.trial_id)
+        .bind(latest.cumulative_reward)
+        .bind(latest.mean_lift_mm)
+        .bind(latest.lift_success_pct)
+        .bind(latest.rotations)
+        .fetch_one(&mut *tx)
+        .await?;
+        self.renew(&mut tx, &lease, now).await?;
+        tx.commit().await?;
+        Ok(Ingested {
+            sweep_id: lease.sweep_id,
+            trial_id: lease.trial_id,
+            reply: IngestReply { inserted, duplicates: batch.len() as u64 - inserted, episodes_stored },
+        })
+    }
+
+    /// Stores the trial's checkpoint taken after `episode` episodes (an older one never
+    /// replaces a newer one).
+    pub async fn put_checkpoint(&self, lease_id: LeaseId, token: &str, episode: u32, bytes: &[u8], now: f64) -> StoreResult<()> {
+        let mut tx = self.begin_immediate().await?;
+        let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
+        if episode == 0 || episode as i64 > lease.episodes {
+            return Err(StoreError::field("episode", format!("must be 1 to {}, got {episode}", lease.episodes)));
+        }
+        if bytes.is_empty() {
+            return Err(StoreError::field("body", "the checkpoint is empty"));
+        }
+        sqlx::query(
+            "UPDATE trials SET checkpoint = ?, checkpoint_episode = ?, updated_at = ?
+             WHERE id = ? AND (checkpoint_episode IS NULL OR checkpoint_episode <= ?)",
+        )
+        .bind(bytes)
+        .bind(episode as i64)
+        .bind(now)
+        .bind(lease.trial_id)
+        .bind(episode as i64)
+        .execute(&mut *tx)
+        .await?;
+        self.renew(&mut tx, &lease, now).await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// The trial's latest checkpoint: (episode, bytes).
+    pub async fn get_checkpoint(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<(i64, Vec<u8>)> {
+        #[derive(sqlx::FromRow)]
+        struct Stored {
+            checkpoint_episode: Option<i64>,
+            checkpoint: Option<Vec<u8>>,
+        }
+        let mut tx = self.pool.begin().await?;
+        let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
+        let row: Option<Stored> =
+            sqlx::query_as("SELECT checkpoint_episode, checkpoint FROM trials WHERE id = ?").bind(lease.trial_id).fetch_optional(&mut *tx).await?;
+        tx.commit().await?;
+        match row {
+            Some(Stored { checkpoint_episode: Some(episode), checkpoint: Some(bytes) }) => Ok((episode, bytes)),
+            _ => Err(StoreError::NotFound(format!("checkpoint of trial {}", lease.trial_id))),
+        }
+    }
+}
+
+/// Largest magnitude accepted for any metric: far beyond any real episode, and small enough
+/// that the summary's sums of squares stay finite.
+const MAX_METRIC_ABS: f64 = 1e9;
+
+/// Every row's episode in 1..=total and unique in the batch, every value finite and of a
+/// sane size, percentages in [0, 100], the clip fraction in [0, 1], the LR multiplier not
+/// negative and the lift part of the reward not positive; field names are JSON paths.
+fn validate_batch(batch: &[EpisodeMetrics], total: u32) -> StoreResult<()> {
+    let mut errors = Vec::new();
+    let mut seen = HashSet::with_capacity(batch.len());
+    for (i, m) in batch.iter().enumerate() {
+        if m.episode == 0 || m.episode > total {
+            errors.push(FieldError { field: format!("episodes[{i}].episode"), message: format!("must be 1 to {total}, got {}", m.episode) });
+        } else if !seen.insert(m.episode) {
+            errors.push(FieldError { field: format!("episodes[{i}].episode"), message: format!("episode {} appears twice in the batch", m.episode) });
+        }
+        for (name, v) in EpisodeMetrics::COLUMNS.iter().zip(m.values()).skip(1) {
+            let range = match *name {
+                "lift_success_pct" | "contact_pct" => Some((0.0, 100.0)),
+                "clip_frac" => Some((0.0, 1.0)),
+                "lr_mult" => Some((0.0, MAX_METRIC_ABS)),
+                "reward_lift" => Some((-MAX_METRIC_ABS, 0.0)),
+                _ => None,
+            };
+            let (lo, hi) = range.unwrap_or((-MAX_METRIC_ABS, MAX_METRIC_ABS));
+            if !v.is_finite() {
+                errors.push(FieldError { field: format!("episodes[{i}].{name}"), message: format!("must be finite, got {v}") });
+            } else if v < lo || v > hi {
+                errors.push(FieldError { field: format!("episodes[{i}].{name}"), message: format!("must be in [{lo}, {hi}], got {v}") });
+            }
+        }
+        if errors.len() >= 20 {
+            break;
+        }
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(StoreError::Invalid(errors))
+    }
+}

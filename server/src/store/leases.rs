@@ -1,0 +1,305 @@
+//! Leases: a worker's slot claims the next queued trial, keeps it by heartbeats and ends it
+//! (complete, release, fail); a lease not renewed expires and its trial is requeued with one
+//! more attempt, or failed after the maximum.
+
+use experiment::protocol::{CheckpointInfo, LeaseGrant, LeaseInfo, LeaseEnd, LeasedTrial};
+use experiment::TrialSpec;
+use sqlx::{Sqlite, Transaction};
+
+use super::tokens::{new_token, same_token};
+use super::{Store, StoreError, StoreResult};
+use crate::model::{LeaseId, LeaseState, SweepId, SweepState, TrialChange, TrialId, TrialState};
+
+/// A lease call's answer, and the sweep it touched (for the events, not sent to the worker).
+#[derive(Debug, Clone)]
+pub struct LeaseEnded {
+    pub sweep_id: SweepId,
+    pub reply: LeaseEnd,
+}
+
+/// The current lease, as checked at the start of every worker call.
+pub(super) struct CurrentLease {
+    pub id: LeaseId,
+    pub trial_id: TrialId,
+    pub sweep_id: SweepId,
+    pub episodes: i64,
+    pub point_every: i64,
+    pub cell: i64,
+}
+
+#[derive(sqlx::FromRow)]
+struct LeaseRecord {
+    trial_id: TrialId,
+    token: String,
+    state: LeaseState,
+    expires_at: f64,
+    sweep_id: SweepId,
+    episodes: i64,
+    /// The trial's current lease.
+    trial_lease: Option<LeaseId>,
+    point_every: i64,
+    cell: i64,
+}
+
+#[derive(sqlx::FromRow)]
+struct QueuedTrial {
+    id: TrialId,
+    sweep_id: SweepId,
+    attempts: i64,
+    spec: String,
+    checkpoint_episode: Option<u32>,
+    checkpoint_bytes: Option<i64>,
+    episodes_done: i64,
+    last_episode: i64,
+}
+
+#[derive(sqlx::FromRow)]
+struct ExpiredLease {
+    id: LeaseId,
+    trial_id: TrialId,
+    worker: String,
+}
+
+#[derive(sqlx::FromRow)]
+struct AttemptEnd {
+    sweep_id: SweepId,
+    state: TrialState,
+    attempts: i64,
+}
+
+impl Store {
+    /// Claims the next queued trial for `worker`'s `slot`, or None when nothing is queued.
+    /// Leases that expired meanwhile are requeued first; their changes come back too.
+    pub async fn claim(&self, worker: &str, slot: u32, now: f64) -> StoreResult<(Option<LeaseGrant>, Vec<TrialChange>)> {
+        let mut tx = self.begin_immediate().await?;
+        let changes = self.expire_stale_in(&mut tx, now).await?;
+        let next: Option<QueuedTrial> = sqlx::query_as(
+            "SELECT id, sweep_id, attempts, spec, checkpoint_episode, length(checkpoint) AS checkpoint_bytes, episodes_done, last_episode
+             FROM trials WHERE state = ? ORDER BY sweep_id, idx LIMIT 1",
+        )
+        .bind(TrialState::Queued)
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some(t) = next else {
+            tx.commit().await?;
+            return Ok((None, changes));
+        };
+        let token = new_token();
+        let expires_at = now + self.policy.ttl_s;
+        let lease_id: LeaseId = sqlx::query_scalar(
+            "INSERT INTO leases (trial_id, token, worker, slot, state, created_at, expires_at) VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING id",
+        )
+        .bind(t.id)
+        .bind(&token)
+        .bind(worker)
+        .bind(slot as i64)
+        .bind(LeaseState::Active)
+        .bind(now)
+        .bind(expires_at)
+        .fetch_one(&mut *tx)
+        .await?;
+        sqlx::query("UPDATE trials SET state = ?, lease_id = ?, worker = ?, slot = ?, updated_at = ? WHERE id = ?")
+            .bind(TrialState::Running)
+            .bind(lease_id)
+            .bind(worker)
+            .bind(slot as i64)
+            .bind(now)
+            .bind(t.id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("UPDATE sweeps SET state = ? WHERE id = ? AND state = ?")
+            .bind(SweepState::Running)
+            .bind(t.sweep_id)
+            .bind(SweepState::Queued)
+            .execute(&mut *tx)
+            .await?;
+        let episodes_stored = if t.episodes_done == t.last_episode { t.last_episode } else { contiguous_prefix(&mut tx, t.id).await? };
+        tx.commit().await?;
+        let checkpoint = match (t.checkpoint_episode, t.checkpoint_bytes) {
+            (Some(episode), Some(bytes)) => Some(CheckpointInfo { episode, bytes, url: format!("/api/leases/{lease_id}/checkpoint") }),
+            _ => None,
+        };
+        let spec: TrialSpec = serde_json::from_str(&t.spec).map_err(|e| StoreError::Corrupt(format!("stored spec: {e}")))?;
+        let grant = LeaseGrant {
+            lease: LeaseInfo { id: lease_id, token, ttl_s: self.policy.ttl_s, expires_at },
+            trial: LeasedTrial { id: t.id, sweep_id: t.sweep_id, attempt: t.attempts + 1 },
+            spec,
+            checkpoint,
+            episodes_stored: episodes_stored as u32,
+        };
+        Ok((Some(grant), changes))
+    }
+
+    /// Checks that `lease_id` is current and `token` is its token.
+    pub(super) async fn current_lease(&self, tx: &mut Transaction<'static, Sqlite>, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<CurrentLease> {
+        let row: Option<LeaseRecord> = sqlx::query_as(
+            "SELECT l.trial_id, l.token, l.state, l.expires_at, t.sweep_id, t.episodes, t.lease_id AS trial_lease, s.point_every, t.cell
+             FROM leases l JOIN trials t ON t.id = l.trial_id JOIN sweeps s ON s.id = t.sweep_id WHERE l.id = ?",
+        )
+        .bind(lease_id)
+        .fetch_optional(&mut **tx)
+        .await?;
+        let Some(l) = row else {
+            return Err(StoreError::NotFound(format!("lease {lease_id}")));
+        };
+        let not_current = |state: &'static str| Err(StoreError::LeaseNotCurrent { lease_id: lease_id.0, state });
+        if !same_token(&l.token, token) {
+            return not_current("wrong_token");
+        }
+        if l.state != LeaseState::Active {
+            return not_current(l.state.as_str());
+        }
+        if l.expires_at < now {
+            return not_current("expired");
+        }
+        if l.trial_lease != Some(lease_id) {
+            return not_current("superseded");
+        }
+        Ok(CurrentLease { id: lease_id, trial_id: l.trial_id, sweep_id: l.sweep_id, episodes: l.episodes, point_every: l.point_every, cell: l.cell })
+    }
+
+    /// Gives the lease a full TTL from `now`; returns its new expiry.
+    pub(super) async fn renew(&self, tx: &mut Transaction<'static, Sqlite>, lease: &CurrentLease, now: f64) -> StoreResult<f64> {
+        let expires_at = now + self.policy.ttl_s;
+        sqlx::query("UPDATE leases SET expires_at = ? WHERE id = ?").bind(expires_at).bind(lease.id).execute(&mut **tx).await?;
+        Ok(expires_at)
+    }
+
+    /// Renews the lease; returns its new expiry.
+    pub async fn heartbeat(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<f64> {
+        let mut tx = self.begin_immediate().await?;
+        let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
+        let expires_at = self.renew(&mut tx, &lease, now).await?;
+        tx.commit().await?;
+        Ok(expires_at)
+    }
+
+    /// The trial is finished: refused while some episode is missing.
+    pub async fn complete(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<LeaseEnded> {
+        let mut tx = self.begin_immediate().await?;
+        let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
+        let stored: i64 = sqlx::query_scalar("SELECT episodes_done FROM trials WHERE id = ?").bind(lease.trial_id).fetch_one(&mut *tx).await?;
+        if stored < lease.episodes {
+            return Err(StoreError::IncompleteTrial { stored, total: lease.episodes });
+        }
+        sqlx::query("UPDATE leases SET state = ?, ended_at = ? WHERE id = ?")
+            .bind(LeaseState::Completed)
+            .bind(now)
+            .bind(lease.id)
+            .execute(&mut *tx)
+            .await?;
+        let attempts: i64 = sqlx::query_scalar("UPDATE trials SET state = ?, lease_id = NULL, updated_at = ? WHERE id = ? RETURNING attempts")
+            .bind(TrialState::Done)
+            .bind(now)
+            .bind(lease.trial_id)
+            .fetch_one(&mut *tx)
+            .await?;
+        self.finish_sweep_if_done(&mut tx, lease.sweep_id, now).await?;
+        tx.commit().await?;
+        Ok(LeaseEnded { sweep_id: lease.sweep_id, reply: LeaseEnd { trial_id: lease.trial_id, trial_state: TrialState::Done, attempts } })
+    }
+
+    /// The worker gives the trial back (shutting down): requeued, no attempt counted.
+    pub async fn release(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<LeaseEnded> {
+        self.end_lease(lease_id, token, LeaseState::Released, "", now).await
+    }
+
+    /// The trial failed on the worker: one more attempt; failed after the maximum.
+    pub async fn fail(&self, lease_id: LeaseId, token: &str, reason: &str, now: f64) -> StoreResult<LeaseEnded> {
+        let reason = if reason.is_empty() { "the worker reported a failure".to_string() } else { format!("worker: {reason}") };
+        self.end_lease(lease_id, token, LeaseState::Failed, &reason, now).await
+    }
+
+    /// Ends a current lease as `ending` (released or failed; only a failure counts an attempt).
+    async fn end_lease(&self, lease_id: LeaseId, token: &str, ending: LeaseState, reason: &str, now: f64) -> StoreResult<LeaseEnded> {
+        let mut tx = self.begin_immediate().await?;
+        let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
+        sqlx::query("UPDATE leases SET state = ?, ended_at = ? WHERE id = ?").bind(ending).bind(now).bind(lease.id).execute(&mut *tx).await?;
+        let counts = ending == LeaseState::Failed;
+        let change = self
+            .end_attempt(&mut tx, lease.id, lease.trial_id, counts, reason, now)
+            .await?
+            .ok_or_else(|| StoreError::Corrupt("lease and trial disagree".into()))?;
+        tx.commit().await?;
+        Ok(LeaseEnded {
+            sweep_id: change.sweep_id,
+            reply: LeaseEnd { trial_id: change.trial_id, trial_state: change.state, attempts: change.attempts },
+        })
+    }
+
+    /// Puts the trials of leases that expired before `now` back in the queue with one more
+    /// attempt, or fails them after `max_attempts`.
+    pub async fn expire_stale(&self, now: f64) -> StoreResult<Vec<TrialChange>> {
+        let mut tx = self.begin_immediate().await?;
+        let changes = self.expire_stale_in(&mut tx, now).await?;
+        tx.commit().await?;
+        Ok(changes)
+    }
+
+    async fn expire_stale_in(&self, tx: &mut Transaction<'static, Sqlite>, now: f64) -> StoreResult<Vec<TrialChange>> {
+        let expired: Vec<ExpiredLease> =
+            sqlx::query_as("UPDATE leases SET state = ?, ended_at = ? WHERE state = ? AND expires_at < ? RETURNING id, trial_id, worker")
+                .bind(LeaseState::Expired)
+                .bind(now)
+                .bind(LeaseState::Active)
+                .bind(now)
+                .fetch_all(&mut **tx)
+                .await?;
+        let mut changes = Vec::new();
+        for lease in expired {
+            let reason = format!("lease expired without heartbeat (worker {})", lease.worker);
+            if let Some(c) = self.end_attempt(tx, lease.id, lease.trial_id, true, &reason, now).await? {
+                changes.push(c);
+            }
+        }
+        Ok(changes)
+    }
+
+    /// Ends the trial's current attempt on `lease_id`: requeued (one more attempt if
+    /// `counts`), or failed once attempts reach the maximum.
+    async fn end_attempt(
+        &self,
+        tx: &mut Transaction<'static, Sqlite>,
+        lease_id: LeaseId,
+        trial_id: TrialId,
+        counts: bool,
+        reason: &str,
+        now: f64,
+    ) -> StoreResult<Option<TrialChange>> {
+        let row: Option<AttemptEnd> = sqlx::query_as(
+            "UPDATE trials SET
+                 attempts = attempts + ?1,
+                 state = CASE WHEN attempts + ?1 >= ?2 THEN 'failed' ELSE 'queued' END,
+                 fail_reason = CASE WHEN attempts + ?1 >= ?2 THEN ?3 || ' (' || (attempts + ?1) || ' attempts)' ELSE fail_reason END,
+                 lease_id = NULL, worker = NULL, slot = NULL, updated_at = ?4
+             WHERE id = ?5 AND lease_id = ?6
+             RETURNING sweep_id, state, attempts",
+        )
+        .bind(counts as i64)
+        .bind(self.policy.max_attempts)
+        .bind(reason)
+        .bind(now)
+        .bind(trial_id)
+        .bind(lease_id)
+        .fetch_optional(&mut **tx)
+        .await?;
+        let Some(end) = row else { return Ok(None) };
+        if end.state == TrialState::Failed {
+            self.finish_sweep_if_done(tx, end.sweep_id, now).await?;
+        }
+        Ok(Some(TrialChange { sweep_id: end.sweep_id, trial_id, state: end.state, attempts: end.attempts }))
+    }
+}
+
+/// Highest n such that episodes 1..=n are all stored.
+async fn contiguous_prefix(tx: &mut Transaction<'static, Sqlite>, trial_id: TrialId) -> StoreResult<i64> {
+    let episodes: Vec<i64> = sqlx::query_scalar("SELECT episode FROM episodes WHERE trial_id = ? ORDER BY episode").bind(trial_id).fetch_all(&mut **tx).await?;
+    let mut n = 0;
+    for e in episodes {
+        if e != n + 1 {
+            break;
+        }
+        n = e;
+    }
+    Ok(n)
+}

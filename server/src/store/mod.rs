@@ -1,0 +1,140 @@
+//! Everything the coordinator keeps, in SQLite through sqlx: sweeps, trials, leases, episode
+//! rows and the per-trial checkpoint points the summaries are read from.
+//!
+//! Split by concern: [`sweeps`] (create, status, cancel), [`trials`] (reads of trials and
+//! episodes), [`points`] (the summary's aggregates), [`leases`] (claim, heartbeat, the three
+//! endings, expiry) and [`ingest`] (episode rows and checkpoints). Rows are read into
+//! `sqlx::FromRow` structs by column name.
+//!
+//! Writes that must be atomic (claims, lease calls, ingestion) run inside `BEGIN IMMEDIATE`,
+//! so two coordinators' connections never interleave a read-then-write. Every method takes
+//! `now` (unix seconds) so lease expiry is testable without sleeping.
+//!
+//! **Architecture Invariant:** the store knows nothing of HTTP. It answers with a
+//! [`StoreError`]; the routes turn that into an `ApiError`.
+
+use std::path::Path;
+use std::str::FromStr;
+use std::time::Duration;
+
+use experiment::sweep::FieldError;
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
+use sqlx::{Sqlite, SqlitePool, Transaction};
+use thiserror::Error;
+
+use crate::model::LeaseState;
+
+mod ingest;
+mod leases;
+mod points;
+mod sweeps;
+mod tokens;
+mod trials;
+
+pub use crate::model::{LeaseId, SweepId, TrialChange, TrialId};
+pub use ingest::{Ingested, MAX_BATCH};
+pub use leases::LeaseEnded;
+pub use sweeps::{SweepStatus, TrialCounts};
+pub use trials::TrialRow;
+
+/// Lease policy.
+#[derive(Debug, Clone, Copy)]
+pub struct LeasePolicy {
+    pub ttl_s: f64,
+    /// A trial is failed after this many failed attempts (expired or failed leases).
+    pub max_attempts: i64,
+}
+
+#[derive(Clone)]
+pub struct Store {
+    pool: SqlitePool,
+    pub policy: LeasePolicy,
+}
+
+/// Why the store refused or failed a call.
+#[derive(Debug, Error)]
+pub enum StoreError {
+    #[error("{0} not found")]
+    NotFound(String),
+    /// The lease expired, was re-leased, released, completed or cancelled, or the token is
+    /// wrong; `state` says which.
+    #[error("lease {lease_id} is not current ({state}); drop the trial")]
+    LeaseNotCurrent { lease_id: i64, state: &'static str },
+    /// The call does not fit the current state (e.g. cancelling a finished sweep).
+    #[error("{0}")]
+    Conflict(String),
+    /// One entry per bad field.
+    #[error("invalid request: {}", crate::model::describe_fields(.0))]
+    Invalid(Vec<FieldError>),
+    #[error("trial has {stored} of {total} episodes stored; send the rest before completing")]
+    IncompleteTrial { stored: i64, total: i64 },
+    #[error("database: {0}")]
+    Database(#[from] sqlx::Error),
+    #[error("migrations: {0}")]
+    Migrations(#[from] sqlx::migrate::MigrateError),
+    /// Stored data the store cannot read back (or write), e.g. a spec that is not JSON.
+    #[error("{0}")]
+    Corrupt(String),
+}
+
+impl StoreError {
+    /// A single bad field.
+    pub fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
+        StoreError::Invalid(vec![FieldError { field: field.into(), message: message.into() }])
+    }
+}
+
+pub type StoreResult<T> = Result<T, StoreError>;
+
+pub fn now_s() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
+}
+
+impl Store {
+    /// Opens (creating if missing) the database at `path` and applies the migrations.
+    pub async fn open(path: &Path, policy: LeasePolicy) -> StoreResult<Store> {
+        let options = SqliteConnectOptions::from_str("sqlite:")?
+            .filename(path)
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Normal)
+            .busy_timeout(Duration::from_secs(10))
+            .foreign_keys(true)
+            // Rows cross from SQLite's thread in batches of this many; the default (50) costs a
+            // thread hand-off per 50 rows, which dominates a summary on a busy machine.
+            .row_buffer_size(4096);
+        let pool = SqlitePoolOptions::new().max_connections(8).connect_with(options).await?;
+        sqlx::migrate!("../migrations").run(&pool).await?;
+        Ok(Store { pool, policy })
+    }
+
+    pub fn pool(&self) -> &SqlitePool {
+        &self.pool
+    }
+
+    async fn begin_immediate(&self) -> StoreResult<Transaction<'static, Sqlite>> {
+        Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
+    }
+
+    /// At start-up, gives every active lease a full TTL from `now`: while the coordinator was
+    /// down no worker could heartbeat, and their leases must not expire (and count a failed
+    /// attempt) for that. A worker that really died still expires one TTL later.
+    pub async fn extend_active_leases(&self, now: f64) -> StoreResult<u64> {
+        let r = sqlx::query("UPDATE leases SET expires_at = MAX(expires_at, ?) WHERE state = ?")
+            .bind(now + self.policy.ttl_s)
+            .bind(LeaseState::Active)
+            .execute(&self.pool)
+            .await?;
+        Ok(r.rows_affected())
+    }
+
+    pub async fn ping(&self) -> StoreResult<()> {
+        sqlx::query("SELECT 1").execute(&self.pool).await?;
+        Ok(())
+    }
+}
+
+/// A JSON text column that must parse (a spec, a definition) or the store is corrupt.
+fn json_text<T: serde::Serialize>(value: &T) -> StoreResult<String> {
+    serde_json::to_string(value).map_err(|e| StoreError::Corrupt(e.to_string()))
+}

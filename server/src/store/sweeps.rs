@@ -1,0 +1,243 @@
+//! Sweeps: creating one (its trials numbered in queue order and grouped into cells), its
+//! status, cancelling it, and closing it once no trial is left to run.
+
+use std::collections::HashMap;
+
+use experiment::sweep::SweepDef;
+use serde::Serialize;
+use sqlx::{Sqlite, Transaction};
+
+use super::{json_text, Store, StoreError, StoreResult};
+use crate::model::{LeaseState, SweepId, SweepMeta, SweepState, TrialState};
+
+/// Counts of a sweep's trials by state.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct TrialCounts {
+    pub total: i64,
+    pub queued: i64,
+    pub running: i64,
+    pub done: i64,
+    pub failed: i64,
+    pub cancelled: i64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepStatus {
+    pub id: SweepId,
+    pub name: String,
+    pub state: SweepState,
+    pub created_at: f64,
+    pub finished_at: Option<f64>,
+    pub trials: TrialCounts,
+    pub episodes_done: i64,
+    pub episodes_total: i64,
+    pub episodes_per_trial: i64,
+    pub throughput_episodes_per_s: f64,
+    pub eta_s: Option<f64>,
+    pub workers_connected: i64,
+    pub definition: serde_json::Value,
+}
+
+#[derive(sqlx::FromRow)]
+struct SweepRecord {
+    name: String,
+    state: SweepState,
+    created_at: f64,
+    finished_at: Option<f64>,
+    episodes_per_trial: i64,
+    trial_count: i64,
+    definition: String,
+}
+
+#[derive(sqlx::FromRow)]
+struct MetaRecord {
+    name: String,
+    state: SweepState,
+    episodes_per_trial: i64,
+    point_every: i64,
+    switch_after: String,
+}
+
+#[derive(sqlx::FromRow)]
+struct StateCount {
+    state: TrialState,
+    n: i64,
+    episodes_done: Option<i64>,
+}
+
+impl Store {
+    /// Stores a validated sweep and its trials; returns its id.
+    pub async fn create_sweep(&self, def: &SweepDef, now: f64) -> StoreResult<SweepId> {
+        let trials = def.expand();
+        let point_every = (def.episodes / 40).max(1);
+        let definition = json_text(def)?;
+        let switch_after = serde_json::to_string(&def.switch_after_episodes()).unwrap_or_else(|_| "[]".into());
+        let mut tx = self.begin_immediate().await?;
+        let id: SweepId = sqlx::query_scalar(
+            "INSERT INTO sweeps (name, definition, episodes_per_trial, trial_count, point_every, switch_after, created_at)
+             VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING id",
+        )
+        .bind(&def.name)
+        .bind(&definition)
+        .bind(def.episodes as i64)
+        .bind(trials.len() as i64)
+        .bind(point_every as i64)
+        .bind(&switch_after)
+        .bind(now)
+        .fetch_one(&mut *tx)
+        .await?;
+        let mut cells: HashMap<(String, &str, String, &str), usize> = HashMap::new();
+        for (idx, spec) in trials.iter().enumerate() {
+            let spec_json = json_text(spec)?;
+            let key = (spec.object.id.clone(), spec.tactile.as_str(), spec.curriculum.id.clone(), spec.lr_schedule.as_str());
+            let next = cells.len();
+            let cell = *cells.entry(key).or_insert(next);
+            sqlx::query(
+                "INSERT INTO trials (sweep_id, idx, cell, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at)
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            )
+            .bind(id)
+            .bind(idx as i64)
+            .bind(cell as i64)
+            .bind(&spec.curriculum.id)
+            .bind(spec.tactile.as_str())
+            .bind(&spec.object.id)
+            .bind(spec.seed as i64)
+            .bind(spec.lr_schedule.as_str())
+            .bind(spec.object.desired_lift_mm())
+            .bind(&spec_json)
+            .bind(spec.episodes as i64)
+            .bind(now)
+            .execute(&mut *tx)
+            .await?;
+        }
+        tx.commit().await?;
+        Ok(id)
+    }
+
+    pub async fn sweep_ids(&self) -> StoreResult<Vec<SweepId>> {
+        Ok(sqlx::query_scalar("SELECT id FROM sweeps ORDER BY id DESC").fetch_all(&self.pool).await?)
+    }
+
+    pub async fn sweep_meta(&self, id: SweepId) -> StoreResult<SweepMeta> {
+        let r: MetaRecord = sqlx::query_as("SELECT name, state, episodes_per_trial, point_every, switch_after FROM sweeps WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?
+            .ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
+        Ok(SweepMeta {
+            id,
+            name: r.name,
+            state: r.state,
+            episodes: r.episodes_per_trial as u32,
+            point_every: r.point_every as u32,
+            switch_after: serde_json::from_str(&r.switch_after).unwrap_or_default(),
+        })
+    }
+
+    /// Status without the in-memory throughput (the caller fills it in).
+    pub async fn sweep_status(&self, id: SweepId) -> StoreResult<SweepStatus> {
+        let r: SweepRecord = sqlx::query_as(
+            "SELECT name, state, created_at, finished_at, episodes_per_trial, trial_count, definition FROM sweeps WHERE id = ?",
+        )
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?
+        .ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
+        let mut counts = TrialCounts { total: r.trial_count, ..Default::default() };
+        let mut episodes_done = 0;
+        let by_state: Vec<StateCount> =
+            sqlx::query_as("SELECT state, count(*) AS n, sum(episodes_done) AS episodes_done FROM trials WHERE sweep_id = ? GROUP BY state")
+                .bind(id)
+                .fetch_all(&self.pool)
+                .await?;
+        for c in by_state {
+            episodes_done += c.episodes_done.unwrap_or(0);
+            let slot = match c.state {
+                TrialState::Queued => &mut counts.queued,
+                TrialState::Running => &mut counts.running,
+                TrialState::Done => &mut counts.done,
+                TrialState::Failed => &mut counts.failed,
+                TrialState::Cancelled => &mut counts.cancelled,
+            };
+            *slot = c.n;
+        }
+        let workers_connected: i64 = sqlx::query_scalar("SELECT count(DISTINCT worker) FROM trials WHERE sweep_id = ? AND state = ?")
+            .bind(id)
+            .bind(TrialState::Running)
+            .fetch_one(&self.pool)
+            .await?;
+        Ok(SweepStatus {
+            id,
+            name: r.name,
+            state: r.state,
+            created_at: r.created_at,
+            finished_at: r.finished_at,
+            trials: counts,
+            episodes_done,
+            episodes_total: r.episodes_per_trial * r.trial_count,
+            episodes_per_trial: r.episodes_per_trial,
+            throughput_episodes_per_s: 0.0,
+            eta_s: None,
+            workers_connected,
+            definition: serde_json::from_str(&r.definition).unwrap_or(serde_json::Value::Null),
+        })
+    }
+
+    /// Cancels a queued or running sweep: its unfinished trials become cancelled and their
+    /// leases stop being current.
+    pub async fn cancel_sweep(&self, id: SweepId, now: f64) -> StoreResult<()> {
+        let mut tx = self.begin_immediate().await?;
+        let state: Option<SweepState> = sqlx::query_scalar("SELECT state FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
+        match state {
+            None => return Err(StoreError::NotFound(format!("sweep {id}"))),
+            Some(s) if s.is_open() => {}
+            Some(s) => return Err(StoreError::Conflict(format!("sweep {id} is already {s}"))),
+        }
+        sqlx::query(
+            "UPDATE leases SET state = ?, ended_at = ?
+             WHERE state = ? AND trial_id IN (SELECT id FROM trials WHERE sweep_id = ?)",
+        )
+        .bind(LeaseState::Cancelled)
+        .bind(now)
+        .bind(LeaseState::Active)
+        .bind(id)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query(
+            "UPDATE trials SET state = ?, lease_id = NULL, updated_at = ?
+             WHERE sweep_id = ? AND state IN (?, ?)",
+        )
+        .bind(TrialState::Cancelled)
+        .bind(now)
+        .bind(id)
+        .bind(TrialState::Queued)
+        .bind(TrialState::Running)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query("UPDATE sweeps SET state = ?, finished_at = ? WHERE id = ?")
+            .bind(SweepState::Cancelled)
+            .bind(now)
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// Marks the sweep done (or failed, when no trial succeeded) once no trial is left to run.
+    pub(super) async fn finish_sweep_if_done(&self, tx: &mut Transaction<'static, Sqlite>, sweep_id: SweepId, now: f64) -> StoreResult<()> {
+        sqlx::query(
+            "UPDATE sweeps SET
+                 state = CASE WHEN EXISTS (SELECT 1 FROM trials WHERE sweep_id = ?1 AND state = 'done') THEN 'done' ELSE 'failed' END,
+                 finished_at = ?2
+             WHERE id = ?1 AND state IN ('queued', 'running')
+               AND NOT EXISTS (SELECT 1 FROM trials WHERE sweep_id = ?1 AND state IN ('queued', 'running'))",
+        )
+        .bind(sweep_id)
+        .bind(now)
+        .execute(&mut **tx)
+        .await?;
+        Ok(())
+    }
+}

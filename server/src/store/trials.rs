@@ -1,0 +1,85 @@
+//! Reads of trials and their episode rows.
+
+use experiment::EpisodeMetrics;
+use serde::Serialize;
+
+use super::{Store, StoreError, StoreResult};
+use crate::model::{SweepId, TrialId, TrialState};
+
+/// One trial as listed.
+#[derive(Debug, Clone, Serialize, sqlx::FromRow)]
+pub struct TrialRow {
+    pub id: TrialId,
+    pub sweep_id: SweepId,
+    pub idx: i64,
+    /// Object × tactile × curriculum × lr schedule combination, numbered in queue order.
+    pub cell: i64,
+    pub curriculum: String,
+    pub tactile: String,
+    pub object: String,
+    pub seed: i64,
+    pub lr_schedule: String,
+    pub desired_lift_mm: f64,
+    pub state: TrialState,
+    pub attempts: i64,
+    pub worker: Option<String>,
+    pub last_episode: i64,
+    #[sqlx(rename = "episodes_done")]
+    pub episodes_stored: i64,
+    pub episodes: i64,
+    #[sqlx(json(nullable))]
+    pub latest: Option<EpisodeMetrics>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fail_reason: Option<String>,
+    pub checkpoint_episode: Option<i64>,
+}
+
+const TRIAL_COLUMNS: &str = "id, sweep_id, idx, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, state, attempts, worker,
+     last_episode, episodes_done, episodes, latest, fail_reason, checkpoint_episode, cell";
+
+/// `COLUMNS` of [`EpisodeMetrics`], as a SQL column list.
+pub(super) fn episode_columns() -> String {
+    EpisodeMetrics::COLUMNS.join(", ")
+}
+
+#[derive(sqlx::FromRow)]
+struct TrialWithSpec {
+    #[sqlx(flatten)]
+    row: TrialRow,
+    spec: String,
+}
+
+impl Store {
+    /// The sweep's trials in queue order (404 when the sweep does not exist).
+    pub async fn trials_of(&self, sweep: SweepId) -> StoreResult<Vec<TrialRow>> {
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?").bind(sweep).fetch_optional(&self.pool).await?;
+        if exists.is_none() {
+            return Err(StoreError::NotFound(format!("sweep {sweep}")));
+        }
+        let sql = format!("SELECT {TRIAL_COLUMNS} FROM trials WHERE sweep_id = ? ORDER BY idx");
+        Ok(sqlx::query_as(&sql).bind(sweep).fetch_all(&self.pool).await?)
+    }
+
+    /// One trial and its spec.
+    pub async fn trial(&self, id: TrialId) -> StoreResult<(TrialRow, serde_json::Value)> {
+        let sql = format!("SELECT {TRIAL_COLUMNS}, spec FROM trials WHERE id = ?");
+        let t: TrialWithSpec =
+            sqlx::query_as(&sql).bind(id).fetch_optional(&self.pool).await?.ok_or_else(|| StoreError::NotFound(format!("trial {id}")))?;
+        Ok((t.row, serde_json::from_str(&t.spec).unwrap_or(serde_json::Value::Null)))
+    }
+
+    /// Every stored episode of one trial, in order.
+    pub async fn trial_episodes(&self, id: TrialId) -> StoreResult<Vec<EpisodeMetrics>> {
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM trials WHERE id = ?").bind(id).fetch_optional(&self.pool).await?;
+        if exists.is_none() {
+            return Err(StoreError::NotFound(format!("trial {id}")));
+        }
+        self.episodes_between(id, 0, u32::MAX).await
+    }
+
+    /// Episodes `from..=to` of one trial, in order.
+    pub async fn episodes_between(&self, id: TrialId, from: u32, to: u32) -> StoreResult<Vec<EpisodeMetrics>> {
+        let sql = format!("SELECT {} FROM episodes WHERE trial_id = ? AND episode BETWEEN ? AND ? ORDER BY episode", episode_columns());
+        Ok(sqlx::query_as(&sql).bind(id).bind(from as i64).bind(to as i64).fetch_all(&self.pool).await?)
+    }
+}
