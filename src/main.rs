@@ -38,7 +38,7 @@ enum BenchCommand {
     /// A short trial at the paper's PPO settings: prints `samples_per_s=<value>` last.
     Trial(cli::train::BenchTrialArgs),
     /// Coordinator: episode-row ingestion rate and summary latency on a synthetic sweep.
-    Ingest(cli::serve::BenchIngestArgs),
+    Ingest(cli::bench_ingest::BenchIngestArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -52,6 +52,6 @@ fn main() -> anyhow::Result<()> {
         Command::Bench(BenchCommand::Sim(args)) => cli::sim::bench(args),
         Command::Bench(BenchCommand::PpoPendulum(args)) => cli::train::bench_pendulum(args),
         Command::Bench(BenchCommand::Trial(args)) => cli::train::bench_trial(args),
-        Command::Bench(BenchCommand::Ingest(args)) => cli::serve::bench_ingest(args),
+        Command::Bench(BenchCommand::Ingest(args)) => cli::bench_ingest::run(args),
     }
 }

@@ -2,8 +2,8 @@
 
 use experiment::sweep::SweepRequest;
 use experiment::EpisodeMetrics;
-use server::error::ApiError;
-use server::store::{LeasePolicy, Store, SweepId};
+use server::model::{SweepState, TrialState};
+use server::store::{LeasePolicy, Store, StoreError, SweepId};
 use server::summary;
 
 const TTL: f64 = 10.0;
@@ -29,9 +29,9 @@ fn metrics(episode: u32, lift: f64) -> EpisodeMetrics {
     EpisodeMetrics { episode, mean_lift_mm: lift, lift_success_pct: (lift * 2.0).min(100.0), rotations: lift - 5.0, cumulative_reward: -lift, ..Default::default() }
 }
 
-fn not_current(r: Result<impl std::fmt::Debug, ApiError>) -> String {
+fn not_current(r: Result<impl std::fmt::Debug, StoreError>) -> String {
     match r {
-        Err(ApiError::LeaseNotCurrent { state, .. }) => state,
+        Err(StoreError::LeaseNotCurrent { state, .. }) => state.to_string(),
         other => panic!("expected lease_not_current, got {other:?}"),
     }
 }
@@ -49,7 +49,7 @@ fn expired_lease_is_requeued_with_attempt_incremented() {
         assert!(s.claim("b", 0, 1000.0 + TTL - 1.0).await.unwrap().0.is_none());
         let changes = s.expire_stale(1000.0 + TTL + 1.0).await.unwrap();
         assert_eq!(changes.len(), 1);
-        assert_eq!((changes[0].state.as_str(), changes[0].attempts), ("queued", 1));
+        assert_eq!((changes[0].state, changes[0].attempts), (TrialState::Queued, 1));
         let (g2, _) = s.claim("b", 0, 1000.0 + TTL + 2.0).await.unwrap();
         let g2 = g2.unwrap();
         assert_eq!(g2.trial.id, g.trial.id);
@@ -88,11 +88,11 @@ fn trial_is_failed_after_max_attempts_with_the_reason() {
         }
         assert!(s.claim("flaky", 0, now).await.unwrap().0.is_none(), "a failed trial is not handed out again");
         let trials = s.trials_of(sw).await.unwrap();
-        assert_eq!((trials[0].state.as_str(), trials[0].attempts), ("failed", 3));
+        assert_eq!((trials[0].state, trials[0].attempts), (TrialState::Failed, 3));
         let reason = trials[0].fail_reason.clone().unwrap();
         assert!(reason.contains("lease expired") && reason.contains("flaky") && reason.contains("3 attempts"), "{reason}");
         // With no trial done, the sweep itself failed.
-        assert_eq!(s.sweep_status(sw).await.unwrap().state, "failed");
+        assert_eq!(s.sweep_status(sw).await.unwrap().state, SweepState::Failed);
     });
 }
 
@@ -104,11 +104,11 @@ fn worker_reported_failure_counts_an_attempt_and_release_does_not() {
         sweep(&s, 1, 4).await;
         let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
         let end = s.release(g.lease.id, &g.lease.token, 1001.0).await.unwrap();
-        assert_eq!((end.trial_state.as_str(), end.attempts), ("queued", 0));
+        assert_eq!((end.reply.trial_state, end.reply.attempts), (TrialState::Queued, 0));
         let g = s.claim("a", 0, 1002.0).await.unwrap().0.unwrap();
         assert_eq!(g.trial.attempt, 1);
         let end = s.fail(g.lease.id, &g.lease.token, "NaN in policy", 1003.0).await.unwrap();
-        assert_eq!((end.trial_state.as_str(), end.attempts), ("queued", 1));
+        assert_eq!((end.reply.trial_state, end.reply.attempts), (TrialState::Queued, 1));
         let g = s.claim("a", 0, 1004.0).await.unwrap().0.unwrap();
         assert_eq!(g.trial.attempt, 2);
     });
@@ -164,14 +164,14 @@ fn resent_batches_are_stored_once_and_not_double_counted() {
         let (id, tok) = (g.lease.id, g.lease.token.as_str());
         let first: Vec<_> = (1..=4).map(|e| metrics(e, e as f64)).collect();
         let r = s.ingest(id, tok, &first, 1001.0).await.unwrap();
-        assert_eq!((r.inserted, r.duplicates, r.episodes_stored), (4, 0, 4));
+        assert_eq!((r.reply.inserted, r.reply.duplicates, r.reply.episodes_stored), (4, 0, 4));
         // The same batch again (a retry after a lost answer), then an overlapping one with
         // different values: the first-stored values stay.
         let r = s.ingest(id, tok, &first, 1002.0).await.unwrap();
-        assert_eq!((r.inserted, r.duplicates, r.episodes_stored), (0, 4, 4));
+        assert_eq!((r.reply.inserted, r.reply.duplicates, r.reply.episodes_stored), (0, 4, 4));
         let overlap: Vec<_> = (3..=8).map(|e| metrics(e, 100.0 + e as f64)).collect();
         let r = s.ingest(id, tok, &overlap, 1003.0).await.unwrap();
-        assert_eq!((r.inserted, r.duplicates, r.episodes_stored), (4, 2, 8));
+        assert_eq!((r.reply.inserted, r.reply.duplicates, r.reply.episodes_stored), (4, 2, 8));
         let eps = s.trial_episodes(g.trial.id).await.unwrap();
         assert_eq!(eps.len(), 8);
         assert_eq!(eps[2].mean_lift_mm, 3.0);
@@ -199,7 +199,7 @@ fn a_bad_row_refuses_the_whole_batch() {
         let bad = EpisodeMetrics { episode: 2, mean_lift_mm: f64::NAN, rotations: f64::INFINITY, ..Default::default() };
         let batch = [metrics(1, 1.0), bad, metrics(5, 1.0)];
         match s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await {
-            Err(ApiError::Invalid(fields)) => {
+            Err(StoreError::Invalid(fields)) => {
                 let names: Vec<_> = fields.iter().map(|f| f.field.as_str()).collect();
                 assert_eq!(names, ["episodes[1].mean_lift_mm", "episodes[1].rotations", "episodes[2].episode"]);
             }
@@ -218,16 +218,16 @@ fn complete_needs_every_episode_and_finishes_the_sweep() {
         for w in ["a", "b"] {
             let g = s.claim(w, 0, 1000.0).await.unwrap().0.unwrap();
             s.ingest(g.lease.id, &g.lease.token, &[metrics(1, 1.0), metrics(3, 3.0)], 1001.0).await.unwrap();
-            assert!(matches!(s.complete(g.lease.id, &g.lease.token, 1002.0).await, Err(ApiError::IncompleteTrial { stored: 2, total: 3 })));
-            assert_eq!(s.sweep_status(sw).await.unwrap().state, "running");
+            assert!(matches!(s.complete(g.lease.id, &g.lease.token, 1002.0).await, Err(StoreError::IncompleteTrial { stored: 2, total: 3 })));
+            assert_eq!(s.sweep_status(sw).await.unwrap().state, SweepState::Running);
             s.ingest(g.lease.id, &g.lease.token, &[metrics(2, 2.0)], 1003.0).await.unwrap();
             let end = s.complete(g.lease.id, &g.lease.token, 1004.0).await.unwrap();
-            assert_eq!(end.trial_state, "done");
+            assert_eq!(end.reply.trial_state, TrialState::Done);
             // A completed lease is no longer current.
             assert_eq!(not_current(s.heartbeat(g.lease.id, &g.lease.token, 1005.0).await), "completed");
         }
         let st = s.sweep_status(sw).await.unwrap();
-        assert_eq!((st.state.as_str(), st.trials.done, st.episodes_done, st.episodes_total), ("done", 2, 6, 6));
+        assert_eq!((st.state, st.trials.done, st.episodes_done, st.episodes_total), (SweepState::Done, 2, 6, 6));
     });
 }
 
@@ -264,8 +264,8 @@ fn cancelled_sweep_stops_its_leases_and_hands_out_nothing() {
         assert_eq!(not_current(s.heartbeat(g.lease.id, &g.lease.token, 1002.0).await), "cancelled");
         assert!(s.claim("a", 0, 1002.0).await.unwrap().0.is_none());
         let st = s.sweep_status(sw).await.unwrap();
-        assert_eq!((st.state.as_str(), st.trials.cancelled), ("cancelled", 3));
-        assert!(matches!(s.cancel_sweep(sw, 1003.0).await, Err(ApiError::Conflict(_))));
+        assert_eq!((st.state, st.trials.cancelled), (SweepState::Cancelled, 3));
+        assert!(matches!(s.cancel_sweep(sw, 1003.0).await, Err(StoreError::Conflict(_))));
     });
 }
 
@@ -388,7 +388,7 @@ fn batches_with_out_of_range_or_repeated_rows_are_refused_whole() {
         let huge = EpisodeMetrics { cumulative_reward: 1e200, ..metrics(2, 1.0) };
         for batch in [vec![bad_pct], vec![huge], vec![metrics(1, 1.0), metrics(1, 2.0)]] {
             match s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await {
-                Err(ApiError::Invalid(fields)) => assert!(fields[0].field.starts_with("episodes["), "{fields:?}"),
+                Err(StoreError::Invalid(fields)) => assert!(fields[0].field.starts_with("episodes["), "{fields:?}"),
                 other => panic!("expected invalid, got {other:?}"),
             }
         }

@@ -16,9 +16,9 @@ use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use experiment::{EpisodeMetrics, TrialSpec};
-use serde::Deserialize;
-use serde_json::json;
+use experiment::protocol::{ClaimRequest, EpisodeBatch, FailRequest, HeartbeatRequest, LeaseEnding, LeaseGrant, LeaseInfo};
+use experiment::EpisodeMetrics;
+use serde::Serialize;
 
 use crate::trial::{run_trial, Checkpoint, Control, TrialSink};
 
@@ -102,32 +102,6 @@ struct Coordinator {
     token: Option<String>,
 }
 
-#[derive(Debug, Deserialize)]
-struct LeaseInfo {
-    id: i64,
-    token: String,
-    ttl_s: f64,
-}
-
-#[derive(Debug, Deserialize)]
-struct TrialInfo {
-    id: i64,
-}
-
-#[derive(Debug, Deserialize)]
-struct CheckpointInfo {
-    episode: u32,
-}
-
-#[derive(Debug, Deserialize)]
-struct Lease {
-    lease: LeaseInfo,
-    trial: TrialInfo,
-    spec: TrialSpec,
-    checkpoint: Option<CheckpointInfo>,
-    episodes_stored: u32,
-}
-
 impl Coordinator {
     fn new(config: &WorkerConfig) -> Self {
         let http = ureq::Agent::config_builder()
@@ -190,20 +164,20 @@ impl Coordinator {
         }
     }
 
-    fn post_json(&self, path: &str, lease: Option<&LeaseInfo>, body: &serde_json::Value) -> Reply {
+    fn post_json(&self, path: &str, lease: Option<&LeaseInfo>, body: &impl Serialize) -> Reply {
         Self::classify(path, self.request("POST", path, lease).send_json(body), false)
     }
 
     fn lease(&self, name: &str, slot: usize) -> Reply {
-        self.post_json("/api/leases", None, &json!({"worker": name, "slot": slot}))
+        self.post_json("/api/leases", None, &ClaimRequest { worker: name.to_string(), slot: slot as u32 })
     }
 
     fn heartbeat(&self, lease: &LeaseInfo, episode: u32) -> Reply {
-        self.post_json(&format!("/api/leases/{}/heartbeat", lease.id), Some(lease), &json!({"episode": episode}))
+        self.post_json(&format!("/api/leases/{}/heartbeat", lease.id), Some(lease), &HeartbeatRequest { episode: Some(episode) })
     }
 
     fn send_episodes(&self, lease: &LeaseInfo, episodes: &[EpisodeMetrics]) -> Reply {
-        self.post_json(&format!("/api/leases/{}/episodes", lease.id), Some(lease), &json!({"episodes": episodes}))
+        self.post_json(&format!("/api/leases/{}/episodes", lease.id), Some(lease), &EpisodeBatch { episodes: episodes.to_vec() })
     }
 
     fn put_checkpoint(&self, lease: &LeaseInfo, checkpoint: &Checkpoint) -> Reply {
@@ -212,12 +186,12 @@ impl Coordinator {
         Self::classify(&path, r, false)
     }
 
-    fn end(&self, lease: &LeaseInfo, how: &str, reason: Option<&str>) -> Reply {
-        let body = match reason {
-            Some(r) => json!({"reason": r}),
-            None => json!({}),
-        };
-        self.post_json(&format!("/api/leases/{}/{how}", lease.id), Some(lease), &body)
+    fn end(&self, lease: &LeaseInfo, how: LeaseEnding, reason: Option<&str>) -> Reply {
+        let path = format!("/api/leases/{}/{how}", lease.id);
+        match reason {
+            Some(r) => self.post_json(&path, Some(lease), &FailRequest { reason: r.to_string() }),
+            None => self.post_json(&path, Some(lease), &serde_json::json!({})),
+        }
     }
 }
 
@@ -231,9 +205,14 @@ impl Backoff {
     fn new(max: Duration) -> Self {
         Backoff { next: Duration::from_millis(200), max }
     }
-    fn wait(&mut self, stop: &AtomicBool) {
-        sleep_unless(self.next, stop);
+    /// The delay to wait now; the next one is twice as long, up to `max`.
+    fn step(&mut self) -> Duration {
+        let now = self.next;
         self.next = (self.next * 2).min(self.max);
+        now
+    }
+    fn wait(&mut self, stop: &AtomicBool) {
+        sleep_unless(self.step(), stop);
     }
     fn reset(&mut self) {
         self.next = Duration::from_millis(200);
@@ -286,7 +265,7 @@ fn run_slot(c: &Coordinator, config: &WorkerConfig, slot: usize, shutdown: &Atom
         match c.lease(&config.name, slot) {
             Reply::Ok(v) => {
                 backoff.reset();
-                let lease: Lease = match serde_json::from_value(v) {
+                let lease: LeaseGrant = match serde_json::from_value(v) {
                     Ok(l) => l,
                     Err(e) => {
                         return Err(ClientError::Refused { what: "lease".into(), status: 201, body: format!("unreadable lease: {e}") })
@@ -320,9 +299,9 @@ struct LeaseFlags {
     last_episode: std::sync::atomic::AtomicU32,
 }
 
-fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: Lease, shutdown: &AtomicBool) -> Result<(), ClientError> {
+fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdown: &AtomicBool) -> Result<(), ClientError> {
     let trial_id = lease.trial.id;
-    tracing::info!(trial_id, lease = lease.lease.id, "leased trial (resume from {:?})", lease.checkpoint.as_ref().map(|c| c.episode));
+    tracing::info!(trial_id = trial_id.0, lease = lease.lease.id.0, "leased trial (resume from {:?})", lease.checkpoint.as_ref().map(|c| c.episode));
     let resume = match &lease.checkpoint {
         None => None,
         Some(_) => match fetch_checkpoint(c, &lease.lease, config, shutdown) {
@@ -339,7 +318,7 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: Lease, shutdown: &A
     });
     let heartbeat = {
         let (c, flags) = (c.clone(), flags.clone());
-        let lease_info = LeaseInfo { id: lease.lease.id, token: lease.lease.token.clone(), ttl_s: lease.lease.ttl_s };
+        let lease_info = lease.lease.clone();
         thread::spawn(move || heartbeat_loop(&c, &lease_info, &flags))
     };
 
@@ -361,25 +340,25 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: Lease, shutdown: &A
 
     let outcome = match result {
         _ if flags.lost.load(Ordering::Relaxed) => {
-            tracing::warn!(trial_id, "lease lost; dropping the trial");
+            tracing::warn!(trial_id = trial_id.0, "lease lost; dropping the trial");
             Ok(())
         }
         _ if sink.refused.is_some() => {
             let reason = sink.refused.take().unwrap_or_default();
-            end_lease(c, &lease.lease, "fail", Some(&reason), shutdown, config)
+            end_lease(c, &lease.lease, LeaseEnding::Fail, Some(&reason), shutdown, config)
         }
         Ok(end) => {
             // Everything must reach the coordinator before the lease ends.
             if sink.drain_blocking() {
-                let how = if end.completed { "complete" } else { "release" };
+                let how = if end.completed { LeaseEnding::Complete } else { LeaseEnding::Release };
                 end_lease(c, &lease.lease, how, None, shutdown, config)
             } else {
                 Ok(())
             }
         }
         Err(e) => {
-            tracing::error!(trial_id, "trial failed: {e}");
-            end_lease(c, &lease.lease, "fail", Some(&e.to_string()), shutdown, config)
+            tracing::error!(trial_id = trial_id.0, "trial failed: {e}");
+            end_lease(c, &lease.lease, LeaseEnding::Fail, Some(&e.to_string()), shutdown, config)
         }
     };
     flags.finished.store(true, Ordering::Relaxed);
@@ -428,14 +407,14 @@ fn heartbeat_loop(c: &Coordinator, lease: &LeaseInfo, flags: &LeaseFlags) {
                 flags.lost.store(true, Ordering::Relaxed);
                 return;
             }
-            Reply::Unreachable(e) => tracing::warn!(lease = lease.id, "heartbeat failed: {e}"),
+            Reply::Unreachable(e) => tracing::warn!(lease = lease.id.0, "heartbeat failed: {e}"),
             _ => {}
         }
     }
 }
 
 /// Ends a lease (complete, release or fail), retrying while the coordinator is unreachable.
-fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: &str, reason: Option<&str>, shutdown: &AtomicBool, config: &WorkerConfig) -> Result<(), ClientError> {
+fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: LeaseEnding, reason: Option<&str>, shutdown: &AtomicBool, config: &WorkerConfig) -> Result<(), ClientError> {
     let mut backoff = Backoff::new(config.max_backoff);
     // While shutting down, give up after a bounded time: the lease then simply expires.
     let deadline = Instant::now() + Duration::from_secs(30);
@@ -446,17 +425,17 @@ fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: &str, reason: Option<&str>
             Reply::Fatal(ClientError::Unauthorized(b)) => return Err(ClientError::Unauthorized(b)),
             // "complete" refused (422 incomplete_trial: some row is missing): give the trial
             // back, so it is re-leased at once and resumed, instead of lingering to expiry.
-            Reply::Fatal(e) if how == "complete" => {
-                tracing::error!(lease = lease.id, "complete refused ({e}); releasing the trial");
-                return end_lease(c, lease, "release", None, shutdown, config);
+            Reply::Fatal(e) if how == LeaseEnding::Complete => {
+                tracing::error!(lease = lease.id.0, "complete refused ({e}); releasing the trial");
+                return end_lease(c, lease, LeaseEnding::Release, None, shutdown, config);
             }
             Reply::Fatal(e) => {
-                tracing::error!(lease = lease.id, "{how} refused: {e}");
+                tracing::error!(lease = lease.id.0, "{how} refused: {e}");
                 return Ok(());
             }
             Reply::Unreachable(e) => {
                 if shutdown.load(Ordering::Relaxed) && Instant::now() > deadline {
-                    tracing::warn!(lease = lease.id, "giving up on {how} while shutting down: {e}");
+                    tracing::warn!(lease = lease.id.0, "giving up on {how} while shutting down: {e}");
                     return Ok(());
                 }
                 backoff.wait(&AtomicBool::new(false));
@@ -508,13 +487,13 @@ impl UploadSink<'_> {
                     return false;
                 }
                 Reply::Unreachable(e) => {
-                    tracing::warn!(lease = self.lease.id, "could not send {} episodes ({e}); keeping them", self.buffer.len());
+                    tracing::warn!(lease = self.lease.id.0, "could not send {} episodes ({e}); keeping them", self.buffer.len());
                     return false;
                 }
                 // The coordinator refuses the rows themselves (e.g. a non-finite metric):
                 // resending cannot help, so the trial is reported failed.
                 Reply::Fatal(e) => {
-                    tracing::error!(lease = self.lease.id, "episodes refused: {e}");
+                    tracing::error!(lease = self.lease.id.0, "episodes refused: {e}");
                     self.refused = Some(e.to_string());
                     return false;
                 }
@@ -528,7 +507,7 @@ impl UploadSink<'_> {
                     return false;
                 }
                 Reply::Unreachable(e) => {
-                    tracing::warn!(lease = self.lease.id, "could not upload checkpoint ({e}); will retry");
+                    tracing::warn!(lease = self.lease.id.0, "could not upload checkpoint ({e}); will retry");
                     return false;
                 }
                 Reply::Fatal(e) => {
@@ -552,8 +531,7 @@ impl UploadSink<'_> {
         if self.try_flush() {
             self.backoff.reset();
         } else {
-            self.next_try = Instant::now() + self.backoff.next;
-            self.backoff.next = (self.backoff.next * 2).min(self.backoff.max);
+            self.next_try = Instant::now() + self.backoff.step();
         }
     }
 
@@ -572,7 +550,7 @@ impl UploadSink<'_> {
                 return false;
             }
             if self.shutdown.load(Ordering::Relaxed) && Instant::now() > deadline {
-                tracing::warn!(lease = self.lease.id, "shutting down with {} unsent episodes", self.buffer.len());
+                tracing::warn!(lease = self.lease.id.0, "shutting down with {} unsent episodes", self.buffer.len());
                 return false;
             }
             backoff.wait(&never);
