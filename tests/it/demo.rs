@@ -2,7 +2,7 @@
 //! coordinator and worker, follow the sweep to the end, and leave the CSV, the summary and the
 //! figures where it says.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

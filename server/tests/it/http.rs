@@ -1,12 +1,10 @@
 //! The coordinator over real HTTP on a loopback port, with a real SQLite file: the worker
 //! protocol driven by plain calls, validation, auth, and api.yaml against the router.
 
-mod common;
-
 use std::collections::BTreeSet;
 use std::io::{BufRead, BufReader};
 
-use common::{episode, TestServer, TINY};
+use crate::common::{self, episode, TestServer, TINY};
 use serde_json::{json, Value};
 
 fn lease_hdr(token: &str) -> [(&str, &str); 1] {

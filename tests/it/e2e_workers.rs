@@ -2,12 +2,10 @@
 //! row per episode, and neither a worker killed mid-trial nor a coordinator restarted mid-sweep
 //! loses or duplicates data.
 
-mod common;
-
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 use serde_json::{json, Value};
 
 /// Metric columns of the CSV keyed by (curriculum, tactile, object, seed, episode), so two

@@ -2,7 +2,7 @@
 //! --controller policy` deterministically (mean action), and a mismatched tactile mode is
 //! refused with a clear message.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

@@ -1,0 +1,13 @@
+//! The `waddington` package's integration tests, as one test binary (one link instead of
+//! eight): each module is one former `tests/*.rs` file and keeps its tests' names.
+
+mod common;
+
+mod compose_file;
+mod dashboard_browser;
+mod dashboard_palette;
+mod dashboard_presets;
+mod demo;
+mod e2e_workers;
+mod policy_replay;
+mod server_e2e;
