@@ -19,11 +19,12 @@ pub fn header() -> String {
 
 /// One trial's rows.
 pub fn rows(t: &TrialRow, episodes: &[EpisodeMetrics]) -> String {
-    let prefix = format!("{},{},{},{},{}", t.id, field(&t.curriculum), field(&t.tactile), field(&t.object), t.seed);
+    let f = &t.factors;
+    let prefix = format!("{},{},{},{},{}", t.id, field(&f.curriculum), field(&f.tactile), field(&f.object), f.seed);
     let mut chunk = String::with_capacity(episodes.len() * 200);
     for m in episodes {
         chunk.push_str(&prefix);
-        chunk.push_str(&format!(",{},{}", m.episode, t.lr_schedule));
+        chunk.push_str(&format!(",{},{}", m.episode, f.lr_schedule));
         for x in &m.values()[1..] {
             chunk.push_str(&format!(",{x}"));
         }

@@ -135,17 +135,43 @@ pub struct PointRow {
     pub metrics: SummaryMetrics,
 }
 
-/// One trial's factors and its latest episode's summary metrics.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrialFinal {
-    pub id: TrialId,
-    pub cell: i64,
+/// Where a trial stands in its sweep's grid: what it is grouped and drawn by.
+#[derive(Debug, Clone, PartialEq, Serialize, sqlx::FromRow)]
+pub struct TrialFactors {
     pub curriculum: String,
     pub tactile: String,
     pub object: String,
     pub seed: i64,
     pub lr_schedule: String,
     pub desired_lift_mm: f64,
+}
+
+impl TrialFactors {
+    /// The trial at one episode, as the figures (and the summary's finals) take it.
+    pub fn point(&self, trial_id: TrialId, episode: u32, m: SummaryMetrics) -> figures::TrialPoint {
+        figures::TrialPoint {
+            trial_id: trial_id.0,
+            curriculum: self.curriculum.clone(),
+            tactile: self.tactile.clone(),
+            object: self.object.clone(),
+            seed: self.seed as u64,
+            lr_schedule: self.lr_schedule.clone(),
+            episode,
+            cumulative_reward: m.cumulative_reward,
+            mean_lift_mm: m.mean_lift_mm,
+            lift_success_pct: m.lift_success_pct,
+            rotations: m.rotations,
+            desired_lift_mm: self.desired_lift_mm,
+        }
+    }
+}
+
+/// One trial's factors and its latest episode's summary metrics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialFinal {
+    pub id: TrialId,
+    pub cell: i64,
+    pub factors: TrialFactors,
     pub last_episode: u32,
     /// At `last_episode`; None before the first episode is stored.
     pub latest: Option<SummaryMetrics>,

@@ -114,10 +114,10 @@ pub fn summarise(data: &SweepData) -> Summary {
             let mut sums: Vec<&CellSums> = by_cell.get(cell).cloned().unwrap_or_default();
             sums.sort_by_key(|c| c.episode);
             Group {
-                object: t.object.clone(),
-                tactile: t.tactile.clone(),
-                curriculum: t.curriculum.clone(),
-                lr_schedule: t.lr_schedule.clone(),
+                object: t.factors.object.clone(),
+                tactile: t.factors.tactile.clone(),
+                curriculum: t.factors.curriculum.clone(),
+                lr_schedule: t.factors.lr_schedule.clone(),
                 points: sums
                     .iter()
                     .map(|c| {
@@ -141,20 +141,7 @@ pub fn summarise(data: &SweepData) -> Summary {
         .iter()
         .filter_map(|t| {
             let m = t.latest?;
-            Some(TrialPoint {
-                trial_id: t.id.0,
-                curriculum: t.curriculum.clone(),
-                tactile: t.tactile.clone(),
-                object: t.object.clone(),
-                seed: t.seed as u64,
-                lr_schedule: t.lr_schedule.clone(),
-                episode: t.last_episode,
-                cumulative_reward: m.cumulative_reward,
-                mean_lift_mm: m.mean_lift_mm,
-                lift_success_pct: m.lift_success_pct,
-                rotations: m.rotations,
-                desired_lift_mm: t.desired_lift_mm,
-            })
+            Some(t.factors.point(t.id, t.last_episode, m))
         })
         .collect();
 
@@ -185,15 +172,15 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
     let mut cells: BTreeMap<(String, String, String), Vec<(String, BySeed)>> = BTreeMap::new();
     for t in &data.trials {
         let Some(m) = t.latest.filter(|_| t.last_episode == last) else { continue };
-        let cell = cells.entry((t.object.clone(), t.tactile.clone(), t.lr_schedule.clone())).or_default();
-        let idx = match cell.iter().position(|(c, _)| *c == t.curriculum) {
+        let cell = cells.entry((t.factors.object.clone(), t.factors.tactile.clone(), t.factors.lr_schedule.clone())).or_default();
+        let idx = match cell.iter().position(|(c, _)| *c == t.factors.curriculum) {
             Some(i) => i,
             None => {
-                cell.push((t.curriculum.clone(), BTreeMap::new()));
+                cell.push((t.factors.curriculum.clone(), BTreeMap::new()));
                 cell.len() - 1
             }
         };
-        cell[idx].1.insert(t.seed, SummaryMetrics { rotations: m.rotations.max(0.0), ..m });
+        cell[idx].1.insert(t.factors.seed, SummaryMetrics { rotations: m.rotations.max(0.0), ..m });
     }
     let mut anova = Vec::new();
     let mut paired = Vec::new();
@@ -345,20 +332,7 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> StoreResult<figures::
     let trials = store.trials_of(sweep).await?;
     let points = store.points(&meta, meta.default_every()).await?;
     let by_id: HashMap<_, &TrialRow> = trials.iter().map(|t| (t.id, t)).collect();
-    let point = |t: &TrialRow, episode: u32, m: SummaryMetrics| TrialPoint {
-        trial_id: t.id.0,
-        curriculum: t.curriculum.clone(),
-        tactile: t.tactile.clone(),
-        object: t.object.clone(),
-        seed: t.seed as u64,
-        lr_schedule: t.lr_schedule.clone(),
-        episode,
-        cumulative_reward: m.cumulative_reward,
-        mean_lift_mm: m.mean_lift_mm,
-        lift_success_pct: m.lift_success_pct,
-        rotations: m.rotations,
-        desired_lift_mm: t.desired_lift_mm,
-    };
+    let point = |t: &TrialRow, episode: u32, m: SummaryMetrics| t.factors.point(t.id, episode, m);
     let mut checkpoints: Vec<TrialPoint> = points.iter().filter_map(|p| by_id.get(&p.trial_id).map(|t| point(t, p.episode, p.metrics))).collect();
     checkpoints.sort_by_key(|p| (p.trial_id, p.episode));
     // While the sweep runs, each trial's latest episode is its "final" so far (the figures say
@@ -390,15 +364,15 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> StoreResult<figures::
             let t = first_of_cell[&g];
             let d = Describe::from_sums(n, sum, sq);
             figures::EpisodeBand {
-                curriculum: t.curriculum.clone(),
-                tactile: t.tactile.clone(),
-                object: t.object.clone(),
-                lr_schedule: t.lr_schedule.clone(),
+                curriculum: t.factors.curriculum.clone(),
+                tactile: t.factors.tactile.clone(),
+                object: t.factors.object.clone(),
+                lr_schedule: t.factors.lr_schedule.clone(),
                 episode,
                 count: n,
                 mean_lift_mm: d.mean,
                 sd_lift_mm: d.sd,
-                desired_lift_mm: t.desired_lift_mm,
+                desired_lift_mm: t.factors.desired_lift_mm,
             }
         })
         .collect();

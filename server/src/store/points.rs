@@ -5,18 +5,14 @@
 use sqlx::{QueryBuilder, Sqlite};
 
 use super::{Store, StoreResult};
-use crate::model::{checkpoints, CellSums, PointRow, SummaryMetrics, SweepId, SweepMeta, TrialFinal, TrialId};
+use crate::model::{checkpoints, CellSums, PointRow, SummaryMetrics, SweepId, SweepMeta, TrialFactors, TrialFinal, TrialId};
 
 #[derive(sqlx::FromRow)]
 struct FinalRecord {
     id: TrialId,
     cell: i64,
-    curriculum: String,
-    tactile: String,
-    object: String,
-    seed: i64,
-    lr_schedule: String,
-    desired_lift_mm: f64,
+    #[sqlx(flatten)]
+    factors: TrialFactors,
     last_episode: u32,
     latest_success_pct: Option<f64>,
     latest_lift_mm: Option<f64>,
@@ -82,18 +78,7 @@ impl Store {
                     }
                     _ => None,
                 };
-                TrialFinal {
-                    id: r.id,
-                    cell: r.cell,
-                    curriculum: r.curriculum,
-                    tactile: r.tactile,
-                    object: r.object,
-                    seed: r.seed,
-                    lr_schedule: r.lr_schedule,
-                    desired_lift_mm: r.desired_lift_mm,
-                    last_episode: r.last_episode,
-                    latest,
-                }
+                TrialFinal { id: r.id, cell: r.cell, factors: r.factors, last_episode: r.last_episode, latest }
             })
             .collect())
     }

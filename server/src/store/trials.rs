@@ -4,7 +4,7 @@ use experiment::EpisodeMetrics;
 use serde::Serialize;
 
 use super::{Store, StoreError, StoreResult};
-use crate::model::{SweepId, TrialId, TrialState};
+use crate::model::{SweepId, TrialFactors, TrialId, TrialState};
 
 /// One trial as listed.
 #[derive(Debug, Clone, Serialize, sqlx::FromRow)]
@@ -14,12 +14,9 @@ pub struct TrialRow {
     pub idx: i64,
     /// Object × tactile × curriculum × lr schedule combination, numbered in queue order.
     pub cell: i64,
-    pub curriculum: String,
-    pub tactile: String,
-    pub object: String,
-    pub seed: i64,
-    pub lr_schedule: String,
-    pub desired_lift_mm: f64,
+    #[serde(flatten)]
+    #[sqlx(flatten)]
+    pub factors: TrialFactors,
     pub state: TrialState,
     pub attempts: i64,
     pub worker: Option<String>,

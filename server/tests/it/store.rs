@@ -308,9 +308,9 @@ fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
         while let Some(g) = s.claim("a", 0, 1000.0).await.unwrap().0 {
             let (row, _) = s.trial(g.trial.id).await.unwrap();
             // C5 lifts 10 mm more than C1; seeds spread by 1 mm; rotations are negative for C1.
-            let base = if row.curriculum == "C5" { 10.0 } else { 0.0 } + row.seed as f64;
+            let base = if row.factors.curriculum == "C5" { 10.0 } else { 0.0 } + row.factors.seed as f64;
             let batch: Vec<_> = (1..=4)
-                .map(|e| EpisodeMetrics { episode: e, mean_lift_mm: base + e as f64, rotations: if row.curriculum == "C1" { -1.0 } else { 2.0 }, ..Default::default() })
+                .map(|e| EpisodeMetrics { episode: e, mean_lift_mm: base + e as f64, rotations: if row.factors.curriculum == "C1" { -1.0 } else { 2.0 }, ..Default::default() })
                 .collect();
             s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
             s.complete(g.lease.id, &g.lease.token, 1002.0).await.unwrap();
