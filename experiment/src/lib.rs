@@ -9,6 +9,7 @@ pub mod curriculum;
 pub mod metrics;
 pub mod object;
 pub mod params;
+pub mod protocol;
 pub mod ppo_config;
 pub mod profile;
 pub mod schedule;
