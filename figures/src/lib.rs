@@ -34,6 +34,9 @@ pub(crate) const BAND_HALF_WIDTH_MM: f64 = experiment::LIFT_BAND_HALF_WIDTH_MM;
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct TrialPoint {
     pub trial_id: i64,
+    /// The sweep variant ("" when the sweep lists none). Figures draw one variant at a time.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub variant: String,
     /// Curriculum id (C1–C5 or a user's own).
     pub curriculum: String,
     /// "none", "3d", "normal" or "binary".

@@ -11,6 +11,7 @@ fn point(trial_id: i64, curriculum: &str, tactile: &str, seed: u64, episode: u32
     let t = episode as f64 / 2000.0;
     TrialPoint {
         trial_id,
+        variant: String::new(),
         curriculum: curriculum.into(),
         tactile: tactile.into(),
         object: "O1".into(),

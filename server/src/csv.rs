@@ -6,9 +6,10 @@ use tokio::sync::mpsc;
 
 use crate::store::{Store, TrialRow};
 
-/// Users' scripts rely on the header starting trial_id,curriculum,tactile,object,seed,episode.
+/// Users' scripts rely on the header starting trial_id,curriculum,tactile,object,seed,episode;
+/// the lr schedule and the variant follow, then the metrics.
 pub fn header() -> String {
-    let mut header = String::from("trial_id,curriculum,tactile,object,seed,episode,lr_schedule");
+    let mut header = String::from("trial_id,curriculum,tactile,object,seed,episode,lr_schedule,variant");
     for c in &EpisodeMetrics::COLUMNS[1..] {
         header.push(',');
         header.push_str(c);
@@ -20,11 +21,12 @@ pub fn header() -> String {
 /// One trial's rows.
 pub fn rows(t: &TrialRow, episodes: &[EpisodeMetrics]) -> String {
     let f = &t.factors;
+    let variant = field(&f.variant);
     let prefix = format!("{},{},{},{},{}", t.id, field(&f.curriculum), field(&f.tactile), field(&f.object), f.seed);
     let mut chunk = String::with_capacity(episodes.len() * 200);
     for m in episodes {
         chunk.push_str(&prefix);
-        chunk.push_str(&format!(",{},{}", m.episode, f.lr_schedule));
+        chunk.push_str(&format!(",{},{},{}", m.episode, f.lr_schedule, variant));
         for x in &m.values()[1..] {
             chunk.push_str(&format!(",{x}"));
         }

@@ -138,6 +138,8 @@ pub struct PointRow {
 /// Where a trial stands in its sweep's grid: what it is grouped and drawn by.
 #[derive(Debug, Clone, PartialEq, Serialize, sqlx::FromRow)]
 pub struct TrialFactors {
+    /// The sweep variant ("" when the sweep lists none).
+    pub variant: String,
     pub curriculum: String,
     pub tactile: String,
     pub object: String,
@@ -151,6 +153,7 @@ impl TrialFactors {
     pub fn point(&self, trial_id: TrialId, episode: u32, m: SummaryMetrics) -> figures::TrialPoint {
         figures::TrialPoint {
             trial_id: trial_id.0,
+            variant: self.variant.clone(),
             curriculum: self.curriculum.clone(),
             tactile: self.tactile.clone(),
             object: self.object.clone(),

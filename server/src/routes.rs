@@ -115,12 +115,22 @@ pub async fn summary(
     Ok(Json(summary::summarise(&data)))
 }
 
-pub async fn figure(State(state): State<AppState>, ApiPath((id, name)): ApiPath<(i64, String)>) -> ApiResult<Response> {
+#[derive(Debug, Deserialize)]
+pub struct FigureQuery {
+    /// Which variant of a sweep with variants to draw (default: the first).
+    pub variant: Option<String>,
+}
+
+pub async fn figure(
+    State(state): State<AppState>,
+    ApiPath((id, name)): ApiPath<(i64, String)>,
+    ApiQuery(q): ApiQuery<FigureQuery>,
+) -> ApiResult<Response> {
     let Some(fig) = name.strip_suffix(".svg").and_then(figures::Figure::parse) else {
         let names: Vec<_> = figures::Figure::ALL.iter().map(|f| format!("{}.svg", f.name())).collect();
         return Err(ApiError::NotFound(format!("figure {name:?} (figures are {})", names.join(", "))));
     };
-    let data = summary::figure_data(&state.store, SweepId(id)).await?;
+    let data = summary::figure_data(&state.store, SweepId(id), q.variant.as_deref()).await?;
     if data.checkpoints.is_empty() && data.finals.is_empty() {
         return Err(ApiError::NoData(format!("sweep {id} has no episodes stored yet")));
     }

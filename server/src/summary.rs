@@ -5,7 +5,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 
-use experiment::stats::Describe;
+use experiment::stats::{holm, one_way_anova, paired_t_p, two_way_anova, Describe};
 use figures::TrialPoint;
 use serde::Serialize;
 
@@ -27,10 +27,15 @@ pub struct Summary {
     pub finals: Vec<TrialPoint>,
     pub anova: Vec<Anova>,
     pub paired: Vec<Paired>,
+    /// Two-way ANOVA (curriculum × tactile, with interaction) at the last episode.
+    pub anova2: Vec<Anova2>,
+    /// No-tactile minus each other tactile mode, paired by seed, per curriculum.
+    pub tactile_paired: Vec<TactilePaired>,
 }
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Group {
+    pub variant: String,
     pub object: String,
     pub tactile: String,
     pub curriculum: String,
@@ -49,6 +54,7 @@ pub struct GroupPoint {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Anova {
+    pub variant: String,
     pub object: String,
     pub tactile: String,
     pub lr_schedule: String,
@@ -61,6 +67,7 @@ pub struct Anova {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Paired {
+    pub variant: String,
     pub object: String,
     pub tactile: String,
     pub lr_schedule: String,
@@ -69,6 +76,44 @@ pub struct Paired {
     pub b: String,
     /// Of a − b over the seeds both curricula finished.
     pub difference: Describe,
+    /// Two-sided paired t-test of the difference (None below two seeds or without variance).
+    pub p: Option<f64>,
+    /// `p` after Holm's correction over every curriculum pair of the same variant, object,
+    /// tactile mode, schedule and metric.
+    pub p_holm: Option<f64>,
+}
+
+/// One effect of a two-way ANOVA of curriculum × tactile mode (balanced over the seeds every
+/// curriculum and tactile mode finished).
+#[derive(Debug, Clone, Serialize)]
+pub struct Anova2 {
+    pub variant: String,
+    pub object: String,
+    pub lr_schedule: String,
+    pub metric: &'static str,
+    /// "curriculum", "tactile" or "interaction".
+    pub effect: &'static str,
+    pub df: f64,
+    pub df_error: f64,
+    pub f: f64,
+    pub p: f64,
+    pub partial_eta_sq: f64,
+    /// Seeds per cell used.
+    pub seeds: usize,
+}
+
+/// No-tactile minus another tactile mode for one curriculum, paired by seed.
+#[derive(Debug, Clone, Serialize)]
+pub struct TactilePaired {
+    pub variant: String,
+    pub object: String,
+    pub lr_schedule: String,
+    pub curriculum: String,
+    pub metric: &'static str,
+    pub a: String,
+    pub b: String,
+    pub difference: Describe,
+    pub p: Option<f64>,
 }
 
 /// Everything read from the store for one sweep's summary.
@@ -114,6 +159,7 @@ pub fn summarise(data: &SweepData) -> Summary {
             let mut sums: Vec<&CellSums> = by_cell.get(cell).cloned().unwrap_or_default();
             sums.sort_by_key(|c| c.episode);
             Group {
+                variant: t.factors.variant.clone(),
                 object: t.factors.object.clone(),
                 tactile: t.factors.tactile.clone(),
                 curriculum: t.factors.curriculum.clone(),
@@ -146,6 +192,7 @@ pub fn summarise(data: &SweepData) -> Summary {
         .collect();
 
     let (anova, paired) = tests_at_last_episode(data);
+    let (anova2, tactile_paired) = tactile_tests_at_last_episode(data);
     Summary {
         sweep_id: meta.id,
         name: meta.name.clone(),
@@ -159,6 +206,8 @@ pub fn summarise(data: &SweepData) -> Summary {
         finals,
         anova,
         paired,
+        anova2,
+        tactile_paired,
     }
 }
 
@@ -169,10 +218,11 @@ type BySeed = BTreeMap<i64, SummaryMetrics>;
 /// object × tactile × lr schedule, over trials that reached the last episode.
 fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
     let last = data.meta.episodes;
-    let mut cells: BTreeMap<(String, String, String), Vec<(String, BySeed)>> = BTreeMap::new();
+    let mut cells: BTreeMap<(String, String, String, String), Vec<(String, BySeed)>> = BTreeMap::new();
     for t in &data.trials {
         let Some(m) = t.latest.filter(|_| t.last_episode == last) else { continue };
-        let cell = cells.entry((t.factors.object.clone(), t.factors.tactile.clone(), t.factors.lr_schedule.clone())).or_default();
+        let f = &t.factors;
+        let cell = cells.entry((f.variant.clone(), f.object.clone(), f.tactile.clone(), f.lr_schedule.clone())).or_default();
         let idx = match cell.iter().position(|(c, _)| *c == t.factors.curriculum) {
             Some(i) => i,
             None => {
@@ -184,11 +234,12 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
     }
     let mut anova = Vec::new();
     let mut paired = Vec::new();
-    for ((object, tactile, lr), curricula) in &cells {
+    for ((variant, object, tactile, lr), curricula) in &cells {
         for (mi, &metric) in SummaryMetrics::NAMES.iter().enumerate() {
             let groups: Vec<Vec<f64>> = curricula.iter().map(|(_, seeds)| seeds.values().map(|v| v.values()[mi]).collect()).collect();
             let (f, p) = one_way_anova(&groups).map_or((None, None), |(f, p)| (Some(f), Some(p)));
             anova.push(Anova {
+                variant: variant.clone(),
                 object: object.clone(),
                 tactile: tactile.clone(),
                 lr_schedule: lr.clone(),
@@ -198,6 +249,7 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
                 f,
                 p,
             });
+            let family_start = paired.len();
             for i in 0..curricula.len() {
                 for j in i + 1..curricula.len() {
                     let diffs: Vec<f64> =
@@ -206,6 +258,7 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
                         continue;
                     }
                     paired.push(Paired {
+                        variant: variant.clone(),
                         object: object.clone(),
                         tactile: tactile.clone(),
                         lr_schedule: lr.clone(),
@@ -213,123 +266,141 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
                         a: curricula[i].0.clone(),
                         b: curricula[j].0.clone(),
                         difference: Describe::of(&diffs),
+                        p: paired_t_p(&diffs),
+                        p_holm: None,
                     });
                 }
+            }
+            let family = &mut paired[family_start..];
+            let adjusted = holm(&family.iter().map(|p| p.p).collect::<Vec<_>>());
+            for (p, adj) in family.iter_mut().zip(adjusted) {
+                p.p_holm = adj;
             }
         }
     }
     (anova, paired)
 }
 
-/// One-way ANOVA: (F, p). None with fewer than two groups, or no residual degrees of freedom,
-/// or no variance at all.
-pub fn one_way_anova(groups: &[Vec<f64>]) -> Option<(f64, f64)> {
-    let groups: Vec<&Vec<f64>> = groups.iter().filter(|g| !g.is_empty()).collect();
-    let k = groups.len();
-    let n: usize = groups.iter().map(|g| g.len()).sum();
-    if k < 2 || n <= k {
-        return None;
+/// Curriculum × tactile at the last episode, per variant × object × lr schedule: the two-way
+/// ANOVA over the seeds that finished in every curriculum and tactile mode (so the design is
+/// balanced), and No-tactile minus each other mode paired by seed, per curriculum.
+fn tactile_tests_at_last_episode(data: &SweepData) -> (Vec<Anova2>, Vec<TactilePaired>) {
+    let last = data.meta.episodes;
+    // (variant, object, lr) → curriculum → tactile → seed → metrics; curricula and modes in
+    // queue order.
+    type Grid = Vec<(String, Vec<(String, BySeed)>)>;
+    let mut grids: BTreeMap<(String, String, String), Grid> = BTreeMap::new();
+    for t in &data.trials {
+        let Some(m) = t.latest.filter(|_| t.last_episode == last) else { continue };
+        let f = &t.factors;
+        let grid = grids.entry((f.variant.clone(), f.object.clone(), f.lr_schedule.clone())).or_default();
+        let ci = grid.iter().position(|(c, _)| *c == f.curriculum).unwrap_or_else(|| {
+            grid.push((f.curriculum.clone(), Vec::new()));
+            grid.len() - 1
+        });
+        let modes = &mut grid[ci].1;
+        let ti = modes.iter().position(|(m, _)| *m == f.tactile).unwrap_or_else(|| {
+            modes.push((f.tactile.clone(), BTreeMap::new()));
+            modes.len() - 1
+        });
+        modes[ti].1.insert(f.seed, SummaryMetrics { rotations: m.rotations.max(0.0), ..m });
     }
-    let grand = groups.iter().flat_map(|g| g.iter()).sum::<f64>() / n as f64;
-    let mut ss_between = 0.0;
-    let mut ss_within = 0.0;
-    for g in &groups {
-        let m = g.iter().sum::<f64>() / g.len() as f64;
-        ss_between += g.len() as f64 * (m - grand) * (m - grand);
-        ss_within += g.iter().map(|x| (x - m) * (x - m)).sum::<f64>();
-    }
-    let df1 = (k - 1) as f64;
-    let df2 = (n - k) as f64;
-    if ss_within <= 0.0 {
-        return if ss_between > 0.0 { Some((f64::INFINITY, 0.0)) } else { None };
-    }
-    let f = (ss_between / df1) / (ss_within / df2);
-    // P(F' > f) = I_{df2/(df2 + df1 f)}(df2/2, df1/2).
-    let p = regularized_incomplete_beta(df2 / 2.0, df1 / 2.0, df2 / (df2 + df1 * f));
-    Some((f, p.clamp(0.0, 1.0)))
-}
-
-fn ln_gamma(x: f64) -> f64 {
-    // Lanczos approximation (g = 7, n = 9), accurate to ~1e-15 for x > 0.
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        return (std::f64::consts::PI / (std::f64::consts::PI * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let mut a = C[0];
-    let t = x + 7.5;
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
-}
-
-/// I_x(a, b) by the continued fraction (Numerical Recipes' betacf).
-pub fn regularized_incomplete_beta(a: f64, b: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    if x >= 1.0 {
-        return 1.0;
-    }
-    let front = (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp();
-    if x < (a + 1.0) / (a + b + 2.0) {
-        front * beta_cf(a, b, x) / a
-    } else {
-        1.0 - front * beta_cf(b, a, 1.0 - x) / b
-    }
-}
-
-fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
-    const TINY: f64 = 1e-300;
-    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
-    let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < TINY {
-        d = TINY;
-    }
-    d = 1.0 / d;
-    let mut h = d;
-    for m in 1..=300 {
-        let m = m as f64;
-        let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < TINY { TINY } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < TINY { TINY } else { c };
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < TINY { TINY } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < TINY { TINY } else { c };
-        d = 1.0 / d;
-        let del = d * c;
-        h *= del;
-        if (del - 1.0).abs() < 1e-14 {
-            break;
+    let mut anova2 = Vec::new();
+    let mut tactile_paired = Vec::new();
+    for ((variant, object, lr), grid) in &grids {
+        let mut modes: Vec<String> = Vec::new();
+        for (_, ms) in grid {
+            for (m, _) in ms {
+                if !modes.contains(m) {
+                    modes.push(m.clone());
+                }
+            }
+        }
+        // Seeds present in every curriculum × mode.
+        let seeds: Vec<i64> = grid
+            .first()
+            .and_then(|(_, ms)| ms.first())
+            .map(|(_, s)| s.keys().copied().collect::<Vec<_>>())
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|seed| grid.iter().all(|(_, ms)| modes.iter().all(|m| ms.iter().any(|(mm, s)| mm == m && s.contains_key(seed)))))
+            .collect();
+        for (mi, &metric) in SummaryMetrics::NAMES.iter().enumerate() {
+            let cells: Vec<Vec<Vec<f64>>> = grid
+                .iter()
+                .map(|(_, ms)| {
+                    modes
+                        .iter()
+                        .map(|m| {
+                            let by_seed = &ms.iter().find(|(mm, _)| mm == m).expect("every mode present").1;
+                            seeds.iter().map(|s| by_seed[s].values()[mi]).collect()
+                        })
+                        .collect()
+                })
+                .collect();
+            if let Some(r) = two_way_anova(&cells) {
+                for (effect, e) in [("curriculum", r.a), ("tactile", r.b), ("interaction", r.interaction)] {
+                    anova2.push(Anova2 {
+                        variant: variant.clone(),
+                        object: object.clone(),
+                        lr_schedule: lr.clone(),
+                        metric,
+                        effect,
+                        df: e.df,
+                        df_error: r.df_error,
+                        f: e.f,
+                        p: e.p,
+                        partial_eta_sq: e.partial_eta_sq,
+                        seeds: seeds.len(),
+                    });
+                }
+            }
+            for (curriculum, ms) in grid {
+                let Some((_, none)) = ms.iter().find(|(m, _)| m == "none") else { continue };
+                for (mode, other) in ms.iter().filter(|(m, _)| m != "none") {
+                    let diffs: Vec<f64> = none.iter().filter_map(|(seed, a)| other.get(seed).map(|b| a.values()[mi] - b.values()[mi])).collect();
+                    if diffs.is_empty() {
+                        continue;
+                    }
+                    tactile_paired.push(TactilePaired {
+                        variant: variant.clone(),
+                        object: object.clone(),
+                        lr_schedule: lr.clone(),
+                        curriculum: curriculum.clone(),
+                        metric,
+                        a: "none".to_string(),
+                        b: mode.clone(),
+                        difference: Describe::of(&diffs),
+                        p: paired_t_p(&diffs),
+                    });
+                }
+            }
         }
     }
-    h
+    (anova2, tactile_paired)
 }
 
 /// The figures' input, from the same data as the summary plus per-episode lift bands read at
-/// the sweep's finer point interval.
-pub async fn figure_data(store: &Store, sweep: SweepId) -> StoreResult<figures::FigureData> {
+/// the sweep's finer point interval. A sweep with variants is drawn one variant at a time:
+/// `variant`, or the first in queue order.
+pub async fn figure_data(store: &Store, sweep: SweepId, variant: Option<&str>) -> StoreResult<figures::FigureData> {
     let meta = store.sweep_meta(sweep).await?;
-    let trials = store.trials_of(sweep).await?;
+    let mut trials = store.trials_of(sweep).await?;
+    let mut variants: Vec<String> = Vec::new();
+    for t in &trials {
+        if !variants.contains(&t.factors.variant) {
+            variants.push(t.factors.variant.clone());
+        }
+    }
+    let chosen = match variant {
+        Some(v) if !variants.iter().any(|k| k == v) => {
+            return Err(StoreError::field("variant", format!("no variant {v:?} in this sweep; it has {variants:?}")));
+        }
+        Some(v) => v.to_string(),
+        None => variants.first().cloned().unwrap_or_default(),
+    };
+    trials.retain(|t| t.factors.variant == chosen);
+    let sweep_name = if variants.len() > 1 { format!("{} — variant {chosen}", meta.name) } else { meta.name.clone() };
     let points = store.points(&meta, meta.default_every()).await?;
     let by_id: HashMap<_, &TrialRow> = trials.iter().map(|t| (t.id, t)).collect();
     let point = |t: &TrialRow, episode: u32, m: SummaryMetrics| t.factors.point(t.id, episode, m);
@@ -377,7 +448,7 @@ pub async fn figure_data(store: &Store, sweep: SweepId) -> StoreResult<figures::
         })
         .collect();
     Ok(figures::FigureData {
-        sweep_name: meta.name.clone(),
+        sweep_name,
         complete: !meta.state.is_open(),
         episodes_total: meta.episodes,
         switch_after_episodes: meta.switch_after.clone(),
@@ -397,13 +468,4 @@ mod tests {
         assert_eq!(checkpoints(4, 10), [4, 8, 10]);
     }
 
-    #[test]
-    fn anova_matches_a_hand_computed_example() {
-        // Groups {1,2,3}, {4,5,6}: SSB = 13.5 (df 1), SSW = 4 (df 4), F = 13.5.
-        let (f, p) = one_way_anova(&[vec![1.0, 2.0, 3.0], vec![4.0, 5.0, 6.0]]).unwrap();
-        assert!((f - 13.5).abs() < 1e-12);
-        // For F(1, 4) = 13.5, p = 0.02131 (a t-test with t = sqrt(13.5) on 4 df).
-        assert!((p - 0.02131).abs() < 1e-4, "{p}");
-        assert!(one_way_anova(&[vec![1.0, 2.0]]).is_none());
-    }
 }

@@ -62,7 +62,7 @@ impl Store {
     /// Every trial's factors and latest summary metrics, in queue order.
     pub async fn trial_finals(&self, sweep: SweepId) -> StoreResult<Vec<TrialFinal>> {
         let rows: Vec<FinalRecord> = sqlx::query_as(
-            "SELECT id, cell, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, last_episode,
+            "SELECT id, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, last_episode,
                     latest_reward, latest_lift_mm, latest_success_pct, latest_rotations
              FROM trials WHERE sweep_id = ? ORDER BY idx",
         )

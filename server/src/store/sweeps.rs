@@ -86,19 +86,20 @@ impl Store {
         .bind(now)
         .fetch_one(&mut *tx)
         .await?;
-        let mut cells: HashMap<(String, &str, String, &str), usize> = HashMap::new();
+        let mut cells: HashMap<(&str, String, &str, String, &str), usize> = HashMap::new();
         for (idx, spec) in trials.iter().enumerate() {
             let spec_json = json_text(spec)?;
-            let key = (spec.object.id.clone(), spec.tactile.as_str(), spec.curriculum.id.clone(), spec.lr_schedule.as_str());
+            let key = (spec.variant.as_str(), spec.object.id.clone(), spec.tactile.as_str(), spec.curriculum.id.clone(), spec.lr_schedule.as_str());
             let next = cells.len();
             let cell = *cells.entry(key).or_insert(next);
             sqlx::query(
-                "INSERT INTO trials (sweep_id, idx, cell, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO trials (sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at)
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
             )
             .bind(id)
             .bind(idx as i64)
             .bind(cell as i64)
+            .bind(&spec.variant)
             .bind(&spec.curriculum.id)
             .bind(spec.tactile.as_str())
             .bind(&spec.object.id)

@@ -12,7 +12,7 @@ pub struct TrialRow {
     pub id: TrialId,
     pub sweep_id: SweepId,
     pub idx: i64,
-    /// Object × tactile × curriculum × lr schedule combination, numbered in queue order.
+    /// Variant × object × tactile × curriculum × lr schedule combination, numbered in queue order.
     pub cell: i64,
     #[serde(flatten)]
     #[sqlx(flatten)]
@@ -31,7 +31,7 @@ pub struct TrialRow {
     pub checkpoint_episode: Option<i64>,
 }
 
-const TRIAL_COLUMNS: &str = "id, sweep_id, idx, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, state, attempts, worker,
+const TRIAL_COLUMNS: &str = "id, sweep_id, idx, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, state, attempts, worker,
      last_episode, episodes_done, episodes, latest, fail_reason, checkpoint_episode, cell";
 
 /// `COLUMNS` of [`EpisodeMetrics`], as a SQL column list.

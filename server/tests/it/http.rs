@@ -100,8 +100,8 @@ fn worker_protocol_runs_a_sweep_to_done_over_http() {
     let (status, csv) = s.get_text(&format!("/api/sweeps/{id}/episodes.csv"), &[]);
     assert_eq!(status, 200);
     let lines: Vec<_> = csv.lines().collect();
-    assert!(lines[0].starts_with("trial_id,curriculum,tactile,object,seed,episode,lr_schedule,c_r,c_l,"), "{}", lines[0]);
-    assert!(lines[1].starts_with("1,C1,none,O1,1,1,piecewise,0.51,0.49,"), "{}", lines[1]);
+    assert!(lines[0].starts_with("trial_id,curriculum,tactile,object,seed,episode,lr_schedule,variant,c_r,c_l,"), "{}", lines[0]);
+    assert!(lines[1].starts_with("1,C1,none,O1,1,1,piecewise,,0.51,0.49,"), "{}", lines[1]);
     assert_eq!(lines.len(), 1 + 48);
     assert_eq!(lines[1].split(',').count(), lines[0].split(',').count());
 
@@ -456,4 +456,89 @@ fn summary_interval_out_of_range_is_refused_naming_every() {
     assert_eq!((st, v["checkpoints"].clone()), (200, json!([6])));
     // No episodes yet: groups exist, with no points.
     assert!(v["groups"].as_array().unwrap().iter().all(|g| g["points"] == json!([])));
+}
+
+/// Variants cross the other factors: 2 variants × 2 curricula × 2 seeds = 8 trials, each
+/// carrying its own world and learner; the CSV names the variant, the summary groups by it,
+/// the figures draw one variant at a time.
+#[test]
+fn sweep_variants_cross_the_factors_and_group_csv_summary_and_figures() {
+    let s = TestServer::start();
+    let def = json!({"name": "ablation", "curricula": ["C1", "C2"], "tactile": ["none"], "objects": ["O1"], "seeds": 2,
+        "episodes": 2, "steps_per_episode": 20, "profile": "lift",
+        "variants": [{"name": "light", "world": {"link_mass_kg": 0.034}}, {"name": "heavy"}, ]});
+    let (status, v) = s.post("/api/sweeps", &[], &def);
+    assert_eq!((status, v["trials"].as_i64()), (201, Some(8)), "{v}");
+    let id = v["id"].as_i64().unwrap();
+    assert_eq!(v["definition"]["variants"][0]["world"]["link_mass_kg"], 0.034);
+    assert_eq!(v["definition"]["variants"][1]["world"]["link_mass_kg"], 0.068, "the lift profile's links");
+    assert_eq!(v["definition"]["variants"][1]["ppo"]["learning_rate"], 0.0003);
+    while let Some((lease, token, grant)) = s.claim(&[], "w", 0) {
+        let variant = grant["spec"]["variant"].as_str().unwrap().to_string();
+        let mass = grant["spec"]["world"]["link_mass_kg"].as_f64().unwrap();
+        assert_eq!(mass, if variant == "light" { 0.034 } else { 0.068 }, "{grant}");
+        assert_eq!(grant["spec"]["profile"], "lift");
+        let lift = if variant == "heavy" { 20.0 } else { 1.0 };
+        let rows: Vec<Value> = (1..=2).map(|e| episode(e, lift, lift, 0.5, -100.0)).collect();
+        let (st, r) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({ "episodes": rows }));
+        assert_eq!(st, 200, "{r}");
+        let (st, end) = s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({}));
+        assert_eq!(st, 200, "{end}");
+    }
+    let (_, trial) = s.get("/api/trials/1", &[]);
+    assert_eq!(trial["variant"], "light", "{trial}");
+    assert_eq!(trial["spec"]["world"]["link_mass_kg"], 0.034);
+
+    let (_, csv) = s.get_text(&format!("/api/sweeps/{id}/episodes.csv"), &[]);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].starts_with("trial_id,curriculum,tactile,object,seed,episode,lr_schedule,variant,"), "{}", lines[0]);
+    assert_eq!(lines.len(), 1 + 8 * 2);
+    assert_eq!(lines.iter().filter(|l| l.split(',').nth(7) == Some("heavy")).count(), 8);
+
+    let (_, sum) = s.get(&format!("/api/sweeps/{id}/summary"), &[]);
+    let groups = sum["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 4, "variant × curriculum: {sum}");
+    let heavy_c1 = groups.iter().find(|g| g["variant"] == "heavy" && g["curriculum"] == "C1").unwrap();
+    assert_eq!(heavy_c1["points"].as_array().unwrap().last().unwrap()["mean_lift_mm"]["mean"], 20.0);
+    assert!(sum["anova"].as_array().unwrap().iter().any(|a| a["variant"] == "light"));
+
+    let (st, light) = s.get_text(&format!("/api/sweeps/{id}/figures/waddington.svg"), &[]);
+    assert_eq!(st, 200);
+    assert!(light.contains("variant light"), "the first variant is drawn by default");
+    let (st, heavy) = s.get_text(&format!("/api/sweeps/{id}/figures/waddington.svg?variant=heavy"), &[]);
+    assert_eq!(st, 200);
+    assert!(heavy.contains("variant heavy") && heavy != light);
+    let (st, e) = s.get(&format!("/api/sweeps/{id}/figures/waddington.svg?variant=nope"), &[]);
+    assert_eq!((st, e["fields"][0]["field"].as_str()), (422, Some("variant")), "{e}");
+}
+
+/// A bad world or PPO key or value is a 422 naming it, under the variant when it is the
+/// variant's, and stores nothing.
+#[test]
+fn bad_world_and_ppo_overrides_are_named_and_store_nothing() {
+    let s = TestServer::start();
+    let base = json!({"name": "x", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 2});
+    let with = |extra: Value| {
+        let mut d = base.clone();
+        d.as_object_mut().unwrap().extend(extra.as_object().unwrap().clone());
+        d
+    };
+    for (extra, field) in [
+        (json!({"world": {"link_mass": 0.1}}), "world.link_mass"),
+        (json!({"world": {"link_mass_kg": "heavy"}}), "world.link_mass_kg"),
+        (json!({"world": {"link_mass_kg": -1.0}}), "world.link_mass_kg"),
+        (json!({"world": {"substeps": 0}}), "world.substeps"),
+        (json!({"ppo": {"lr": 1e-3}}), "ppo.lr"),
+        (json!({"profile": "mine"}), "profile"),
+        (json!({"variants": [{"name": "a", "world": {"gravity": 1}}]}), "variants[0].world.gravity"),
+        (json!({"variants": [{"name": "a"}, {"name": "a"}]}), "variants[1].name"),
+        (json!({"variants": [{"name": "=cmd()"}]}), "variants[0].name"),
+    ] {
+        let (status, v) = s.post("/api/sweeps", &[], &with(extra.clone()));
+        assert_eq!(status, 422, "{extra}: {v}");
+        let fields: Vec<&str> = v["fields"].as_array().unwrap().iter().map(|f| f["field"].as_str().unwrap()).collect();
+        assert!(fields.contains(&field), "{extra}: expected {field} in {fields:?}");
+    }
+    let (_, list) = s.get("/api/sweeps", &[]);
+    assert_eq!(list["sweeps"].as_array().map(Vec::len), Some(0), "nothing stored: {list}");
 }

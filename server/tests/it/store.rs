@@ -323,7 +323,8 @@ fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
         // Seeds 1, 2, 3 → lifts 5, 6, 7 at episode 4: mean 6, sd 1, ci 4.303/sqrt(3).
         assert_eq!((last.episode, last.mean_lift_mm.count), (4, 3));
         assert!((last.mean_lift_mm.mean - 6.0).abs() < 1e-12 && (last.mean_lift_mm.sd - 1.0).abs() < 1e-12);
-        assert!((last.mean_lift_mm.ci95 - 4.303 / 3f64.sqrt()).abs() < 1e-9);
+        // t(0.975, 2) = 4.302653 (published tables: 4.303).
+        assert!((last.mean_lift_mm.ci95 - 4.302_653 / 3f64.sqrt()).abs() < 1e-5);
         assert_eq!(last.rotations.mean, 0.0);
         assert_eq!(sum.finals.len(), 6);
         // Paired by seed, C1 − C5 is exactly −10 mm; ANOVA finds curriculum matters.
@@ -332,6 +333,54 @@ fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
         assert!((paired.difference.mean + 10.0).abs() < 1e-12 && paired.difference.sd.abs() < 1e-12);
         let anova = sum.anova.iter().find(|a| a.metric == "mean_lift_mm").unwrap();
         assert!(anova.f.unwrap() > 100.0 && anova.p.unwrap() < 1e-3, "{anova:?}");
+    });
+}
+
+#[test]
+fn summary_has_the_two_way_anova_of_curriculum_and_touch_matching_statsmodels() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let req: SweepRequest = serde_json::from_value(serde_json::json!({
+            "name": "2x2x3", "curricula": ["C1", "C5"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 3, "episodes": 2
+        }))
+        .unwrap();
+        let sw = s.create_sweep(&req.resolve().unwrap(), 1000.0).await.unwrap();
+        // Final mean lift per (curriculum, tactile), seeds 1–3.
+        let lift = |c: &str, t: &str, seed: i64| -> f64 {
+            let v: [f64; 3] = match (c, t) {
+                ("C1", "none") => [1.0, 2.0, 4.0],
+                ("C1", _) => [2.0, 2.0, 5.0],
+                ("C5", "none") => [10.0, 12.0, 11.0],
+                _ => [8.0, 13.0, 12.0],
+            };
+            v[seed as usize - 1]
+        };
+        while let Some(g) = s.claim("a", 0, 1000.0).await.unwrap().0 {
+            let (row, _) = s.trial(g.trial.id).await.unwrap();
+            let f = &row.factors;
+            let batch: Vec<_> = (1..=2).map(|e| EpisodeMetrics { episode: e, mean_lift_mm: lift(&f.curriculum, &f.tactile, f.seed), ..Default::default() }).collect();
+            s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
+            s.complete(g.lease.id, &g.lease.token, 1002.0).await.unwrap();
+        }
+        let sum = summary::summarise(&summary::load(&s, sw, None).await.unwrap());
+        let effect = |name: &str| sum.anova2.iter().find(|a| a.metric == "mean_lift_mm" && a.effect == name).unwrap_or_else(|| panic!("{name}: {:?}", sum.anova2));
+        // Reference: statsmodels `anova_lm(ols("y ~ C(c) * C(t)"), typ=2)` on the same 12 values:
+        // curriculum SS 208.333 F(1, 8) = 62.5 p = 4.75547e-5; tactile and interaction SS 0.3333
+        // F = 0.1 p = 0.759923; residual SS 26.667; partial η² 0.886525 and 0.0123457.
+        let (c, t, i) = (effect("curriculum"), effect("tactile"), effect("interaction"));
+        assert_eq!((c.df, c.df_error, c.seeds), (1.0, 8.0, 3));
+        assert!((c.f - 62.5).abs() < 1e-9 && (c.p - 4.75547e-5).abs() < 1e-9 && (c.partial_eta_sq - 0.886_524_8).abs() < 1e-6, "{c:?}");
+        assert!((t.f - 0.1).abs() < 1e-9 && (t.p - 0.759_922_97).abs() < 1e-6 && (t.partial_eta_sq - 0.012_345_68).abs() < 1e-6, "{t:?}");
+        assert!((i.f - 0.1).abs() < 1e-9 && (i.p - 0.759_922_97).abs() < 1e-6, "{i:?}");
+        // No-tactile minus 3D force, paired by seed, per curriculum: C1 (−1, 0, −1), C5 (2, −1, −1).
+        let tp = sum.tactile_paired.iter().find(|p| p.metric == "mean_lift_mm" && p.curriculum == "C1").unwrap();
+        assert_eq!((tp.a.as_str(), tp.b.as_str(), tp.difference.count), ("none", "3d", 3));
+        assert!((tp.difference.mean + 2.0 / 3.0).abs() < 1e-12, "{tp:?}");
+        // Pairwise curriculum comparisons carry Holm-corrected p values (one pair: unchanged).
+        let pw = sum.paired.iter().find(|p| p.metric == "mean_lift_mm" && p.tactile == "none").unwrap();
+        assert_eq!(pw.p_holm, pw.p);
+        assert!(pw.p.unwrap() < 0.05, "{pw:?}");
     });
 }
 
@@ -417,7 +466,7 @@ fn figures_of_an_ended_sweep_take_only_full_length_trials_as_final_points() {
                 s.fail(g.lease.id, &g.lease.token, "boom", t).await.unwrap();
             }
         }
-        let data = summary::figure_data(&s, sw).await.unwrap();
+        let data = summary::figure_data(&s, sw, None).await.unwrap();
         assert!(data.complete, "the sweep has ended");
         let finals: Vec<i64> = data.finals.iter().map(|p| p.trial_id).collect();
         assert_eq!(finals, vec![full.unwrap().0], "the failed trial is not drawn as an end point");
