@@ -188,6 +188,11 @@ paths:
           in: path
           required: true
           schema: {type: string}
+        - name: variant
+          in: query
+          required: false
+          description: which variant of a sweep with variants to draw (default the first in queue order)
+          schema: {type: string}
       responses:
         '200':
           description: SVG
@@ -196,6 +201,7 @@ paths:
               schema: {type: string}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
   /api/trials/{id}:
     get:
@@ -672,7 +678,8 @@ components:
         id: {type: integer}
         sweep_id: {type: integer}
         idx: {type: integer, description: position in the sweep's queue (seeds vary slowest)}
-        cell: {type: integer, description: the object × tactile × curriculum × lr schedule combination, numbered in queue order}
+        cell: {type: integer, description: the variant × object × tactile × curriculum × lr schedule combination, numbered in queue order}
+        variant: {type: string, description: the sweep variant ("" when the sweep lists none)}
         curriculum: {type: string}
         tactile: {type: string}
         object: {type: string}
@@ -788,6 +795,7 @@ components:
           items:
             type: object
             properties:
+              variant: {type: string, description: '"" when the sweep lists no variants'}
               object: {type: string}
               tactile: {type: string}
               curriculum: {type: string}
@@ -809,6 +817,7 @@ components:
             type: object
             properties:
               trial_id: {type: integer}
+              variant: {type: string, description: absent when the sweep lists no variants}
               curriculum: {type: string}
               tactile: {type: string}
               object: {type: string}
@@ -822,10 +831,11 @@ components:
               desired_lift_mm: {type: number}
         anova:
           type: array
-          description: one-way ANOVA of curriculum at the last episode, per object × tactile × lr schedule and metric (trials that finished)
+          description: one-way ANOVA of curriculum at the last episode, per variant × object × tactile × lr schedule and metric (trials that finished)
           items:
             type: object
             properties:
+              variant: {type: string}
               object: {type: string}
               tactile: {type: string}
               lr_schedule: {type: string}
@@ -836,10 +846,11 @@ components:
               p: {type: [number, 'null']}
         paired:
           type: array
-          description: paired-by-seed differences (a − b) between curricula at the last episode
+          description: paired-by-seed differences (a − b) between curricula at the last episode, with paired t-tests Holm-corrected over every pair of the same variant × object × tactile × schedule × metric
           items:
             type: object
             properties:
+              variant: {type: string}
               object: {type: string}
               tactile: {type: string}
               lr_schedule: {type: string}
@@ -847,6 +858,44 @@ components:
               a: {type: string}
               b: {type: string}
               difference: {$ref: '#/components/schemas/Describe'}
+              p: {type: [number, 'null'], description: two-sided paired t-test; null below two seeds or without variance}
+              p_holm: {type: [number, 'null'], description: p after Holm's step-down correction within its family}
+        anova2:
+          type: array
+          description: |
+            Two-way ANOVA (curriculum × tactile mode, with interaction) at the last episode, per
+            variant × object × lr schedule and metric, over the seeds that finished in every
+            curriculum and tactile mode (a balanced design); absent for fewer than 2 curricula,
+            2 modes or 2 such seeds. F and p from Fisher's F (statrs).
+          items:
+            type: object
+            properties:
+              variant: {type: string}
+              object: {type: string}
+              lr_schedule: {type: string}
+              metric: {type: string}
+              effect: {type: string, enum: [curriculum, tactile, interaction]}
+              df: {type: number}
+              df_error: {type: number}
+              f: {type: number}
+              p: {type: number}
+              partial_eta_sq: {type: number, description: SS_effect / (SS_effect + SS_error)}
+              seeds: {type: integer, description: seeds per cell}
+        tactile_paired:
+          type: array
+          description: No-tactile minus each other tactile mode (a − b), paired by seed, per variant × object × lr schedule × curriculum and metric
+          items:
+            type: object
+            properties:
+              variant: {type: string}
+              object: {type: string}
+              lr_schedule: {type: string}
+              curriculum: {type: string}
+              metric: {type: string}
+              a: {type: string, const: none}
+              b: {type: string}
+              difference: {$ref: '#/components/schemas/Describe'}
+              p: {type: [number, 'null']}
     Describe:
       type: object
       properties:

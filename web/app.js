@@ -399,6 +399,10 @@ async function viewSweep(id) {
     "This sweep is still running: the figures and the ranking show the data so far and refresh as results arrive.");
   const ranking = h("section", { class: "ranking", id: "ranking" });
   const figures = h("section", { id: "figures" });
+  // A sweep with variants is drawn one variant at a time, chosen here.
+  const variantNames = variantsOf(status);
+  const variantSelect = h("select", { id: "variant-select" }, ...variantNames.map((v) => h("option", { value: v }, v)));
+  const figureVariant = () => (variantNames.length > 1 ? variantSelect.value : null);
   const trials = h("section", { id: "trials" });
   app.replaceChildren(head, running, h("h2", {}, "Which curriculum?"), ranking, h("h2", {}, "Figures"), figures, h("h2", {}, "Trials"), trials);
 
@@ -409,6 +413,10 @@ async function viewSweep(id) {
       h("h3", {}, f.title), h("div", { class: "figure-body" }, h("div", { class: "placeholder" }, "Loading…")),
       h("p", { class: "caption" }, f.caption));
     figureBoxes.set(f.name, box);
+  }
+  if (variantNames.length > 1) {
+    figures.append(h("p", { class: "variant-pick" }, h("label", { for: "variant-select" }, "Variant drawn: "), variantSelect));
+    variantSelect.addEventListener("change", () => { lastFigures = 0; refresh(); });
   }
   figures.append(figureBoxes.get("waddington"), ...[...figureBoxes.entries()].filter(([n]) => n !== "waddington").map(([, b]) => b));
 
@@ -428,7 +436,7 @@ async function viewSweep(id) {
       trialRows = drawTrials(trials, list.trials, status);
       if (Date.now() - lastFigures >= FIGURE_EVERY_MS || status.state !== "running") {
         lastFigures = Date.now();
-        await drawFigures(id, figureBoxes, summary);
+        await drawFigures(id, figureBoxes, summary, figureVariant());
       }
     } catch (err) {
       ranking.replaceChildren(h("div", { class: "error-box" }, `Could not load the results: ${err.message}`));
@@ -473,11 +481,18 @@ function schedulesOf(status) {
   return (status.definition && status.definition.lr_schedules) || [];
 }
 
-function figureUrl(id, name) { return `/api/sweeps/${id}/figures/${name}.svg`; }
+/** The variants' names, in the sweep's order ("" alone when it lists none). */
+function variantsOf(status) {
+  return ((status.definition && status.definition.variants) || []).map((v) => v.name);
+}
+
+function figureUrl(id, name, variant) {
+  return `/api/sweeps/${id}/figures/${name}.svg` + (variant ? `?variant=${encodeURIComponent(variant)}` : "");
+}
 
 /** Fetches each figure's SVG and puts it inline (so it scales and can be inspected); a figure
  *  with nothing to draw yet is not requested. */
-async function drawFigures(id, boxes, summary) {
+async function drawFigures(id, boxes, summary, variant) {
   const hasCheckpoints = (summary.groups || []).some((g) => (g.points || []).length > 0);
   const hasFinals = (summary.finals || []).length > 0;
   await Promise.all([...boxes.entries()].map(async ([name, box]) => {
@@ -487,7 +502,7 @@ async function drawFigures(id, boxes, summary) {
       return;
     }
     try {
-      const res = await fetch(figureUrl(id, name), { cache: "no-store" });
+      const res = await fetch(figureUrl(id, name, variant), { cache: "no-store" });
       if (res.status === 409) {
         body.replaceChildren(h("div", { class: "placeholder" }, "No data for this figure yet."));
         return;
@@ -511,8 +526,8 @@ function drawRanking(section, summary, status) {
   for (const g of groups) {
     const last = (g.points || [])[g.points.length - 1];
     if (!last) continue;
-    const key = `${g.object}|${g.tactile}|${g.lr_schedule}`;
-    if (!cells.has(key)) cells.set(key, { object: g.object, tactile: g.tactile, lr: g.lr_schedule, rows: [] });
+    const key = `${g.variant || ""}|${g.object}|${g.tactile}|${g.lr_schedule}`;
+    if (!cells.has(key)) cells.set(key, { variant: g.variant || "", object: g.object, tactile: g.tactile, lr: g.lr_schedule, rows: [] });
     cells.get(key).rows.push({ curriculum: g.curriculum, episode: last.episode, lift: last.lift_success_pct, rot: last.rotations, reward: last.cumulative_reward });
   }
   if (cells.size === 0) {
@@ -521,10 +536,11 @@ function drawRanking(section, summary, status) {
   }
   const objects = new Set([...cells.values()].map((c) => c.object));
   const schedules = new Set([...cells.values()].map((c) => c.lr));
-  const out = [];
+  const variants = new Set([...cells.values()].map((c) => c.variant));
+  const out = [factorSentences(summary, variants.size > 1, objects.size > 1, schedules.size > 1)].filter(Boolean);
   const finalEpisode = summary.episodes_total || status.episodes_per_trial;
   for (const cell of cells.values()) {
-    const where = [tactileLabel(cell.tactile), objects.size > 1 ? cell.object : null, schedules.size > 1 ? `${cell.lr} LR` : null].filter(Boolean).join(" · ");
+    const where = [variants.size > 1 ? `variant ${cell.variant}` : null, tactileLabel(cell.tactile), objects.size > 1 ? cell.object : null, schedules.size > 1 ? `${cell.lr} LR` : null].filter(Boolean).join(" · ");
     const byLift = [...cell.rows].sort((a, b) => b.lift.mean - a.lift.mean);
     const byRot = [...cell.rows].sort((a, b) => b.rot.mean - a.rot.mean);
     const partial = cell.rows.some((r) => r.episode < finalEpisode);
@@ -545,6 +561,37 @@ function drawRanking(section, summary, status) {
           h("td", { class: "num" }, String(r.episode))))))));
   }
   section.replaceChildren(...out);
+}
+
+/** The paper's title as a statistic: from the two-way ANOVA (curriculum × tactile), which
+ *  factor explains more of the final lift success and rotations, in words. */
+function factorSentences(summary, showVariant, showObject, showSchedule) {
+  const rows = summary.anova2 || [];
+  if (rows.length === 0) return null;
+  const keyed = new Map();
+  for (const r of rows) {
+    if (r.metric !== "lift_success_pct" && r.metric !== "rotations") continue;
+    const key = `${r.variant}|${r.object}|${r.lr_schedule}|${r.metric}`;
+    if (!keyed.has(key)) keyed.set(key, { r, effects: {} });
+    keyed.get(key).effects[r.effect] = r;
+  }
+  const lines = [];
+  for (const { r, effects } of keyed.values()) {
+    const c = effects.curriculum, t = effects.tactile, i = effects.interaction;
+    if (!c || !t) continue;
+    const where = [showVariant ? `variant ${r.variant}` : null, showObject ? r.object : null, showSchedule ? `${r.lr_schedule} LR` : null].filter(Boolean).join(", ");
+    const metric = r.metric === "rotations" ? "final rotations" : "final lift success";
+    const more = c.partial_eta_sq >= t.partial_eta_sq ? "the curriculum" : "touch";
+    const p = (x) => (x < 0.001 ? "p < 0.001" : `p = ${fmt(x, 3)}`);
+    lines.push(h("li", { "data-metric": r.metric },
+      `${where ? where + ": " : ""}${metric}: curriculum partial η² ${fmt(c.partial_eta_sq, 2)} (F(${c.df}, ${c.df_error}) = ${fmt(c.f, 1)}, ${p(c.p)}), `
+      + `touch ${fmt(t.partial_eta_sq, 2)} (${p(t.p)})`
+      + (i ? `, interaction ${fmt(i.partial_eta_sq, 2)} (${p(i.p)})` : "")
+      + ` — ${more} explains more (${c.seeds} seeds per cell).`));
+  }
+  if (lines.length === 0) return null;
+  return h("div", { class: "card factor-effects", id: "factor-effects" },
+    h("h3", {}, "Curriculum or touch? (two-way ANOVA at the last episode)"), h("ul", {}, ...lines));
 }
 
 /** "By final lift success, C3 [L+R | L+R] ranks first (42.0 % ± 5.1), then …; the top two's
