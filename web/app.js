@@ -226,10 +226,12 @@ async function viewSweeps() {
 // names it and carries only the fields the user changed, so the server's preset decides the
 // rest (including what the form does not show, e.g. the quick preset's PPO settings).
 const PRESETS = {
-  quick: { name: "quick", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: ["O1"], seeds: 3,
-    episodes: 160, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 5 },
+  quick: { name: "quick", curricula: ["C1", "C2"], tactile: ["none"], objects: ["O1"], seeds: 1,
+    episodes: 1800, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
   paper: { name: "paper", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
     episodes: 2000, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 10 },
+  "paper-lift": { name: "paper (lift profile)", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
+    episodes: 2000, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
 };
 
 function viewNew() {
@@ -243,7 +245,8 @@ function viewNew() {
     values.map((v) => h("label", {}, h("input", { type: "checkbox", name: key, value: v }), " ", labelOf(v))));
   const presetSelect = h("select", { id: "f-preset", name: "preset" },
     h("option", { value: "quick" }, "quick — minutes on a laptop"),
-    h("option", { value: "paper" }, "paper — the full study (2,400 trials)"),
+    h("option", { value: "paper" }, "paper — the full study (2,400 trials), the paper's text"),
+    h("option", { value: "paper-lift" }, "paper-lift — the full study in the lift profile"),
     h("option", { value: "" }, "none — every factor from this form"));
   form.append(
     summary,

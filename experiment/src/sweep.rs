@@ -114,7 +114,7 @@ pub struct SweepRequest {
 }
 
 /// The presets' names.
-pub const PRESETS: [&str; 2] = ["paper", "quick"];
+pub const PRESETS: [&str; 3] = ["paper", "paper-lift", "quick"];
 
 impl SweepRequest {
     /// The full study of SPEC §3–4: C1–C5 × none/3d × O1–O4 × 60 seeds × 2,000 episodes.
@@ -138,32 +138,45 @@ impl SweepRequest {
         }
     }
 
-    /// A small sweep meant to show curricula diverging within minutes on a laptop. Tune it here:
-    /// this is the one place its values live.
+    /// The paper's full study in the `lift` profile (docs/reproduction.md): the paper's factors,
+    /// the world and learner under which lift is learnt here, at a constant step size (the
+    /// setting whose curricula were measured; the scheduler comparison is its own sweep).
+    pub fn paper_lift() -> Self {
+        SweepRequest {
+            name: Some("paper (lift profile)".to_string()),
+            profile: Some("lift".to_string()),
+            lr_schedule: Some(OneOrMany::One("constant".to_string())),
+            checkpoint_every: Some(50),
+            ..Self::paper()
+        }
+    }
+
+    /// A small sweep that shows both skills within minutes on a laptop. Tune it here: this is
+    /// the one place its values live.
     ///
-    /// C1–C5 × No-tactile/3D-force × O1 × 3 seeds × 160 episodes of 1,000 steps (4.8 M
-    /// samples, about 7 minutes on 2 cores), so both panels of the paper's Fig. 2 are drawn. The paper's step size (1e-5) needs hundreds of episodes before
-    /// anything moves, so this uses 1e-3; at that rate the SPEC's entropy bonus (0.02) makes the
-    /// policy's standard deviation grow without bound (measured: entropy 11 → 21 nats over 200
-    /// episodes, nothing learned), so it is off. What diverges in this budget is rotation:
-    /// curricula that reward it from the start (C2–C5) turn the ball within ~50 episodes, C1
-    /// does not until its second phase; lift success stays low (grasp-and-lift needs far longer).
+    /// C1 ([L | L+R]) and C2 ([R | L+R]) × No-tactile × O1 × seed 1 × 1,800 episodes of 1,000
+    /// steps in the `lift` profile at a constant step size: 3.6 M samples, about 5 minutes on 2
+    /// cores. C1 learns to hold the ball in the band in its lift-only half (≈ 80 % lift success
+    /// by episode 900, measured in the study's C1 trial, whose first 900 episodes are these)
+    /// and then adds rotation; C2 rolls the ball along the floor and never lifts. So the
+    /// Waddington figure shows one path leaving the rotation axis and one along it. Lift
+    /// needs ~700 lift-only episodes here, which is why this sweep is long and small.
     pub fn quick() -> Self {
         SweepRequest {
             name: Some("quick".to_string()),
             preset: None,
-            curricula: Some(crate::curriculum::PRESET_IDS.iter().map(|c| CurriculumRef::Preset(c.to_string())).collect()),
-            tactile: Some(vec!["none".to_string(), "3d".to_string()]),
+            curricula: Some(["C1", "C2"].iter().map(|c| CurriculumRef::Preset(c.to_string())).collect()),
+            tactile: Some(vec!["none".to_string()]),
             objects: Some(vec![ObjectRef::Preset("O1".to_string())]),
-            seeds: Some(Seeds::Count(3)),
-            episodes: Some(160),
+            seeds: Some(Seeds::Count(1)),
+            episodes: Some(1800),
             steps_per_episode: Some(1000),
-            lr_schedule: Some(OneOrMany::One("piecewise".to_string())),
-            profile: None,
+            lr_schedule: Some(OneOrMany::One("constant".to_string())),
+            profile: Some("lift".to_string()),
             world: None,
-            ppo: Some(serde_json::from_str(r#"{"learning_rate": 1e-3, "ent_coef": 0.0}"#).expect("valid JSON")),
+            ppo: None,
             variants: None,
-            checkpoint_every: Some(5),
+            checkpoint_every: Some(50),
             lr_phase_scales: None,
         }
     }
@@ -171,6 +184,7 @@ impl SweepRequest {
     pub fn preset_named(name: &str) -> Option<Self> {
         match name.to_ascii_lowercase().as_str() {
             "paper" => Some(Self::paper()),
+            "paper-lift" => Some(Self::paper_lift()),
             "quick" => Some(Self::quick()),
             _ => None,
         }
@@ -578,10 +592,41 @@ mod tests {
         assert_eq!(def.episodes, 2000);
         let req: SweepRequest = serde_json::from_str(r#"{"preset": "quick", "seeds": 2, "ppo": {"epochs": 4}}"#).unwrap();
         let def = req.resolve().unwrap();
-        assert_eq!(def.trial_count(), 20);
-        assert_eq!(def.variants[0].ppo.learning_rate, 1e-3, "the preset's PPO override survives a partial override");
+        assert_eq!(def.trial_count(), 4);
+        assert_eq!(def.variants[0].ppo.learning_rate, 3e-4, "the preset's profile survives a partial PPO override");
         assert_eq!(def.variants[0].ppo.ent_coef, 0.0);
         assert_eq!(def.variants[0].ppo.epochs, 4);
+        assert_eq!(def.variants[0].world.link_mass_kg, 0.068);
+    }
+
+    #[test]
+    fn paper_lift_preset_is_the_paper_study_in_the_lift_profile_and_a_profile_can_be_overridden() {
+        let def = SweepRequest { preset: Some("paper-lift".into()), ..Default::default() }.resolve().unwrap();
+        assert_eq!(def.trial_count(), 2400);
+        assert_eq!(def.variants[0].profile, Profile::Lift);
+        assert_eq!(def.lr_schedules, [LrSchedule::Constant]);
+        let req: SweepRequest = serde_json::from_str(r#"{"preset": "paper-lift", "profile": "paper", "seeds": 1}"#).unwrap();
+        let def = req.resolve().unwrap();
+        assert_eq!((def.variants[0].profile, def.variants[0].world.link_mass_kg), (Profile::Paper, 0.034));
+    }
+
+    #[test]
+    fn variants_each_start_from_their_profile_and_take_the_sweeps_overrides_then_their_own() {
+        let req: SweepRequest = serde_json::from_str(
+            r#"{"name": "v", "curricula": ["C1", "C2"], "tactile": ["none"], "objects": ["O1"], "seeds": 2, "episodes": 4,
+                "profile": "lift", "world": {"friction": 0.8}, "ppo": {"epochs": 3},
+                "variants": [{"name": "a"}, {"name": "b", "profile": "authors", "world": {"friction": 0.5}, "ppo": {"lambda": 0.9}}]}"#,
+        )
+        .unwrap();
+        let def = req.resolve().unwrap();
+        let trials = def.expand();
+        assert_eq!(trials.len(), 8);
+        let (a, b) = (&def.variants[0], &def.variants[1]);
+        assert_eq!((a.world.friction, a.ppo.epochs, a.ppo.learning_rate), (0.8, 3, 3e-4));
+        assert_eq!((b.world.friction, b.world.control_dt_s, b.ppo.epochs, b.ppo.lambda, b.ppo.rollout_steps), (0.5, 0.05, 3, 0.9, 256));
+        assert_eq!(trials.iter().filter(|t| t.variant == "b" && t.profile == Profile::Authors).count(), 4);
+        // Seeds vary slowest, then variants.
+        assert_eq!(trials.iter().map(|t| (t.seed, t.variant.as_str())).collect::<Vec<_>>()[..4], [(1, "a"), (1, "a"), (1, "b"), (1, "b")]);
     }
 
     #[test]
