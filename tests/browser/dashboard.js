@@ -146,27 +146,29 @@ async function main() {
     check(!list.sweeps.some((s) => s.name === "should be refused"), "the refused sweep was not created");
 
     // 6. A valid sweep from the form: the quick preset with two fields changed. The preset
-    // decides what was not changed (its PPO settings too), and the page moves to the new sweep.
+    // decides what was not changed (its profile too), and the page moves to the new sweep.
     await page.selectOption("#f-preset", "quick");
     await page.fill("#f-name", "from-the-form");
     await page.fill("#f-episodes", "2");
     await page.fill("#f-steps_per_episode", "50");
     for (const box of await page.locator("input[name=curricula]").all()) {
-      if (["C1", "C2"].includes(await box.getAttribute("value"))) await box.check(); else await box.uncheck();
+      // C1 and C3: not the quick preset's own choice (C1, C2), so the change must travel.
+      if (["C1", "C3"].includes(await box.getAttribute("value"))) await box.check(); else await box.uncheck();
     }
     await page.click("#create-sweep");
     await page.waitForFunction(() => /^#\/sweep\/\d+$/.test(location.hash));
     await page.locator("#sweep-status h1", { hasText: "from-the-form" }).waitFor();
     const newId = (await page.evaluate(() => location.hash)).split("/").pop();
     const def = (await (await page.request.get(`${base}/api/sweeps/${newId}`)).json()).definition;
-    check(def.episodes === 2 && def.steps_per_episode === 50 && def.curricula.map((c) => c.id).join() === "C1,C2",
+    check(def.episodes === 2 && def.steps_per_episode === 50 && def.curricula.map((c) => c.id).join() === "C1,C3",
       `the form's changed fields reached the coordinator (episodes ${def.episodes}, steps ${def.steps_per_episode}, ${def.curricula.map((c) => c.id)})`);
     const quick = JSON.parse(process.env.QUICK_PRESET_JSON || "null");
     if (!quick) throw new Error("QUICK_PRESET_JSON is not set");
     const seeds = typeof quick.seeds === "number" ? quick.seeds : quick.seeds.length;
-    const lr = quick.ppo && quick.ppo.learning_rate;
-    check(def.seeds.length === seeds && def.tactile.join() === quick.tactile.join() && (lr === undefined || lr === null || def.ppo.learning_rate === lr),
-      `the quick preset decided the rest (seeds ${def.seeds}, tactile ${def.tactile}, learning rate ${def.ppo.learning_rate})`);
+    const profile = quick.profile || "paper";
+    const variant = def.variants[0];
+    check(def.seeds.length === seeds && def.tactile.join() === quick.tactile.join() && variant.profile === profile,
+      `the quick preset decided the rest (seeds ${def.seeds}, tactile ${def.tactile}, profile ${variant.profile}, learning rate ${variant.ppo.learning_rate})`);
     await page.screenshot({ path: path.join(shots, "8-form-created.png"), fullPage: true });
 
     // The refusal itself is the one error Chromium logs (the 422 answer).
