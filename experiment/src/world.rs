@@ -4,6 +4,15 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Height of the palm disc above the finger hinges in the authors' XML (`palm` geom at z 0.01
+/// in the hand body, the fingers' bodies at z 0).
+pub const AUTHORS_PALM_ABOVE_HINGES_M: f64 = 0.010;
+/// Regularisation of `frictionloss="2"` per joint class, calibrated so our step responses match
+/// MuJoCo's (docs/profiles.md).
+pub const AUTHORS_SLIDE_FRICTION_DAMPING_NS_PER_M: f64 = 413.0;
+pub const AUTHORS_MCP_FRICTION_DAMPING_NMS_PER_RAD: f64 = 0.117;
+pub const AUTHORS_PIP_FRICTION_DAMPING_NMS_PER_RAD: f64 = 0.017;
+
 /// Which finger, in the order of the action and observation vectors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Finger {
@@ -58,6 +67,23 @@ pub enum BallDampingModel {
     ExactDecay,
 }
 
+/// What the 7 numbers handed to `HandEnv::step` mean.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionMapping {
+    /// SPEC §1: each action is clamped to [−1, 1] and mapped affinely onto its actuator's range
+    /// (slide: −1 lowest, +1 highest; fingers: −1 open, +1 closed toward the palm centre).
+    #[default]
+    Normalized,
+    /// The authors' code (SPEC §8): each action is the servo's control value in physical units,
+    /// as MuJoCo's `ctrl` — the slide target in m, each finger joint's target in rad — clipped
+    /// to the actuator's control range. As in the authors' XML the thumb's two actuators have
+    /// gear −1: its joint target is −ctrl, so for every finger a negative ctrl closes the PIP and
+    /// a positive one opens the MCP. Control ranges: `slide_range_m`, `q1_range_rad`,
+    /// `q2_range_rad` (the index's, for every finger).
+    Physical,
+}
+
 /// Every physical parameter of the world, with SPEC defaults. Lengths in m, masses in kg,
 /// angles in rad, times in s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,6 +118,30 @@ pub struct SimConfig {
     pub finger_damping_nms_per_rad: f64,
     /// The pad is the distal link from this distance from its hinge to the tip.
     pub pad_start_m: f64,
+    /// Radius of the knuckle cylinder at every hinge (axis along the hinge, carried by the link
+    /// below it, colliding like the links); 0 = no knuckles. Authors' XML: 0.010 m.
+    pub knuckle_radius_m: f64,
+    /// Length of each knuckle cylinder along its hinge. Authors' XML: 0.010 m (half-size 0.005).
+    pub knuckle_length_m: f64,
+    /// Mass of each knuckle cylinder. Authors' XML: none given, so MuJoCo's density 1000 kg/m³
+    /// gives π·0.01²·0.01·1000 = 3.14 g.
+    pub knuckle_mass_kg: f64,
+    /// Extra mass of each pad (the authors' `PIP*_FS` capsule, radius 4.5 mm over the pad's
+    /// 20 mm: 1.65 g at density 1000), added at the pad's centre; the pad's shape is the link's.
+    pub pad_mass_kg: f64,
+
+    /// Dry friction of the slide (MuJoCo `frictionloss`, N): the largest force it can apply.
+    /// 0 = none. With [`SimConfig::slide_friction_damping_ns_per_m`] it is a regularised Coulomb
+    /// friction: a viscous force c·v capped at this value, as MuJoCo's soft friction behaves.
+    pub slide_frictionloss_n: f64,
+    /// Regularisation of the slide's dry friction (N·s/m): the viscous slope below the cap.
+    pub slide_friction_damping_ns_per_m: f64,
+    /// Dry friction of every finger hinge (MuJoCo `frictionloss`, N·m); 0 = none.
+    pub finger_frictionloss_nm: f64,
+    /// Regularisation of the base ("MCP") hinges' friction (N·m·s/rad).
+    pub mcp_friction_damping_nms_per_rad: f64,
+    /// Regularisation of the middle ("PIP") hinges' friction (N·m·s/rad).
+    pub pip_friction_damping_nms_per_rad: f64,
 
     pub joints: JointFormulation,
     /// With multibody joints only: the ball's y is held by this spring (critically damped)
@@ -114,11 +164,22 @@ pub struct SimConfig {
     /// collider's size in one 2 ms sub-step).
     pub continuous_collision: bool,
     pub steps_per_episode: u32,
+    /// What an action means: SPEC's [−1, 1] (default) or the authors' physical units.
+    pub action_mapping: ActionMapping,
 
     /// Uniform reset noise: ± this on every finger joint.
     pub reset_joint_noise_rad: f64,
     /// Uniform reset noise: ± this on the slide.
     pub reset_slide_noise_m: f64,
+    /// Uniform reset noise: ± this on the ball's x and z (z only upward of resting: see
+    /// `HandEnv::reset`).
+    pub reset_ball_noise_m: f64,
+    /// Uniform reset noise: ± this on the ball's angle about y.
+    pub reset_ball_angle_noise_rad: f64,
+    /// Gaussian reset velocity: this × N(0, 1) on the slide (m/s) and the ball's x and z (m/s).
+    pub reset_linear_velocity_noise_m_s: f64,
+    /// Gaussian reset velocity: this × N(0, 1) on every finger hinge and the ball's spin (rad/s).
+    pub reset_angular_velocity_noise_rad_s: f64,
 
     /// z_d: desired ball-centre height (SPEC §2).
     pub desired_centre_height_m: f64,
@@ -151,6 +212,15 @@ impl Default for SimConfig {
             finger_stiffness_nm_per_rad: 0.275,
             finger_damping_nms_per_rad: 0.0055,
             pad_start_m: 0.030,
+            knuckle_radius_m: 0.0,
+            knuckle_length_m: 0.0,
+            knuckle_mass_kg: 0.0,
+            pad_mass_kg: 0.0,
+            slide_frictionloss_n: 0.0,
+            slide_friction_damping_ns_per_m: 0.0,
+            finger_frictionloss_nm: 0.0,
+            mcp_friction_damping_nms_per_rad: 0.0,
+            pip_friction_damping_nms_per_rad: 0.0,
             joints: JointFormulation::Impulse,
             ball_y_spring_n_per_m: 2000.0,
             control_dt_s: 0.010,
@@ -162,8 +232,13 @@ impl Default for SimConfig {
             ball_damping: BallDampingModel::SolverMotors,
             continuous_collision: false,
             steps_per_episode: 1000,
+            action_mapping: ActionMapping::Normalized,
             reset_joint_noise_rad: 0.01,
             reset_slide_noise_m: 0.002,
+            reset_ball_noise_m: 0.0,
+            reset_ball_angle_noise_rad: 0.0,
+            reset_linear_velocity_noise_m_s: 0.0,
+            reset_angular_velocity_noise_rad_s: 0.0,
             desired_centre_height_m: crate::DESIRED_CENTRE_HEIGHT_M,
             lift_penalty_scale_per_m: crate::LIFT_PENALTY_SCALE_PER_M,
             lift_band_half_width_mm: crate::LIFT_BAND_HALF_WIDTH_MM,
@@ -173,16 +248,40 @@ impl Default for SimConfig {
 
 impl SimConfig {
     /// The authors' world as their released code ran it (SPEC §8; `docs/profiles.md` gives each
-    /// value's source): MuJoCo's 0.01 s timestep × frame_skip 5 = 50 ms control steps (here 25
-    /// rapier sub-steps of 2 ms), 0.068 kg links, uniform ±0.1 reset noise.
+    /// value's source in pojaghi/In-hand-manipulation): MuJoCo's 0.01 s timestep × frame_skip 5
+    /// = 50 ms control steps, 0.068 kg links with 10 mm knuckle cylinders (hand 0.532 kg),
+    /// `frictionloss="2"` on the slide and the six hinges (as regularised friction, calibrated
+    /// to MuJoCo's step responses), actions in physical units, the palm disc 10 mm above the
+    /// finger hinges, the slide starting at 0 and MuJoCo's reset noise.
     pub fn authors() -> Self {
+        let paper = SimConfig::default();
+        let [index, middle, thumb] = paper.finger_bases_m;
+        let below_palm = |b: [f64; 3]| [b[0], b[1], b[2] - AUTHORS_PALM_ABOVE_HINGES_M];
         SimConfig {
+            gravity_m_s2: 9.8,
+            mount_height_m: paper.mount_height_m + AUTHORS_PALM_ABOVE_HINGES_M,
+            finger_bases_m: [below_palm(index), below_palm(middle), below_palm(thumb)],
+            slide_start_m: 0.0,
+            link_mass_kg: crate::profile::AUTHORS_LINK_MASS_KG,
+            knuckle_radius_m: 0.010,
+            knuckle_length_m: 0.010,
+            knuckle_mass_kg: 1000.0 * std::f64::consts::PI * 0.010 * 0.010 * 0.010,
+            pad_mass_kg: 1000.0 * std::f64::consts::PI * 0.0045 * 0.0045 * (0.020 + 4.0 / 3.0 * 0.0045),
+            slide_frictionloss_n: 2.0,
+            slide_friction_damping_ns_per_m: AUTHORS_SLIDE_FRICTION_DAMPING_NS_PER_M,
+            finger_frictionloss_nm: 2.0,
+            mcp_friction_damping_nms_per_rad: AUTHORS_MCP_FRICTION_DAMPING_NMS_PER_RAD,
+            pip_friction_damping_nms_per_rad: AUTHORS_PIP_FRICTION_DAMPING_NMS_PER_RAD,
             control_dt_s: 0.050,
             substeps: 25,
-            link_mass_kg: crate::profile::AUTHORS_LINK_MASS_KG,
+            action_mapping: ActionMapping::Physical,
             reset_joint_noise_rad: 0.1,
             reset_slide_noise_m: 0.1,
-            ..SimConfig::default()
+            reset_ball_noise_m: 0.1,
+            reset_ball_angle_noise_rad: 0.1,
+            reset_linear_velocity_noise_m_s: 0.1,
+            reset_angular_velocity_noise_rad_s: 0.1,
+            ..paper
         }
     }
 
@@ -222,11 +321,24 @@ impl SimConfig {
         range("finger_stiffness_nm_per_rad", self.finger_stiffness_nm_per_rad, 0.0, 1e4);
         range("finger_damping_nms_per_rad", self.finger_damping_nms_per_rad, 0.0, 1e3);
         range("pad_start_m", self.pad_start_m, 0.0, self.link_length_m.max(0.0));
+        range("knuckle_radius_m", self.knuckle_radius_m, 0.0, 0.1);
+        range("knuckle_length_m", self.knuckle_length_m, 0.0, 0.1);
+        range("knuckle_mass_kg", self.knuckle_mass_kg, 0.0, 10.0);
+        range("pad_mass_kg", self.pad_mass_kg, 0.0, 10.0);
+        range("slide_frictionloss_n", self.slide_frictionloss_n, 0.0, 1e4);
+        range("slide_friction_damping_ns_per_m", self.slide_friction_damping_ns_per_m, 0.0, 1e5);
+        range("finger_frictionloss_nm", self.finger_frictionloss_nm, 0.0, 1e3);
+        range("mcp_friction_damping_nms_per_rad", self.mcp_friction_damping_nms_per_rad, 0.0, 1e3);
+        range("pip_friction_damping_nms_per_rad", self.pip_friction_damping_nms_per_rad, 0.0, 1e3);
         range("ball_y_spring_n_per_m", self.ball_y_spring_n_per_m, 0.0, 1e7);
         range("control_dt_s", self.control_dt_s, 1e-4, 1.0);
         range("length_unit_m", self.length_unit_m, 1e-3, 10.0);
         range("reset_joint_noise_rad", self.reset_joint_noise_rad, 0.0, 1.0);
         range("reset_slide_noise_m", self.reset_slide_noise_m, 0.0, 0.5);
+        range("reset_ball_noise_m", self.reset_ball_noise_m, 0.0, 0.5);
+        range("reset_ball_angle_noise_rad", self.reset_ball_angle_noise_rad, 0.0, std::f64::consts::PI);
+        range("reset_linear_velocity_noise_m_s", self.reset_linear_velocity_noise_m_s, 0.0, 10.0);
+        range("reset_angular_velocity_noise_rad_s", self.reset_angular_velocity_noise_rad_s, 0.0, 100.0);
         range("desired_centre_height_m", self.desired_centre_height_m, 0.0, 1.0);
         range("lift_penalty_scale_per_m", self.lift_penalty_scale_per_m, 0.0, 1e4);
         range("lift_band_half_width_mm", self.lift_band_half_width_mm, 0.0, 1000.0);
@@ -249,6 +361,9 @@ impl SimConfig {
         if self.stabilization_iterations > 100 {
             errors.push(("stabilization_iterations", format!("must be 0 to 100, got {}", self.stabilization_iterations)));
         }
+        if self.knuckle_radius_m > 0.0 && !(self.knuckle_length_m > 0.0) {
+            errors.push(("knuckle_length_m", "must be positive when knuckle_radius_m is".to_string()));
+        }
         if !(self.slide_range_m[0]..=self.slide_range_m[1]).contains(&self.slide_start_m) {
             errors.push(("slide_start_m", format!("must lie in slide_range_m {:?}, got {}", self.slide_range_m, self.slide_start_m)));
         }
@@ -260,9 +375,39 @@ impl SimConfig {
         self.control_dt_s / self.substeps.max(1) as f64
     }
 
-    /// Mass of the moving hand: palm and three fingers of two links.
+    /// Mass of the moving hand: palm, three fingers of two links (each with its knuckle) and
+    /// three pads.
     pub fn hand_mass_kg(&self) -> f64 {
-        self.palm_mass_kg + 6.0 * self.link_mass_kg
+        self.palm_mass_kg + 6.0 * (self.link_mass_kg + self.knuckle_mass_kg) + 3.0 * self.pad_mass_kg
+    }
+
+    /// Control range of a finger joint's actuator in [`ActionMapping::Physical`] (the index's
+    /// joint range, for every finger: the thumb's actuators have gear −1).
+    pub fn ctrl_range_rad(&self, joint: usize) -> [f64; 2] {
+        if joint == 0 { self.q1_range_rad } else { self.q2_range_rad }
+    }
+
+    /// The joint angle a physical control value commands (gear −1 on the thumb).
+    pub fn joint_target_from_ctrl_rad(&self, finger: Finger, ctrl: f64) -> f64 {
+        -finger.closing_sign() * ctrl
+    }
+
+    /// The 7 values `HandEnv::step` expects for a command given in [−1, 1] (SPEC's mapping):
+    /// the same values in [`ActionMapping::Normalized`], the servo targets' control values in
+    /// [`ActionMapping::Physical`]. Scripted controllers think in [−1, 1] and go through this.
+    pub fn encode_action(&self, normalized: &[f32; 7]) -> [f32; 7] {
+        match self.action_mapping {
+            ActionMapping::Normalized => *normalized,
+            ActionMapping::Physical => std::array::from_fn(|i| {
+                let a = (normalized[i] as f64).clamp(-1.0, 1.0);
+                if i == 0 {
+                    return self.slide_target_m(a) as f32;
+                }
+                let finger = Finger::ALL[(i - 1) / 2];
+                let q = self.joint_target_rad(finger, (i - 1) % 2, a);
+                (-finger.closing_sign() * q) as f32
+            }),
+        }
     }
 
     /// Hinge range of one finger's joint (`joint` 0 = q1, 1 = q2), as [lo, hi] about +y.

@@ -4,7 +4,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
-use crate::config::{BallDampingModel, Finger, SimConfig};
+use crate::config::{ActionMapping, BallDampingModel, Finger, SimConfig};
 use crate::metrics::{EpisodeStats, MetricsAccumulator};
 use crate::sensing::{self, PadForce};
 use crate::world::{self, HandPose, World};
@@ -19,7 +19,7 @@ pub struct Step {
     /// Observation after the step (`TactileMode::obs_dim` values).
     pub obs: Vec<f32>,
     /// Rotation term of the reward before its coefficient: ω_y (rad/s), the ball's mean
-    /// rotation rate over the control step (net angle turned / 0.01 s).
+    /// rotation rate over the control step (net angle turned / the control step, `control_dt_s`).
     pub rot_term: f64,
     /// Lift term of the reward before its coefficient: −κ·|z_b − z_d| (dimensionless),
     /// at the end of the step.
@@ -151,8 +151,59 @@ impl HandEnv {
         self.pads = [PadForce::default(); 3];
         self.metrics = MetricsAccumulator::default();
         self.rot_term = 0.0;
+        self.perturb_ball_and_velocities(&mut rng, &pose);
         self.lift_term = self.lift_term_now();
         self.observe()
+    }
+
+    /// The rest of the authors' reset (`HandEnvRot*.reset_model`: uniform ±0.1 on every qpos,
+    /// 0.1·N(0, 1) on every qvel), after the hand's joint noise: the ball's x, z and angle, then
+    /// the velocities of slide, hinges and ball. Draws nothing when the noise fields are 0 (the
+    /// SPEC world). MuJoCo starts the ball's centre at z = 0 ± 0.1, i.e. up to fully inside the
+    /// floor, and lets the soft contact push it out; here the ball starts resting (z = radius)
+    /// plus |noise| upward, so it is never inside the floor, and no higher than leaves it clear
+    /// of the hanging hand.
+    fn perturb_ball_and_velocities(&mut self, rng: &mut ChaCha8Rng, pose: &HandPose) {
+        let c = &self.config;
+        let (ball_noise, angle_noise) = (c.reset_ball_noise_m, c.reset_ball_angle_noise_rad);
+        let (lin_noise, ang_noise) = (c.reset_linear_velocity_noise_m_s, c.reset_angular_velocity_noise_rad_s);
+        if ball_noise <= 0.0 && angle_noise <= 0.0 && lin_noise <= 0.0 && ang_noise <= 0.0 {
+            return;
+        }
+        let r = self.object.radius_m;
+        let lowest_hinge = c.mount_height_m + pose.slide_m + c.finger_bases_m.iter().map(|b| b[2]).fold(f64::INFINITY, f64::min);
+        let highest_centre = (lowest_hinge - 2.0 * c.link_length_m - c.link_radius_m - r).max(r);
+        let ball = BallState {
+            x_m: uniform(rng, ball_noise),
+            z_m: (r + uniform(rng, ball_noise).abs()).min(highest_centre),
+            theta_rad: uniform(rng, angle_noise),
+            ..BallState::default()
+        };
+        let slide_v = gaussian(rng, lin_noise);
+        let hinge_w: [[f64; 2]; 3] = std::array::from_fn(|_| [gaussian(rng, ang_noise), gaussian(rng, ang_noise)]);
+        let ball = BallState { vx_m_s: gaussian(rng, lin_noise), vz_m_s: gaussian(rng, lin_noise), wy_rad_s: gaussian(rng, ang_noise), ..ball };
+        self.set_ball_state(&ball);
+
+        // Hand velocities, consistent with the joints: the palm slides, each link turns about
+        // its hinge on a parent that moves; rapier's linear velocity is the centre of mass's.
+        let physics = &mut self.world.physics;
+        let palm_v = Vec3::new(0.0, 0.0, slide_v as f32);
+        physics.bodies[self.world.palm].set_linvel(palm_v, true);
+        for parts in self.world.fingers {
+            let [w1, w2] = hinge_w[parts.finger as usize];
+            let omega1 = Vec3::new(0.0, w1 as f32, 0.0);
+            let omega2 = Vec3::new(0.0, (w1 + w2) as f32, 0.0);
+            let hinge1 = physics.bodies[parts.proximal].translation();
+            let hinge2 = physics.bodies[parts.distal].translation();
+            let v_hinge2 = palm_v + omega1.cross(hinge2 - hinge1);
+            for (body, v_hinge, omega, hinge) in [(parts.proximal, palm_v, omega1, hinge1), (parts.distal, v_hinge2, omega2, hinge2)] {
+                let b = &mut physics.bodies[body];
+                b.recompute_mass_properties_from_colliders(&physics.colliders);
+                let com = b.center_of_mass();
+                b.set_linvel(v_hinge + omega.cross(com - hinge), true);
+                b.set_angvel(omega, true);
+            }
+        }
     }
 
     /// Puts the ball in a given state (call right after `reset`, before the first step).
@@ -171,16 +222,32 @@ impl HandEnv {
         self.lift_term = self.lift_term_now();
     }
 
-    /// Applies 7 actions in [−1, 1] for one control step (values outside are clamped; NaN is
-    /// read as 0). Panics if `action` does not hold 7 values.
+    /// Applies 7 actions for one control step, in the units of the world's `action_mapping`:
+    /// SPEC's [−1, 1] (values outside are clamped) or the servos' control values in m and rad
+    /// (clipped to the control ranges, as MuJoCo clips `ctrl`). Either way the env does the
+    /// clipping, so a learner may pass its raw sample. NaN is read as 0. Panics if `action`
+    /// does not hold 7 values.
     pub fn step(&mut self, action: &[f32]) -> Step {
         assert_eq!(action.len(), ACTION_DIM, "HandEnv::step takes {ACTION_DIM} actions");
         let a: [f64; ACTION_DIM] = std::array::from_fn(|i| {
             let v = action[i] as f64;
-            if v.is_nan() { 0.0 } else { v.clamp(-1.0, 1.0) }
+            if v.is_nan() { 0.0 } else { v }
         });
-        self.set_targets(&a);
+        match self.config.action_mapping {
+            ActionMapping::Normalized => self.set_targets(&a.map(|v| v.clamp(-1.0, 1.0))),
+            ActionMapping::Physical => self.set_physical_targets(&a),
+        }
+        self.advance()
+    }
 
+    /// One control step commanded in SPEC's [−1, 1], whatever the world's `action_mapping`
+    /// (for scripted controllers and tests): [`SimConfig::encode_action`], then [`HandEnv::step`].
+    pub fn step_normalized(&mut self, action: &[f32; ACTION_DIM]) -> Step {
+        let encoded = self.config.encode_action(action);
+        self.step(&encoded)
+    }
+
+    fn advance(&mut self) -> Step {
         let theta_before = self.theta;
         let substeps = self.config.substeps.max(1);
         let mut pads = [PadForce::default(); 3];
@@ -286,20 +353,42 @@ impl HandEnv {
 
     fn set_targets(&mut self, a: &[f64; ACTION_DIM]) {
         let c = &self.config;
-        let (kp, cp) = (c.palm_stiffness_n_per_m as f32, c.palm_damping_ns_per_m as f32);
-        let (kf, cf) = (c.finger_stiffness_nm_per_rad as f32, c.finger_damping_nms_per_rad as f32);
-        let slide = c.slide_target_m(a[0]) as f32;
-        let targets: [[f32; 2]; 3] = std::array::from_fn(|i| {
+        let slide = c.slide_target_m(a[0]);
+        let targets: [[f64; 2]; 3] = std::array::from_fn(|i| {
             let finger = Finger::ALL[i];
-            std::array::from_fn(|joint| c.joint_target_rad(finger, joint, a[1 + 2 * i + joint]) as f32)
+            std::array::from_fn(|joint| c.joint_target_rad(finger, joint, a[1 + 2 * i + joint]))
         });
+        self.set_servo_targets(slide, &targets);
+    }
+
+    fn set_servo_targets(&mut self, slide_m: f64, targets_rad: &[[f64; 2]; 3]) {
+        let c = &self.config;
+        let [cp, c_mcp, c_pip] = world::servo_dampings(c).map(|v| v as f32);
+        let (kp, kf) = (c.palm_stiffness_n_per_m as f32, c.finger_stiffness_nm_per_rad as f32);
+        let slide = slide_m as f32;
+        let targets = targets_rad.map(|t| t.map(|v| v as f32));
         let world = &mut self.world;
         // The joint frames put the slide's travel on its local x and each hinge about its x.
         world.set_servo(world.slide, JointAxis::LinX, slide, kp, cp);
         for (parts, [q1, q2]) in world.fingers.into_iter().zip(targets) {
-            world.set_servo(parts.q1, JointAxis::AngX, q1, kf, cf);
-            world.set_servo(parts.q2, JointAxis::AngX, q2, kf, cf);
+            world.set_servo(parts.q1, JointAxis::AngX, q1, kf, c_mcp);
+            world.set_servo(parts.q2, JointAxis::AngX, q2, kf, c_pip);
         }
+    }
+
+    /// Servo targets from physical control values, clipped to the control ranges.
+    fn set_physical_targets(&mut self, ctrl: &[f64; ACTION_DIM]) {
+        let c = &self.config;
+        let [lo, hi] = c.slide_range_m;
+        let slide = ctrl[0].clamp(lo, hi);
+        let targets: [[f64; 2]; 3] = std::array::from_fn(|i| {
+            let finger = Finger::ALL[i];
+            std::array::from_fn(|joint| {
+                let [lo, hi] = c.ctrl_range_rad(joint);
+                c.joint_target_from_ctrl_rad(finger, ctrl[1 + 2 * i + joint].clamp(lo, hi))
+            })
+        });
+        self.set_servo_targets(slide, &targets);
     }
 
     /// One physics sub-step: the ball's spring and dampings, then rapier.
@@ -383,6 +472,17 @@ fn start_pose(config: &SimConfig) -> HandPose {
 
 fn uniform(rng: &mut ChaCha8Rng, half_width: f64) -> f64 {
     if half_width > 0.0 { rng.random_range(-half_width..=half_width) } else { 0.0 }
+}
+
+/// sd · N(0, 1) by Box–Muller (two uniform draws); draws nothing when sd is 0.
+fn gaussian(rng: &mut ChaCha8Rng, sd: f64) -> f64 {
+    if sd > 0.0 {
+        let u1: f64 = 1.0 - rng.random::<f64>(); // in (0, 1]
+        let u2: f64 = rng.random();
+        sd * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    } else {
+        0.0
+    }
 }
 
 /// exp(−c/m·dt) for x and z, exp(−c_θ/I·dt) for the y rotation.

@@ -32,14 +32,16 @@ pub mod config;
 pub mod controllers;
 pub mod env;
 pub mod metrics;
+pub mod response;
 pub mod sensing;
 pub mod trace;
 pub mod world;
 
-pub use config::{BallDampingModel, Finger, JointFormulation, SimConfig};
+pub use config::{ActionMapping, BallDampingModel, Finger, JointFormulation, SimConfig};
 pub use controllers::Controller;
 pub use env::{BallState, HandEnv, State, Step, ACTION_DIM};
 pub use experiment::{ObjectSpec, TactileMode};
 pub use metrics::EpisodeStats;
+pub use response::{step_response, JointResponse};
 pub use sensing::PadForce;
 pub use trace::TRACE_COLUMNS;

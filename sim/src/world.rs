@@ -97,6 +97,52 @@ fn insert_joint(physics: &mut PhysicsWorld, formulation: JointFormulation, paren
     }
 }
 
+/// Damping of each servo class (slide, MCP, PIP) as the solver sees it: the servo's own, plus
+/// the joint friction's regularisation where that friction can never saturate.
+///
+/// MuJoCo's soft dry friction (`frictionloss`) acts, below its cap, as a viscous force (its
+/// regularisation); above, as a constant force. When the cap exceeds the largest force the servo
+/// can exert (stiffness × range: 0.43 N·m for a finger against the authors' 2 N·m), the friction
+/// stays below it and is exactly a viscous damper: it joins the servo's damping, one implicit
+/// motor, exact at any solver iteration count. (As a second motor on the same axis, Gauss–Seidel
+/// with 3 iterations applied only about a third of it: MCP 63 % in 0.17 s for 0.17 N·m·s/rad.)
+/// Otherwise (the slide: 60 N/m × 0.185 m = 11 N against 2 N) it is a capped motor on a second
+/// joint ([`insert_friction`]).
+pub fn servo_dampings(config: &SimConfig) -> [f64; 3] {
+    let span = |r: [f64; 2]| r[1] - r[0];
+    let folds = |cap: f64, stiffness: f64, range: [f64; 2]| cap > 0.0 && cap >= stiffness * span(range);
+    let slide_extra = if folds(config.slide_frictionloss_n, config.palm_stiffness_n_per_m, config.slide_range_m) {
+        config.slide_friction_damping_ns_per_m
+    } else {
+        0.0
+    };
+    let finger = |damping: f64, range: [f64; 2]| {
+        if folds(config.finger_frictionloss_nm, config.finger_stiffness_nm_per_rad, range) { damping } else { 0.0 }
+    };
+    [
+        config.palm_damping_ns_per_m + slide_extra,
+        config.finger_damping_nms_per_rad + finger(config.mcp_friction_damping_nms_per_rad, config.q1_range_rad),
+        config.finger_damping_nms_per_rad + finger(config.pip_friction_damping_nms_per_rad, config.q2_range_rad),
+    ]
+}
+
+/// The joint's dry friction where its cap can bind, as MuJoCo's soft `frictionloss` behaves: a velocity motor toward
+/// rest with slope `damping` (the regularisation), its force capped at `frictionloss`, on a
+/// second, otherwise free impulse joint between the same bodies (rapier allows one motor per
+/// axis, and the servo holds the first joint's). `free` carries the joint's frames. Nothing is
+/// added when either value is 0, so the SPEC world is unchanged.
+fn insert_friction(physics: &mut PhysicsWorld, parent: RigidBodyHandle, child: RigidBodyHandle, mut free: GenericJoint, axis: JointAxis, frictionloss: f64, damping: f64, folded: bool) {
+    if folded || !(frictionloss > 0.0 && damping > 0.0) {
+        return;
+    }
+    free.locked_axes = JointAxesMask::empty();
+    free.limit_axes = JointAxesMask::empty();
+    free.set_motor_model(axis, MotorModel::ForceBased);
+    free.set_motor_velocity(axis, 0.0, damping as f32);
+    free.set_motor_max_force(axis, frictionloss as f32);
+    physics.impulse_joints.insert(parent, child, free, true);
+}
+
 pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World {
     let mut physics = PhysicsWorld::new();
     physics.gravity = Vec3::new(0.0, 0.0, -config.gravity_m_s2 as f32);
@@ -140,12 +186,16 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         &mut physics.bodies,
     );
     let [slide_lo, slide_hi] = config.slide_range_m;
+    let [slide_damping, mcp_damping, pip_damping] = servo_dampings(config);
+    let slide_folded = slide_damping != config.palm_damping_ns_per_m;
     let slide_joint = PrismaticJointBuilder::new(Vec3::Z)
         .limits([slide_lo as f32, slide_hi as f32])
         .motor_model(MotorModel::ForceBased)
-        .motor_position(pose.slide_m as f32, config.palm_stiffness_n_per_m as f32, config.palm_damping_ns_per_m as f32)
+        .motor_position(pose.slide_m as f32, config.palm_stiffness_n_per_m as f32, slide_damping as f32)
         .contacts_enabled(false);
     let slide = insert_joint(&mut physics, config.joints, anchor, palm, slide_joint.build().into());
+    let slide_free: GenericJoint = PrismaticJointBuilder::new(Vec3::Z).contacts_enabled(false).build().into();
+    insert_friction(&mut physics, anchor, palm, slide_free, JointAxis::LinX, config.slide_frictionloss_n, config.slide_friction_damping_ns_per_m, slide_folded);
 
     let link = |physics: &mut PhysicsWorld, pose: Pose| {
         let body = physics.bodies.insert(RigidBodyBuilder::dynamic().pose(pose).can_sleep(false));
@@ -159,15 +209,30 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
             body,
             &mut physics.bodies,
         );
+        // The authors' knuckle: a cylinder along the hinge (parry's cylinders run along y).
+        if config.knuckle_radius_m > 0.0 {
+            physics.colliders.insert_with_parent(
+                ColliderBuilder::cylinder(0.5 * config.knuckle_length_m as f32, config.knuckle_radius_m as f32)
+                    .mass(config.knuckle_mass_kg as f32)
+                    .friction(friction)
+                    .collision_groups(groups(HAND, BALL | FLOOR)),
+                body,
+                &mut physics.bodies,
+            );
+        }
         (body, collider)
     };
-    let hinge = |physics: &mut PhysicsWorld, parent, child, anchor: Vec3, range: [f64; 2], q0: f64| {
+    let hinge = |physics: &mut PhysicsWorld, parent, child, anchor: Vec3, range: [f64; 2], q0: f64, friction_damping: f64, servo_damping: f64| {
+        let folded = servo_damping != config.finger_damping_nms_per_rad;
+        let free: GenericJoint =
+            RevoluteJointBuilder::new(Vec3::Y).local_anchor1(anchor).local_anchor2(Vec3::ZERO).contacts_enabled(false).build().into();
+        insert_friction(physics, parent, child, free, JointAxis::AngX, config.finger_frictionloss_nm, friction_damping, folded);
         let joint = RevoluteJointBuilder::new(Vec3::Y)
             .local_anchor1(anchor)
             .local_anchor2(Vec3::ZERO)
             .limits([range[0] as f32, range[1] as f32])
             .motor_model(MotorModel::ForceBased)
-            .motor_position(q0 as f32, config.finger_stiffness_nm_per_rad as f32, config.finger_damping_nms_per_rad as f32)
+            .motor_position(q0 as f32, config.finger_stiffness_nm_per_rad as f32, servo_damping as f32)
             .contacts_enabled(false);
         insert_joint(physics, config.joints, parent, child, joint.build().into())
     };
@@ -179,9 +244,21 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         let (proximal, _) = link(&mut physics, pose1);
         let (distal, distal_collider) = link(&mut physics, pose2);
         let base_local = Vec3::new(base[0] as f32, base[1] as f32, base[2] as f32);
-        let q1 = hinge(&mut physics, palm, proximal, base_local, config.joint_range_rad(finger, 0), pose.q_rad[i][0]);
+        let q1 = hinge(&mut physics, palm, proximal, base_local, config.joint_range_rad(finger, 0), pose.q_rad[i][0], config.mcp_friction_damping_nms_per_rad, mcp_damping);
         let tip = Vec3::new(0.0, 0.0, -config.link_length_m as f32);
-        let q2 = hinge(&mut physics, proximal, distal, tip, config.joint_range_rad(finger, 1), pose.q_rad[i][1]);
+        let q2 = hinge(&mut physics, proximal, distal, tip, config.joint_range_rad(finger, 1), pose.q_rad[i][1], config.pip_friction_damping_nms_per_rad, pip_damping);
+        if config.pad_mass_kg > 0.0 {
+            // The pad's own mass (a capsule over the pad, colliding with nothing: the link is its shape).
+            let half = 0.5 * (config.link_length_m - config.pad_start_m) as f32;
+            physics.colliders.insert_with_parent(
+                ColliderBuilder::capsule_z(half.max(1e-4), config.link_radius_m as f32)
+                    .translation(Vec3::new(0.0, 0.0, -(config.pad_start_m as f32 + half)))
+                    .mass(config.pad_mass_kg as f32)
+                    .collision_groups(InteractionGroups::none()),
+                distal,
+                &mut physics.bodies,
+            );
+        }
         FingerParts { finger, proximal, distal, q1, q2, distal_collider }
     });
 

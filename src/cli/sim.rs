@@ -6,10 +6,19 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
+use experiment::Profile;
 use sim::{BallState, Controller, HandEnv, ObjectSpec, SimConfig, TactileMode, TRACE_COLUMNS};
 
 #[derive(clap::Args)]
 pub struct SimArgs {
+    /// Study profile whose world to simulate: paper (SPEC §1), authors (SPEC §8) or lift.
+    #[arg(long, default_value = "paper")]
+    pub profile: String,
+    /// Print every joint's step response (time to 63 % and 95 % of a commanded step, as
+    /// anchors/step_response.py measures MuJoCo's) with and without joint friction, instead of
+    /// a trace.
+    #[arg(long)]
+    pub step_response: bool,
     /// idle (hand up, fingers open), random (seeded uniform actions), lift (scripted grasp:
     /// lower, close, raise) or policy (a trained policy file, with --policy).
     #[arg(long, default_value = "lift")]
@@ -69,6 +78,12 @@ pub struct SimArgs {
 
 #[derive(clap::Args)]
 pub struct BenchSimArgs {
+    /// Study profile whose world to measure: paper, authors or lift.
+    #[arg(long, default_value = "paper")]
+    pub profile: String,
+    /// Physics sub-steps per control step (default: the profile's).
+    #[arg(long)]
+    pub substeps: Option<u32>,
     /// Ball preset O1–O4.
     #[arg(long, default_value = "O1")]
     pub object: String,
@@ -106,13 +121,50 @@ fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
     TactileMode::parse(s).with_context(|| format!("unknown tactile mode {s:?} (none, 3d, normal, binary)"))
 }
 
+fn world_from(profile: &str) -> anyhow::Result<SimConfig> {
+    Ok(Profile::parse(profile).with_context(|| format!("unknown profile {profile:?} (paper, authors, lift)"))?.world())
+}
+
+/// Both step-response tables: the profile's world, and the same world without joint friction.
+fn print_step_response(profile: &str, config: &SimConfig) {
+    let frictionless = SimConfig { slide_frictionloss_n: 0.0, finger_frictionloss_nm: 0.0, ..config.clone() };
+    for (label, c) in [("with the profile's joint friction", config), ("without joint friction", &frictionless)] {
+        println!(
+            "profile {profile}, {label} (slide {} N / {} N·s/m, fingers {} N·m, MCP {} / PIP {} N·m·s/rad); sub-step {} s",
+            c.slide_frictionloss_n,
+            c.slide_friction_damping_ns_per_m,
+            c.finger_frictionloss_nm,
+            c.mcp_friction_damping_nms_per_rad,
+            c.pip_friction_damping_nms_per_rad,
+            c.dt_s()
+        );
+        let seconds = 3.0;
+        for r in sim::step_response(c, seconds) {
+            let f = |t: Option<f64>| t.map_or("never".to_string(), |t| format!("{t:.2} s"));
+            println!(
+                "  {:5}: from {:+.3} toward {:+.3}, reached {:+.3} after {seconds:.0} s; 63 % in {}, 95 % in {}",
+                r.name,
+                r.start,
+                r.target,
+                r.end,
+                f(r.t63_s),
+                f(r.t95_s)
+            );
+        }
+    }
+}
+
 pub fn run(args: SimArgs) -> anyhow::Result<()> {
+    let mut config = world_from(&args.profile)?;
+    if args.step_response {
+        print_step_response(&args.profile, &config);
+        return Ok(());
+    }
     let object = object_from(&args)?;
     let tactile = tactile_from(&args.tactile)?;
     if !(args.seconds > 0.0 && args.seconds.is_finite()) {
         bail!("--seconds must be positive");
     }
-    let mut config = SimConfig::default();
     let steps = (args.seconds / config.control_dt_s).round().max(1.0) as u32;
     config.steps_per_episode = steps;
     let mut controller = match args.controller.as_str() {
@@ -160,8 +212,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
     };
     writeln!(out, "{}", TRACE_COLUMNS.join(","))?;
     for step in 0..steps {
-        let action = controller.act(step, &obs);
-        obs = env.step(&action).obs;
+        obs = controller.step(&mut env, step, &obs).obs;
         let row: Vec<String> = env.state().trace_values(args.c_r, args.c_l).iter().map(|v| format!("{v}")).collect();
         writeln!(out, "{}", row.join(","))?;
     }
@@ -174,7 +225,8 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// What chooses the actions: a scripted controller, or a trained policy's mean action
+/// What chooses the actions: a scripted controller (it commands in [−1, 1], encoded for the
+/// world's action mapping), or a trained policy's mean action in the world's own action units
 /// (deterministic replay).
 enum Driver {
     Scripted(Controller),
@@ -182,20 +234,29 @@ enum Driver {
 }
 
 impl Driver {
-    fn act(&mut self, step: u32, obs: &[f32]) -> Vec<f32> {
+    fn step(&mut self, env: &mut HandEnv, step: u32, obs: &[f32]) -> sim::Step {
         match self {
-            Driver::Scripted(c) => c.act(step, obs).to_vec(),
-            Driver::Policy(p) => p.act_mean(obs),
+            Driver::Scripted(c) => env.step_normalized(&c.act(step, obs)),
+            Driver::Policy(p) => env.step(&p.act_mean(obs)),
         }
     }
 }
 
 pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
     let object = ObjectSpec::preset(&args.object).with_context(|| format!("unknown object {:?} (O1–O4)", args.object))?;
-    let config = SimConfig::default();
+    let mut config = world_from(&args.profile)?;
+    if let Some(n) = args.substeps {
+        config.substeps = n;
+    }
+    let errors = config.validate();
+    if !errors.is_empty() {
+        bail!("invalid world: {errors:?}");
+    }
     println!(
-        "object={} joints=impulse substep_ms={} substeps={} solver_iterations={} steps={} (one thread, random controller)",
+        "profile={} object={} joints=impulse control_dt_ms={} substep_ms={} substeps={} solver_iterations={} steps={} (one thread, random controller)",
+        args.profile,
         object.id,
+        config.control_dt_s * 1000.0,
         config.dt_s() * 1000.0,
         config.substeps,
         config.solver_iterations,
@@ -209,7 +270,7 @@ pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
         let mut obs = env.reset(args.seed);
         let (wall_start, cpu_start) = (Instant::now(), thread_cpu_s());
         for i in 0..args.steps {
-            let step = env.step(&controller.act(i % per_episode, &obs));
+            let step = env.step_normalized(&controller.act(i % per_episode, &obs));
             obs = if step.done { env.reset(args.seed + 1 + (i / per_episode) as u64) } else { step.obs };
         }
         let wall = wall_start.elapsed().as_secs_f64();
@@ -221,9 +282,10 @@ pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
         };
         let substeps = args.steps as f64 * config.substeps as f64;
         println!(
-            "tactile={} us_per_substep={:.2} control_steps_per_s={:.0} wall_control_steps_per_s={:.0}",
+            "tactile={} us_per_substep={:.2} us_per_control_step={:.1} control_steps_per_s={:.0} wall_control_steps_per_s={:.0}",
             tactile.as_str(),
             cpu * 1e6 / substeps,
+            cpu * 1e6 / args.steps as f64,
             args.steps as f64 / cpu,
             args.steps as f64 / wall
         );
