@@ -274,6 +274,9 @@ impl SimConfig {
             pip_friction_damping_nms_per_rad: AUTHORS_PIP_FRICTION_DAMPING_NMS_PER_RAD,
             control_dt_s: 0.050,
             substeps: 25,
+            // Gauss–Seidel needs more passes with the friction's large servo damping: at 3 the
+            // index and middle MCP creep 3× slower than the thumb (docs/profiles.md).
+            solver_iterations: 8,
             action_mapping: ActionMapping::Physical,
             reset_joint_noise_rad: 0.1,
             reset_slide_noise_m: 0.1,

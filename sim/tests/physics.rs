@@ -1,11 +1,25 @@
-//! The simulation against closed-form physics, each with a stated tolerance.
+//! The simulation against closed-form physics, each with a stated tolerance, in both study
+//! worlds: the paper's (10 ms control, 5 × 2 ms sub-steps) and the authors' (50 ms control,
+//! joint friction, knuckles, MuJoCo's reset noise). Where a tolerance differs by profile the
+//! test says both and what was measured.
 
+use experiment::Profile;
 use sim::*;
 
 const OPEN_TOP: [f32; 7] = [1.0, -1.0, -1.0, -1.0, -1.0, -1.0, -1.0];
+const PROFILES: [Profile; 2] = [Profile::Paper, Profile::Authors];
+
+fn env_in(profile: Profile, object: ObjectSpec) -> HandEnv {
+    HandEnv::new(profile.world(), object, TactileMode::Force3d)
+}
 
 fn env(object: ObjectSpec) -> HandEnv {
-    HandEnv::new(SimConfig::default(), object, TactileMode::Force3d)
+    env_in(Profile::Paper, object)
+}
+
+/// Control steps covering `seconds` in `config`'s control step.
+fn steps_for(config: &SimConfig, seconds: f64) -> u32 {
+    (seconds / config.control_dt_s).round() as u32
 }
 
 /// A ball with no x spring, so it can fly free beside the hand.
@@ -15,11 +29,13 @@ fn springless_o1() -> ObjectSpec {
 
 #[test]
 fn ball_rests_on_floor_at_its_radius_within_1mm() {
-    for object in ObjectSpec::presets() {
-        let mut env = env(object.clone());
+    for (profile, object) in PROFILES.into_iter().flat_map(|p| ObjectSpec::presets().into_iter().map(move |o| (p, o))) {
+        let mut env = env_in(profile, object.clone());
         env.reset(3);
-        for _ in 0..200 {
-            env.step(&OPEN_TOP);
+        env.set_ball_state(&BallState { z_m: object.radius_m, ..Default::default() });
+        let config = env.config().clone();
+        for _ in 0..steps_for(&config, 2.0) {
+            env.step_normalized(&OPEN_TOP);
             let ball = env.ball_state();
             let penetration_mm = (object.radius_m - ball.z_m) * 1000.0;
             assert!(penetration_mm.abs() < 1.0, "{}: centre {} m, radius {}", object.id, ball.z_m, object.radius_m);
@@ -33,18 +49,21 @@ fn free_falling_ball_follows_closed_form_with_z_damping() {
     // m·z'' = −m·g − c·z', from rest: z(t) = z0 − (g/b)·t + (g/b²)·(1 − e^{−bt}), b = c/m.
     // Tolerance 0.5 mm over a 0.35 m fall (measured ≈ 0.1 mm: the damping is solved implicitly
     // in rapier's four 0.5 ms solver sub-steps).
-    let object = springless_o1();
-    let (g, b) = (9.81, object.z_damping_ns_per_m / object.mass_kg);
-    let mut env = env(object);
-    env.reset(0);
-    let z0 = 0.6;
-    env.set_ball_state(&BallState { x_m: 0.2, z_m: z0, ..Default::default() });
-    for step in 1..=40 {
-        env.step(&OPEN_TOP);
-        let t = step as f64 * 0.01;
-        let want = z0 - g / b * t + g / (b * b) * (1.0 - (-b * t).exp());
-        let got = env.ball_state().z_m;
-        assert!((got - want).abs() < 0.5e-3, "t = {t}: z = {got}, closed form {want}");
+    for profile in PROFILES {
+        let object = springless_o1();
+        let mut env = env_in(profile, object.clone());
+        let config = env.config().clone();
+        let (g, b) = (config.gravity_m_s2, object.z_damping_ns_per_m / object.mass_kg);
+        env.reset(0);
+        let z0 = 0.6;
+        env.set_ball_state(&BallState { x_m: 0.2, z_m: z0, ..Default::default() });
+        for step in 1..=steps_for(&config, 0.4) {
+            env.step_normalized(&OPEN_TOP);
+            let t = step as f64 * config.control_dt_s;
+            let want = z0 - g / b * t + g / (b * b) * (1.0 - (-b * t).exp());
+            let got = env.ball_state().z_m;
+            assert!((got - want).abs() < 0.5e-3, "{profile:?} t = {t}: z = {got}, closed form {want}");
+        }
     }
 }
 
@@ -55,20 +74,26 @@ fn free_spin_decays_at_rate_c_over_i() {
     // damper's error at 0.5 ms solver sub-steps), and the spin must never change sign.
     let object = ObjectSpec::o1();
     let rate = object.rot_damping_nms_per_rad / object.inertia_kg_m2();
-    let config = SimConfig { control_dt_s: 0.002, substeps: 1, ..SimConfig::default() };
-    let mut env = HandEnv::new(config, springless_o1(), TactileMode::None);
-    env.reset(0);
-    let w0 = 20.0;
-    env.set_ball_state(&BallState { x_m: 0.2, z_m: 0.6, wy_rad_s: w0, ..Default::default() });
-    let mut w = w0;
-    for _ in 0..5 {
-        env.step(&OPEN_TOP);
-        let next = env.ball_state().wy_rad_s;
-        assert!(next > 0.0 && next < w, "spin must decay monotonically: {w} -> {next}");
-        w = next;
+    // Sampled at every sub-step of each profile (2 ms in both).
+    for profile in PROFILES {
+        let world = profile.world();
+        let dt = world.dt_s();
+        let config = SimConfig { control_dt_s: dt, substeps: 1, ..world };
+        let mut env = HandEnv::new(config, springless_o1(), TactileMode::None);
+        env.reset(0);
+        let w0 = 20.0;
+        env.set_ball_state(&BallState { x_m: 0.2, z_m: 0.6, wy_rad_s: w0, ..Default::default() });
+        let mut w = w0;
+        let n = (0.010 / dt).round() as u32;
+        for _ in 0..n {
+            env.step_normalized(&OPEN_TOP);
+            let next = env.ball_state().wy_rad_s;
+            assert!(next > 0.0 && next < w, "spin must decay monotonically: {w} -> {next}");
+            w = next;
+        }
+        let fitted = (w0 / w).ln() / (n as f64 * dt);
+        assert!((fitted / rate - 1.0).abs() < 0.08, "{profile:?}: fitted decay rate {fitted} s⁻¹, c/I = {rate} s⁻¹");
     }
-    let fitted = (w0 / w).ln() / 0.010;
-    assert!((fitted / rate - 1.0).abs() < 0.08, "fitted decay rate {fitted} s⁻¹, c/I = {rate} s⁻¹");
 }
 
 #[test]
@@ -76,17 +101,17 @@ fn spun_ball_turns_omega0_times_i_over_c_before_stopping_on_every_object() {
     // ∫ω dt = ω0·I/c for a free spin-down. The implicit damper's rate is low by 6–15 % on
     // the stiffest balls (O3, O4: c/I = 408, 556 s⁻¹ at 0.67 ms solver sub-steps), but the
     // angle turned, which is what rotations count, must be within 3 %.
-    for object in ObjectSpec::presets() {
+    for (profile, object) in PROFILES.into_iter().flat_map(|p| ObjectSpec::presets().into_iter().map(move |o| (p, o))) {
         let want = 20.0 * object.inertia_kg_m2() / object.rot_damping_nms_per_rad;
         let free = ObjectSpec { x_stiffness_n_per_m: 0.0, ..object.clone() };
-        let mut env = HandEnv::new(SimConfig::default(), free, TactileMode::None);
+        let mut env = HandEnv::new(profile.world(), free, TactileMode::None);
         env.reset(0);
         env.set_ball_state(&BallState { x_m: 0.2, z_m: 0.6, wy_rad_s: 20.0, ..Default::default() });
-        for _ in 0..10 {
-            env.step(&OPEN_TOP);
+        for _ in 0..steps_for(&profile.world(), 0.1) {
+            env.step_normalized(&OPEN_TOP);
         }
         let turned = env.ball_state().theta_rad;
-        assert!((turned / want - 1.0).abs() < 0.03, "{}: turned {turned} rad, ω0·I/c = {want} rad", object.id);
+        assert!((turned / want - 1.0).abs() < 0.03, "{profile:?} {}: turned {turned} rad, ω0·I/c = {want} rad", object.id);
     }
 }
 
@@ -95,15 +120,19 @@ fn exact_decay_option_spins_down_exactly() {
     // The alternative damping model: ω(t) = ω0·e^{−(c/I)t} to 1e-4 (f32 rounding).
     let object = ObjectSpec::o1();
     let rate = object.rot_damping_nms_per_rad / object.inertia_kg_m2();
-    let config = SimConfig { ball_damping: BallDampingModel::ExactDecay, ..SimConfig::default() };
-    let mut env = HandEnv::new(config, springless_o1(), TactileMode::None);
-    env.reset(0);
-    env.set_ball_state(&BallState { x_m: 0.2, z_m: 0.6, wy_rad_s: 20.0, ..Default::default() });
-    for step in 1..=3 {
-        env.step(&OPEN_TOP);
-        let want = 20.0 * (-rate * 0.01 * step as f64).exp();
-        let got = env.ball_state().wy_rad_s;
-        assert!((got / want - 1.0).abs() < 1e-4, "step {step}: ω = {got}, want {want}");
+    for profile in PROFILES {
+        let config = SimConfig { ball_damping: BallDampingModel::ExactDecay, ..profile.world() };
+        let dt = config.control_dt_s;
+        let mut env = HandEnv::new(config, springless_o1(), TactileMode::None);
+        env.reset(0);
+        env.set_ball_state(&BallState { x_m: 0.2, z_m: 0.6, wy_rad_s: 20.0, ..Default::default() });
+        for step in 1..=3 {
+            env.step_normalized(&OPEN_TOP);
+            let want = 20.0 * (-rate * dt * step as f64).exp();
+            let got = env.ball_state().wy_rad_s;
+            // Relative to ω0 (the authors' 50 ms steps decay ω by e^{-10} per step: f32 floor).
+            assert!((got - want).abs() < 1e-4 * 20.0, "{profile:?} step {step}: ω = {got}, want {want}");
+        }
     }
 }
 
@@ -116,16 +145,19 @@ fn x_spring_restores_the_ball_as_a_damped_oscillator() {
     let w0 = (k / m).sqrt();
     let zeta = c / (2.0 * (k * m).sqrt());
     let wd = w0 * (1.0 - zeta * zeta).sqrt();
-    let mut env = env(object);
-    env.reset(0);
-    let x0 = 0.02;
-    env.set_ball_state(&BallState { x_m: x0, z_m: 1.2, ..Default::default() });
-    for step in 1..=30 {
-        env.step(&OPEN_TOP);
-        let t = step as f64 * 0.01;
-        let want = x0 * (-zeta * w0 * t).exp() * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin());
-        let got = env.ball_state().x_m;
-        assert!((got - want).abs() < 0.3e-3, "t = {t}: x = {got}, closed form {want}");
+    for profile in PROFILES {
+        let mut env = env_in(profile, object.clone());
+        let config = env.config().clone();
+        env.reset(0);
+        let x0 = 0.02;
+        env.set_ball_state(&BallState { x_m: x0, z_m: 1.2, ..Default::default() });
+        for step in 1..=steps_for(&config, 0.3) {
+            env.step_normalized(&OPEN_TOP);
+            let t = step as f64 * config.control_dt_s;
+            let want = x0 * (-zeta * w0 * t).exp() * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin());
+            let got = env.ball_state().x_m;
+            assert!((got - want).abs() < 0.3e-3, "{profile:?} t = {t}: x = {got}, closed form {want}");
+        }
     }
 }
 
@@ -133,17 +165,24 @@ fn x_spring_restores_the_ball_as_a_damped_oscillator() {
 fn palm_servo_sags_by_hand_weight_over_stiffness() {
     // Steady state of the slide servo: k·(target − s) = M·g, so s = target − M·g/k (≈ 49.7 mm).
     // Tolerance 1 mm after 8 s (the servo's damping ratio is ≈ 0.13, so it settles slowly).
-    let config = SimConfig::default();
-    let sag = config.hand_mass_kg() * config.gravity_m_s2 / config.palm_stiffness_n_per_m;
-    let target = config.slide_target_m(0.0);
-    let mut env = HandEnv::new(config, ObjectSpec::o1(), TactileMode::None);
-    env.reset(0);
-    let action = [0.0, -1.0, -1.0, -1.0, -1.0, -1.0, -1.0];
-    for _ in 0..800 {
-        env.step(&action);
+    // The authors' hand (0.532 kg) sags 87 mm. Their slide friction stops the palm short of the
+    // closed form (measured: −0.1475 m against −0.1644 m after 40 s; MuJoCo's palm too stays
+    // 10 mm off its sag line in anchors/step_response.py), so there the closed form is checked
+    // with the joint friction off: the hand's mass and the servo.
+    for profile in PROFILES {
+        let config = SimConfig { slide_frictionloss_n: 0.0, finger_frictionloss_nm: 0.0, ..profile.world() };
+        let seconds = 8.0;
+        let sag = config.hand_mass_kg() * config.gravity_m_s2 / config.palm_stiffness_n_per_m;
+        let target = config.slide_target_m(0.0);
+        let mut env = HandEnv::new(config.clone(), ObjectSpec::o1(), TactileMode::None);
+        env.reset(0);
+        let action = [0.0, -1.0, -1.0, -1.0, -1.0, -1.0, -1.0];
+        for _ in 0..steps_for(&config, seconds) {
+            env.step_normalized(&action);
+        }
+        let slide = env.state().joint_pos[0];
+        assert!((slide - (target - sag)).abs() < 1e-3, "{profile:?}: slide {slide} m, want {} m (sag {sag} m)", target - sag);
     }
-    let slide = env.state().joint_pos[0];
-    assert!((slide - (target - sag)).abs() < 1e-3, "slide {slide} m, want {} m (sag {sag} m)", target - sag);
 }
 
 #[test]
@@ -151,7 +190,8 @@ fn joints_stay_within_limits_and_on_their_hinges_under_random_actions() {
     // Impulse joints are solved iteratively, so limits are soft and links drift: allowed are
     // 3° of hinge-limit overshoot, 2 mm on the slide's limits and 1 mm of anchor separation,
     // over three random episodes (measured at 3 solver iterations: 1.5°, < 0.1 mm, 0.5 mm).
-    let config = SimConfig::default();
+    for profile in PROFILES {
+    let config = profile.world();
     let mut worst_deg: f64 = 0.0;
     let mut worst_slide_mm: f64 = 0.0;
     let mut worst_drift_mm: f64 = 0.0;
@@ -159,8 +199,10 @@ fn joints_stay_within_limits_and_on_their_hinges_under_random_actions() {
         let mut env = HandEnv::new(config.clone(), ObjectSpec::o1(), TactileMode::None);
         let mut controller = Controller::random(seed);
         let mut obs = env.reset(seed);
+        // The authors' reset may start a joint up to 0.1 beyond its limit's noise-free clamp:
+        // measured from the first step on, as in the paper world.
         for step in 0..1000 {
-            obs = env.step(&controller.act(step, &obs)).obs;
+            obs = env.step_normalized(&controller.act(step, &obs)).obs;
             worst_drift_mm = worst_drift_mm.max(env.joint_drift_m() * 1000.0);
             let q = env.state().joint_pos;
             let [lo, hi] = config.slide_range_m;
@@ -174,20 +216,24 @@ fn joints_stay_within_limits_and_on_their_hinges_under_random_actions() {
             }
         }
     }
-    assert!(worst_deg < 3.0, "hinge limit overshoot {worst_deg}°");
-    assert!(worst_slide_mm < 2.0, "slide limit overshoot {worst_slide_mm} mm");
-    assert!(worst_drift_mm < 1.0, "joint anchors {worst_drift_mm} mm apart");
+    eprintln!("{profile:?}: hinge limit overshoot {worst_deg:.2}°, slide {worst_slide_mm:.3} mm, anchors {worst_drift_mm:.3} mm");
+    assert!(worst_deg < 3.0, "{profile:?}: hinge limit overshoot {worst_deg}°");
+    assert!(worst_slide_mm < 2.0, "{profile:?}: slide limit overshoot {worst_slide_mm} mm");
+    assert!(worst_drift_mm < 1.0, "{profile:?}: joint anchors {worst_drift_mm} mm apart");
+    }
 }
 
 #[test]
 fn pad_forces_are_zero_when_nothing_touches_the_pads() {
-    let mut env = env(ObjectSpec::o1());
-    env.reset(5);
-    for _ in 0..300 {
-        let step = env.step(&OPEN_TOP);
-        assert!(step.obs[14..].iter().all(|&v| v == 0.0), "tactile values {:?}", &step.obs[14..]);
+    for profile in PROFILES {
+        let mut env = env_in(profile, ObjectSpec::o1());
+        env.reset(5);
+        for _ in 0..300 {
+            let step = env.step_normalized(&OPEN_TOP);
+            assert!(step.obs[14..].iter().all(|&v| v == 0.0), "{profile:?}: tactile values {:?}", &step.obs[14..]);
+        }
+        assert_eq!(env.episode_stats().contact_pct, 0.0);
     }
-    assert_eq!(env.episode_stats().contact_pct, 0.0);
 }
 
 #[test]
@@ -228,13 +274,14 @@ fn pads_carry_the_ball_weight_while_the_hand_holds_it_still() {
 
 #[test]
 fn same_seed_gives_bit_identical_trajectories() {
+    for profile in PROFILES {
     let run = |seed: u64| {
-        let mut env = env(ObjectSpec::o1());
+        let mut env = env_in(profile, ObjectSpec::o1());
         let mut controller = Controller::random(seed);
         let mut obs = env.reset(seed);
         let mut trace = Vec::new();
         for step in 0..400 {
-            let s = env.step(&controller.act(step, &obs));
+            let s = env.step_normalized(&controller.act(step, &obs));
             obs = s.obs.clone();
             trace.extend(s.obs.iter().map(|v| v.to_bits() as u64));
             trace.push(s.rot_term.to_bits());
@@ -244,31 +291,34 @@ fn same_seed_gives_bit_identical_trajectories() {
     };
     assert_eq!(run(7), run(7));
     assert_ne!(run(7), run(8));
+    }
 }
 
 #[test]
 fn reset_starts_every_episode_afresh() {
-    let mut env = env(ObjectSpec::o1());
+    for profile in PROFILES {
+    let mut env = env_in(profile, ObjectSpec::o1());
     let mut controller = Controller::random(1);
     let first = env.reset(11);
     let mut obs = first.clone();
     for step in 0..200 {
-        obs = env.step(&controller.act(step, &obs)).obs;
+        obs = env.step_normalized(&controller.act(step, &obs)).obs;
     }
     assert_eq!(env.reset(11), first);
     assert_eq!(env.steps(), 0);
     assert_eq!(env.episode_stats().steps, 0);
+    }
 }
 
 #[test]
 fn random_episodes_stay_finite_on_every_object() {
-    for object in ObjectSpec::presets() {
+    for (profile, object) in PROFILES.into_iter().flat_map(|p| ObjectSpec::presets().into_iter().map(move |o| (p, o))) {
         for seed in 0..2 {
-            let mut env = env(object.clone());
+            let mut env = env_in(profile, object.clone());
             let mut controller = Controller::random(100 + seed);
             let mut obs = env.reset(seed);
             for step in 0..1000 {
-                let s = env.step(&controller.act(step, &obs));
+                let s = env.step_normalized(&controller.act(step, &obs));
                 assert!(s.obs.iter().all(|v| v.is_finite()), "{} seed {seed} step {step}: {:?}", object.id, s.obs);
                 assert!(s.rot_term.is_finite() && s.lift_term.is_finite());
                 obs = s.obs;
@@ -300,4 +350,27 @@ fn extreme_user_balls_within_validation_ranges_stay_finite() {
             assert!(b.z_m.is_finite() && b.z_m > 0.0 && b.z_m < 1.0 && b.x_m.abs() < 1.0, "{} step {step}: {b:?}", object.id);
         }
     }
+}
+
+#[test]
+fn authors_reset_spreads_ball_and_velocities_and_never_starts_the_ball_in_the_floor() {
+    // HandManipulate.py's reset_model: uniform ±0.1 on every qpos, 0.1·N(0, 1) on every qvel.
+    // Here the ball's z noise only lifts it off the floor (z ≥ radius).
+    let object = ObjectSpec::o1();
+    let mut env = HandEnv::new(Profile::Authors.world(), object.clone(), TactileMode::None);
+    let (mut xs, mut lifted, mut moving) = (Vec::new(), 0, 0);
+    for seed in 0..200 {
+        env.reset(seed);
+        let b = env.ball_state();
+        assert!(b.z_m >= object.radius_m - 1e-6 && b.z_m <= object.radius_m + 0.1 + 1e-6, "seed {seed}: z {}", b.z_m);
+        assert!(b.x_m.abs() <= 0.1 + 1e-6 && b.theta_rad.abs() <= 0.1 + 1e-6);
+        xs.push(b.x_m);
+        lifted += usize::from(b.z_m > object.radius_m + 1e-3);
+        moving += usize::from(b.vx_m_s.abs() > 1e-3 && env.state().joint_vel.iter().any(|v| v.abs() > 1e-3));
+    }
+    let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+    let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64).sqrt();
+    // Uniform ±0.1: s.d. 0.0577 (±15 % over 200 draws).
+    assert!((sd / 0.0577 - 1.0).abs() < 0.15, "x s.d. {sd}");
+    assert!(lifted > 150 && moving > 180, "lifted {lifted}, moving {moving} of 200");
 }
