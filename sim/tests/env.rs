@@ -1,5 +1,6 @@
 //! The environment's contract: shapes, episode length, reward terms, metrics, controllers.
 
+use experiment::Profile;
 use sim::*;
 
 #[test]
@@ -115,6 +116,59 @@ fn actions_map_from_open_to_closed_for_every_finger() {
 }
 
 #[test]
+fn physical_actions_are_servo_targets_clipped_to_the_control_range() {
+    // The authors' mapping: slide target in m, finger targets in rad, the thumb's with gear −1.
+    let c = Profile::Authors.world();
+    assert_eq!(c.action_mapping, ActionMapping::Physical);
+    let encoded = c.encode_action(&[1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0]);
+    assert!((encoded[0] - 0.015).abs() < 1e-6, "{encoded:?}");
+    // Closing index (q1 → −45°, q2 → −90°) is ctrl −0.785, −1.571; the thumb closes with the
+    // same negative ctrl values (gear −1).
+    assert!((encoded[1] + 0.7854).abs() < 1e-4 && (encoded[2] + 1.5708).abs() < 1e-4, "{encoded:?}");
+    assert!((encoded[5] + 0.7854).abs() < 1e-4 && (encoded[6] + 1.5708).abs() < 1e-4, "{encoded:?}");
+    // Unclipped values are clipped by the env: a raw ctrl of ±50 acts as the range's end.
+    let run = |action: [f32; 7]| {
+        let mut env = HandEnv::new(c.clone(), ObjectSpec::o1(), TactileMode::None);
+        env.reset(0);
+        for _ in 0..20 {
+            env.step(&action);
+        }
+        env.state().joint_pos
+    };
+    assert_eq!(run([50.0, -50.0, -50.0, 50.0, 50.0, -50.0, -50.0]), run([0.015, -0.7853982, -1.5707964, 0.7853982, 0.0, -0.7853982, -1.5707964]));
+}
+
+#[test]
+fn normalized_actions_are_clamped_by_the_env() {
+    let run = |action: [f32; 7]| {
+        let mut env = HandEnv::new(SimConfig::default(), ObjectSpec::o1(), TactileMode::None);
+        env.reset(0);
+        for _ in 0..20 {
+            env.step(&action);
+        }
+        env.state().joint_pos
+    };
+    assert_eq!(run([3.0, -7.0, 2.0, -1.5, 1.5, 9.0, -9.0]), run([1.0, -1.0, 1.0, -1.0, 1.0, 1.0, -1.0]));
+}
+
+#[test]
+fn rot_term_is_the_rate_over_the_profiles_control_step() {
+    // The authors' 50 ms step: an undamped ball at 5 turns/s turns 1.5 turns in 0.3 s (6 steps).
+    let object = ObjectSpec { id: "spin".into(), x_stiffness_n_per_m: 0.0, rot_damping_nms_per_rad: 0.0, ..ObjectSpec::o1() };
+    let mut env = HandEnv::new(Profile::Authors.world(), object, TactileMode::None);
+    env.reset(0);
+    let w = std::f64::consts::TAU * 5.0;
+    env.set_ball_state(&BallState { x_m: 0.2, z_m: 1.0, wy_rad_s: w, ..Default::default() });
+    let mut mean_rate = 0.0;
+    for _ in 0..6 {
+        mean_rate += env.step_normalized(&[1.0, -1.0, -1.0, -1.0, -1.0, -1.0, -1.0]).rot_term / 6.0;
+    }
+    assert!((env.episode_stats().rotations - 1.5).abs() < 0.0075);
+    assert!((mean_rate / w - 1.0).abs() < 0.005, "mean rot_term {mean_rate}, ω {w}");
+    assert!((env.state().t_s - 0.3).abs() < 1e-9);
+}
+
+#[test]
 fn idle_hand_never_touches_the_ball() {
     let mut env = HandEnv::new(SimConfig::default(), ObjectSpec::o1(), TactileMode::None);
     let mut controller = Controller::idle();
@@ -142,6 +196,25 @@ fn scripted_lift_holds_o1_in_the_band_for_half_an_episode() {
         let stats = env.episode_stats();
         assert!(stats.lift_success_pct >= 50.0, "seed {seed}: {stats:?}");
     }
+}
+
+#[test]
+fn scripted_lift_in_the_authors_world_grasps_a_centred_ball_but_holds_it_too_high() {
+    // Measured, not a target: the script was tuned for the paper's world. In the authors' world
+    // (50 ms steps, joint friction, 0.532 kg hand) it grasps a ball started under the palm and
+    // lifts it (contact ≈ 88 %), but the palm's friction leaves it ≈ 10 mm above the band (mean
+    // lift ≈ 35 mm, success ≈ 3 %); from the authors' ±0.1 m ball noise it usually misses.
+    let config = Profile::Authors.world();
+    let object = ObjectSpec::o1();
+    let mut env = HandEnv::new(config.clone(), object.clone(), TactileMode::None);
+    let mut controller = Controller::lift(&config, &object);
+    let mut obs = env.reset(1);
+    env.set_ball_state(&BallState { z_m: object.radius_m, ..Default::default() });
+    for step in 0..1000 {
+        obs = env.step_normalized(&controller.act(step, &obs)).obs;
+    }
+    let stats = env.episode_stats();
+    assert!(stats.contact_pct > 80.0 && stats.mean_lift_mm > 25.0 && stats.mean_lift_mm < 45.0, "{stats:?}");
 }
 
 #[test]
