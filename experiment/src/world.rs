@@ -273,9 +273,12 @@ impl SimConfig {
             mcp_friction_damping_nms_per_rad: AUTHORS_MCP_FRICTION_DAMPING_NMS_PER_RAD,
             pip_friction_damping_nms_per_rad: AUTHORS_PIP_FRICTION_DAMPING_NMS_PER_RAD,
             control_dt_s: 0.050,
+            // 2 ms sub-steps × 8 solver iterations: the closed-form tests alone hold from 10
+            // sub-steps (5 ms; at 5 the spin decay is 11 % slow and hinge anchors part 1.02 mm),
+            // but the friction's large servo damping needs 2 ms and 8 Gauss–Seidel passes for the
+            // index and middle MCP to creep like the thumb's (at 3 passes they stall; at 5 ms and 8
+            // they stall too). ≈ 1.0 ms per control step (docs/profiles.md).
             substeps: 25,
-            // Gauss–Seidel needs more passes with the friction's large servo damping: at 3 the
-            // index and middle MCP creep 3× slower than the thumb (docs/profiles.md).
             solver_iterations: 8,
             action_mapping: ActionMapping::Physical,
             reset_joint_noise_rad: 0.1,

@@ -7,6 +7,7 @@
 //! - [`metrics`]: [`EpisodeStats`] (SPEC §5), from the state, not from the reward.
 //! - [`controllers`]: scripted controllers (idle, random, lift).
 //! - [`trace`]: the per-control-step trace columns of `waddington sim`.
+//! - [`response`]: joint step responses (time to 63 % / 95 % of a commanded step).
 //!
 //! Conventions: z up, SI units; hinge angles about +y (index and middle close with negative
 //! angles, the thumb with positive ones; actions are mapped so +1 closes every finger). Pad
@@ -25,6 +26,18 @@
 //! origin ([`BallDampingModel::SolverMotors`]), solved implicitly by rapier with the contacts:
 //! stable for any coefficient, static and steady states exact, free spin-down rate low by
 //! 6 % (O1) to 15 % (O4) at this sub-step while the angle it turns is within 2 %.
+//!
+//! The authors' world (`SimConfig::authors()`, SPEC §8, docs/profiles.md) adds knuckle
+//! cylinders, pad masses, joint friction and physical action units; all are 0 / off in the SPEC
+//! world, which is unchanged. MuJoCo's soft `frictionloss="2"` is a regularised Coulomb friction
+//! here: on the hinges, where the cap exceeds any servo torque, a viscous term in the servo's own
+//! damping (MCP 0.117, PIP 0.017 N·m·s/rad); on the slide a 413 N·s/m velocity motor capped at
+//! 2 N. Measured step responses, 63 % (MuJoCo with the ball truly away in brackets): thumb MCP
+//! 0.48 s (0.48), index/middle MCP 0.56 s (0.48), PIP 0.08 s (0.08), palm never in 3 s (never);
+//! without friction MCP 0.05 s (0.05), PIP 0.02 s (0.02), palm 0.19 s (0.18). It runs 25 × 2 ms
+//! sub-steps × 8 solver iterations: ≈ 40 µs per sub-step, ≈ 1.0 ms per 50 ms control step
+//! (the closed-form tests alone would allow 10 sub-steps, 0.43 ms; the friction calibration does
+//! not).
 //!
 //! **Architecture Invariant:** no I/O, no serde_json, no HTTP: plain structs in, plain structs out.
 
