@@ -33,7 +33,7 @@
 //! here: on the hinges, where the cap exceeds any servo torque, a viscous term in the servo's own
 //! damping (MCP 0.117, PIP 0.017 N·m·s/rad); on the slide a 413 N·s/m velocity motor capped at
 //! 2 N. Measured step responses, 63 % (MuJoCo with the ball truly away in brackets): thumb MCP
-//! 0.48 s (0.48), index/middle MCP 0.56 s (0.48), PIP 0.08 s (0.08), palm never in 3 s (never);
+//! 0.48 s (0.48), index/middle MCP 0.56–0.60 s (0.48), PIP 0.08 s (0.08), palm never in 3 s (never);
 //! without friction MCP 0.05 s (0.05), PIP 0.02 s (0.02), palm 0.19 s (0.18). It runs 25 × 2 ms
 //! sub-steps × 8 solver iterations: ≈ 40 µs per sub-step, ≈ 1.0 ms per 50 ms control step
 //! (the closed-form tests alone would allow 10 sub-steps, 0.43 ms; the friction calibration does
