@@ -256,7 +256,6 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
     let phase_ends = spec.phase_end_samples();
     let scales = spec.lr_scales();
     let (mut rollout_time, mut update_time) = (Duration::ZERO, Duration::ZERO);
-    let mut clipped = [0f32; ACTION_DIM];
     // The update, at the schedule's multiplier for the sample count before the rollout (PPO1
     // computes lrmult at the top of an iteration, so the first update runs at 1).
     let update = |agent: &mut Agent, rollout: &mut Rollout, samples_done: u64, time: &mut Duration| -> Result<LastUpdate, TrialError> {
@@ -277,11 +276,10 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
         let mut obs = env.reset(episode_seed(spec.seed, episode));
         let (mut reward_rot, mut reward_lift) = (0.0, 0.0);
         for k in 0..spec.steps_per_episode {
+            // The unclipped sample: the environment clips it to its action range ([−1, 1], or
+            // the actuators' control ranges with physical actions); PPO keeps it unclipped.
             let action = agent.act(&obs);
-            for (c, a) in clipped.iter_mut().zip(&action) {
-                *c = a.clamp(-1.0, 1.0);
-            }
-            let step = env.step(&clipped);
+            let step = env.step(&action);
             reward_rot += phase.c_r * step.rot_term;
             reward_lift += phase.c_l * step.lift_term;
             let ends = step.done || k + 1 == spec.steps_per_episode;
