@@ -542,3 +542,34 @@ fn bad_world_and_ppo_overrides_are_named_and_store_nothing() {
     let (_, list) = s.get("/api/sweeps", &[]);
     assert_eq!(list["sweeps"].as_array().map(Vec::len), Some(0), "nothing stored: {list}");
 }
+
+/// Metrics go worker → JSON → coordinator → SQLite → JSON bit for bit: determinism is only
+/// worth something if the stored numbers are the computed ones (a parser that rounds the last
+/// digit breaks "same spec and seed, same metrics").
+#[test]
+fn episode_metrics_are_stored_and_served_bit_for_bit() {
+    let s = TestServer::start();
+    let _ = create_tiny(&s);
+    let (lease, token, grant) = s.claim(&[], "w", 0).unwrap();
+    let n = grant["spec"]["episodes"].as_u64().unwrap() as u32;
+    // Full-precision doubles of the kind a trial computes (sums of many terms).
+    let value = |e: u32, k: u32| -1170.0 - (e as f64 * 0.123_456_789_012_345_6 + k as f64 / 7.0).sin() * 97.3 / 3.0;
+    let rows: Vec<Value> = (1..=n)
+        .map(|e| {
+            let mut r = episode(e, value(e, 1), 50.0, value(e, 2) / 1000.0, value(e, 3));
+            r["reward_lift"] = json!(value(e, 3) - 12.5);
+            r["entropy"] = json!(value(e, 4) / 100.0);
+            r
+        })
+        .collect();
+    let (st, r) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({ "episodes": rows }));
+    assert_eq!(st, 200, "{r}");
+    let (_, back) = s.get(&format!("/api/trials/{}/episodes", grant["trial"]["id"]), &[]);
+    let back = back["episodes"].as_array().unwrap();
+    assert_eq!(back.len(), n as usize);
+    for (sent, got) in rows.iter().zip(back) {
+        for key in ["mean_lift_mm", "rotations", "cumulative_reward", "reward_lift", "entropy"] {
+            assert_eq!(sent[key].as_f64().unwrap().to_bits(), got[key].as_f64().unwrap().to_bits(), "{key}: sent {} got {}", sent[key], got[key]);
+        }
+    }
+}
