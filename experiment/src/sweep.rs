@@ -429,34 +429,8 @@ impl SweepRequest {
             if world_over.contains_key("steps_per_episode") {
                 err(&field("world", "steps_per_episode", &v.world), "is the trial's: set steps_per_episode at the top of the sweep".to_string());
             }
-            let world = match params::apply(&profile.world(), &world_over) {
-                Ok(w) => {
-                    for (f, m) in w.validate() {
-                        err(&format!("{}world.{f}", if v.world.is_some() { path.as_str() } else { "" }), m);
-                    }
-                    w
-                }
-                Err(list) => {
-                    for (k, m) in list {
-                        err(&field("world", &k, &v.world), m);
-                    }
-                    profile.world()
-                }
-            };
-            let ppo = match params::apply(&profile.ppo(), &ppo_over) {
-                Ok(p) => {
-                    for (f, m) in p.validate() {
-                        err(&format!("{}ppo.{f}", if v.ppo.is_some() { path.as_str() } else { "" }), m);
-                    }
-                    p
-                }
-                Err(list) => {
-                    for (k, m) in list {
-                        err(&field("ppo", &k, &v.ppo), m);
-                    }
-                    profile.ppo()
-                }
-            };
+            let world = resolve_section(&profile.world(), &world_over, SimConfig::validate, "world", path, &v.world, &mut err);
+            let ppo = resolve_section(&profile.ppo(), &ppo_over, PpoConfig::validate, "ppo", path, &v.ppo, &mut err);
             variants.push(Variant { name, profile, world, ppo });
         }
 
@@ -471,6 +445,39 @@ impl SweepRequest {
             return Err(errors);
         }
         Ok(SweepDef { name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedules, variants, checkpoint_every, lr_phase_scales })
+    }
+}
+
+/// A profile's config with its overrides laid over and validated; every bad key or value is
+/// reported under `section` — prefixed by the variant's `path` when the variant's own
+/// overrides (`own`) hold the key. On failure the profile's config stands in (the request is
+/// refused anyway).
+fn resolve_section<T: Serialize + serde::de::DeserializeOwned + Clone>(
+    base: &T,
+    overrides: &Overrides,
+    validate: fn(&T) -> Vec<(&'static str, String)>,
+    section: &str,
+    path: &str,
+    own: &Option<Overrides>,
+    err: &mut impl FnMut(&str, String),
+) -> T {
+    let field = |key: &str| {
+        let mine = own.as_ref().is_some_and(|o| o.contains_key(key.split('[').next().unwrap_or(key)));
+        if mine { format!("{path}{section}.{key}") } else { format!("{section}.{key}") }
+    };
+    match params::apply(base, overrides) {
+        Ok(c) => {
+            for (f, m) in validate(&c) {
+                err(&field(f), m);
+            }
+            c
+        }
+        Err(list) => {
+            for (k, m) in list {
+                err(&field(&k), m);
+            }
+            base.clone()
+        }
     }
 }
 
