@@ -10,6 +10,7 @@ pub mod metrics;
 pub mod object;
 pub mod params;
 pub mod protocol;
+pub mod replay;
 pub mod ppo_config;
 pub mod profile;
 pub mod schedule;

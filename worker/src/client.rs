@@ -9,6 +9,9 @@
 //! drops the trial at once. On shutdown (SIGTERM) each slot checkpoints its trial, uploads
 //! what it holds and releases the lease, so another worker resumes instead of starting over.
 //!
+//! Each checkpoint's evaluation replay is uploaded after the checkpoint, and with the trial's
+//! last one the policy's safetensors, so the coordinator can offer the final policy.
+//!
 //! Protocol: `api.yaml`, `/api/leases…`.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -17,10 +20,12 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use experiment::protocol::{ClaimRequest, EpisodeBatch, FailRequest, HeartbeatRequest, LeaseEnding, LeaseGrant, LeaseInfo};
+use experiment::replay::Replay;
 use experiment::EpisodeMetrics;
 use serde::Serialize;
 
 use crate::trial::{run_trial, Checkpoint, Control, TrialSink};
+use ppo::Policy;
 
 /// How a worker behaves; the defaults suit a coordinator on a LAN.
 #[derive(Debug, Clone)]
@@ -186,6 +191,17 @@ impl Coordinator {
         Self::classify(&path, r, false)
     }
 
+    fn put_replay(&self, lease: &LeaseInfo, replay: &Replay) -> Reply {
+        let path = format!("/api/leases/{}/replays/{}", lease.id, replay.episode);
+        Self::classify(&path, self.request("PUT", &path, Some(lease)).send_json(replay), false)
+    }
+
+    fn put_policy(&self, lease: &LeaseInfo, episode: u32, policy: &[u8]) -> Reply {
+        let path = format!("/api/leases/{}/replays/{episode}/policy", lease.id);
+        let r = self.request("PUT", &path, Some(lease)).header("Content-Type", "application/octet-stream").send(policy);
+        Self::classify(&path, r, false)
+    }
+
     fn end(&self, lease: &LeaseInfo, how: LeaseEnding, reason: Option<&str>) -> Reply {
         let path = format!("/api/leases/{}/{how}", lease.id);
         match reason {
@@ -332,6 +348,8 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdow
         buffer: Vec::new(),
         oldest: None,
         pending_checkpoint: None,
+        pending_replays: Vec::new(),
+        episodes_total: lease.spec.episodes,
         backoff: Backoff::new(config.max_backoff),
         next_try: Instant::now(),
         refused: None,
@@ -460,6 +478,10 @@ struct UploadSink<'a> {
     oldest: Option<Instant>,
     /// The newest checkpoint not yet uploaded; sent after the rows it covers.
     pending_checkpoint: Option<Checkpoint>,
+    /// Replays not yet uploaded, oldest first, each with the policy's bytes when it is the
+    /// trial's last; sent after the checkpoint.
+    pending_replays: Vec<(Replay, Option<Vec<u8>>)>,
+    episodes_total: u32,
     backoff: Backoff,
     /// Earliest time of the next attempt after a failure.
     next_try: Instant,
@@ -516,6 +538,32 @@ impl UploadSink<'_> {
                 }
             }
         }
+        while let Some((replay, policy)) = self.pending_replays.first_mut() {
+            // The replay first: the policy is stored with it. Both are idempotent, so a retry
+            // after a half-done attempt sends both again harmlessly.
+            let mut reply = self.c.put_replay(self.lease, replay);
+            if let (Reply::Ok(_) | Reply::NoContent, Some(bytes)) = (&reply, policy.as_ref()) {
+                reply = self.c.put_policy(self.lease, replay.episode, bytes);
+            }
+            match reply {
+                Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => {
+                    self.pending_replays.remove(0);
+                }
+                Reply::LeaseLost => {
+                    self.flags.lost.store(true, Ordering::Relaxed);
+                    return false;
+                }
+                Reply::Unreachable(e) => {
+                    tracing::warn!(lease = self.lease.id.0, "could not upload a replay ({e}); will retry");
+                    return false;
+                }
+                // A refused replay is not worth failing the trial for; it is dropped.
+                Reply::Fatal(e) => {
+                    tracing::error!("replay refused: {e}");
+                    self.pending_replays.remove(0);
+                }
+            }
+        }
         true
     }
 
@@ -559,6 +607,23 @@ impl UploadSink<'_> {
 }
 
 impl TrialSink for UploadSink<'_> {
+    fn wants_replays(&self) -> bool {
+        true
+    }
+
+    fn on_replay(&mut self, replay: &Replay, policy: &Policy) -> Control {
+        let last = replay.episode == self.episodes_total;
+        self.pending_replays.push((replay.clone(), last.then(|| policy.to_bytes())));
+        self.flush_if_due(true);
+        if self.flags.lost.load(Ordering::Relaxed) || self.refused.is_some() {
+            Control::Stop
+        } else if self.shutdown.load(Ordering::Relaxed) {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+
     fn on_episode(&mut self, metrics: &EpisodeMetrics) -> Control {
         self.flags.last_episode.store(metrics.episode, Ordering::Relaxed);
         if metrics.episode > self.already_stored {

@@ -9,6 +9,11 @@
 //! [`TrialSink`]; after every `spec.checkpoint_every` episodes (and when the sink asks) a
 //! [`Checkpoint`] does.
 //!
+//! When the sink [`TrialSink::wants_replays`], each checkpoint (and the trial's end) also
+//! runs one evaluation episode of the current policy ([`evaluate`]) in a world of its own, and
+//! hands the [`Replay`] to the sink: it touches neither the learner's RNG nor the training
+//! environment, so the metrics are the same with or without replays.
+//!
 //! Reproducibility: the learner's random numbers come from `spec.seed`; episode i's reset
 //! noise from [`episode_seed`]`(seed, i)`. A checkpoint holds the whole learner (nets, log-std,
 //! Adam moments, RNG position, counters), so a resumed trial emits exactly the metrics an
@@ -16,10 +21,12 @@
 
 use std::time::{Duration, Instant};
 
+use experiment::replay::{frame_steps, Replay, ReplayGeometry, EVAL_SEED, REPLAY_COLUMNS, REPLAY_EVERY_STEPS};
+use experiment::world::Finger;
 use experiment::{EpisodeMetrics, TrialSpec};
 use ppo::{Agent, Policy, Rollout, StepEnd, UpdateStats};
 use serde::{Deserialize, Serialize};
-use sim::{HandEnv, ACTION_DIM};
+use sim::{HandEnv, ACTION_DIM, TRACE_COLUMNS};
 
 /// What the sink wants the runner to do next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,6 +43,16 @@ pub trait TrialSink {
     fn on_episode(&mut self, metrics: &EpisodeMetrics) -> Control;
     /// Any answer but `Continue` stops the trial (the checkpoint has just been taken).
     fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control;
+    /// Whether to run an evaluation episode at each checkpoint and at the end (it costs one
+    /// episode of simulation each time).
+    fn wants_replays(&self) -> bool {
+        false
+    }
+    /// The evaluation episode after `replay.episode` training episodes, and the policy that
+    /// played it. Any answer but `Continue` stops the trial.
+    fn on_replay(&mut self, _replay: &Replay, _policy: &Policy) -> Control {
+        Control::Continue
+    }
 }
 
 const CHECKPOINT_FORMAT: &str = "waddington-trial-checkpoint/1";
@@ -337,9 +354,69 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
                 control = after;
             }
         }
+        let last_episode = episodes_done == spec.episodes;
+        if sink.wants_replays() && (due || control == Control::CheckpointAndStop || last_episode) && control != Control::Stop {
+            let policy = agent.policy();
+            let after = sink.on_replay(&evaluate(spec, &policy, episodes_done), &policy);
+            if control == Control::Continue {
+                control = after;
+            }
+        }
         if control != Control::Continue {
             break;
         }
     }
     Ok(TrialEnd { completed: episodes_done == spec.episodes, episodes_done, policy: agent.policy(), rollout_time, update_time })
+}
+
+/// One evaluation episode of `policy` (its mean action, clipped to [−1, 1] as training clips
+/// its samples) in a fresh world of the spec's, reset with [`EVAL_SEED`]: the replay of the
+/// policy after `episode` training episodes. `waddington sim --controller policy --trial-spec
+/// … --seed EVAL_SEED` plays the same episode.
+pub fn evaluate(spec: &TrialSpec, policy: &Policy, episode: u32) -> Replay {
+    let config = spec.sim_config();
+    let mut env = HandEnv::new(config.clone(), spec.object.clone(), spec.tactile);
+    let index = |name: &str| TRACE_COLUMNS.iter().position(|c| *c == name).expect("replay columns are trace columns");
+    let picks: Vec<usize> = REPLAY_COLUMNS.iter().map(|c| index(c)).collect();
+    let steps = spec.steps_per_episode;
+    let mut keep = frame_steps(steps, REPLAY_EVERY_STEPS).peekable();
+    let mut frames = Vec::with_capacity(steps as usize / REPLAY_EVERY_STEPS as usize + 1);
+    let mut obs = env.reset(EVAL_SEED);
+    for k in 1..=steps {
+        let step = env.step(&policy.act_mean(&obs));
+        obs = step.obs;
+        if keep.next_if_eq(&k).is_some() {
+            let values = env.state().trace_values(0.0, 0.0);
+            frames.push(picks.iter().map(|&i| values[i] as f32).collect());
+        }
+        if step.done {
+            break;
+        }
+    }
+    let stats = env.episode_stats();
+    let radius = spec.object.radius_m;
+    let half_band = config.lift_band_half_width_mm / 1000.0;
+    Replay {
+        episode,
+        eval_seed: EVAL_SEED,
+        steps,
+        control_dt_s: config.control_dt_s,
+        every: REPLAY_EVERY_STEPS,
+        lift_success_pct: stats.lift_success_pct,
+        rotations: stats.rotations,
+        mean_lift_mm: stats.mean_lift_mm,
+        geometry: ReplayGeometry {
+            palm_radius_m: config.palm_radius_m,
+            palm_thickness_m: config.palm_thickness_m,
+            link_length_m: config.link_length_m,
+            link_radius_m: config.link_radius_m,
+            pad_start_m: config.pad_start_m,
+            finger_bases_m: config.finger_bases_m.map(|b| [b[0], b[2]]),
+            closing_sign: Finger::ALL.map(Finger::closing_sign),
+            ball_radius_m: radius,
+            lift_band_z_m: [config.desired_centre_height_m - half_band, config.desired_centre_height_m + half_band],
+        },
+        columns: REPLAY_COLUMNS.iter().map(|c| c.to_string()).collect(),
+        frames,
+    }
 }

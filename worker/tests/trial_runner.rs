@@ -2,7 +2,9 @@
 //! checkpoints that resume bit for bit; the sink's control.
 
 use experiment::{Curriculum, EpisodeMetrics, ObjectSpec, TactileMode, TrialSpec};
-use worker::trial::{run_trial, Checkpoint, Control, TrialError, TrialSink};
+use experiment::replay::{Replay, EVAL_SEED, REPLAY_COLUMNS};
+use ppo::Policy;
+use worker::trial::{evaluate, run_trial, Checkpoint, Control, TrialError, TrialSink};
 
 /// A C1 trial ([L | L+R]) of `episodes` short episodes.
 fn short_trial(episodes: u32, seed: u64) -> TrialSpec {
@@ -18,6 +20,8 @@ struct Recorder {
     metrics: Vec<EpisodeMetrics>,
     checkpoints: Vec<Checkpoint>,
     stop_after: Option<(u32, Control)>,
+    /// Some: ask for replays, and keep them with their policies.
+    replays: Option<Vec<(Replay, Policy)>>,
 }
 
 impl TrialSink for Recorder {
@@ -30,6 +34,13 @@ impl TrialSink for Recorder {
     }
     fn on_checkpoint(&mut self, ck: &Checkpoint) -> Control {
         self.checkpoints.push(ck.clone());
+        Control::Continue
+    }
+    fn wants_replays(&self) -> bool {
+        self.replays.is_some()
+    }
+    fn on_replay(&mut self, replay: &Replay, policy: &Policy) -> Control {
+        self.replays.as_mut().unwrap().push((replay.clone(), policy.clone()));
         Control::Continue
     }
 }
@@ -183,4 +194,31 @@ fn trial_runs_the_world_of_its_spec() {
         Err(TrialError::InvalidSpec(m)) => assert!(m.contains("world.substeps"), "{m}"),
         other => panic!("expected an invalid spec, got {:?}", other.map(|e| e.episodes_done)),
     }
+}
+
+#[test]
+fn replays_come_at_each_checkpoint_and_the_end_and_leave_the_metrics_unchanged() {
+    // 5 episodes, checkpoints after 2 and 4: replays after 2, 4 and 5 (the end).
+    let spec = short_trial(5, 2);
+    let plain = run(&spec, None);
+    let mut rec = Recorder { replays: Some(Vec::new()), ..Default::default() };
+    let end = run_trial(&spec, None, &mut rec).unwrap();
+    assert_eq!(rec.metrics, plain.metrics, "evaluation episodes must not disturb training");
+    assert_eq!(rec.checkpoints.last().unwrap().to_bytes(), plain.checkpoints.last().unwrap().to_bytes());
+
+    let replays = rec.replays.unwrap();
+    assert_eq!(replays.iter().map(|(r, _)| r.episode).collect::<Vec<_>>(), [2, 4, 5]);
+    for (r, policy) in &replays {
+        assert!(r.validate(spec.episodes).is_empty(), "{:?}", r.validate(spec.episodes));
+        assert_eq!((r.eval_seed, r.steps, r.every, r.frames.len()), (EVAL_SEED, 120, 4, 30));
+        assert_eq!(r.columns, REPLAY_COLUMNS);
+        // The same policy replays the same episode: the replay is a function of the policy.
+        assert_eq!(evaluate(&spec, policy, r.episode), *r);
+    }
+    // The checkpoint's policy is the one that played its replay; the last is the trial's.
+    assert_eq!(replays[0].1, rec.checkpoints[0].policy().unwrap());
+    assert_eq!(replays[2].1, end.policy);
+    assert_ne!(replays[0].0.frames, replays[2].0.frames, "the policy changed between checkpoints");
+    // The ball starts at rest on the floor: its first frame is near z = radius.
+    assert!((replays[0].0.frames[0][1] as f64 - spec.object.radius_m).abs() < 0.01);
 }
