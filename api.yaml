@@ -238,6 +238,52 @@ paths:
                     type: array
                     items: {$ref: '#/components/schemas/EpisodeMetrics'}
         '404': {$ref: '#/components/responses/Error'}
+  /api/trials/{id}/replays:
+    get:
+      summary: The trial's evaluation replays (one per checkpoint and one at the end), by episode.
+      parameters: [{$ref: '#/components/parameters/TrialId'}]
+      responses:
+        '200':
+          description: Replays
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [trial_id, replays]
+                properties:
+                  trial_id: {type: integer}
+                  replays:
+                    type: array
+                    items: {$ref: '#/components/schemas/ReplayListing'}
+        '400': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+  /api/trials/{id}/replays/{episode}:
+    get:
+      summary: One replay, the evaluation episode of the policy after `episode` training episodes.
+      parameters: [{$ref: '#/components/parameters/TrialId'}, {$ref: '#/components/parameters/ReplayEpisode'}]
+      responses:
+        '200':
+          description: The replay
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Replay'}
+        '400': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+  /api/trials/{id}/policy.safetensors:
+    get:
+      summary: >-
+        The trial's final policy (ppo's safetensors, `waddington sim --controller policy --policy FILE`),
+        the one that played its last replay. Header `X-Policy-Episode` gives that episode.
+        404 until the worker has uploaded it at the trial's end.
+      parameters: [{$ref: '#/components/parameters/TrialId'}]
+      responses:
+        '200':
+          description: Bytes
+          content:
+            application/octet-stream:
+              schema: {type: string, contentEncoding: binary}
+        '400': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
   /api/events:
     get:
       summary: Server-sent events for the dashboard.
@@ -379,6 +425,70 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/replays/{episode}:
+    put:
+      summary: >-
+        Upload the replay of the evaluation episode after `episode` training episodes. Idempotent:
+        a re-sent replay replaces the stored one (and keeps its policy).
+      security: [{worker: []}]
+      parameters:
+        - {$ref: '#/components/parameters/LeaseId'}
+        - {$ref: '#/components/parameters/ReplayEpisode'}
+        - {$ref: '#/components/parameters/LeaseToken'}
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Replay'}
+      responses:
+        '200':
+          description: Stored
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  episode: {type: integer}
+                  frames: {type: integer}
+                  bytes: {type: integer}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '415': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/replays/{episode}/policy:
+    put:
+      summary: >-
+        Upload the policy that played the replay of `episode` (ppo's safetensors; the worker sends the
+        trial's last). The replay must be stored first (else 404); a body that is not a safetensors file is a 422.
+      security: [{worker: []}]
+      parameters:
+        - {$ref: '#/components/parameters/LeaseId'}
+        - {$ref: '#/components/parameters/ReplayEpisode'}
+        - {$ref: '#/components/parameters/LeaseToken'}
+      requestBody:
+        required: true
+        content:
+          application/octet-stream:
+            schema: {type: string, contentEncoding: binary}
+      responses:
+        '200':
+          description: Stored
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  episode: {type: integer}
+                  bytes: {type: integer}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/complete:
     post:
       summary: The trial is finished. Refused with 422 `incomplete_trial` while some episode is not stored.
@@ -438,6 +548,7 @@ components:
     SweepId: {name: id, in: path, required: true, schema: {type: integer}}
     TrialId: {name: id, in: path, required: true, schema: {type: integer}}
     LeaseId: {name: id, in: path, required: true, schema: {type: integer}}
+    ReplayEpisode: {name: episode, in: path, required: true, description: training episodes done when the policy was taken, schema: {type: integer, minimum: 1}}
     LeaseToken:
       name: X-Lease-Token
       in: header
@@ -779,6 +890,65 @@ components:
         entropy: {type: number}
         approx_kl: {type: number}
         clip_frac: {type: number}
+    ReplayListing:
+      type: object
+      required: [episode, lift_success_pct, rotations, mean_lift_mm, frames, has_policy]
+      properties:
+        episode: {type: integer, minimum: 1}
+        lift_success_pct: {type: number}
+        rotations: {type: number}
+        mean_lift_mm: {type: number}
+        frames: {type: integer}
+        has_policy: {type: boolean, description: the policy that played it is downloadable (the trial's final one)}
+    Replay:
+      type: object
+      description: >-
+        experiment::replay::Replay: one evaluation episode (the policy's mean action, reset with
+        `eval_seed`, in the trial's world), a frame after every `every`-th control step and after the last.
+        Each frame holds the `columns`' values (SI units, the names of `waddington sim`'s trace columns).
+        Refused (422, naming the field) unless `episode` is in 1..=episodes and equals the path's,
+        `columns` is exactly the list below, there are as many frames as `steps` and `every` make, and
+        every value is finite. Unknown fields are refused.
+      required: [episode, eval_seed, steps, control_dt_s, every, lift_success_pct, rotations, mean_lift_mm, geometry, columns, frames]
+      additionalProperties: false
+      properties:
+        episode: {type: integer, minimum: 1}
+        eval_seed: {type: integer}
+        steps: {type: integer, minimum: 1, maximum: 100000}
+        control_dt_s: {type: number}
+        every: {type: integer, minimum: 1, maximum: 1000}
+        lift_success_pct: {type: number, minimum: 0, maximum: 100}
+        rotations: {type: number}
+        mean_lift_mm: {type: number}
+        geometry:
+          type: object
+          description: the hand and ball in the x–z plane (m)
+          required: [palm_radius_m, palm_thickness_m, link_length_m, link_radius_m, pad_start_m, finger_bases_m, closing_sign, ball_radius_m, lift_band_z_m]
+          properties:
+            palm_radius_m: {type: number}
+            palm_thickness_m: {type: number}
+            link_length_m: {type: number}
+            link_radius_m: {type: number}
+            pad_start_m: {type: number}
+            finger_bases_m:
+              description: each finger's base hinge (x, z) in the palm frame, index, middle, thumb
+              type: array
+              items: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+              minItems: 3
+              maxItems: 3
+            closing_sign: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+            ball_radius_m: {type: number}
+            lift_band_z_m: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+        columns:
+          type: array
+          items:
+            type: string
+            enum: [ball_x, ball_z, ball_theta, palm_z, q1_index, q2_index, q1_middle, q2_middle, q1_thumb, q2_thumb,
+                   pad_index_t1, pad_index_t2, pad_index_n, pad_middle_t1, pad_middle_t2, pad_middle_n,
+                   pad_thumb_t1, pad_thumb_t2, pad_thumb_n]
+        frames:
+          type: array
+          items: {type: array, items: {type: number}, minItems: 19, maxItems: 19}
     Summary:
       type: object
       properties:

@@ -18,16 +18,25 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
-        let is_json = req
-            .headers()
-            .get(header::CONTENT_TYPE)
-            .and_then(|v| v.to_str().ok())
-            .is_some_and(|ct| ct.split(';').next().unwrap_or("").trim().eq_ignore_ascii_case("application/json"));
-        if !is_json {
-            return Err(ApiError::UnsupportedMediaType("application/json"));
-        }
+        require_json(&req)?;
         let bytes = body_bytes(req, state).await?;
         parse_json(&bytes).map(ApiJson)
+    }
+}
+
+/// A JSON body as [`ApiJson`] refuses it, kept also as the text that was sent (to store it
+/// as received).
+pub struct RawJson<T>(pub String, pub T);
+
+impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for RawJson<T> {
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+        require_json(&req)?;
+        let bytes = body_bytes(req, state).await?;
+        let value = parse_json(&bytes)?;
+        let text = String::from_utf8(bytes.to_vec()).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
+        Ok(RawJson(text, value))
     }
 }
 
@@ -54,6 +63,20 @@ impl<S: Send + Sync> FromRequest<S> for RawBody {
 
     async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
         body_bytes(req, state).await.map(RawBody)
+    }
+}
+
+/// 415 unless the request says its body is JSON.
+fn require_json(req: &Request) -> Result<(), ApiError> {
+    let is_json = req
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|ct| ct.split(';').next().unwrap_or("").trim().eq_ignore_ascii_case("application/json"));
+    if is_json {
+        Ok(())
+    } else {
+        Err(ApiError::UnsupportedMediaType("application/json"))
     }
 }
 

@@ -25,7 +25,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use axum::extract::DefaultBodyLimit;
-use axum::routing::{any, get, post};
+use axum::routing::{any, get, post, put};
 use axum::Router;
 use tokio::net::TcpListener;
 use tokio::sync::watch;
@@ -50,12 +50,17 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/sweeps/{id}/figures/{name}"),
     ("get", "/api/trials/{id}"),
     ("get", "/api/trials/{id}/episodes"),
+    ("get", "/api/trials/{id}/replays"),
+    ("get", "/api/trials/{id}/replays/{episode}"),
+    ("get", "/api/trials/{id}/policy.safetensors"),
     ("get", "/api/events"),
     ("post", "/api/leases"),
     ("post", "/api/leases/{id}/heartbeat"),
     ("post", "/api/leases/{id}/episodes"),
     ("put", "/api/leases/{id}/checkpoint"),
     ("get", "/api/leases/{id}/checkpoint"),
+    ("put", "/api/leases/{id}/replays/{episode}"),
+    ("put", "/api/leases/{id}/replays/{episode}/policy"),
     ("post", "/api/leases/{id}/complete"),
     ("post", "/api/leases/{id}/release"),
     ("post", "/api/leases/{id}/fail"),
@@ -131,6 +136,9 @@ pub fn router(state: AppState) -> Router {
         .route("/api/sweeps/{id}/figures/{name}", get(figure))
         .route("/api/trials/{id}", get(trial))
         .route("/api/trials/{id}/episodes", get(trial_episodes))
+        .route("/api/trials/{id}/replays", get(trial_replays))
+        .route("/api/trials/{id}/replays/{episode}", get(trial_replay))
+        .route("/api/trials/{id}/policy.safetensors", get(trial_policy))
         .route("/api/events", get(events_stream))
         .route("/api/leases", post(claim_lease))
         .route("/api/leases/{id}/heartbeat", post(heartbeat))
@@ -139,6 +147,8 @@ pub fn router(state: AppState) -> Router {
             "/api/leases/{id}/checkpoint",
             get(get_checkpoint).put(put_checkpoint).layer(DefaultBodyLimit::max(state.config.max_checkpoint_bytes)),
         )
+        .route("/api/leases/{id}/replays/{episode}", put(put_replay).layer(DefaultBodyLimit::max(state.config.max_checkpoint_bytes)))
+        .route("/api/leases/{id}/replays/{episode}/policy", put(put_policy).layer(DefaultBodyLimit::max(state.config.max_checkpoint_bytes)))
         .route("/api/leases/{id}/complete", post(complete))
         .route("/api/leases/{id}/release", post(release))
         .route("/api/leases/{id}/fail", post(fail))

@@ -10,13 +10,14 @@ use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use experiment::protocol::{ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd};
+use experiment::replay::Replay;
 use experiment::sweep::SweepRequest;
 use futures_util::stream::Stream;
 use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
-use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, OptionalJson, RawBody, WorkerAuth};
+use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, OptionalJson, RawBody, RawJson, WorkerAuth};
 use crate::model::{LeaseId, SweepId, TrialChange, TrialId, TrialState};
 use crate::store::{now_s, LeaseEnded};
 use crate::{summary, AppState};
@@ -154,6 +155,30 @@ pub async fn trial_episodes(State(state): State<AppState>, ApiPath(id): ApiPath<
     Ok(Json(json!({"trial_id": id, "episodes": episodes})))
 }
 
+pub async fn trial_replays(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
+    let replays = state.store.replays_of(TrialId(id)).await?;
+    Ok(Json(json!({"trial_id": id, "replays": replays})))
+}
+
+/// The replay as the worker sent it (validated then), without parsing it again.
+pub async fn trial_replay(State(state): State<AppState>, ApiPath((id, episode)): ApiPath<(i64, u32)>) -> ApiResult<Response> {
+    let text = state.store.replay(TrialId(id), episode).await?;
+    Ok(([(header::CONTENT_TYPE, "application/json")], text).into_response())
+}
+
+pub async fn trial_policy(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+    let (episode, bytes) = state.store.final_policy(TrialId(id)).await?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/octet-stream".to_string()),
+            (header::CONTENT_DISPOSITION, format!("attachment; filename=\"trial-{id}-policy.safetensors\"")),
+            (header::HeaderName::from_static("x-policy-episode"), episode.to_string()),
+        ],
+        bytes,
+    )
+        .into_response())
+}
+
 pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
     let rx = state.events.subscribe();
     let shutdown = state.shutdown.clone();
@@ -253,6 +278,31 @@ pub async fn get_checkpoint(
     let (episode, bytes) = state.store.get_checkpoint(LeaseId(id), &token, now_s()).await?;
     Ok(([(header::CONTENT_TYPE, "application/octet-stream".to_string()), (header::HeaderName::from_static("x-checkpoint-episode"), episode.to_string())], bytes)
         .into_response())
+}
+
+pub async fn put_replay(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath((id, episode)): ApiPath<(i64, u32)>,
+    LeaseToken(token): LeaseToken,
+    RawJson(text, replay): RawJson<Replay>,
+) -> ApiResult<Json<serde_json::Value>> {
+    if replay.episode != episode {
+        return Err(ApiError::field("episode", format!("the body's episode {} is not the path's {episode}", replay.episode)));
+    }
+    state.store.put_replay(LeaseId(id), &token, &replay, &text, now_s()).await?;
+    Ok(Json(json!({"episode": episode, "frames": replay.frames.len(), "bytes": text.len()})))
+}
+
+pub async fn put_policy(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath((id, episode)): ApiPath<(i64, u32)>,
+    LeaseToken(token): LeaseToken,
+    RawBody(bytes): RawBody,
+) -> ApiResult<Json<serde_json::Value>> {
+    state.store.put_policy(LeaseId(id), &token, episode, &bytes, now_s()).await?;
+    Ok(Json(json!({"episode": episode, "bytes": bytes.len()})))
 }
 
 /// Tells the dashboard, and answers the worker.

@@ -3,7 +3,7 @@
 //!
 //! Split by concern: [`sweeps`] (create, status, cancel), [`trials`] (reads of trials and
 //! episodes), [`points`] (the summary's aggregates), [`leases`] (claim, heartbeat, the three
-//! endings, expiry) and [`ingest`] (episode rows and checkpoints). Rows are read into
+//! endings, expiry) and [`ingest`] (episode rows and checkpoints) and [`replays`] (evaluation replays and the final policy). Rows are read into
 //! `sqlx::FromRow` structs by column name.
 //!
 //! Writes that must be atomic (claims, lease calls, ingestion) run inside `BEGIN IMMEDIATE`,
@@ -27,6 +27,7 @@ use crate::model::LeaseState;
 mod ingest;
 mod leases;
 mod points;
+mod replays;
 mod sweeps;
 mod tokens;
 mod trials;

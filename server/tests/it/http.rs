@@ -408,7 +408,7 @@ fn api_yaml_and_router_agree_route_by_route() {
     let s = TestServer::start();
     create_tiny(&s);
     for (method, path) in server::ROUTES {
-        let concrete = path.replace("{id}", "1").replace("{name}", "waddington.svg");
+        let concrete = path.replace("{id}", "1").replace("{name}", "waddington.svg").replace("{episode}", "1");
         if concrete == "/api/events" {
             let resp = s.agent.get(format!("{}{concrete}", s.base)).call().unwrap();
             assert_eq!(resp.status().as_u16(), 200);
@@ -541,4 +541,114 @@ fn bad_world_and_ppo_overrides_are_named_and_store_nothing() {
     }
     let (_, list) = s.get("/api/sweeps", &[]);
     assert_eq!(list["sweeps"].as_array().map(Vec::len), Some(0), "nothing stored: {list}");
+}
+
+/// A well-formed replay of `episode` of the tiny sweep's trials (50 steps, a frame every 4th
+/// step and the last: 13 frames).
+fn tiny_replay(episode: u32) -> experiment::replay::Replay {
+    use experiment::replay::*;
+    let frames = (0..13).map(|k| (0..REPLAY_COLUMNS.len()).map(|c| (k * 100 + c) as f32 * 1e-4).collect()).collect();
+    Replay {
+        episode,
+        eval_seed: EVAL_SEED,
+        steps: 50,
+        control_dt_s: 0.01,
+        every: 4,
+        lift_success_pct: 12.5,
+        rotations: 0.25,
+        mean_lift_mm: 3.0,
+        geometry: ReplayGeometry {
+            palm_radius_m: 0.06,
+            palm_thickness_m: 0.002,
+            link_length_m: 0.05,
+            link_radius_m: 0.005,
+            pad_start_m: 0.03,
+            finger_bases_m: [[-0.04, 0.0], [-0.04, 0.0], [0.04, 0.0]],
+            closing_sign: [-1.0, -1.0, 1.0],
+            ball_radius_m: 0.035,
+            lift_band_z_m: [0.056, 0.064],
+        },
+        columns: REPLAY_COLUMNS.iter().map(|c| c.to_string()).collect(),
+        frames,
+    }
+}
+
+/// The smallest safetensors file: one f32 tensor.
+fn tiny_safetensors() -> Vec<u8> {
+    let header = br#"{"w":{"dtype":"F32","shape":[1],"data_offsets":[0,4]}}"#;
+    let mut b = (header.len() as u64).to_le_bytes().to_vec();
+    b.extend_from_slice(header);
+    b.extend_from_slice(&1.0f32.to_le_bytes());
+    b
+}
+
+#[test]
+fn replays_are_uploaded_on_the_lease_idempotently_listed_and_served_with_the_final_policy() {
+    let s = TestServer::start();
+    create_tiny(&s);
+    let (lease, token, grant) = s.claim(&[], "w", 0).unwrap();
+    let trial = grant["trial"]["id"].as_i64().unwrap();
+    let put = |episode: u32, body: &experiment::replay::Replay| {
+        s.send("PUT", &format!("/api/leases/{lease}/replays/{episode}"), &lease_hdr(&token), "application/json", &serde_json::to_vec(body).unwrap())
+    };
+    let (st, v) = s.get(&format!("/api/trials/{trial}/replays"), &[]);
+    assert_eq!((st, v["replays"].as_array().map(Vec::len)), (200, Some(0)), "{v}");
+
+    for ep in [3, 6, 6] {
+        let (st, v) = put(ep, &tiny_replay(ep));
+        assert_eq!((st, v["frames"].as_u64()), (200, Some(13)), "{v}");
+    }
+    let (_, v) = s.get(&format!("/api/trials/{trial}/replays"), &[]);
+    assert_eq!(v["replays"].as_array().unwrap().iter().map(|r| r["episode"].as_u64().unwrap()).collect::<Vec<_>>(), [3, 6], "re-sent replay stored once: {v}");
+    assert_eq!((v["replays"][1]["lift_success_pct"].as_f64(), v["replays"][1]["rotations"].as_f64(), v["replays"][1]["has_policy"].as_bool()), (Some(12.5), Some(0.25), Some(false)));
+    let (st, got) = s.get(&format!("/api/trials/{trial}/replays/6"), &[]);
+    assert_eq!(st, 200);
+    assert_eq!(serde_json::from_value::<experiment::replay::Replay>(got).unwrap(), tiny_replay(6));
+
+    // Refusals, each JSON naming the problem.
+    let (st, v) = put(5, &tiny_replay(6));
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("episode")), "{v}");
+    let mut short = tiny_replay(4);
+    short.frames[2].pop();
+    let (st, v) = put(4, &short);
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("frames[2]")), "{v}");
+    let (st, v) = put(7, &tiny_replay(7));
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("episode")), "beyond the trial's 6 episodes: {v}");
+    let (st, v) = s.send("PUT", &format!("/api/leases/{lease}/replays/4"), &lease_hdr(&token), "text/plain", b"{}");
+    assert_eq!((st, v["code"].as_str()), (415, Some("unsupported_media_type")));
+    let (st, v) = s.send("PUT", &format!("/api/leases/{lease}/replays/4"), &[], "application/json", &serde_json::to_vec(&tiny_replay(4)).unwrap());
+    assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")), "no lease token: {v}");
+    let (st, v) = s.send("PUT", &format!("/api/leases/{lease}/replays/4"), &lease_hdr("wrong"), "application/json", &serde_json::to_vec(&tiny_replay(4)).unwrap());
+    assert_eq!((st, v["code"].as_str()), (409, Some("lease_not_current")), "{v}");
+
+    // The policy goes with a stored replay, and must be a safetensors file.
+    let policy = |episode: u32, bytes: &[u8]| s.send("PUT", &format!("/api/leases/{lease}/replays/{episode}/policy"), &lease_hdr(&token), "application/octet-stream", bytes);
+    let (st, v) = policy(5, &tiny_safetensors());
+    assert_eq!((st, v["code"].as_str()), (404, Some("not_found")), "no replay of episode 5: {v}");
+    let (st, v) = policy(6, b"\x00\x01weights");
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("body")), "{v}");
+    let (st, v) = s.get(&format!("/api/trials/{trial}/policy.safetensors"), &[]);
+    assert_eq!((st, v["code"].as_str()), (404, Some("not_found")), "no policy yet: {v}");
+    for _ in 0..2 {
+        let (st, v) = policy(6, &tiny_safetensors());
+        assert_eq!(st, 200, "{v}");
+    }
+    // Re-sending the replay keeps its policy.
+    assert_eq!(put(6, &tiny_replay(6)).0, 200);
+    let (st, bytes, _) = s.get_bytes(&format!("/api/trials/{trial}/policy.safetensors"), &[]);
+    assert_eq!((st, bytes), (200, tiny_safetensors()));
+    let (_, v) = s.get(&format!("/api/trials/{trial}/replays"), &[]);
+    assert_eq!(v["replays"][1]["has_policy"], true);
+
+    // A spent lease can upload nothing more; unknown trials and episodes are 404s.
+    let _ = s.post(&format!("/api/leases/{lease}/release"), &lease_hdr(&token), &json!({}));
+    let (st, v) = put(3, &tiny_replay(3));
+    assert_eq!((st, v["code"].as_str()), (409, Some("lease_not_current")), "{v}");
+    for path in ["/api/trials/99/replays", "/api/trials/99/replays/1", "/api/trials/99/policy.safetensors", "/api/trials/1/replays/5"] {
+        let path = path.replace("/trials/1/", &format!("/trials/{trial}/"));
+        let (st, v) = s.get(&path, &[]);
+        assert_eq!((st, v["code"].as_str()), (404, Some("not_found")), "{path}: {v}");
+    }
+    let (st, v) = s.get(&format!("/api/trials/{trial}/replays/x"), &[]);
+    assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")), "{v}");
 }
