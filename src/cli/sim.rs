@@ -60,6 +60,11 @@ pub struct SimArgs {
     /// Simulated time (s); 10 s = one SPEC episode.
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// A trial's spec (JSON: experiment::TrialSpec, or `GET /api/trials/{id}`'s answer): the
+    /// world, ball, tactile mode and episode length come from it, as in the trial's replays
+    /// (which also use `--seed` 24301, experiment::replay::EVAL_SEED).
+    #[arg(long, conflicts_with_all = ["object", "mass", "radius", "x_stiffness", "x_damping", "z_damping", "rot_damping", "tactile", "seconds"])]
+    pub trial_spec: Option<PathBuf>,
     /// Coefficients of the trace's reward columns (default: C3's, (0.51, 0.49)).
     #[arg(long, default_value_t = 0.51)]
     pub c_r: f64,
@@ -106,15 +111,34 @@ fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
     TactileMode::parse(s).with_context(|| format!("unknown tactile mode {s:?} (none, 3d, normal, binary)"))
 }
 
-pub fn run(args: SimArgs) -> anyhow::Result<()> {
-    let object = object_from(&args)?;
-    let tactile = tactile_from(&args.tactile)?;
-    if !(args.seconds > 0.0 && args.seconds.is_finite()) {
-        bail!("--seconds must be positive");
+/// A trial's world, ball and tactile mode from `--trial-spec`.
+fn trial_spec_from(path: &PathBuf) -> anyhow::Result<(SimConfig, ObjectSpec, TactileMode)> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut value: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    if let Some(spec) = value.get_mut("spec") {
+        value = spec.take();
     }
-    let mut config = SimConfig::default();
-    let steps = (args.seconds / config.control_dt_s).round().max(1.0) as u32;
-    config.steps_per_episode = steps;
+    let spec: experiment::TrialSpec = serde_json::from_value(value).with_context(|| format!("{} is not a trial spec", path.display()))?;
+    let errors = spec.validate();
+    if !errors.is_empty() {
+        bail!("invalid trial spec in {}: {}", path.display(), errors.join("; "));
+    }
+    Ok((spec.sim_config(), spec.object.clone(), spec.tactile))
+}
+
+pub fn run(args: SimArgs) -> anyhow::Result<()> {
+    let (config, object, tactile) = match &args.trial_spec {
+        Some(path) => trial_spec_from(path)?,
+        None => {
+            if !(args.seconds > 0.0 && args.seconds.is_finite()) {
+                bail!("--seconds must be positive");
+            }
+            let mut config = SimConfig::default();
+            config.steps_per_episode = (args.seconds / config.control_dt_s).round().max(1.0) as u32;
+            (config, object_from(&args)?, tactile_from(&args.tactile)?)
+        }
+    };
+    let steps = config.steps_per_episode;
     let mut controller = match args.controller.as_str() {
         "idle" => Driver::Scripted(Controller::idle()),
         "random" => Driver::Scripted(Controller::random(args.seed)),

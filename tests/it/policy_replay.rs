@@ -1,10 +1,16 @@
 //! A policy trained by `waddington train --save-policy` replays in `waddington sim
 //! --controller policy` deterministically (mean action), and a mismatched tactile mode is
-//! refused with a clear message.
+//! refused with a clear message. A trial run by a real worker uploads a replay at each
+//! checkpoint and at the end, and its downloadable final policy replays in `sim` bit for bit
+//! as the uploaded trace.
 
 use crate::common;
 
 use std::process::Command;
+use std::time::Duration;
+
+use experiment::replay::{frame_steps, Replay, EVAL_SEED, REPLAY_COLUMNS};
+use serde_json::json;
 
 fn run(args: &[&str]) -> std::process::Output {
     Command::new(common::BIN).args(args).output().unwrap()
@@ -42,4 +48,53 @@ fn trained_policy_replays_identically_and_checks_its_tactile_mode() {
     assert!(!refused.status.success());
     let msg = String::from_utf8_lossy(&refused.stderr);
     assert!(msg.contains("observes 23 values") && msg.contains("gives 14"), "{msg}");
+}
+
+#[test]
+fn worker_uploads_replays_and_the_final_policy_replays_in_sim_bit_identically() {
+    let dir = common::temp_dir("replays");
+    let c = common::Coordinator::start(&dir, common::free_port(), &[]);
+    let id = c.post_sweep(&json!({
+        "name": "replays", "curricula": ["C3"], "tactile": ["3d"], "objects": ["O1"], "seeds": 1,
+        "episodes": 5, "steps_per_episode": 200, "lr_schedule": "constant", "checkpoint_every": 2
+    }));
+    let mut w = c.worker("replayer", &["--exit-when-idle"]);
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
+    assert_eq!(s["state"], "done", "{s}");
+
+    let trial = c.get(&format!("/api/sweeps/{id}/trials"))["trials"][0]["id"].as_i64().unwrap();
+    let list = c.get(&format!("/api/trials/{trial}/replays"));
+    let episodes: Vec<u64> = list["replays"].as_array().unwrap().iter().map(|r| r["episode"].as_u64().unwrap()).collect();
+    assert_eq!(episodes, [2, 4, 5], "{list}");
+    assert_eq!(list["replays"][2]["has_policy"], true);
+    let replay: Replay = serde_json::from_value(c.get(&format!("/api/trials/{trial}/replays/5"))).unwrap();
+    assert_eq!((replay.eval_seed, replay.steps, replay.frames.len()), (EVAL_SEED, 200, 50));
+
+    // The final policy and the trial's spec, downloaded, drive `sim`.
+    let mut r = common::http().get(&format!("{}/api/trials/{trial}/policy.safetensors", c.base)).call().unwrap();
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers().get("x-policy-episode").unwrap(), "5");
+    let policy = dir.join("policy.safetensors");
+    std::fs::write(&policy, r.body_mut().read_to_vec().unwrap()).unwrap();
+    let spec = dir.join("trial.json");
+    std::fs::write(&spec, c.get_text(&format!("/api/trials/{trial}"))).unwrap();
+    let trace = dir.join("trace.csv");
+    let seed = EVAL_SEED.to_string();
+    let out = run(&[
+        "sim", "--controller", "policy", "--policy", policy.to_str().unwrap(), "--trial-spec", spec.to_str().unwrap(), "--seed", &seed,
+        "--out", trace.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let (header, rows) = common::parse_csv(&text);
+    assert_eq!(rows.len(), 200);
+    let cols: Vec<usize> = REPLAY_COLUMNS.iter().map(|c| header.iter().position(|h| h == c).unwrap()).collect();
+    for (frame, step) in replay.frames.iter().zip(frame_steps(200, replay.every)) {
+        let row = &rows[step as usize - 1];
+        let sim: Vec<u32> = cols.iter().map(|&i| (row[i].parse::<f64>().unwrap() as f32).to_bits()).collect();
+        let uploaded: Vec<u32> = frame.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(sim, uploaded, "step {step}: sim {row:?} vs uploaded {frame:?}");
+    }
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(&format!("lift_success_pct={:.1}", replay.lift_success_pct)), "{stderr} vs {}", replay.lift_success_pct);
 }
