@@ -1,5 +1,5 @@
 -- One evaluation replay per trial and checkpoint episode (experiment::replay::Replay as JSON,
--- about 45 kB for a 1,000-step episode), with its headline figures for the listing, and with
+-- about 63 kB for a 1,000-step episode), with its headline figures for the listing, and with
 -- the trial's last replay the policy that played it (ppo's safetensors, about 26 kB).
 CREATE TABLE replays (
     trial_id INTEGER NOT NULL REFERENCES trials(id),

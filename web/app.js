@@ -2,7 +2,7 @@
 //   #/sweeps      every sweep with live progress (server-sent events)
 //   #/new         a new sweep from a preset and the factors, validated by the server
 //   #/sweep/ID    one sweep: figures, the curriculum ranking, its trials
-//   #/trial/ID    one trial: its learning curves
+//   #/trial/ID    one trial: its learning curves and its checkpoints' replays, animated
 // Everything shown comes from the coordinator's JSON API (api.yaml) and its SVG figures.
 "use strict";
 
@@ -661,6 +661,8 @@ const CURVES = [
 
 async function viewTrial(id) {
   app.replaceChildren(h("p", { class: "muted" }, "Loading…"));
+  // Kept across redraws, so a replay playing is not interrupted by the refresh.
+  const replay = replayPlayer(id);
   const draw = async () => {
     const [trial, eps] = await Promise.all([api(`/api/trials/${id}`), api(`/api/trials/${id}/episodes`)]);
     const spec = trial.spec || {};
@@ -693,7 +695,9 @@ async function viewTrial(id) {
           h("h3", {}, `${c.title} (${c.unit})`),
           lineChart(eps.episodes.map((e) => [e.episode, e[c.key]]), { colour, switches, total, unit: c.unit,
             band: c.band && desired !== null ? [desired - 4, desired + 4] : null })))),
+      replay.section,
     );
+    await replay.refresh();
     return trial.state;
   };
   const state = await draw();
@@ -705,6 +709,170 @@ async function viewTrial(id) {
       try { await draw(); } finally { busy = false; }
     });
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// A trial's replays: each checkpoint's evaluation episode (the policy's mean action, the same
+// world and reset every time) drawn in the x–z plane and animated.
+
+const REPLAY_SPEEDS = [0.25, 0.5, 1, 2, 4];
+/** Drawing scale: SVG units per metre, and pad-force arrows in metres per newton. */
+const PX_PER_M = 2000, ARROW_M_PER_N = 0.02;
+
+function replayPlayer(trialId) {
+  const select = h("select", { id: "replay-episode", "aria-label": "checkpoint" });
+  const play = h("button", { id: "replay-play", type: "button" }, "Pause");
+  const speed = h("select", { id: "replay-speed", "aria-label": "speed" },
+    REPLAY_SPEEDS.map((v) => h("option", { value: v, selected: v === 1 }, `${v}×`)));
+  const scrubber = h("input", { id: "replay-scrubber", type: "range", min: 0, max: 0, value: 0, step: 1, "aria-label": "time" });
+  const clock = h("span", { class: "replay-clock muted" });
+  const stats = h("div", { class: "replay-stats muted" });
+  const svg = s("svg", { id: "replay-svg", viewBox: "0 0 480 560", role: "img", "aria-label": "replay of the evaluation episode in the x–z plane" });
+  const holder = h("div", { id: "replay", "data-frame": 0, "data-playing": "true" },
+    h("div", { class: "replay-controls" },
+      h("label", {}, "checkpoint ", select), play, h("label", {}, "speed ", speed), scrubber, clock),
+    svg, stats);
+  const empty = h("p", { class: "muted" }, "No replays yet: one is recorded at each checkpoint.");
+  const section = h("section", { id: "replays" }, h("h2", {}, "Replays"),
+    h("p", { class: "muted" }, "The policy after each checkpoint, run deterministically (its mean action) from the same start. ",
+      "Floor, palm, the two links of each finger (the pad in green), the ball with a mark that turns with it, the lift band, and each pad's force as an arrow."),
+    empty);
+
+  let replay = null, parts = null, frame = 0, playing = true, clockS = 0, last = null, raf = null, known = "";
+  const loaded = new Map();
+
+  const frameDt = () => replay.every * replay.control_dt_s;
+  const show = (k) => {
+    frame = Math.max(0, Math.min(k, replay.frames.length - 1));
+    holder.dataset.frame = frame;
+    scrubber.value = frame;
+    const step = Math.min(replay.steps, (frame + 1) * replay.every);
+    clock.textContent = `t = ${(step * replay.control_dt_s).toFixed(2)} s`;
+    drawReplayFrame(parts, replay, replay.frames[frame]);
+  };
+  const tick = (now) => {
+    raf = requestAnimationFrame(tick);
+    if (!replay || !playing) { last = now; return; }
+    if (last !== null) clockS += ((now - last) / 1000) * Number(speed.value);
+    last = now;
+    const k = Math.floor(clockS / frameDt());
+    if (k >= replay.frames.length) clockS = 0; // loop
+    const next = Math.floor(clockS / frameDt()) % replay.frames.length;
+    if (next !== frame) show(next);
+  };
+  const setPlaying = (on) => {
+    playing = on;
+    play.textContent = on ? "Pause" : "Play";
+    holder.dataset.playing = String(on);
+  };
+  play.addEventListener("click", () => setPlaying(!playing));
+  scrubber.addEventListener("input", () => {
+    setPlaying(false);
+    clockS = Number(scrubber.value) * frameDt();
+    show(Number(scrubber.value));
+  });
+  const load = async (episode) => {
+    if (!loaded.has(episode)) loaded.set(episode, await api(`/api/trials/${trialId}/replays/${episode}`));
+    replay = loaded.get(episode);
+    parts = buildReplayScene(svg, replay);
+    scrubber.max = replay.frames.length - 1;
+    stats.textContent = `after ${replay.episode} training episodes: lift success ${fmt(replay.lift_success_pct)}%, ` +
+      `rotations ${fmt(replay.rotations, 2)}, mean lift ${fmt(replay.mean_lift_mm)} mm (${replay.frames.length} frames, one every ${replay.every} control steps)`;
+    clockS = Math.min(clockS, (replay.frames.length - 1) * frameDt());
+    show(Math.floor(clockS / frameDt()));
+  };
+  select.addEventListener("change", () => load(Number(select.value)));
+  cleanups.push(() => cancelAnimationFrame(raf));
+  raf = requestAnimationFrame(tick);
+
+  const refresh = async () => {
+    const list = (await api(`/api/trials/${trialId}/replays`)).replays;
+    const key = list.map((r) => r.episode).join(",");
+    if (key === known) return;
+    known = key;
+    const chosen = select.value;
+    select.replaceChildren(...list.map((r) => h("option", { value: r.episode },
+      `episode ${r.episode}: ${fmt(r.lift_success_pct)}% lift, ${fmt(r.rotations, 2)} turns`)));
+    if (list.length === 0) return;
+    section.replaceChildren(section.firstChild, section.children[1], holder);
+    // Stay on the checkpoint being watched; otherwise start with the newest.
+    select.value = list.some((r) => String(r.episode) === chosen) ? chosen : String(list[list.length - 1].episode);
+    if (!replay || String(replay.episode) !== select.value) await load(Number(select.value));
+  };
+  return { section, refresh };
+}
+
+/** The static parts (floor, lift band) and the moving elements of a replay's picture. */
+function buildReplayScene(svg, replay) {
+  const g = replay.geometry;
+  const W = 480, H = 560, floorY = H - 30;
+  const X = (x) => W / 2 + x * PX_PER_M, Y = (z) => floorY - z * PX_PER_M;
+  const band = g.lift_band_z_m;
+  svg.replaceChildren(
+    s("rect", { class: "replay-band", x: 0, width: W, y: Y(band[1]), height: (band[1] - band[0]) * PX_PER_M, fill: cssVar("--band"), "fill-opacity": 0.18 }),
+    s("text", { x: W - 6, y: Y(band[1]) - 4, "text-anchor": "end", fill: "#2e7d4f", "font-size": 12 }, "lift band (ball centre)"),
+    s("rect", { class: "replay-floor", x: 0, y: floorY, width: W, height: H - floorY, fill: "#d8d2c4" }),
+    s("line", { x1: 0, x2: W, y1: floorY, y2: floorY, stroke: "#6b6252", "stroke-width": 2 }),
+  );
+  const add = (el) => { svg.append(el); return el; };
+  const linkW = Math.max(3, 2 * g.link_radius_m * PX_PER_M);
+  const parts = {
+    X, Y,
+    palm: add(s("rect", { class: "replay-palm", fill: "#7a8797" })),
+    fingers: [0, 1, 2].map((i) => ({
+      proximal: add(s("line", { class: "replay-link", stroke: i === 2 ? "#4b5563" : "#6b7280", "stroke-width": linkW, "stroke-linecap": "round", "stroke-opacity": i === 1 ? 0.6 : 1 })),
+      distal: add(s("line", { class: "replay-link", stroke: i === 2 ? "#4b5563" : "#6b7280", "stroke-width": linkW, "stroke-linecap": "round", "stroke-opacity": i === 1 ? 0.6 : 1 })),
+      pad: add(s("line", { class: "replay-pad", stroke: cssVar("--band"), "stroke-width": linkW + 1, "stroke-linecap": "round" })),
+    })),
+    ball: add(s("circle", { class: "replay-ball", r: g.ball_radius_m * PX_PER_M, fill: "#f2b134", stroke: "#a8741a", "stroke-width": 1.5 })),
+    mark: add(s("line", { class: "replay-mark", stroke: "#5a3b00", "stroke-width": 3, "stroke-linecap": "round" })),
+    arrows: [0, 1, 2].map(() => add(s("path", { class: "replay-force", fill: "none", stroke: "#c0392b", "stroke-width": 2.5, "stroke-linejoin": "round" }))),
+  };
+  return parts;
+}
+
+/** Moves the scene to one frame. Links hang from their hinge along −z rotated by the hinge
+ *  angle about +y: direction (−sin q, −cos q) in (x, z). A pad's force is t1 along its link
+ *  toward the tip plus n along the inward normal (the direction closing moves the tip). */
+function drawReplayFrame(p, replay, values) {
+  const g = replay.geometry;
+  const v = Object.fromEntries(replay.columns.map((c, i) => [c, values[i]]));
+  const { X, Y } = p;
+  const palmZ = v.palm_z;
+  const th = Math.max(4 / PX_PER_M, g.palm_thickness_m);
+  Object.entries({ x: X(-g.palm_radius_m), y: Y(palmZ + th / 2), width: 2 * g.palm_radius_m * PX_PER_M, height: th * PX_PER_M })
+    .forEach(([k, val]) => p.palm.setAttribute(k, val));
+  const line = (el, a, b) => { el.setAttribute("x1", X(a[0])); el.setAttribute("y1", Y(a[1])); el.setAttribute("x2", X(b[0])); el.setAttribute("y2", Y(b[1])); };
+  const L = g.link_length_m;
+  ["index", "middle", "thumb"].forEach((name, i) => {
+    const q1 = v[`q1_${name}`], q2 = v[`q2_${name}`];
+    const base = [g.finger_bases_m[i][0], palmZ + g.finger_bases_m[i][1]];
+    const d1 = [-Math.sin(q1), -Math.cos(q1)], d2 = [-Math.sin(q1 + q2), -Math.cos(q1 + q2)];
+    const knuckle = [base[0] + L * d1[0], base[1] + L * d1[1]];
+    const tip = [knuckle[0] + L * d2[0], knuckle[1] + L * d2[1]];
+    const padStart = [knuckle[0] + g.pad_start_m * d2[0], knuckle[1] + g.pad_start_m * d2[1]];
+    const f = p.fingers[i];
+    line(f.proximal, base, knuckle);
+    line(f.distal, knuckle, tip);
+    line(f.pad, padStart, tip);
+    const inward = [g.closing_sign[i] * -Math.cos(q1 + q2), g.closing_sign[i] * Math.sin(q1 + q2)];
+    const t1 = v[`pad_${name}_t1`], n = v[`pad_${name}_n`];
+    const F = [t1 * d2[0] + n * inward[0], t1 * d2[1] + n * inward[1]];
+    const mid = [(padStart[0] + tip[0]) / 2, (padStart[1] + tip[1]) / 2];
+    const len = Math.hypot(F[0], F[1]) * ARROW_M_PER_N;
+    const arrow = p.arrows[i];
+    if (len * PX_PER_M < 1) { arrow.setAttribute("d", ""); return; }
+    const clip = Math.min(1, 0.08 / len); // at most 8 cm long
+    const end = [mid[0] + F[0] * ARROW_M_PER_N * clip, mid[1] + F[1] * ARROW_M_PER_N * clip];
+    const [x0, y0, x1, y1] = [X(mid[0]), Y(mid[1]), X(end[0]), Y(end[1])];
+    const a = Math.atan2(y1 - y0, x1 - x0), hd = 7;
+    arrow.setAttribute("d", `M${x0},${y0}L${x1},${y1}M${x1 - hd * Math.cos(a - 0.4)},${y1 - hd * Math.sin(a - 0.4)}L${x1},${y1}L${x1 - hd * Math.cos(a + 0.4)},${y1 - hd * Math.sin(a + 0.4)}`);
+  });
+  // The ball turns about +y: its local x axis points along (cos θ, −sin θ) in (x, z).
+  const r = g.ball_radius_m;
+  p.ball.setAttribute("cx", X(v.ball_x));
+  p.ball.setAttribute("cy", Y(v.ball_z));
+  line(p.mark, [v.ball_x, v.ball_z], [v.ball_x + r * Math.cos(v.ball_theta), v.ball_z - r * Math.sin(v.ball_theta)]);
 }
 
 /** A line chart of (episode, value) pairs with axes, the curriculum switch as a dashed line

@@ -4,8 +4,8 @@
 //! The episode runs the policy's mean action in a fresh world built from the trial's spec,
 //! reset with [`EVAL_SEED`], so `waddington sim --controller policy --trial-spec SPEC --seed
 //! EVAL_SEED` reproduces it. Frames are kept every [`REPLAY_EVERY_STEPS`]-th control step (and
-//! the last), as f32 in [`REPLAY_COLUMNS`] order: a 1,000-step episode is 251 frames × 19
-//! values, about 45 kB of JSON.
+//! the last), as f32 in [`REPLAY_COLUMNS`] order: a 1,000-step episode is 201 frames × 19
+//! values, about 63 kB of JSON (measured: 320 bytes a frame, 0.4 kB of the rest).
 
 use serde::{Deserialize, Serialize};
 
@@ -15,8 +15,8 @@ use crate::sweep::FieldError;
 /// checkpoints' replays differ only by the policy).
 pub const EVAL_SEED: u64 = 0x5EED;
 
-/// A frame is kept every this many control steps (40 ms at the SPEC's 10 ms), and the last.
-pub const REPLAY_EVERY_STEPS: u32 = 4;
+/// A frame is kept every this many control steps (50 ms at the SPEC's 10 ms), and the last.
+pub const REPLAY_EVERY_STEPS: u32 = 5;
 
 /// What each frame holds, by the names of `sim`'s trace columns (SI units: m, rad, N):
 /// the ball's x, z and unwrapped θ, the palm's height, the six hinge angles, and each pad's

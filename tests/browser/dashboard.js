@@ -124,6 +124,41 @@ async function main() {
     check((await page.locator(".curve svg line.switch").count()) === 4, "each learning curve marks the curriculum switch");
     await page.screenshot({ path: path.join(shots, "6-trial.png"), fullPage: true });
 
+    // 4b. The trial's replays: #replay animates a checkpoint's evaluation episode.
+    await page.locator("#replay svg .replay-ball").waitFor();
+    const replayOptions = await page.$$eval("#replay-episode option", (os) => os.map((o) => Number(o.value)));
+    check(replayOptions.length >= 2, `the replay selector lists the checkpoints (${replayOptions})`);
+    const scene = await page.$$eval("#replay svg *", (els) => els.map((e) => e.getAttribute("class")).filter(Boolean));
+    const count = (c) => scene.filter((x) => x === c).length;
+    check(count("replay-floor") === 1 && count("replay-band") === 1 && count("replay-palm") === 1 && count("replay-link") === 6 &&
+      count("replay-pad") === 3 && count("replay-ball") === 1 && count("replay-mark") === 1 && count("replay-force") === 3,
+      "the replay draws the floor, the lift band, the palm, both links and the pad of each finger, the ball with its mark and three force arrows");
+    const frameNow = async () => Number(await page.locator("#replay").getAttribute("data-frame"));
+    const f0 = await frameNow();
+    await page.waitForFunction((f) => Number(document.getElementById("replay").dataset.frame) !== f, f0, { timeout: 5000 });
+    check(true, `frames advance while the replay plays (from frame ${f0} to ${await frameNow()})`);
+    await page.click("#replay-play");
+    check((await page.locator("#replay").getAttribute("data-playing")) === "false", "the play button pauses");
+    const paused = await frameNow();
+    await page.waitForTimeout(400);
+    check((await frameNow()) === paused, `a paused replay stays on its frame (${paused})`);
+    const max = Number(await page.locator("#replay-scrubber").getAttribute("max"));
+    const picture = () => page.locator("#replay svg").innerHTML();
+    await page.locator("#replay-scrubber").fill("0");
+    const first = await picture();
+    await page.locator("#replay-scrubber").fill(String(max));
+    check((await frameNow()) === max && (await page.locator("#replay-scrubber").inputValue()) === String(max), `the scrubber moves the replay to its last frame (${max})`);
+    check((await picture()) !== first, "the scene at the last frame differs from the first");
+    await page.selectOption("#replay-speed", "2");
+    await page.selectOption("#replay-episode", String(replayOptions[0]));
+    await page.locator(".replay-stats", { hasText: `after ${replayOptions[0]} training episodes` }).waitFor({ timeout: 5000 });
+    check(true, `choosing checkpoint ${replayOptions[0]} loads its replay`);
+    await page.click("#replay-play");
+    const f1 = await frameNow();
+    await page.waitForFunction((f) => Number(document.getElementById("replay").dataset.frame) !== f, f1, { timeout: 5000 });
+    check(true, "play resumes the animation at 2× speed");
+    await page.locator("#replay").screenshot({ path: path.join(shots, "6b-replay.png") });
+
     check(errors.length === 0, `no console errors while browsing (${errors.join(" | ")})`);
 
     // 5. The new-sweep form refuses an invalid sweep, visibly, and stays on the form.

@@ -1,7 +1,8 @@
 //! The dashboard as a person sees it: the real coordinator (`waddington serve`) on loopback
 //! with a fresh SQLite file, a small sweep trained for real by a worker, and headless Chromium
 //! (Debian's `chromium`, driven by playwright-core from `tests/browser/dashboard.js`) looking
-//! at the sweep list while the worker runs, the sweep page's figures, a trial's curves and the
+//! at the sweep list while the worker runs, the sweep page's figures, a trial's curves and its
+//! animated replays (frames advance, pause, scrubber, speed, checkpoint selector), and the
 //! new-sweep form (refusing an invalid sweep, then creating one from the quick preset). Screenshots are kept in `target/dashboard-screenshots/`.
 //!
 //! Needs: `node`, `/usr/bin/chromium` (or `$CHROMIUM`) and `npm ci --prefix tests/browser`;
@@ -258,7 +259,7 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
         shots.display(),
         std::fs::read_to_string(dir.join("serve.log")).unwrap_or_default().lines().rev().take(40).collect::<Vec<_>>().join("\n")
     );
-    for shot in ["1-sweeps-queued.png", "3-sweeps-done.png", "4-sweep.png", "5-waddington.png", "7-form-refused.png", "8-form-created.png"] {
+    for shot in ["1-sweeps-queued.png", "3-sweeps-done.png", "4-sweep.png", "5-waddington.png", "6b-replay.png", "7-form-refused.png", "8-form-created.png"] {
         assert!(shots.join(shot).exists(), "screenshot {shot} was not kept");
     }
     let _ = std::fs::remove_dir_all(&dir);

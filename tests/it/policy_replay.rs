@@ -68,7 +68,7 @@ fn worker_uploads_replays_and_the_final_policy_replays_in_sim_bit_identically() 
     assert_eq!(episodes, [2, 4, 5], "{list}");
     assert_eq!(list["replays"][2]["has_policy"], true);
     let replay: Replay = serde_json::from_value(c.get(&format!("/api/trials/{trial}/replays/5"))).unwrap();
-    assert_eq!((replay.eval_seed, replay.steps, replay.frames.len()), (EVAL_SEED, 200, 50));
+    assert_eq!((replay.eval_seed, replay.steps, replay.frames.len()), (EVAL_SEED, 200, 40));
 
     // The final policy and the trial's spec, downloaded, drive `sim`.
     let mut r = common::http().get(&format!("{}/api/trials/{trial}/policy.safetensors", c.base)).call().unwrap();

@@ -210,7 +210,7 @@ fn replays_come_at_each_checkpoint_and_the_end_and_leave_the_metrics_unchanged()
     assert_eq!(replays.iter().map(|(r, _)| r.episode).collect::<Vec<_>>(), [2, 4, 5]);
     for (r, policy) in &replays {
         assert!(r.validate(spec.episodes).is_empty(), "{:?}", r.validate(spec.episodes));
-        assert_eq!((r.eval_seed, r.steps, r.every, r.frames.len()), (EVAL_SEED, 120, 4, 30));
+        assert_eq!((r.eval_seed, r.steps, r.every, r.frames.len()), (EVAL_SEED, 120, 5, 24));
         assert_eq!(r.columns, REPLAY_COLUMNS);
         // The same policy replays the same episode: the replay is a function of the policy.
         assert_eq!(evaluate(&spec, policy, r.episode), *r);
