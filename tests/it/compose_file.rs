@@ -17,12 +17,12 @@ fn command_of(service: &Value) -> Vec<String> {
 }
 
 /// The value following `flag` in an argument list.
-fn flag_value<'a>(args: &'a [String], flag: &str) -> Option<&'a str> {
+pub(crate) fn flag_value<'a>(args: &'a [String], flag: &str) -> Option<&'a str> {
     args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).map(String::as_str)
 }
 
 /// The `--long` flags a subcommand's `--help` lists.
-fn accepted_flags(subcommand: &str) -> Vec<String> {
+pub(crate) fn accepted_flags(subcommand: &str) -> Vec<String> {
     let out = Command::new(env!("CARGO_BIN_EXE_waddington")).args([subcommand, "--help"]).output().unwrap();
     assert!(out.status.success(), "`waddington {subcommand} --help` failed");
     String::from_utf8(out.stdout)
@@ -33,7 +33,7 @@ fn accepted_flags(subcommand: &str) -> Vec<String> {
         .collect()
 }
 
-fn assert_flags_accepted(args: &[String]) {
+pub(crate) fn assert_flags_accepted(args: &[String]) {
     let accepted = accepted_flags(&args[0]);
     for flag in args.iter().filter(|a| a.starts_with("--")) {
         assert!(accepted.contains(flag), "`waddington {}` does not accept {flag}; it accepts {accepted:?}", args[0]);

@@ -1,0 +1,112 @@
+//! No Slurm or Kubernetes runs on the build machines, so this checks `deploy/` against the
+//! binary itself, as `compose_file.rs` does for docker-compose.yml: every flag a command passes
+//! must be one the subcommand accepts, workers must take their token from the environment and
+//! use one slot per core they are given, and the Kubernetes coordinator's port, volume, probes
+//! and Service must agree with its `--listen` and `--db`.
+
+use serde_yaml::Value;
+
+use crate::compose_file::{assert_flags_accepted, flag_value};
+
+fn read(path: &str) -> String {
+    std::fs::read_to_string(format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+/// The arguments of the batch script's `exec "$WADDINGTON" …` line (continuations joined,
+/// shell quotes dropped).
+fn slurm_command(script: &str) -> Vec<String> {
+    let joined = script.replace("\\\n", " ");
+    let line = joined.lines().find(|l| l.trim_start().starts_with("exec ")).expect("an exec line");
+    line.split_whitespace().skip(2).map(|w| w.trim_matches('"').to_string()).collect()
+}
+
+#[test]
+fn slurm_array_runs_workers_with_the_binarys_flags_one_slot_per_core_and_the_token_from_the_environment() {
+    let script = read("deploy/slurm/waddington-work.sbatch");
+    let args = slurm_command(&script);
+    assert_eq!(args[0], "work");
+    assert_flags_accepted(&args);
+    assert_eq!(flag_value(&args, "--slots"), Some("${SLURM_CPUS_PER_TASK:-1}"), "one slot per allocated core");
+    assert!(args.iter().all(|a| a != "--token") && !script.contains("--token"), "the token must not be on the command line");
+    assert!(script.contains("WADDINGTON_WORKER_TOKEN:?"), "the script must insist on the token in the environment");
+    let directives: Vec<&str> = script.lines().filter_map(|l| l.strip_prefix("#SBATCH ")).collect();
+    assert!(directives.iter().any(|d| d.starts_with("--array=")), "an array job");
+    assert!(directives.iter().any(|d| d.starts_with("--cpus-per-task=")));
+    // SIGTERM to the batch shell, which exec has made the worker: slots checkpoint and release.
+    assert!(directives.iter().any(|d| d.starts_with("--signal=B:TERM@")) && script.contains("exec \"$WADDINGTON\" work"));
+    // Every #SBATCH line comes before the first command, or Slurm ignores it.
+    let first_command = script.lines().position(|l| !l.starts_with('#') && !l.trim().is_empty()).unwrap();
+    assert!(script.lines().skip(first_command).all(|l| !l.starts_with("#SBATCH")));
+}
+
+fn manifests(path: &str) -> Vec<Value> {
+    read(path).split("\n---\n").map(|doc| serde_yaml::from_str(doc).unwrap()).collect()
+}
+
+fn of_kind<'a>(docs: &'a [Value], kind: &str) -> &'a Value {
+    docs.iter().find(|d| d["kind"] == kind).unwrap_or_else(|| panic!("no {kind}"))
+}
+
+fn args_of(container: &Value) -> Vec<String> {
+    container["args"].as_sequence().expect("args is a list").iter().map(|v| v.as_str().unwrap().to_string()).collect()
+}
+
+fn secret_env(container: &Value, name: &str) -> bool {
+    container["env"].as_sequence().unwrap().iter().any(|e| e["name"] == name && e["valueFrom"]["secretKeyRef"]["name"] == "waddington-tokens")
+}
+
+#[test]
+fn kubernetes_coordinator_statefulset_volume_probes_and_service_agree_with_its_flags() {
+    let docs = manifests("deploy/k8s/coordinator.yaml");
+    let (set, service) = (of_kind(&docs, "StatefulSet"), of_kind(&docs, "Service"));
+    assert_eq!(set["spec"]["replicas"], 1, "SQLite has one writer: one coordinator");
+    let pod = &set["spec"]["template"];
+    let c = &pod["spec"]["containers"][0];
+    let args = args_of(c);
+    assert_eq!(args[0], "serve");
+    assert_flags_accepted(&args);
+
+    let listen = flag_value(&args, "--listen").unwrap();
+    assert!(listen.starts_with("0.0.0.0:"), "in a pod the coordinator must listen on all interfaces");
+    let port: u64 = listen.rsplit(':').next().unwrap().parse().unwrap();
+    let container_port = &c["ports"][0];
+    assert_eq!(container_port["containerPort"].as_u64(), Some(port));
+    for probe in ["readinessProbe", "livenessProbe"] {
+        assert_eq!(c[probe]["httpGet"]["path"], "/healthz");
+        assert_eq!(c[probe]["httpGet"]["port"], container_port["name"]);
+    }
+
+    let db = flag_value(&args, "--db").unwrap();
+    let mount = c["volumeMounts"].as_sequence().unwrap().iter().find(|m| db.starts_with(&format!("{}/", m["mountPath"].as_str().unwrap()))).expect("--db on a mounted volume");
+    let claims = set["spec"]["volumeClaimTemplates"].as_sequence().unwrap();
+    assert!(claims.iter().any(|t| t["metadata"]["name"] == mount["name"]), "the SQLite file's volume is a claim that follows the pod");
+    assert!(secret_env(c, "WADDINGTON_WORKER_TOKEN") && secret_env(c, "WADDINGTON_ADMIN_TOKEN"));
+
+    // The Service selects the pod and forwards to the coordinator's port.
+    for (k, v) in service["spec"]["selector"].as_mapping().unwrap() {
+        assert_eq!(&pod["metadata"]["labels"][k.as_str().unwrap()], v, "the Service must select the coordinator pod");
+    }
+    assert_eq!(set["spec"]["serviceName"], service["metadata"]["name"]);
+    let target = &service["spec"]["ports"][0]["targetPort"];
+    assert!(*target == container_port["name"] || target.as_u64() == Some(port));
+}
+
+#[test]
+fn kubernetes_workers_point_at_the_service_with_one_slot_per_requested_core() {
+    let coordinator = manifests("deploy/k8s/coordinator.yaml");
+    let service = of_kind(&coordinator, "Service");
+    let docs = manifests("deploy/k8s/worker.yaml");
+    let deployment = of_kind(&docs, "Deployment");
+    assert!(deployment["spec"]["replicas"].as_u64().is_some(), "a Deployment you scale");
+    let c = &deployment["spec"]["template"]["spec"]["containers"][0];
+    let args = args_of(c);
+    assert_eq!(args[0], "work");
+    assert_flags_accepted(&args);
+    let url = format!("http://{}:{}", service["metadata"]["name"].as_str().unwrap(), service["spec"]["ports"][0]["port"].as_u64().unwrap());
+    assert_eq!(flag_value(&args, "--server"), Some(url.as_str()));
+    assert_eq!(flag_value(&args, "--slots"), c["resources"]["requests"]["cpu"].as_str(), "one slot per requested core");
+    assert!(secret_env(c, "WADDINGTON_WORKER_TOKEN") && !args.iter().any(|a| a == "--token"));
+    let secret = manifests("deploy/k8s/secret.example.yaml");
+    let keys = of_kind(&secret, "Secret")["stringData"].as_mapping().unwrap().keys().map(|k| k.as_str().unwrap().to_string()).collect::<Vec<_>>();
+    assert_eq!(keys, ["worker-token", "admin-token"], "the keys both manifests read");
+}
