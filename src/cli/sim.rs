@@ -14,6 +14,10 @@ pub struct SimArgs {
     /// Study profile whose world to simulate: paper (SPEC §1), authors (SPEC §8) or lift.
     #[arg(long, default_value = "paper")]
     pub profile: String,
+    /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
+    /// repeatable.
+    #[arg(long = "world", value_name = "KEY=VALUE")]
+    pub world: Vec<String>,
     /// Print every joint's step response (time to 63 % and 95 % of a commanded step, as
     /// anchors/step_response.py measures MuJoCo's) with and without joint friction, instead of
     /// a trace.
@@ -69,6 +73,11 @@ pub struct SimArgs {
     /// Simulated time (s); 10 s = one SPEC episode.
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// A trial's spec (JSON: experiment::TrialSpec, or `GET /api/trials/{id}`'s answer): the
+    /// world, ball, tactile mode and episode length come from it, as in the trial's replays
+    /// (which also use `--seed` 24301, experiment::replay::EVAL_SEED).
+    #[arg(long, conflicts_with_all = ["object", "mass", "radius", "x_stiffness", "x_damping", "z_damping", "rot_damping", "tactile", "seconds"])]
+    pub trial_spec: Option<PathBuf>,
     /// Coefficients of the trace's reward columns (default: C3's, (0.51, 0.49)).
     #[arg(long, default_value_t = 0.51)]
     pub c_r: f64,
@@ -154,19 +163,46 @@ fn print_step_response(profile: &str, config: &SimConfig) {
     }
 }
 
+/// A trial's world, ball and tactile mode from `--trial-spec`.
+fn trial_spec_from(path: &PathBuf) -> anyhow::Result<(SimConfig, ObjectSpec, TactileMode)> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut value: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    if let Some(spec) = value.get_mut("spec") {
+        value = spec.take();
+    }
+    let spec: experiment::TrialSpec = serde_json::from_value(value).with_context(|| format!("{} is not a trial spec", path.display()))?;
+    let errors = spec.validate();
+    if !errors.is_empty() {
+        bail!("invalid trial spec in {}: {}", path.display(), errors.join("; "));
+    }
+    Ok((spec.sim_config(), spec.object.clone(), spec.tactile))
+}
+
 pub fn run(args: SimArgs) -> anyhow::Result<()> {
-    let mut config = world_from(&args.profile)?;
+    let world = || -> anyhow::Result<SimConfig> {
+        let c = experiment::params::apply_assignments(&world_from(&args.profile)?, &args.world, "world").map_err(anyhow::Error::msg)?;
+        let errors = c.validate();
+        if !errors.is_empty() {
+            bail!("invalid world: {}", errors.iter().map(|(f, m)| format!("world.{f}: {m}")).collect::<Vec<_>>().join("; "));
+        }
+        Ok(c)
+    };
     if args.step_response {
-        print_step_response(&args.profile, &config);
+        print_step_response(&args.profile, &world()?);
         return Ok(());
     }
-    let object = object_from(&args)?;
-    let tactile = tactile_from(&args.tactile)?;
-    if !(args.seconds > 0.0 && args.seconds.is_finite()) {
-        bail!("--seconds must be positive");
-    }
-    let steps = (args.seconds / config.control_dt_s).round().max(1.0) as u32;
-    config.steps_per_episode = steps;
+    let (config, object, tactile) = match &args.trial_spec {
+        Some(path) => trial_spec_from(path)?,
+        None => {
+            if !(args.seconds > 0.0 && args.seconds.is_finite()) {
+                bail!("--seconds must be positive");
+            }
+            let mut config = world()?;
+            config.steps_per_episode = (args.seconds / config.control_dt_s).round().max(1.0) as u32;
+            (config, object_from(&args)?, tactile_from(&args.tactile)?)
+        }
+    };
+    let steps = config.steps_per_episode;
     let mut controller = match args.controller.as_str() {
         "idle" => Driver::Scripted(Controller::idle()),
         "random" => Driver::Scripted(Controller::random(args.seed)),
