@@ -316,17 +316,19 @@ fn tactile_tests_at_last_episode(data: &SweepData) -> (Vec<Anova2>, Vec<TactileP
                 }
             }
         }
-        // Seeds present in every curriculum × mode.
-        let seeds: Vec<i64> = grid
+        // Only curricula that have finished trials in every mode take part in the two-way
+        // design (a running sweep has some cells still empty); seeds present in every cell.
+        let complete: Vec<&(String, Vec<(String, BySeed)>)> = grid.iter().filter(|(_, ms)| modes.iter().all(|m| ms.iter().any(|(mm, _)| mm == m))).collect();
+        let seeds: Vec<i64> = complete
             .first()
             .and_then(|(_, ms)| ms.first())
             .map(|(_, s)| s.keys().copied().collect::<Vec<_>>())
             .unwrap_or_default()
             .into_iter()
-            .filter(|seed| grid.iter().all(|(_, ms)| modes.iter().all(|m| ms.iter().any(|(mm, s)| mm == m && s.contains_key(seed)))))
+            .filter(|seed| complete.iter().all(|(_, ms)| modes.iter().all(|m| ms.iter().any(|(mm, s)| mm == m && s.contains_key(seed)))))
             .collect();
         for (mi, &metric) in SummaryMetrics::NAMES.iter().enumerate() {
-            let cells: Vec<Vec<Vec<f64>>> = grid
+            let cells: Vec<Vec<Vec<f64>>> = complete
                 .iter()
                 .map(|(_, ms)| {
                     modes

@@ -385,6 +385,35 @@ fn summary_has_the_two_way_anova_of_curriculum_and_touch_matching_statsmodels() 
 }
 
 #[test]
+fn summary_of_a_sweep_with_cells_still_empty_skips_them_in_the_two_way_design() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let req: SweepRequest = serde_json::from_value(serde_json::json!({
+            "name": "partial", "curricula": ["C1", "C2", "C3"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 2, "episodes": 2
+        }))
+        .unwrap();
+        let sw = s.create_sweep(&req.resolve().unwrap(), 1000.0).await.unwrap();
+        // Finish every trial but C3 with 3D force: C3 has only one mode so far.
+        while let Some(g) = s.claim("a", 0, 1000.0).await.unwrap().0 {
+            let (row, _) = s.trial(g.trial.id).await.unwrap();
+            let f = &row.factors;
+            if f.curriculum == "C3" && f.tactile == "3d" {
+                continue;
+            }
+            let lift = if f.curriculum == "C1" { 10.0 } else { 1.0 } + f.seed as f64 + if f.tactile == "3d" { 0.5 } else { 0.0 };
+            let batch: Vec<_> = (1..=2).map(|e| EpisodeMetrics { episode: e, mean_lift_mm: lift, ..Default::default() }).collect();
+            s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
+            s.complete(g.lease.id, &g.lease.token, 1002.0).await.unwrap();
+        }
+        let sum = summary::summarise(&summary::load(&s, sw, None).await.unwrap());
+        let c = sum.anova2.iter().find(|a| a.metric == "mean_lift_mm" && a.effect == "curriculum").expect("C1 and C2 are complete");
+        assert_eq!((c.df, c.seeds), (1.0, 2), "C3 is left out until it has every mode: {c:?}");
+        assert!(sum.tactile_paired.iter().all(|p| p.curriculum != "C3"));
+    });
+}
+
+#[test]
 fn summary_at_an_interval_off_the_point_grid_reads_the_episode_rows_and_agrees() {
     let dir = tempfile::tempdir().unwrap();
     rt().block_on(async {
