@@ -12,3 +12,4 @@ mod deploy_files;
 mod e2e_workers;
 mod policy_replay;
 mod server_e2e;
+mod train_profiles;
