@@ -472,3 +472,44 @@ fn figures_of_an_ended_sweep_take_only_full_length_trials_as_final_points() {
         assert_eq!(finals, vec![full.unwrap().0], "the failed trial is not drawn as an end point");
     });
 }
+
+/// Issue 13's livelock: a checkpoint stored ahead of the rows used to be offered on the next
+/// claim, the worker resumed past the gap, `complete` was refused without an attempt, the
+/// worker released, and the trial was leased again, forever. Now the checkpoint is never
+/// offered past the contiguous run of stored episodes, and a refused completion counts an
+/// attempt, so the loop ends (failed after `max_attempts`) even against a worker that keeps
+/// skipping episodes.
+#[test]
+fn checkpoint_ahead_of_the_rows_cannot_livelock_a_trial() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 1, 10).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let rows: Vec<_> = (1..=4).map(|e| metrics(e, 1.0)).collect();
+        s.ingest(g.lease.id, &g.lease.token, &rows, 1001.0).await.unwrap();
+        // A checkpoint after episode 8 while only 1..=4 are stored: not kept as a resume point.
+        let _ = s.put_checkpoint(g.lease.id, &g.lease.token, 8, b"weights-after-8", 1002.0).await;
+        s.release(g.lease.id, &g.lease.token, 1003.0).await.unwrap();
+
+        let mut now = 1010.0;
+        for round in 1..=10 {
+            let Some(g) = s.claim("b", 0, now).await.unwrap().0 else {
+                let t = &s.trials_of(sw).await.unwrap()[0];
+                assert_eq!(t.state, TrialState::Failed, "nothing to lease after {round} rounds, yet not failed");
+                return;
+            };
+            if let Some(ck) = &g.checkpoint {
+                assert!(ck.episode <= g.episodes_stored, "round {round}: offered checkpoint {} past stored {}", ck.episode, g.episodes_stored);
+            }
+            // A worker that resumes past the gap anyway: it sends 9..=10 and tries to complete.
+            let rest: Vec<_> = (9..=10).map(|e| metrics(e, 1.0)).collect();
+            s.ingest(g.lease.id, &g.lease.token, &rest, now + 1.0).await.unwrap();
+            assert!(matches!(s.complete(g.lease.id, &g.lease.token, now + 2.0).await, Err(StoreError::IncompleteTrial { .. })));
+            // What the worker did after a refused completion: release (ignored if already ended).
+            let _ = s.release(g.lease.id, &g.lease.token, now + 3.0).await;
+            now += 10.0;
+        }
+        panic!("the trial was leased 10 times without ending: livelock");
+    });
+}
