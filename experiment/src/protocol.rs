@@ -116,6 +116,27 @@ pub struct CheckpointInfo {
     pub url: String,
 }
 
+/// `PUT /api/leases/{id}/checkpoint?episode=N`'s answer: whether the checkpoint is now the
+/// trial's resume point, and if not, why.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CheckpointReply {
+    pub episode: u32,
+    pub bytes: u64,
+    pub stored: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ignored: Option<CheckpointIgnored>,
+}
+
+/// Why a checkpoint was answered but not kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CheckpointIgnored {
+    /// This lease already stored a checkpoint after more episodes.
+    Older,
+    /// Some episode up to the checkpoint's is not stored: resuming from it would skip rows.
+    AheadOfEpisodes,
+}
+
 /// `POST /api/leases/{id}/heartbeat`.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct HeartbeatRequest {

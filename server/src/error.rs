@@ -8,7 +8,7 @@ use experiment::sweep::FieldError;
 use serde_json::json;
 use thiserror::Error;
 
-use crate::model::describe_fields;
+use crate::model::{describe_fields, TrialState};
 use crate::store::StoreError;
 
 #[derive(Debug, Error)]
@@ -41,8 +41,9 @@ pub enum ApiError {
     /// One entry per bad field.
     #[error("invalid request: {}", describe_fields(.0))]
     Invalid(Vec<FieldError>),
-    #[error("trial has {stored} of {total} episodes stored; send the rest before completing")]
-    IncompleteTrial { stored: i64, total: i64 },
+    /// `complete` with episodes missing: the lease ended and the attempt counted.
+    #[error("trial has {stored} of {total} episodes stored; the attempt is counted and the trial is {trial_state}")]
+    IncompleteTrial { stored: i64, total: i64, trial_state: TrialState, attempts: i64 },
     /// The request took longer than the coordinator allows; safe to retry.
     #[error("the request took longer than {0} s")]
     Timeout(u64),
@@ -61,7 +62,9 @@ impl From<StoreError> for ApiError {
             StoreError::LeaseNotCurrent { lease_id, state } => ApiError::LeaseNotCurrent { lease_id, state: state.to_string() },
             StoreError::Conflict(m) => ApiError::Conflict(m),
             StoreError::Invalid(fields) => ApiError::Invalid(fields),
-            StoreError::IncompleteTrial { stored, total } => ApiError::IncompleteTrial { stored, total },
+            StoreError::IncompleteTrial { stored, total, change } => {
+                ApiError::IncompleteTrial { stored, total, trial_state: change.state, attempts: change.attempts }
+            }
             StoreError::Database(e) => ApiError::Database(e),
             e @ (StoreError::Migrations(_) | StoreError::Corrupt(_)) => ApiError::Internal(e.to_string()),
         }
@@ -120,9 +123,11 @@ impl IntoResponse for ApiError {
         match &self {
             ApiError::Invalid(fields) => body["fields"] = json!(fields),
             ApiError::LeaseNotCurrent { state, .. } => body["lease_state"] = json!(state),
-            ApiError::IncompleteTrial { stored, total } => {
+            ApiError::IncompleteTrial { stored, total, trial_state, attempts } => {
                 body["episodes_stored"] = json!(stored);
                 body["episodes_total"] = json!(total);
+                body["trial_state"] = json!(trial_state);
+                body["attempts"] = json!(attempts);
             }
             _ => {}
         }

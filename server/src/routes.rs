@@ -9,7 +9,7 @@ use axum::http::{header, StatusCode, Uri};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use experiment::protocol::{ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd};
+use experiment::protocol::{CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd};
 use experiment::sweep::SweepRequest;
 use futures_util::stream::Stream;
 use serde::Deserialize;
@@ -18,7 +18,7 @@ use serde_json::json;
 use crate::error::ApiError;
 use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, OptionalJson, RawBody, WorkerAuth};
 use crate::model::{LeaseId, SweepId, TrialChange, TrialId, TrialState};
-use crate::store::{now_s, LeaseEnded};
+use crate::store::{now_s, LeaseEnded, StoreError};
 use crate::{summary, AppState};
 
 type ApiResult<T> = Result<T, ApiError>;
@@ -239,9 +239,12 @@ pub async fn put_checkpoint(
     LeaseToken(token): LeaseToken,
     ApiQuery(q): ApiQuery<CheckpointQuery>,
     RawBody(bytes): RawBody,
-) -> ApiResult<Json<serde_json::Value>> {
-    state.store.put_checkpoint(LeaseId(id), &token, q.episode, &bytes, now_s()).await?;
-    Ok(Json(json!({"episode": q.episode, "bytes": bytes.len()})))
+) -> ApiResult<Json<CheckpointReply>> {
+    let reply = state.store.put_checkpoint(LeaseId(id), &token, q.episode, &bytes, now_s()).await?;
+    if let Some(why) = reply.ignored {
+        tracing::warn!(lease = id, episode = q.episode, ?why, "checkpoint not kept");
+    }
+    Ok(Json(reply))
 }
 
 pub async fn get_checkpoint(
@@ -269,7 +272,14 @@ pub async fn complete(
     ApiPath(id): ApiPath<i64>,
     LeaseToken(token): LeaseToken,
 ) -> ApiResult<Json<LeaseEnd>> {
-    let end = state.store.complete(LeaseId(id), &token, now_s()).await?;
+    let end = match state.store.complete(LeaseId(id), &token, now_s()).await {
+        Err(StoreError::IncompleteTrial { stored, total, change }) => {
+            tracing::warn!(trial = change.trial_id.0, lease = id, stored, total, state = %change.state, "completion refused; attempt counted");
+            state.events.trial_changed(&change, None);
+            return Err(StoreError::IncompleteTrial { stored, total, change }.into());
+        }
+        r => r?,
+    };
     tracing::info!(trial = end.reply.trial_id.0, lease = id, "trial done");
     Ok(ended(&state, end))
 }

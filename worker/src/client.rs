@@ -16,11 +16,11 @@ use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use experiment::protocol::{ClaimRequest, EpisodeBatch, FailRequest, HeartbeatRequest, LeaseEnding, LeaseGrant, LeaseInfo};
+use experiment::protocol::{CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatRequest, LeaseEnding, LeaseGrant, LeaseInfo};
 use experiment::EpisodeMetrics;
 use serde::Serialize;
 
-use crate::trial::{run_trial, Checkpoint, Control, TrialSink};
+use crate::trial::{run_trial, Checkpoint, Control, TrialError, TrialSink};
 
 /// How a worker behaves; the defaults suit a coordinator on a LAN.
 #[derive(Debug, Clone)]
@@ -336,7 +336,16 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdow
         next_try: Instant::now(),
         refused: None,
     };
-    let result = run_trial(&lease.spec, resume.as_ref(), &mut sink);
+    let mut result = run_trial(&lease.spec, resume.as_ref(), &mut sink);
+    // A checkpoint the runner refuses before its first episode (another trial's, a corrupt
+    // one) is dropped and the trial starts over: its rows are deterministic, so those already
+    // stored are ignored, and this lease's first checkpoint replaces the unusable one.
+    if resume.is_some() && flags.last_episode.load(Ordering::Relaxed) == 0 && !flags.lost.load(Ordering::Relaxed) {
+        if let Err(e @ (TrialError::CheckpointMismatch(_) | TrialError::BadCheckpoint(_) | TrialError::Ppo(_))) = &result {
+            tracing::error!(trial_id = trial_id.0, "unusable checkpoint, starting the trial over: {e}");
+            result = run_trial(&lease.spec, None, &mut sink);
+        }
+    }
 
     let outcome = match result {
         _ if flags.lost.load(Ordering::Relaxed) => {
@@ -423,11 +432,11 @@ fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: LeaseEnding, reason: Optio
             Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => return Ok(()),
             Reply::LeaseLost => return Ok(()),
             Reply::Fatal(ClientError::Unauthorized(b)) => return Err(ClientError::Unauthorized(b)),
-            // "complete" refused (422 incomplete_trial: some row is missing): give the trial
-            // back, so it is re-leased at once and resumed, instead of lingering to expiry.
+            // "complete" refused (422 incomplete_trial: some row is missing): the coordinator
+            // has ended the lease, counted the attempt and requeued (or failed) the trial.
             Reply::Fatal(e) if how == LeaseEnding::Complete => {
-                tracing::error!(lease = lease.id.0, "complete refused ({e}); releasing the trial");
-                return end_lease(c, lease, LeaseEnding::Release, None, shutdown, config);
+                tracing::error!(lease = lease.id.0, "complete refused ({e}); the coordinator requeued the trial");
+                return Ok(());
             }
             Reply::Fatal(e) => {
                 tracing::error!(lease = lease.id.0, "{how} refused: {e}");
@@ -501,7 +510,13 @@ impl UploadSink<'_> {
         }
         if let Some(ck) = &self.pending_checkpoint {
             match self.c.put_checkpoint(self.lease, ck) {
-                Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => self.pending_checkpoint = None,
+                Reply::Ok(v) => {
+                    if let Ok(CheckpointReply { stored: false, ignored, episode, .. }) = serde_json::from_value(v) {
+                        tracing::warn!(lease = self.lease.id.0, episode, "checkpoint not kept by the coordinator: {ignored:?}");
+                    }
+                    self.pending_checkpoint = None;
+                }
+                Reply::NoContent | Reply::Bytes(_) => self.pending_checkpoint = None,
                 Reply::LeaseLost => {
                     self.flags.lost.store(true, Ordering::Relaxed);
                     return false;

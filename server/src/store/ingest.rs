@@ -3,10 +3,10 @@
 
 use std::collections::HashSet;
 
-use experiment::protocol::IngestReply;
+use experiment::protocol::{CheckpointIgnored, CheckpointReply, IngestReply};
 use experiment::sweep::FieldError;
 use experiment::EpisodeMetrics;
-use sqlx::{QueryBuilder, Sqlite};
+use sqlx::{QueryBuilder, Sqlite, Transaction};
 
 use super::trials::episode_columns;
 use super::{Store, StoreError, StoreResult};
@@ -105,9 +105,12 @@ impl Store {
         })
     }
 
-    /// Stores the trial's checkpoint taken after `episode` episodes (an older one never
-    /// replaces a newer one).
-    pub async fn put_checkpoint(&self, lease_id: LeaseId, token: &str, episode: u32, bytes: &[u8], now: f64) -> StoreResult<()> {
+    /// Keeps the trial's checkpoint taken after `episode` episodes as its resume point, unless
+    /// some episode up to it is not stored (resuming would skip rows; the rows of a worker are
+    /// always sent before its checkpoint, so this is a confused worker) or this lease already
+    /// stored a later one. A checkpoint of an earlier lease is replaced whatever its episode:
+    /// this lease did not resume from it (it was not offered, or the worker found it unusable).
+    pub async fn put_checkpoint(&self, lease_id: LeaseId, token: &str, episode: u32, bytes: &[u8], now: f64) -> StoreResult<CheckpointReply> {
         let mut tx = self.begin_immediate().await?;
         let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
         if episode == 0 || episode as i64 > lease.episodes {
@@ -116,39 +119,62 @@ impl Store {
         if bytes.is_empty() {
             return Err(StoreError::field("body", "the checkpoint is empty"));
         }
-        sqlx::query(
-            "UPDATE trials SET checkpoint = ?, checkpoint_episode = ?, updated_at = ?
-             WHERE id = ? AND (checkpoint_episode IS NULL OR checkpoint_episode <= ?)",
-        )
-        .bind(bytes)
-        .bind(episode as i64)
-        .bind(now)
-        .bind(lease.trial_id)
-        .bind(episode as i64)
-        .execute(&mut *tx)
-        .await?;
+        let mut reply = CheckpointReply { episode, bytes: bytes.len() as u64, stored: false, ignored: None };
+        let prefix = stored_prefix(&mut tx, lease.trial_id).await?;
+        let held: Option<(LeaseId, i64)> =
+            sqlx::query_as("SELECT lease_id, episode FROM checkpoints WHERE trial_id = ?").bind(lease.trial_id).fetch_optional(&mut *tx).await?;
+        if episode as i64 > prefix {
+            reply.ignored = Some(CheckpointIgnored::AheadOfEpisodes);
+        } else if held.is_some_and(|(by, at)| by == lease.id && at > episode as i64) {
+            reply.ignored = Some(CheckpointIgnored::Older);
+        } else {
+            sqlx::query(
+                "INSERT INTO checkpoints (trial_id, lease_id, episode, bytes, stored_at) VALUES (?, ?, ?, ?, ?)
+                 ON CONFLICT (trial_id) DO UPDATE SET lease_id = excluded.lease_id, episode = excluded.episode,
+                     bytes = excluded.bytes, stored_at = excluded.stored_at",
+            )
+            .bind(lease.trial_id)
+            .bind(lease.id)
+            .bind(episode as i64)
+            .bind(bytes)
+            .bind(now)
+            .execute(&mut *tx)
+            .await?;
+            reply.stored = true;
+        }
         self.renew(&mut tx, &lease, now).await?;
         tx.commit().await?;
-        Ok(())
+        Ok(reply)
     }
 
     /// The trial's latest checkpoint: (episode, bytes).
     pub async fn get_checkpoint(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<(i64, Vec<u8>)> {
-        #[derive(sqlx::FromRow)]
-        struct Stored {
-            checkpoint_episode: Option<i64>,
-            checkpoint: Option<Vec<u8>>,
-        }
         let mut tx = self.pool.begin().await?;
         let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
-        let row: Option<Stored> =
-            sqlx::query_as("SELECT checkpoint_episode, checkpoint FROM trials WHERE id = ?").bind(lease.trial_id).fetch_optional(&mut *tx).await?;
+        let row: Option<(i64, Vec<u8>)> =
+            sqlx::query_as("SELECT episode, bytes FROM checkpoints WHERE trial_id = ?").bind(lease.trial_id).fetch_optional(&mut *tx).await?;
         tx.commit().await?;
-        match row {
-            Some(Stored { checkpoint_episode: Some(episode), checkpoint: Some(bytes) }) => Ok((episode, bytes)),
-            _ => Err(StoreError::NotFound(format!("checkpoint of trial {}", lease.trial_id))),
-        }
+        row.ok_or_else(|| StoreError::NotFound(format!("checkpoint of trial {}", lease.trial_id)))
     }
+}
+
+/// Highest n such that episodes 1..=n of the trial are all stored (without a scan when the
+/// stored episodes are exactly 1..=last).
+pub(super) async fn stored_prefix(tx: &mut Transaction<'static, Sqlite>, trial_id: TrialId) -> StoreResult<i64> {
+    let (done, last): (i64, i64) =
+        sqlx::query_as("SELECT episodes_done, last_episode FROM trials WHERE id = ?").bind(trial_id).fetch_one(&mut **tx).await?;
+    if done == last {
+        return Ok(last);
+    }
+    let episodes: Vec<i64> = sqlx::query_scalar("SELECT episode FROM episodes WHERE trial_id = ? ORDER BY episode").bind(trial_id).fetch_all(&mut **tx).await?;
+    let mut n = 0;
+    for e in episodes {
+        if e != n + 1 {
+            break;
+        }
+        n = e;
+    }
+    Ok(n)
 }
 
 /// Largest magnitude accepted for any metric: far beyond any real episode, and small enough

@@ -6,6 +6,7 @@ use experiment::protocol::{CheckpointInfo, LeaseGrant, LeaseInfo, LeaseEnd, Leas
 use experiment::TrialSpec;
 use sqlx::{Sqlite, Transaction};
 
+use super::ingest::stored_prefix;
 use super::tokens::{new_token, same_token};
 use super::{Store, StoreError, StoreResult};
 use crate::model::{LeaseId, LeaseState, SweepId, SweepState, TrialChange, TrialId, TrialState};
@@ -47,10 +48,6 @@ struct QueuedTrial {
     sweep_id: SweepId,
     attempts: i64,
     spec: String,
-    checkpoint_episode: Option<u32>,
-    checkpoint_bytes: Option<i64>,
-    episodes_done: i64,
-    last_episode: i64,
 }
 
 #[derive(sqlx::FromRow)]
@@ -74,8 +71,7 @@ impl Store {
         let mut tx = self.begin_immediate().await?;
         let changes = self.expire_stale_in(&mut tx, now).await?;
         let next: Option<QueuedTrial> = sqlx::query_as(
-            "SELECT id, sweep_id, attempts, spec, checkpoint_episode, length(checkpoint) AS checkpoint_bytes, episodes_done, last_episode
-             FROM trials WHERE state = ? ORDER BY sweep_id, idx LIMIT 1",
+            "SELECT id, sweep_id, attempts, spec FROM trials WHERE state = ? ORDER BY sweep_id, idx LIMIT 1",
         )
         .bind(TrialState::Queued)
         .fetch_optional(&mut *tx)
@@ -113,12 +109,14 @@ impl Store {
             .bind(SweepState::Queued)
             .execute(&mut *tx)
             .await?;
-        let episodes_stored = if t.episodes_done == t.last_episode { t.last_episode } else { contiguous_prefix(&mut tx, t.id).await? };
+        // A checkpoint past the contiguous run of stored episodes would make the worker skip
+        // the missing ones, and its completion be refused: it is dropped, never offered.
+        let episodes_stored = stored_prefix(&mut tx, t.id).await?;
+        sqlx::query("DELETE FROM checkpoints WHERE trial_id = ? AND episode > ?").bind(t.id).bind(episodes_stored).execute(&mut *tx).await?;
+        let held: Option<(u32, i64)> =
+            sqlx::query_as("SELECT episode, length(bytes) FROM checkpoints WHERE trial_id = ?").bind(t.id).fetch_optional(&mut *tx).await?;
         tx.commit().await?;
-        let checkpoint = match (t.checkpoint_episode, t.checkpoint_bytes) {
-            (Some(episode), Some(bytes)) => Some(CheckpointInfo { episode, bytes, url: format!("/api/leases/{lease_id}/checkpoint") }),
-            _ => None,
-        };
+        let checkpoint = held.map(|(episode, bytes)| CheckpointInfo { episode, bytes, url: format!("/api/leases/{lease_id}/checkpoint") });
         let spec: TrialSpec = serde_json::from_str(&t.spec).map_err(|e| StoreError::Corrupt(format!("stored spec: {e}")))?;
         let grant = LeaseGrant {
             lease: LeaseInfo { id: lease_id, token, ttl_s: self.policy.ttl_s, expires_at },
@@ -174,13 +172,23 @@ impl Store {
         Ok(expires_at)
     }
 
-    /// The trial is finished: refused while some episode is missing.
+    /// The trial is finished. Refused while some episode is missing, and then the attempt
+    /// ends (counted; the trial is requeued, or failed after the maximum).
     pub async fn complete(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<LeaseEnded> {
         let mut tx = self.begin_immediate().await?;
         let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
         let stored: i64 = sqlx::query_scalar("SELECT episodes_done FROM trials WHERE id = ?").bind(lease.trial_id).fetch_one(&mut *tx).await?;
         if stored < lease.episodes {
-            return Err(StoreError::IncompleteTrial { stored, total: lease.episodes });
+            // The worker believes it finished, yet rows are missing: this attempt is over and
+            // counts, so a worker that keeps doing this cannot lease the trial forever.
+            let reason = format!("completion refused with {stored} of {} episodes stored", lease.episodes);
+            sqlx::query("UPDATE leases SET state = ?, ended_at = ? WHERE id = ?").bind(LeaseState::Failed).bind(now).bind(lease.id).execute(&mut *tx).await?;
+            let change = self
+                .end_attempt(&mut tx, lease.id, lease.trial_id, true, &reason, now)
+                .await?
+                .ok_or_else(|| StoreError::Corrupt("lease and trial disagree".into()))?;
+            tx.commit().await?;
+            return Err(StoreError::IncompleteTrial { stored, total: lease.episodes, change });
         }
         sqlx::query("UPDATE leases SET state = ?, ended_at = ? WHERE id = ?")
             .bind(LeaseState::Completed)
@@ -289,17 +297,4 @@ impl Store {
         }
         Ok(Some(TrialChange { sweep_id: end.sweep_id, trial_id, state: end.state, attempts: end.attempts }))
     }
-}
-
-/// Highest n such that episodes 1..=n are all stored.
-async fn contiguous_prefix(tx: &mut Transaction<'static, Sqlite>, trial_id: TrialId) -> StoreResult<i64> {
-    let episodes: Vec<i64> = sqlx::query_scalar("SELECT episode FROM episodes WHERE trial_id = ? ORDER BY episode").bind(trial_id).fetch_all(&mut **tx).await?;
-    let mut n = 0;
-    for e in episodes {
-        if e != n + 1 {
-            break;
-        }
-        n = e;
-    }
-    Ok(n)
 }

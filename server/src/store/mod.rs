@@ -66,8 +66,9 @@ pub enum StoreError {
     /// One entry per bad field.
     #[error("invalid request: {}", crate::model::describe_fields(.0))]
     Invalid(Vec<FieldError>),
-    #[error("trial has {stored} of {total} episodes stored; send the rest before completing")]
-    IncompleteTrial { stored: i64, total: i64 },
+    /// `complete` with episodes missing; the attempt ended as `change` says.
+    #[error("trial has {stored} of {total} episodes stored; the attempt is counted and the trial {}", .change.state)]
+    IncompleteTrial { stored: i64, total: i64, change: TrialChange },
     #[error("database: {0}")]
     Database(#[from] sqlx::Error),
     #[error("migrations: {0}")]

@@ -32,7 +32,8 @@ pub struct TrialRow {
 }
 
 const TRIAL_COLUMNS: &str = "id, sweep_id, idx, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, state, attempts, worker,
-     last_episode, episodes_done, episodes, latest, fail_reason, checkpoint_episode, cell";
+     last_episode, episodes_done, episodes, latest, fail_reason, cell,
+     (SELECT c.episode FROM checkpoints c WHERE c.trial_id = trials.id) AS checkpoint_episode";
 
 /// `COLUMNS` of [`EpisodeMetrics`], as a SQL column list.
 pub(super) fn episode_columns() -> String {

@@ -264,9 +264,15 @@ fn bad_worker_calls_are_refused_and_change_nothing() {
     assert_eq!(ck.1["fields"][0]["field"], "episode");
     let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token), "application/octet-stream", b"x");
     assert_eq!(ck.0, 400);
-    let (st, v) = s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({}));
-    assert_eq!((st, v["code"].as_str(), v["episodes_stored"].as_i64()), (422, Some("incomplete_trial"), Some(1)));
     assert_eq!(snapshot(&s), before, "refused worker calls changed the database");
+    // A refused completion is the one refusal that changes something: the attempt ends, counted.
+    let (st, v) = s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({}));
+    assert_eq!(
+        (st, v["code"].as_str(), v["episodes_stored"].as_i64(), v["trial_state"].as_str(), v["attempts"].as_i64()),
+        (422, Some("incomplete_trial"), Some(1), Some("queued"), Some(1)),
+        "{v}"
+    );
+    assert_eq!(s.post(&format!("/api/leases/{lease}/heartbeat"), &lease_hdr(&token), &json!({})).1["lease_state"], "failed");
     let (_, st) = s.get(&format!("/api/sweeps/{id}"), &[]);
     assert_eq!(st["episodes_done"], 1);
 }
@@ -433,6 +439,8 @@ fn checkpoints_have_their_own_size_limit() {
     });
     create_tiny(&s);
     let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
+    let rows: Vec<Value> = (1..=3).map(|e| episode(e, 1.0, 1.0, 1.0, 1.0)).collect();
+    assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({"episodes": rows})).0, 200);
     let path = format!("/api/leases/{lease}/checkpoint?episode=3");
     let big = vec![7u8; 200 << 10];
     let (st, v) = s.send("PUT", &path, &lease_hdr(&token), "application/octet-stream", &big);

@@ -1,5 +1,6 @@
 //! The store's lease and ingestion rules, with explicit clocks (no sleeping).
 
+use experiment::protocol::CheckpointIgnored;
 use experiment::sweep::SweepRequest;
 use experiment::EpisodeMetrics;
 use server::model::{SweepState, TrialState};
@@ -218,8 +219,16 @@ fn complete_needs_every_episode_and_finishes_the_sweep() {
         for w in ["a", "b"] {
             let g = s.claim(w, 0, 1000.0).await.unwrap().0.unwrap();
             s.ingest(g.lease.id, &g.lease.token, &[metrics(1, 1.0), metrics(3, 3.0)], 1001.0).await.unwrap();
-            assert!(matches!(s.complete(g.lease.id, &g.lease.token, 1002.0).await, Err(StoreError::IncompleteTrial { stored: 2, total: 3 })));
+            // Refused, and the attempt ends and counts: the trial is queued again.
+            let refused = s.complete(g.lease.id, &g.lease.token, 1002.0).await;
+            assert!(
+                matches!(&refused, Err(StoreError::IncompleteTrial { stored: 2, total: 3, change }) if change.state == TrialState::Queued && change.attempts == 1),
+                "{refused:?}"
+            );
+            assert_eq!(not_current(s.heartbeat(g.lease.id, &g.lease.token, 1002.5).await), "failed");
             assert_eq!(s.sweep_status(sw).await.unwrap().state, SweepState::Running);
+            let g = s.claim(w, 0, 1002.6).await.unwrap().0.unwrap();
+            assert_eq!((g.trial.attempt, g.episodes_stored), (2, 1));
             s.ingest(g.lease.id, &g.lease.token, &[metrics(2, 2.0)], 1003.0).await.unwrap();
             let end = s.complete(g.lease.id, &g.lease.token, 1004.0).await.unwrap();
             assert_eq!(end.reply.trial_state, TrialState::Done);
@@ -241,9 +250,13 @@ fn re_leased_trial_resumes_from_its_checkpoint() {
         assert!(g.checkpoint.is_none());
         let batch: Vec<_> = (1..=6).map(|e| metrics(e, 1.0)).collect();
         s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
-        s.put_checkpoint(g.lease.id, &g.lease.token, 5, b"weights-after-5", 1002.0).await.unwrap();
-        // An older checkpoint arriving late does not replace the newer one.
-        s.put_checkpoint(g.lease.id, &g.lease.token, 3, b"weights-after-3", 1002.5).await.unwrap();
+        assert!(s.put_checkpoint(g.lease.id, &g.lease.token, 5, b"weights-after-5", 1002.0).await.unwrap().stored);
+        // An older checkpoint arriving late does not replace the newer one, and says so.
+        let late = s.put_checkpoint(g.lease.id, &g.lease.token, 3, b"weights-after-3", 1002.5).await.unwrap();
+        assert_eq!((late.stored, late.ignored), (false, Some(CheckpointIgnored::Older)));
+        // One past the stored rows (1..=6) is not kept either.
+        let ahead = s.put_checkpoint(g.lease.id, &g.lease.token, 8, b"weights-after-8", 1002.6).await.unwrap();
+        assert_eq!((ahead.stored, ahead.ignored), (false, Some(CheckpointIgnored::AheadOfEpisodes)));
         s.release(g.lease.id, &g.lease.token, 1003.0).await.unwrap();
         let g2 = s.claim("b", 1, 1004.0).await.unwrap().0.unwrap();
         let ck = g2.checkpoint.unwrap();
@@ -511,5 +524,27 @@ fn checkpoint_ahead_of_the_rows_cannot_livelock_a_trial() {
             now += 10.0;
         }
         panic!("the trial was leased 10 times without ending: livelock");
+    });
+}
+
+/// A lease that did not resume from the stored checkpoint (the worker found it unusable, e.g.
+/// another trial's, and started over) replaces it with its own, though they are older.
+#[test]
+fn a_later_lease_replaces_a_checkpoint_it_did_not_resume_from() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        sweep(&s, 1, 10).await;
+        let g = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let rows: Vec<_> = (1..=8).map(|e| metrics(e, 1.0)).collect();
+        s.ingest(g.lease.id, &g.lease.token, &rows, 1001.0).await.unwrap();
+        assert!(s.put_checkpoint(g.lease.id, &g.lease.token, 8, b"unusable", 1002.0).await.unwrap().stored);
+        s.release(g.lease.id, &g.lease.token, 1003.0).await.unwrap();
+        let g2 = s.claim("b", 0, 1004.0).await.unwrap().0.unwrap();
+        assert_eq!(g2.checkpoint.unwrap().episode, 8);
+        let r = s.put_checkpoint(g2.lease.id, &g2.lease.token, 2, b"fresh-after-2", 1005.0).await.unwrap();
+        assert!(r.stored, "{r:?}");
+        let (episode, bytes) = s.get_checkpoint(g2.lease.id, &g2.lease.token, 1006.0).await.unwrap();
+        assert_eq!((episode, bytes.as_slice()), (2, &b"fresh-after-2"[..]));
     });
 }
