@@ -20,6 +20,13 @@ pub enum ApiError {
     BadRequest(String),
     #[error("missing or wrong bearer token")]
     Unauthorized,
+    /// Refused whatever the credentials: a browser-borne request to an unauthenticated
+    /// coordinator (foreign Host or Origin, a cross-site POST).
+    #[error("{0}")]
+    Forbidden(String),
+    /// Too many of something already (event-stream subscribers); try again later.
+    #[error("{0}")]
+    Busy(String),
     #[error("{0} not found")]
     NotFound(String),
     /// No route at this path.
@@ -81,13 +88,14 @@ impl ApiError {
         match self {
             ApiError::MalformedJson(_) | ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
             ApiError::Unauthorized => StatusCode::UNAUTHORIZED,
+            ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
             ApiError::NotFound(_) | ApiError::NoRoute(_) => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::LeaseNotCurrent { .. } | ApiError::Conflict(_) | ApiError::NoData(_) => StatusCode::CONFLICT,
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid(_) | ApiError::IncompleteTrial { .. } => StatusCode::UNPROCESSABLE_ENTITY,
-            ApiError::Timeout(_) => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::Timeout(_) | ApiError::Busy(_) => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -97,6 +105,8 @@ impl ApiError {
             ApiError::MalformedJson(_) => "malformed_json",
             ApiError::BadRequest(_) => "bad_request",
             ApiError::Unauthorized => "unauthorized",
+            ApiError::Forbidden(_) => "forbidden",
+            ApiError::Busy(_) => "busy",
             ApiError::NotFound(_) => "not_found",
             ApiError::NoRoute(_) => "no_route",
             ApiError::MethodNotAllowed => "method_not_allowed",
@@ -132,8 +142,14 @@ impl IntoResponse for ApiError {
             _ => {}
         }
         let mut resp = (status, Json(body)).into_response();
-        if let ApiError::Unauthorized = self {
-            resp.headers_mut().insert("www-authenticate", axum::http::HeaderValue::from_static("Bearer"));
+        match self {
+            ApiError::Unauthorized => {
+                resp.headers_mut().insert("www-authenticate", axum::http::HeaderValue::from_static("Bearer"));
+            }
+            ApiError::Busy(_) | ApiError::Timeout(_) => {
+                resp.headers_mut().insert("retry-after", axum::http::HeaderValue::from_static("5"));
+            }
+            _ => {}
         }
         resp
     }

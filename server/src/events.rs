@@ -52,6 +52,11 @@ impl Events {
         self.tx.subscribe()
     }
 
+    /// Open event streams.
+    pub fn subscribers(&self) -> usize {
+        self.tx.receiver_count()
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
         self.inner.lock().unwrap_or_else(|p| p.into_inner())
     }

@@ -8,6 +8,7 @@ use bytes::Bytes;
 use serde::de::DeserializeOwned;
 
 use crate::error::ApiError;
+use crate::store::same_secret;
 use crate::AppState;
 
 /// A JSON body: 415 without a JSON content type, 413 when too large, 400 when not JSON,
@@ -18,12 +19,7 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
-        let is_json = req
-            .headers()
-            .get(header::CONTENT_TYPE)
-            .and_then(|v| v.to_str().ok())
-            .is_some_and(|ct| ct.split(';').next().unwrap_or("").trim().eq_ignore_ascii_case("application/json"));
-        if !is_json {
+        if !is_json(req.headers()) {
             return Err(ApiError::UnsupportedMediaType("application/json"));
         }
         let bytes = body_bytes(req, state).await?;
@@ -122,11 +118,6 @@ fn bearer(parts: &Parts) -> Option<&str> {
     parts.headers.get(header::AUTHORIZATION)?.to_str().ok()?.strip_prefix("Bearer ").map(str::trim)
 }
 
-/// Compares without stopping at the first differing byte.
-fn same_secret(a: &str, b: &str) -> bool {
-    a.len() == b.len() && a.bytes().zip(b.bytes()).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
-}
-
 fn check(parts: &Parts, token: &Option<String>) -> Result<(), ApiError> {
     match token {
         None => Ok(()),
@@ -155,6 +146,32 @@ impl FromRequestParts<AppState> for AdminAuth {
     async fn from_request_parts(parts: &mut Parts, state: &AppState) -> Result<Self, ApiError> {
         check(parts, &state.config.admin_token).map(|_| AdminAuth)
     }
+}
+
+/// Present on admin calls without a JSON body (cancelling a sweep). Without an admin token,
+/// a page on another site could make the browser POST here (a form, or `fetch` in `no-cors`
+/// mode, needs no preflight); such a request can carry neither a JSON content type nor a
+/// custom header, so one of the two is required. Creating a sweep needs its JSON body anyway.
+pub struct NotCrossSite;
+
+impl FromRequestParts<AppState> for NotCrossSite {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &AppState) -> Result<Self, ApiError> {
+        if state.config.admin_token.is_none() && !is_json(&parts.headers) && !parts.headers.contains_key("x-requested-with") {
+            return Err(ApiError::Forbidden(
+                "without an admin token, this call needs Content-Type: application/json (body {}) or an X-Requested-With header".into(),
+            ));
+        }
+        Ok(NotCrossSite)
+    }
+}
+
+fn is_json(headers: &axum::http::HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|ct| ct.split(';').next().unwrap_or("").trim().eq_ignore_ascii_case("application/json"))
 }
 
 /// The `X-Lease-Token` header every call on a lease carries.

@@ -14,6 +14,7 @@ pub mod csv;
 pub mod error;
 pub mod events;
 pub mod extract;
+pub mod guard;
 pub mod model;
 pub mod routes;
 pub mod store;
@@ -76,6 +77,11 @@ pub struct Config {
     pub max_body_bytes: usize,
     /// Largest checkpoint accepted.
     pub max_checkpoint_bytes: usize,
+    /// Most open event streams (`GET /api/events`); more are answered 503 `busy`.
+    pub max_event_subscribers: usize,
+    /// How long a client may take to send a request's headers before its connection is closed
+    /// (a slow-loris client holds no more than a socket for this long).
+    pub header_read_timeout: Duration,
 }
 
 impl Config {
@@ -90,6 +96,8 @@ impl Config {
             web_dir: None,
             max_body_bytes: 4 << 20,
             max_checkpoint_bytes: 64 << 20,
+            max_event_subscribers: 64,
+            header_read_timeout: Duration::from_secs(10),
         }
     }
 
@@ -151,7 +159,9 @@ pub fn router(state: AppState) -> Router {
         Some(dir) => api.fallback_service(ServeDir::new(dir).append_index_html_on_directories(true)),
         None => api.fallback(no_route),
     };
-    app.layer(TraceLayer::new_for_http()).with_state(state)
+    app.layer(axum::middleware::from_fn_with_state(state.clone(), guard::check_host_and_origin))
+        .layer(TraceLayer::new_for_http())
+        .with_state(state)
 }
 
 /// A running coordinator (for tests and the CLI).
@@ -193,21 +203,70 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     tokio::spawn(expiry_loop(state.clone()));
     tokio::spawn(events::progress_loop(state.clone()));
 
+    let header_read_timeout = state.config.header_read_timeout;
     let app = router(state);
     let mut on_stop = shutdown.clone();
     let stop_for_signal = stop.clone();
-    let task = tokio::spawn(async move {
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move {
-                tokio::select! {
-                    _ = shutdown_signal() => { let _ = stop_for_signal.send(true); }
-                    _ = on_stop.wait_for(|s| *s) => {}
-                }
-            })
-            .await
+    tokio::spawn(async move {
+        tokio::select! {
+            _ = shutdown_signal() => { let _ = stop_for_signal.send(true); }
+            _ = on_stop.wait_for(|s| *s) => {}
+        }
     });
+    let task = tokio::spawn(serve_http1(listener, app, header_read_timeout, shutdown));
     tracing::info!(%addr, "coordinator listening");
     Ok(Running { addr, stop, task })
+}
+
+/// The accept loop: axum's `serve`, plus the header-read timeout, which needs hyper's timer
+/// (`axum::serve` sets none). On `stop`, stops accepting, lets every connection finish its
+/// in-flight request, and returns when all are closed.
+async fn serve_http1(listener: TcpListener, app: Router, header_read_timeout: Duration, mut stop: watch::Receiver<bool>) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    let (open_tx, mut open_rx) = tokio::sync::mpsc::channel::<()>(1);
+    loop {
+        let (stream, _peer) = tokio::select! {
+            r = listener.accept() => match r {
+                Ok(conn) => conn,
+                Err(e) => {
+                    // Out of file descriptors and the like: wait instead of spinning.
+                    tracing::warn!(error = %e, "accept failed");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            _ = stopped(&mut stop) => break,
+        };
+        let _ = stream.set_nodelay(true);
+        let app = app.clone();
+        let service = hyper::service::service_fn(move |req: hyper::Request<hyper::body::Incoming>| {
+            let mut app = app.clone();
+            tower_service::Service::call(&mut app, req.map(axum::body::Body::new))
+        });
+        let (mut stop, open) = (stop.clone(), open_tx.clone());
+        tokio::spawn(async move {
+            let _open = open;
+            let mut builder = hyper::server::conn::http1::Builder::new();
+            builder.timer(TokioTimer::new()).header_read_timeout(header_read_timeout);
+            let conn = builder.serve_connection(TokioIo::new(stream), service).with_upgrades();
+            tokio::pin!(conn);
+            tokio::select! {
+                _ = conn.as_mut() => return,
+                _ = stopped(&mut stop) => conn.as_mut().graceful_shutdown(),
+            }
+            let _ = conn.await;
+        });
+    }
+    drop(listener);
+    drop(open_tx);
+    // Every connection task holds a sender; recv answers None once the last one is gone.
+    let _ = open_rx.recv().await;
+    Ok(())
+}
+
+/// Resolves once `stop` turns true (without holding its borrow across the await).
+async fn stopped(stop: &mut watch::Receiver<bool>) {
+    let _ = stop.wait_for(|s| *s).await;
 }
 
 /// How long a request may take before it is answered 503 `timeout` (streamed bodies — the

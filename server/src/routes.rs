@@ -16,7 +16,7 @@ use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
-use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, OptionalJson, RawBody, WorkerAuth};
+use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NotCrossSite, OptionalJson, RawBody, WorkerAuth};
 use crate::model::{LeaseId, SweepId, TrialChange, TrialId, TrialState};
 use crate::store::{now_s, LeaseEnded, StoreError};
 use crate::{summary, AppState};
@@ -72,7 +72,7 @@ pub async fn sweep_status(State(state): State<AppState>, ApiPath(id): ApiPath<i6
     Ok(Json(status).into_response())
 }
 
-pub async fn cancel_sweep(_: AdminAuth, State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+pub async fn cancel_sweep(_: AdminAuth, _: NotCrossSite, State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     state.store.cancel_sweep(SweepId(id), now_s()).await?;
     state.events.touch(SweepId(id));
     tracing::info!(sweep = id, "sweep cancelled");
@@ -154,7 +154,11 @@ pub async fn trial_episodes(State(state): State<AppState>, ApiPath(id): ApiPath<
     Ok(Json(json!({"trial_id": id, "episodes": episodes})))
 }
 
-pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
+pub async fn events_stream(State(state): State<AppState>) -> ApiResult<Sse<impl Stream<Item = Result<SseEvent, Infallible>>>> {
+    let open = state.events.subscribers();
+    if open >= state.config.max_event_subscribers {
+        return Err(ApiError::Busy(format!("{open} event streams are open already; try again later")));
+    }
     let rx = state.events.subscribe();
     let shutdown = state.shutdown.clone();
     let stream = futures_util::stream::unfold((rx, shutdown, true), |(mut rx, mut shutdown, first)| async move {
@@ -177,7 +181,7 @@ pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Ite
             }
         }
     });
-    Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15)))
+    Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
 }
 
 // ----- leases -----

@@ -35,6 +35,7 @@ pub use crate::model::{LeaseId, SweepId, TrialChange, TrialId};
 pub use ingest::{Ingested, MAX_BATCH};
 pub use leases::LeaseEnded;
 pub use sweeps::{SweepStatus, TrialCounts};
+pub use tokens::same_secret;
 pub use trials::TrialRow;
 
 /// Lease policy.

@@ -3,6 +3,7 @@
 
 use std::collections::BTreeSet;
 use std::io::{BufRead, BufReader};
+use std::time::Duration;
 
 use crate::common::{self, episode, TestServer, TINY};
 use serde_json::{json, Value};
@@ -549,4 +550,97 @@ fn bad_world_and_ppo_overrides_are_named_and_store_nothing() {
     }
     let (_, list) = s.get("/api/sweeps", &[]);
     assert_eq!(list["sweeps"].as_array().map(Vec::len), Some(0), "nothing stored: {list}");
+}
+
+/// One raw HTTP/1.1 request, so the test controls every header (Host included).
+fn raw(addr: &str, request: &str) -> String {
+    use std::io::{Read, Write};
+    let mut c = std::net::TcpStream::connect(addr).unwrap();
+    c.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    c.write_all(request.as_bytes()).unwrap();
+    let mut out = String::new();
+    let _ = c.read_to_string(&mut out);
+    out
+}
+
+fn status_of(response: &str) -> u16 {
+    response.split(' ').nth(1).and_then(|s| s.parse().ok()).unwrap_or(0)
+}
+
+/// Without tokens the coordinator listens on loopback only, and answers only requests naming
+/// this machine (DNS rebinding) from local pages; cancelling needs JSON or a custom header,
+/// so a cross-site form cannot do it.
+#[test]
+fn without_tokens_foreign_hosts_origins_and_cross_site_posts_are_refused() {
+    let s = TestServer::start();
+    let id = create_tiny(&s);
+    let addr = s.base.trim_start_matches("http://").to_string();
+    let get = |host: &str, extra: &str| status_of(&raw(&addr, &format!("GET /api/sweeps HTTP/1.1\r\nHost: {host}\r\n{extra}Connection: close\r\n\r\n")));
+    assert_eq!(get(&addr, ""), 200);
+    assert_eq!(get("localhost:8080", ""), 200);
+    assert_eq!(get("evil.example:8080", ""), 403);
+    assert_eq!(get(&addr, "Origin: http://evil.example\r\n"), 403);
+    assert_eq!(get(&addr, "Origin: http://localhost:5173\r\n"), 200);
+    let r = raw(&addr, &format!("GET /api/sweeps HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n"));
+    assert!(r.contains("\"forbidden\""), "{r}");
+
+    let cancel = format!("/api/sweeps/{id}/cancel");
+    let (st, v) = s.send("POST", &cancel, &[], "application/x-www-form-urlencoded", b"a=1");
+    assert_eq!((st, v["code"].as_str()), (403, Some("forbidden")), "{v}");
+    assert_eq!(s.send("POST", &cancel, &[("X-Requested-With", "waddington")], "text/plain", b"").0, 200);
+}
+
+#[test]
+fn with_both_tokens_any_host_is_served_and_the_bearer_decides() {
+    let s = TestServer::start_with(|c| {
+        c.worker_token = Some("w-secret".into());
+        c.admin_token = Some("a-secret".into());
+    });
+    let addr = s.base.trim_start_matches("http://").to_string();
+    let r = raw(&addr, "GET /api/sweeps HTTP/1.1\r\nHost: coordinator.lab.example\r\nConnection: close\r\n\r\n");
+    assert_eq!(status_of(&r), 200, "{r}");
+    let r = raw(&addr, "POST /api/leases HTTP/1.1\r\nHost: coordinator.lab.example\r\nContent-Type: application/json\r\nContent-Length: 2\r\nConnection: close\r\n\r\n{}");
+    assert_eq!(status_of(&r), 401, "{r}");
+}
+
+#[test]
+fn event_streams_beyond_the_cap_are_answered_busy() {
+    let s = TestServer::start_with(|c| c.max_event_subscribers = 1);
+    let addr = s.base.trim_start_matches("http://").to_string();
+    use std::io::{Read, Write};
+    let mut first = std::net::TcpStream::connect(&addr).unwrap();
+    first.write_all(format!("GET /api/events HTTP/1.1\r\nHost: {addr}\r\n\r\n").as_bytes()).unwrap();
+    let mut head = [0u8; 12];
+    first.read_exact(&mut head).unwrap();
+    assert_eq!(&head, b"HTTP/1.1 200");
+    let (st, v) = s.get("/api/events", &[]);
+    assert_eq!((st, v["code"].as_str()), (503, Some("busy")), "{v}");
+    drop(first);
+    // The slot frees when the first stream closes.
+    let mut freed = false;
+    for _ in 0..50 {
+        let mut again = std::net::TcpStream::connect(&addr).unwrap();
+        again.write_all(format!("GET /api/events HTTP/1.1\r\nHost: {addr}\r\n\r\n").as_bytes()).unwrap();
+        again.read_exact(&mut head).unwrap();
+        if &head == b"HTTP/1.1 200" {
+            freed = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(freed, "the closed stream's slot was never freed");
+}
+
+#[test]
+fn a_client_that_never_finishes_its_headers_is_disconnected() {
+    let s = TestServer::start_with(|c| c.header_read_timeout = Duration::from_millis(300));
+    let addr = s.base.trim_start_matches("http://").to_string();
+    use std::io::{Read, Write};
+    let mut c = std::net::TcpStream::connect(&addr).unwrap();
+    c.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    c.write_all(b"GET /api/sweeps HTTP/1.1\r\nHost: 127.0.0.1\r\n").unwrap();
+    let started = std::time::Instant::now();
+    let mut buf = Vec::new();
+    let _ = c.read_to_end(&mut buf);
+    assert!(started.elapsed() < Duration::from_secs(3), "still connected after {:?}", started.elapsed());
 }

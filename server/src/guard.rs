@@ -1,0 +1,72 @@
+//! What an unauthenticated coordinator (no worker or no admin token; it then listens on
+//! loopback only) does against the browsers on its own machine.
+//!
+//! DNS rebinding: a page on `evil.example` whose name then resolves to 127.0.0.1 reaches this
+//! port as a same-origin request, Host `evil.example:8080`. So without both tokens, every
+//! request must name a loopback host in `Host`, and an `Origin`, when a browser sends one,
+//! must be a loopback origin too. With both tokens set the bearer tokens do this job (a
+//! rebinding page does not know them) and any Host is accepted, e.g. behind a proxy.
+
+use axum::extract::{Request, State};
+use axum::http::header;
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+
+use crate::error::ApiError;
+use crate::AppState;
+
+/// True when `authority` (`host[:port]`) names this machine.
+pub fn is_loopback_authority(authority: &str) -> bool {
+    let host = match authority.strip_prefix('[') {
+        // [::1]:8080
+        Some(rest) => rest.split(']').next().unwrap_or(""),
+        None => authority.rsplit_once(':').map_or(authority, |(h, port)| if port.bytes().all(|b| b.is_ascii_digit()) { h } else { authority }),
+    };
+    let host = host.trim_end_matches('.').to_ascii_lowercase();
+    host == "localhost" || host.ends_with(".localhost") || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// `Origin: scheme://authority` (or `null`) to its authority.
+fn origin_authority(origin: &str) -> Option<&str> {
+    origin.split_once("://").map(|(_, rest)| rest.split('/').next().unwrap_or(rest))
+}
+
+pub async fn check_host_and_origin(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let open = state.config.admin_token.is_none() || state.config.worker_token.is_none();
+    if open {
+        let headers = req.headers();
+        let host = headers.get(header::HOST).and_then(|v| v.to_str().ok()).or_else(|| req.uri().authority().map(|a| a.as_str()));
+        if !host.is_some_and(is_loopback_authority) {
+            return ApiError::Forbidden(format!(
+                "Host {:?} is not this machine; without tokens the coordinator answers only requests for localhost",
+                host.unwrap_or("")
+            ))
+            .into_response();
+        }
+        if let Some(origin) = headers.get(header::ORIGIN) {
+            let origin = origin.to_str().unwrap_or("");
+            if !origin_authority(origin).is_some_and(is_loopback_authority) {
+                return ApiError::Forbidden(format!("Origin {origin:?} is not this machine; without tokens only local pages may call the API"))
+                    .into_response();
+            }
+        }
+    }
+    next.run(req).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loopback_authorities_and_others() {
+        for ok in ["localhost", "localhost:8080", "127.0.0.1:3000", "127.3.4.5", "[::1]:80", "app.localhost:1", "LOCALHOST."] {
+            assert!(is_loopback_authority(ok), "{ok}");
+        }
+        for bad in ["evil.example", "evil.example:8080", "10.0.0.1:80", "localhost.evil.example", "", "[::2]:80", "127.0.0.1.evil:80"] {
+            assert!(!is_loopback_authority(bad), "{bad}");
+        }
+        assert_eq!(origin_authority("http://127.0.0.1:8080"), Some("127.0.0.1:8080"));
+        assert_eq!(origin_authority("null"), None);
+    }
+}
