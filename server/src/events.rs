@@ -32,6 +32,9 @@ pub struct Events {
 #[derive(Default)]
 struct Inner {
     dirty: HashSet<SweepId>,
+    /// Per sweep, a counter bumped by every change (rows, trial states, cancel): what cached
+    /// figures are keyed by.
+    versions: HashMap<SweepId, u64>,
     /// Per sweep, (when, episodes newly stored) samples within the window.
     rates: HashMap<SweepId, VecDeque<(Instant, u64)>>,
 }
@@ -63,7 +66,14 @@ impl Events {
 
     /// The sweep changed: a status event goes out at the next tick.
     pub fn touch(&self, sweep: SweepId) {
-        self.lock().dirty.insert(sweep);
+        let mut inner = self.lock();
+        inner.dirty.insert(sweep);
+        *inner.versions.entry(sweep).or_default() += 1;
+    }
+
+    /// The sweep's version in this process (see `Inner::versions`).
+    pub fn version(&self, sweep: SweepId) -> u64 {
+        self.lock().versions.get(&sweep).copied().unwrap_or(0)
     }
 
     /// `n` episodes of `sweep` were newly stored.
@@ -71,6 +81,7 @@ impl Events {
         let mut inner = self.lock();
         inner.dirty.insert(sweep);
         if n > 0 {
+            *inner.versions.entry(sweep).or_default() += 1;
             let now = Instant::now();
             let q = inner.rates.entry(sweep).or_default();
             q.push_back((now, n));

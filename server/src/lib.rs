@@ -16,6 +16,7 @@ pub mod events;
 pub mod extract;
 pub mod guard;
 pub mod model;
+pub mod reads;
 pub mod routes;
 pub mod store;
 pub mod summary;
@@ -121,6 +122,8 @@ pub struct AppState {
     pub store: Store,
     pub config: Arc<Config>,
     pub events: Events,
+    /// Limits and caches the figures, summaries and CSV exports.
+    pub heavy: reads::HeavyReads,
     /// Flips to true when the server shuts down, so long-lived streams end.
     pub shutdown: watch::Receiver<bool>,
 }
@@ -198,7 +201,7 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     let addr = listener.local_addr().map_err(|e| ApiError::Internal(e.to_string()))?;
     let (stop, shutdown) = watch::channel(false);
     let events = Events::new();
-    let state = AppState { store: store.clone(), config: Arc::new(config), events: events.clone(), shutdown: shutdown.clone() };
+    let state = AppState { store: store.clone(), config: Arc::new(config), events: events.clone(), heavy: Default::default(), shutdown: shutdown.clone() };
 
     tokio::spawn(expiry_loop(state.clone()));
     tokio::spawn(events::progress_loop(state.clone()));

@@ -85,11 +85,16 @@ pub async fn sweep_trials(State(state): State<AppState>, ApiPath(id): ApiPath<i6
     Ok(Json(json!({ "trials": trials })))
 }
 
-/// Streams the CSV trial by trial ([`crate::csv`]).
+/// Streams the CSV trial by trial ([`crate::csv`]), holding a heavy-read permit while it does.
 pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let trials = state.store.trials_of(SweepId(id)).await?;
+    let permit = state.heavy.permit().await?;
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<String, std::io::Error>>(4);
-    tokio::spawn(crate::csv::stream(state.store.clone(), trials, tx));
+    let store = state.store.clone();
+    tokio::spawn(async move {
+        crate::csv::stream(store, trials, tx).await;
+        drop(permit);
+    });
     let stream = futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) });
     Ok((
         [
@@ -111,8 +116,10 @@ pub async fn summary(
     ApiPath(id): ApiPath<i64>,
     ApiQuery(q): ApiQuery<SummaryQuery>,
 ) -> ApiResult<Json<summary::Summary>> {
+    let _permit = state.heavy.permit().await?;
     let data = summary::load(&state.store, SweepId(id), q.every).await?;
-    Ok(Json(summary::summarise(&data)))
+    let summarised = tokio::task::spawn_blocking(move || summary::summarise(&data)).await.map_err(|e| ApiError::Internal(e.to_string()))?;
+    Ok(Json(summarised))
 }
 
 #[derive(Debug, Deserialize)]
@@ -121,6 +128,7 @@ pub struct FigureQuery {
     pub variant: Option<String>,
 }
 
+/// A figure, drawn on the blocking pool under a heavy-read permit, cached per sweep version.
 pub async fn figure(
     State(state): State<AppState>,
     ApiPath((id, name)): ApiPath<(i64, String)>,
@@ -130,15 +138,29 @@ pub async fn figure(
         let names: Vec<_> = figures::Figure::ALL.iter().map(|f| format!("{}.svg", f.name())).collect();
         return Err(ApiError::NotFound(format!("figure {name:?} (figures are {})", names.join(", "))));
     };
+    let svg_response = |svg: std::sync::Arc<String>| ([(header::CONTENT_TYPE, "image/svg+xml")], svg.as_str().to_owned()).into_response();
+    let key = (SweepId(id), q.variant.clone().unwrap_or_default(), fig.name());
+    // Read before the data, so a change while drawing makes the next request draw again.
+    let version = state.events.version(SweepId(id));
+    if let Some(svg) = state.heavy.cached_figure(&key, version) {
+        return Ok(svg_response(svg));
+    }
+    let _permit = state.heavy.permit().await?;
+    if let Some(svg) = state.heavy.cached_figure(&key, version) {
+        return Ok(svg_response(svg));
+    }
     let data = summary::figure_data(&state.store, SweepId(id), q.variant.as_deref()).await?;
     if data.checkpoints.is_empty() && data.finals.is_empty() {
         return Err(ApiError::NoData(format!("sweep {id} has no episodes stored yet")));
     }
-    let svg = figures::render(fig, &data).map_err(|e| match e {
+    let drawn = tokio::task::spawn_blocking(move || figures::render(fig, &data)).await.map_err(|e| ApiError::Internal(e.to_string()))?;
+    let svg = drawn.map_err(|e| match e {
         figures::FigureError::NoData => ApiError::NoData(format!("not enough data for {} yet", fig.name())),
         figures::FigureError::Draw(m) => ApiError::Internal(format!("drawing {}: {m}", fig.name())),
     })?;
-    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+    let svg = std::sync::Arc::new(svg);
+    state.heavy.store_figure(key, version, svg.clone());
+    Ok(svg_response(svg))
 }
 
 pub async fn trial(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {

@@ -38,6 +38,9 @@ pub use sweeps::{SweepStatus, TrialCounts};
 pub use tokens::same_secret;
 pub use trials::TrialRow;
 
+/// Connections for the public reads.
+const READ_CONNECTIONS: u32 = 3;
+
 /// Lease policy.
 #[derive(Debug, Clone, Copy)]
 pub struct LeasePolicy {
@@ -48,7 +51,10 @@ pub struct LeasePolicy {
 
 #[derive(Clone)]
 pub struct Store {
+    /// Workers' calls and every write.
     pool: SqlitePool,
+    /// Public reads only (read-only connections).
+    reads: SqlitePool,
     pub policy: LeasePolicy,
 }
 
@@ -99,15 +105,26 @@ impl Store {
             .filename(path)
             .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
-            .synchronous(SqliteSynchronous::Normal)
+            // FULL: a write answered to a worker (rows, a checkpoint, a lease's end) survives a
+            // power cut, not just a crash of the process. Measured with `bench ingest`: 84,663
+            // rows/s with NORMAL, see the README for FULL (the floor is 50,000).
+            .synchronous(SqliteSynchronous::Full)
             .busy_timeout(Duration::from_secs(10))
             .foreign_keys(true)
             // Rows cross from SQLite's thread in batches of this many; the default (50) costs a
             // thread hand-off per 50 rows, which dominates a summary on a busy machine.
             .row_buffer_size(4096);
-        let pool = SqlitePoolOptions::new().max_connections(8).connect_with(options).await?;
+        let pool = SqlitePoolOptions::new().max_connections(8).connect_with(options.clone()).await?;
         sqlx::migrate!("../migrations").run(&pool).await?;
-        Ok(Store { pool, policy })
+        // The public reads (summaries, figures, CSV, listings) get connections of their own:
+        // however many readers wait, and however long a cancelled query keeps running on its
+        // connection's thread, claims, heartbeats and ingestion never queue behind them.
+        let reads = SqlitePoolOptions::new()
+            .max_connections(READ_CONNECTIONS)
+            .acquire_timeout(Duration::from_secs(30))
+            .connect_with(options.read_only(true))
+            .await?;
+        Ok(Store { pool, reads, policy })
     }
 
     pub fn pool(&self) -> &SqlitePool {

@@ -56,7 +56,7 @@ impl Store {
              FROM trials t JOIN episodes e ON e.trial_id = t.id
              WHERE t.sweep_id = ? AND (e.episode % ? = 0 OR e.episode = ?)"
         };
-        Ok(sqlx::query_as(sql).bind(meta.id).bind(every as i64).bind(meta.episodes as i64).fetch_all(&self.pool).await?)
+        Ok(sqlx::query_as(sql).bind(meta.id).bind(every as i64).bind(meta.episodes as i64).fetch_all(&self.reads).await?)
     }
 
     /// Every trial's factors and latest summary metrics, in queue order.
@@ -67,7 +67,7 @@ impl Store {
              FROM trials WHERE sweep_id = ? ORDER BY idx",
         )
         .bind(sweep)
-        .fetch_all(&self.pool)
+        .fetch_all(&self.reads)
         .await?;
         Ok(rows
             .into_iter()
@@ -96,7 +96,7 @@ impl Store {
                 list.push_bind(e as i64);
             }
             q.push(") GROUP BY cell, episode");
-            q.build_query_as().fetch_all(&self.pool).await?
+            q.build_query_as().fetch_all(&self.reads).await?
         } else {
             let sql = format!(
                 "SELECT cell, episode, {SUMS} FROM
@@ -106,7 +106,7 @@ impl Store {
                       WHERE t.sweep_id = ?1 AND (e.episode % ?2 = 0 OR e.episode = ?3))
                  GROUP BY cell, episode"
             );
-            sqlx::query_as(&sql).bind(meta.id).bind(every as i64).bind(meta.episodes as i64).fetch_all(&self.pool).await?
+            sqlx::query_as(&sql).bind(meta.id).bind(every as i64).bind(meta.episodes as i64).fetch_all(&self.reads).await?
         };
         Ok(rows
             .into_iter()

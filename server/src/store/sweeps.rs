@@ -117,13 +117,13 @@ impl Store {
     }
 
     pub async fn sweep_ids(&self) -> StoreResult<Vec<SweepId>> {
-        Ok(sqlx::query_scalar("SELECT id FROM sweeps ORDER BY id DESC").fetch_all(&self.pool).await?)
+        Ok(sqlx::query_scalar("SELECT id FROM sweeps ORDER BY id DESC").fetch_all(&self.reads).await?)
     }
 
     pub async fn sweep_meta(&self, id: SweepId) -> StoreResult<SweepMeta> {
         let r: MetaRecord = sqlx::query_as("SELECT name, state, episodes_per_trial, point_every, switch_after FROM sweeps WHERE id = ?")
             .bind(id)
-            .fetch_optional(&self.pool)
+            .fetch_optional(&self.reads)
             .await?
             .ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
         Ok(SweepMeta {
@@ -142,7 +142,7 @@ impl Store {
             "SELECT name, state, created_at, finished_at, episodes_per_trial, trial_count, definition FROM sweeps WHERE id = ?",
         )
         .bind(id)
-        .fetch_optional(&self.pool)
+        .fetch_optional(&self.reads)
         .await?
         .ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
         let mut counts = TrialCounts { total: r.trial_count, ..Default::default() };
@@ -150,7 +150,7 @@ impl Store {
         let by_state: Vec<StateCount> =
             sqlx::query_as("SELECT state, count(*) AS n, sum(episodes_done) AS episodes_done FROM trials WHERE sweep_id = ? GROUP BY state")
                 .bind(id)
-                .fetch_all(&self.pool)
+                .fetch_all(&self.reads)
                 .await?;
         for c in by_state {
             episodes_done += c.episodes_done.unwrap_or(0);
@@ -166,7 +166,7 @@ impl Store {
         let workers_connected: i64 = sqlx::query_scalar("SELECT count(DISTINCT worker) FROM trials WHERE sweep_id = ? AND state = ?")
             .bind(id)
             .bind(TrialState::Running)
-            .fetch_one(&self.pool)
+            .fetch_one(&self.reads)
             .await?;
         Ok(SweepStatus {
             id,

@@ -50,25 +50,25 @@ struct TrialWithSpec {
 impl Store {
     /// The sweep's trials in queue order (404 when the sweep does not exist).
     pub async fn trials_of(&self, sweep: SweepId) -> StoreResult<Vec<TrialRow>> {
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?").bind(sweep).fetch_optional(&self.pool).await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?").bind(sweep).fetch_optional(&self.reads).await?;
         if exists.is_none() {
             return Err(StoreError::NotFound(format!("sweep {sweep}")));
         }
         let sql = format!("SELECT {TRIAL_COLUMNS} FROM trials WHERE sweep_id = ? ORDER BY idx");
-        Ok(sqlx::query_as(&sql).bind(sweep).fetch_all(&self.pool).await?)
+        Ok(sqlx::query_as(&sql).bind(sweep).fetch_all(&self.reads).await?)
     }
 
     /// One trial and its spec.
     pub async fn trial(&self, id: TrialId) -> StoreResult<(TrialRow, serde_json::Value)> {
         let sql = format!("SELECT {TRIAL_COLUMNS}, spec FROM trials WHERE id = ?");
         let t: TrialWithSpec =
-            sqlx::query_as(&sql).bind(id).fetch_optional(&self.pool).await?.ok_or_else(|| StoreError::NotFound(format!("trial {id}")))?;
+            sqlx::query_as(&sql).bind(id).fetch_optional(&self.reads).await?.ok_or_else(|| StoreError::NotFound(format!("trial {id}")))?;
         Ok((t.row, serde_json::from_str(&t.spec).unwrap_or(serde_json::Value::Null)))
     }
 
     /// Every stored episode of one trial, in order.
     pub async fn trial_episodes(&self, id: TrialId) -> StoreResult<Vec<EpisodeMetrics>> {
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM trials WHERE id = ?").bind(id).fetch_optional(&self.pool).await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM trials WHERE id = ?").bind(id).fetch_optional(&self.reads).await?;
         if exists.is_none() {
             return Err(StoreError::NotFound(format!("trial {id}")));
         }
@@ -78,6 +78,6 @@ impl Store {
     /// Episodes `from..=to` of one trial, in order.
     pub async fn episodes_between(&self, id: TrialId, from: u32, to: u32) -> StoreResult<Vec<EpisodeMetrics>> {
         let sql = format!("SELECT {} FROM episodes WHERE trial_id = ? AND episode BETWEEN ? AND ? ORDER BY episode", episode_columns());
-        Ok(sqlx::query_as(&sql).bind(id).bind(from as i64).bind(to as i64).fetch_all(&self.pool).await?)
+        Ok(sqlx::query_as(&sql).bind(id).bind(from as i64).bind(to as i64).fetch_all(&self.reads).await?)
     }
 }
