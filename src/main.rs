@@ -39,6 +39,9 @@ enum BenchCommand {
     Trial(cli::train::BenchTrialArgs),
     /// Coordinator: episode-row ingestion rate and summary latency on a synthetic sweep.
     Ingest(cli::bench_ingest::BenchIngestArgs),
+    /// Coordinator under readers: workers' heartbeat latency while figures, CSV and summaries
+    /// are read; prints `heartbeat_p99_ms=<v> heartbeat_max_ms=<v> expired=<n>` last.
+    Soak(cli::bench_soak::BenchSoakArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -53,5 +56,6 @@ fn main() -> anyhow::Result<()> {
         Command::Bench(BenchCommand::PpoPendulum(args)) => cli::train::bench_pendulum(args),
         Command::Bench(BenchCommand::Trial(args)) => cli::train::bench_trial(args),
         Command::Bench(BenchCommand::Ingest(args)) => cli::bench_ingest::run(args),
+        Command::Bench(BenchCommand::Soak(args)) => cli::bench_soak::run(args),
     }
 }

@@ -89,7 +89,7 @@ pub fn run(args: BenchIngestArgs) -> anyhow::Result<()> {
 }
 
 /// Deterministic, plausible-looking metrics for one episode.
-fn synthetic_episode(trial: i64, episode: u32, total: u32) -> EpisodeMetrics {
+pub(super) fn synthetic_episode(trial: i64, episode: u32, total: u32) -> EpisodeMetrics {
     let progress = episode as f64 / total.max(1) as f64;
     let wobble = (((trial as u64).wrapping_mul(2654435761) ^ episode as u64).wrapping_mul(0x9E3779B97F4A7C15) >> 11) as f64 / (1u64 << 53) as f64;
     let lift = 25.0 * progress + 4.0 * (wobble - 0.5);
@@ -115,7 +115,7 @@ fn synthetic_episode(trial: i64, episode: u32, total: u32) -> EpisodeMetrics {
 }
 
 /// A trial's episodes in batches of `batch`.
-fn batches(trial: i64, total: u32, batch: u32) -> impl Iterator<Item = Vec<EpisodeMetrics>> {
+pub(super) fn batches(trial: i64, total: u32, batch: u32) -> impl Iterator<Item = Vec<EpisodeMetrics>> {
     let batch = batch.max(1);
     (0..total.div_ceil(batch)).map(move |k| {
         let first = k * batch + 1;

@@ -1,6 +1,7 @@
 //! One file per subcommand family, each owning its flags.
 
 pub mod bench_ingest;
+pub mod bench_soak;
 pub mod demo;
 pub mod serve;
 pub mod sim;
