@@ -51,6 +51,8 @@ paths:
                   ok: {type: boolean}
                   version: {type: string}
         '500': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps:
     get:
       summary: Every sweep, newest first, with its status.
@@ -65,6 +67,9 @@ paths:
                   sweeps:
                     type: array
                     items: {$ref: '#/components/schemas/SweepStatus'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
     post:
       summary: Create a sweep from a definition; expands it into trials.
       security: [{admin: []}]
@@ -95,6 +100,9 @@ paths:
         '413': {$ref: '#/components/responses/Error'}
         '415': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}:
     get:
       summary: One sweep's status.
@@ -107,6 +115,9 @@ paths:
               schema: {$ref: '#/components/schemas/SweepStatus'}
         '400': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/cancel:
     post:
       summary: Cancel a sweep. Queued and running trials become cancelled; their leases stop being current.
@@ -121,6 +132,10 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/trials:
     get:
       summary: The sweep's trials with factors, state, attempts, worker, last episode, latest metrics.
@@ -137,6 +152,10 @@ paths:
                     type: array
                     items: {$ref: '#/components/schemas/Trial'}
         '404': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/episodes.csv:
     get:
       summary: Every stored episode row of the sweep with its trial's factors (streamed CSV).
@@ -152,6 +171,10 @@ paths:
             text/csv:
               schema: {type: string}
         '404': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/summary:
     get:
       summary: Waddington trajectories (SPEC §6.1), final per-trial points and tests of curriculum.
@@ -164,13 +187,14 @@ paths:
         contributes to a checkpoint once it has reached it. Read from a per-trial checkpoint
         table written at ingestion (every episodes/40-th episode and the last), so it answers
         fast at paper scale; an `every` off that grid is computed from the episode rows (slower).
-        `every` outside 1..=episodes is a 422 naming `every`.
+        An `every` above the trial's length gives the last episode only; 0 or above 100,000
+        is a 422 naming `every`.
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
         - name: every
           in: query
           required: false
-          schema: {type: integer, minimum: 1}
+          schema: {type: integer, minimum: 1, maximum: 100000}
       responses:
         '200':
           description: Summary
@@ -179,6 +203,10 @@ paths:
               schema: {$ref: '#/components/schemas/Summary'}
         '400': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/figures/{name}:
     get:
       summary: One figure of SPEC §6 as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg` or `scheduler.svg`.
@@ -203,6 +231,9 @@ paths:
         '409': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/trials/{id}:
     get:
       summary: One trial, with its full spec.
@@ -221,6 +252,10 @@ paths:
                       fail_reason: {type: [string, 'null']}
                       checkpoint_episode: {type: [integer, 'null']}
         '404': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/trials/{id}/episodes:
     get:
       summary: Every stored episode of one trial, in order.
@@ -238,6 +273,11 @@ paths:
                     type: array
                     items: {$ref: '#/components/schemas/EpisodeMetrics'}
         '404': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/events:
     get:
       summary: Server-sent events for the dashboard.
@@ -250,7 +290,33 @@ paths:
           description: Event stream
           content:
             text/event-stream:
-              schema: {type: string}
+              schema:
+                description: One event; its `data` is JSON.
+                oneOf:
+                  - type: object
+                    required: [event, data]
+                    properties:
+                      event: {const: sweep}
+                      data: {type: string, contentMediaType: application/json, contentSchema: {$ref: '#/components/schemas/SweepStatus'}}
+                  - type: object
+                    required: [event, data]
+                    properties:
+                      event: {const: trial}
+                      data:
+                        type: string
+                        contentMediaType: application/json
+                        contentSchema:
+                          type: object
+                          required: [sweep_id, trial_id, state, attempts]
+                          properties:
+                            sweep_id: {type: integer}
+                            trial_id: {type: integer}
+                            state: {type: string, enum: [queued, running, done, failed, cancelled]}
+                            attempts: {type: integer}
+                            worker: {type: [string, 'null']}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/leases:
     post:
       summary: Claim the next queued trial (atomically) for one worker slot.
@@ -277,6 +343,11 @@ paths:
         '400': {$ref: '#/components/responses/Error'}
         '401': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '415': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/heartbeat:
     post:
       summary: Renew the lease for another `ttl_s` seconds.
@@ -299,6 +370,12 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/episodes:
     post:
       summary: Store a batch of episode metrics (idempotent per trial and episode). Also renews the lease.
@@ -333,6 +410,10 @@ paths:
         '409': {$ref: '#/components/responses/Error'}
         '413': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '415': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/checkpoint:
     put:
       summary: Upload the trial's checkpoint (opaque bytes, `worker::trial::Checkpoint::to_bytes`) after `episode` episodes.
@@ -344,7 +425,7 @@ paths:
           in: query
           required: true
           description: episodes completed when the checkpoint was taken (1..=episodes)
-          schema: {type: integer, minimum: 1}
+          schema: {type: integer, minimum: 1, maximum: 4294967295}
       requestBody:
         required: true
         content:
@@ -352,20 +433,31 @@ paths:
             schema: {type: string, contentEncoding: binary}
       responses:
         '200':
-          description: Stored
+          description: |
+            Answered; `stored` says whether it is now the trial's resume point. Not kept
+            (`ignored`): `ahead_of_episodes` when some episode up to `episode` is not stored (a
+            resume would skip it), `older` when this lease already stored a later one. A
+            checkpoint of an earlier lease is replaced whatever its episode.
           content:
             application/json:
               schema:
                 type: object
+                required: [episode, bytes, stored]
+                additionalProperties: false
                 properties:
                   episode: {type: integer}
                   bytes: {type: integer}
+                  stored: {type: boolean}
+                  ignored: {type: string, enum: [older, ahead_of_episodes]}
         '400': {$ref: '#/components/responses/Error'}
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
         '413': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
     get:
       summary: Download the trial's latest checkpoint. Header `X-Checkpoint-Episode` gives its episode.
       security: [{worker: []}]
@@ -379,6 +471,10 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/complete:
     post:
       summary: The trial is finished. Refused with 422 `incomplete_trial` while some episode is not stored.
@@ -394,6 +490,10 @@ paths:
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/release:
     post:
       summary: Give the trial back (worker shutting down). Back to the queue without counting an attempt.
@@ -408,6 +508,10 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/fail:
     post:
       summary: The trial failed on the worker. Counts an attempt; requeued, or failed after max attempts.
@@ -430,20 +534,26 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
 components:
   securitySchemes:
     worker: {type: http, scheme: bearer, description: the worker token}
     admin: {type: http, scheme: bearer, description: the admin token}
   parameters:
-    SweepId: {name: id, in: path, required: true, schema: {type: integer}}
-    TrialId: {name: id, in: path, required: true, schema: {type: integer}}
-    LeaseId: {name: id, in: path, required: true, schema: {type: integer}}
+    SweepId: {name: id, in: path, required: true, schema: {type: integer, minimum: 1, maximum: 9223372036854775807}}
+    TrialId: {name: id, in: path, required: true, schema: {type: integer, minimum: 1, maximum: 9223372036854775807}}
+    LeaseId: {name: id, in: path, required: true, schema: {type: integer, minimum: 1, maximum: 9223372036854775807}}
     LeaseToken:
       name: X-Lease-Token
       in: header
       required: true
-      description: the `lease.token` returned with the lease
-      schema: {type: string}
+      description: the `lease.token` returned with the lease (an empty one is a 400, a wrong one a 409)
+      schema: {type: string, minLength: 1}
   responses:
     Error:
       description: An error
@@ -462,7 +572,10 @@ components:
             `not_found` (404), `method_not_allowed` (405), `lease_not_current` (409),
             `conflict` (409), `no_data` (409), `payload_too_large` (413),
             `unsupported_media_type` (415), `invalid` (422), `incomplete_trial` (422), `internal` (500),
-            `timeout` (503: the request took over 30 s; retry).
+            `timeout` (503: the request took over 30 s; retry), `busy` (503: too many event
+            streams open; retry after `Retry-After`), `forbidden` (403: only without both
+            tokens — a Host or Origin that is not this machine, or a cancel without a JSON body
+            or `X-Requested-With`).
         message: {type: string}
         fields:
           type: array
@@ -473,6 +586,10 @@ components:
               field: {type: string}
               message: {type: string}
         lease_state: {type: string, description: with `lease_not_current`, e.g. expired, released, completed, cancelled}
+        episodes_stored: {type: integer, description: with `incomplete_trial`}
+        episodes_total: {type: integer, description: with `incomplete_trial`}
+        trial_state: {type: string, description: with `incomplete_trial`, the trial after the refused completion (queued or failed)}
+        attempts: {type: integer, description: with `incomplete_trial`, the attempts counted, this one included}
     SweepDefinition:
       type: object
       additionalProperties: false
@@ -482,6 +599,9 @@ components:
         required; `episodes` defaults to 2000, `steps_per_episode` to 1000, `lr_schedule` to
         piecewise. Limits: ≤ 10,000 trials, ≤ 100,000 episodes per trial, ≤ 100,000 steps,
         ≤ 10^8 episodes in all.
+      anyOf:
+        - required: [preset]
+        - required: [name, curricula, tactile, objects, seeds]
       properties:
         name: {type: string, minLength: 1, maxLength: 100}
         preset: {type: string, enum: [paper, quick]}
@@ -688,7 +808,7 @@ components:
         desired_lift_mm: {type: number}
         episodes: {type: integer, description: episodes in the trial}
         checkpoint_episode: {type: [integer, 'null']}
-        fail_reason: {type: string, description: present once failed}
+        fail_reason: {type: [string, 'null'], description: set once failed}
         state: {type: string, enum: [queued, running, done, failed, cancelled]}
         attempts: {type: integer, description: failed attempts so far (expired or failed leases)}
         worker: {type: [string, 'null']}

@@ -69,6 +69,14 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     if let Ok(v) = serde_json::from_slice(bytes) {
         return Ok(v);
     }
+    // JSON (and api.yaml's JSON Schema) makes `3.0` an integer; serde's integers do not.
+    if let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(bytes) {
+        if integral_floats_to_integers(&mut value) {
+            if let Ok(v) = serde_json::from_value(value) {
+                return Ok(v);
+            }
+        }
+    }
     let de = &mut serde_json::Deserializer::from_slice(bytes);
     match serde_path_to_error::deserialize::<_, T>(de) {
         Ok(v) => Ok(v),
@@ -83,6 +91,24 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
                 _ => Err(ApiError::MalformedJson(inner.to_string())),
             }
         }
+    }
+}
+
+/// Rewrites every float with no fractional part (and within i64) as an integer; true when any
+/// was.
+fn integral_floats_to_integers(v: &mut serde_json::Value) -> bool {
+    use serde_json::Value;
+    match v {
+        Value::Number(n) if !n.is_i64() && !n.is_u64() => match n.as_f64() {
+            Some(f) if f.fract() == 0.0 && f.abs() < 9.0e15 => {
+                *v = Value::from(f as i64);
+                true
+            }
+            _ => false,
+        },
+        Value::Array(items) => items.iter_mut().fold(false, |any, x| integral_floats_to_integers(x) | any),
+        Value::Object(map) => map.values_mut().fold(false, |any, x| integral_floats_to_integers(x) | any),
+        _ => false,
     }
 }
 

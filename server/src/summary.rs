@@ -128,7 +128,11 @@ fn resolve_every(meta: &SweepMeta, every: Option<u32>) -> StoreResult<u32> {
     match every {
         None => Ok(meta.default_every()),
         Some(0) => Err(StoreError::field("every", "must be at least 1")),
-        Some(e) if e > meta.episodes => Err(StoreError::field("every", format!("must be at most the trial length {}", meta.episodes))),
+        Some(e) if e > experiment::sweep::MAX_EPISODES => {
+            Err(StoreError::field("every", format!("must be at most {}", experiment::sweep::MAX_EPISODES)))
+        }
+        // Longer than the trial: only the last episode, as api.yaml says.
+        Some(e) if e > meta.episodes => Ok(meta.episodes),
         Some(e) => Ok(e),
     }
 }

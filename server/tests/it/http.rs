@@ -457,12 +457,20 @@ fn checkpoints_have_their_own_size_limit() {
 fn summary_interval_out_of_range_is_refused_naming_every() {
     let s = TestServer::start();
     let id = create_tiny(&s);
-    for every in ["0", "7"] {
+    for every in ["0", "100001"] {
         let (st, v) = s.get(&format!("/api/sweeps/{id}/summary?every={every}"), &[]);
         assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("every")), "{v}");
     }
+    // Longer than the trial (6): the last episode only, as api.yaml says.
+    for every in ["6", "7", "100000"] {
+        let (st, v) = s.get(&format!("/api/sweeps/{id}/summary?every={every}"), &[]);
+        assert_eq!((st, v["checkpoints"].clone()), (200, json!([6])), "every={every}");
+    }
     let (st, v) = s.get(&format!("/api/sweeps/{id}/summary?every=6"), &[]);
     assert_eq!((st, v["checkpoints"].clone()), (200, json!([6])));
+    // JSON's 3.0 is an integer, as api.yaml's schemas read it.
+    let (st, claimed) = s.post("/api/leases", &[], &json!({"worker": "w", "slot": 3.0}));
+    assert_eq!(st, 201, "{claimed}");
     // No episodes yet: groups exist, with no points.
     assert!(v["groups"].as_array().unwrap().iter().all(|g| g["points"] == json!([])));
 }
