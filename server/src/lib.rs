@@ -80,6 +80,9 @@ pub struct Config {
     pub max_checkpoint_bytes: usize,
     /// Most open event streams (`GET /api/events`); more are answered 503 `busy`.
     pub max_event_subscribers: usize,
+    /// An event stream ends after this long (the browser's EventSource reconnects), so no
+    /// connection holds a subscriber slot forever.
+    pub event_stream_max: Duration,
     /// How long a client may take to send a request's headers before its connection is closed
     /// (a slow-loris client holds no more than a socket for this long).
     pub header_read_timeout: Duration,
@@ -98,6 +101,7 @@ impl Config {
             max_body_bytes: 4 << 20,
             max_checkpoint_bytes: 64 << 20,
             max_event_subscribers: 64,
+            event_stream_max: Duration::from_secs(600),
             header_read_timeout: Duration::from_secs(10),
         }
     }

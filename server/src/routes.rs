@@ -183,7 +183,8 @@ pub async fn events_stream(State(state): State<AppState>) -> ApiResult<Sse<impl 
     }
     let rx = state.events.subscribe();
     let shutdown = state.shutdown.clone();
-    let stream = futures_util::stream::unfold((rx, shutdown, true), |(mut rx, mut shutdown, first)| async move {
+    let ends = tokio::time::Instant::now() + state.config.event_stream_max;
+    let stream = futures_util::stream::unfold((rx, shutdown, true), move |(mut rx, mut shutdown, first)| async move {
         if first {
             // Something at once, so clients see the stream open before the first change.
             return Some((Ok(SseEvent::default().comment("waddington events")), (rx, shutdown, false)));
@@ -192,6 +193,7 @@ pub async fn events_stream(State(state): State<AppState>) -> ApiResult<Sse<impl 
             let next = tokio::select! {
                 r = rx.recv() => r,
                 _ = shutdown.wait_for(|s| *s) => return None,
+                _ = tokio::time::sleep_until(ends) => return None,
             };
             match next {
                 Ok(ev) => {

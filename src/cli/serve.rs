@@ -36,6 +36,9 @@ pub struct ServeArgs {
     /// Largest checkpoint upload, in bytes.
     #[arg(long, default_value_t = 64 << 20)]
     pub max_checkpoint_bytes: usize,
+    /// Seconds after which an event stream is ended (browsers' EventSource reconnects at once).
+    #[arg(long, default_value_t = 600)]
+    pub event_stream_max_s: u64,
 }
 
 pub(super) fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
@@ -52,6 +55,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     config.max_attempts = args.max_attempts.max(1);
     config.max_body_bytes = args.max_body_bytes;
     config.max_checkpoint_bytes = args.max_checkpoint_bytes;
+    config.event_stream_max = std::time::Duration::from_secs(args.event_stream_max_s);
     config.web_dir = args.web_dir.or_else(|| {
         let repo_web = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/web"));
         repo_web.is_dir().then_some(repo_web)

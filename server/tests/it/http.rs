@@ -652,3 +652,12 @@ fn a_client_that_never_finishes_its_headers_is_disconnected() {
     let _ = c.read_to_end(&mut buf);
     assert!(started.elapsed() < Duration::from_secs(3), "still connected after {:?}", started.elapsed());
 }
+
+#[test]
+fn event_streams_end_after_their_maximum_age() {
+    let s = TestServer::start_with(|c| c.event_stream_max = Duration::from_millis(300));
+    let started = std::time::Instant::now();
+    let (st, _) = s.get_text("/api/events", &[]);
+    assert_eq!(st, 200);
+    assert!(started.elapsed() < Duration::from_secs(5), "the stream lasted {:?}", started.elapsed());
+}
