@@ -330,7 +330,7 @@ paths:
               required: [worker, slot]
               additionalProperties: false
               properties:
-                worker: {type: string, minLength: 1, maxLength: 128, description: worker name (e.g. host name)}
+                worker: {type: string, minLength: 1, maxLength: 128, pattern: '^[^\u0000-\u001f\u007f-\u009f]*[^\s\u0000-\u001f\u007f-\u009f][^\u0000-\u001f\u007f-\u009f]*$', description: 'worker name (e.g. host name): 1 to 128 characters, not all spaces, no control characters'}
                 slot: {type: integer, minimum: 0, maximum: 1023}
       responses:
         '201':
@@ -360,7 +360,7 @@ paths:
             schema:
               type: object
               properties:
-                episode: {type: integer, description: last episode finished by the worker (informational)}
+                episode: {type: integer, minimum: 0, maximum: 4294967295, description: last episode finished by the worker (informational)}
       responses:
         '200':
           description: Renewed
@@ -523,8 +523,9 @@ paths:
           application/json:
             schema:
               type: object
+              additionalProperties: false
               properties:
-                reason: {type: string, maxLength: 2000}
+                reason: {type: string, description: kept to its first 2000 characters}
       responses:
         '200':
           description: Recorded

@@ -69,13 +69,18 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     if let Ok(v) = serde_json::from_slice(bytes) {
         return Ok(v);
     }
-    // JSON (and api.yaml's JSON Schema) makes `3.0` an integer; serde's integers do not.
+    // JSON (and api.yaml's JSON Schema) makes `3.0` an integer; serde's integers do not, so
+    // a body that failed is read again with such numbers as integers, and its error named.
     if let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(bytes) {
-        if integral_floats_to_integers(&mut value) {
-            if let Ok(v) = serde_json::from_value(value) {
-                return Ok(v);
+        integral_floats_to_integers(&mut value);
+        return match serde_path_to_error::deserialize::<_, T>(value) {
+            Ok(v) => Ok(v),
+            Err(e) => {
+                let path = e.path().to_string();
+                let field = if path == "." || path.is_empty() { "body".to_string() } else { path };
+                Err(ApiError::field(field, e.into_inner().to_string()))
             }
-        }
+        };
     }
     let de = &mut serde_json::Deserializer::from_slice(bytes);
     match serde_path_to_error::deserialize::<_, T>(de) {

@@ -211,7 +211,7 @@ pub async fn events_stream(State(state): State<AppState>) -> ApiResult<Sse<impl 
 // ----- leases -----
 
 pub async fn claim_lease(_: WorkerAuth, State(state): State<AppState>, ApiJson(req): ApiJson<ClaimRequest>) -> ApiResult<Response> {
-    if req.worker.trim().is_empty() || req.worker.len() > 128 || req.worker.chars().any(char::is_control) {
+    if req.worker.trim().is_empty() || req.worker.chars().count() > 128 || req.worker.chars().any(char::is_control) {
         return Err(ApiError::field("worker", "must be 1 to 128 printable characters"));
     }
     if req.slot > 1023 {
