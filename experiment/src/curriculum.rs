@@ -107,8 +107,9 @@ impl Curriculum {
     /// Checks the phase list; returns (field, reason) pairs.
     pub fn validate(&self) -> Vec<(String, String)> {
         let mut errors = Vec::new();
-        if self.id.is_empty() || self.id.len() > 32 {
-            errors.push(("id".to_string(), "must be 1 to 32 characters".to_string()));
+        // The id names the curriculum in the CSV, figures and dashboard: the sweep names' rule.
+        if self.id.chars().count() > 32 || !crate::sweep::is_printable_id(&self.id) {
+            errors.push(("id".to_string(), "must be 1 to 32 printable characters, not starting with = + - @".to_string()));
         }
         if self.phases.is_empty() || self.phases.len() > 16 {
             errors.push(("phases".to_string(), "must have 1 to 16 phases".to_string()));
@@ -130,6 +131,17 @@ impl Curriculum {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn custom_curriculum_ids_must_be_printable_and_not_formulas() {
+        let phase = Phase { episodes: 1, c_r: 0.5, c_l: 0.5 };
+        for bad in ["", " ", "a\nb", "=1+1", "+x", "-x", "@x", &"x".repeat(33)] {
+            let c = Curriculum { id: bad.to_string(), phases: vec![phase] };
+            assert!(c.validate().iter().any(|(f, _)| f == "id"), "{bad:?} accepted");
+        }
+        let ok = Curriculum { id: "my-C1 (slow)".into(), phases: vec![phase] };
+        assert!(ok.validate().is_empty());
+    }
 
     #[test]
     fn c1_rewards_lift_only_then_both_and_switches_at_half() {
