@@ -883,23 +883,23 @@ components:
       description: experiment::EpisodeMetrics; every number finite and |v| ≤ 1e9; lift_success_pct and contact_pct in [0, 100], clip_frac in [0, 1], lr_mult ≥ 0, reward_lift ≤ 0; `episode` 1-based in 1..=episodes and unique within a batch
       required: [episode, c_r, c_l, lr_mult, cumulative_reward, reward_rot, reward_lift, mean_lift_mm, max_lift_mm, lift_success_pct, rotations, contact_pct, policy_loss, value_loss, entropy, approx_kl, clip_frac]
       properties:
-        episode: {type: integer, minimum: 1}
-        c_r: {type: number}
-        c_l: {type: number}
-        lr_mult: {type: number}
-        cumulative_reward: {type: number}
-        reward_rot: {type: number}
-        reward_lift: {type: number}
-        mean_lift_mm: {type: number}
-        max_lift_mm: {type: number}
-        lift_success_pct: {type: number}
-        rotations: {type: number}
-        contact_pct: {type: number}
-        policy_loss: {type: number}
-        value_loss: {type: number}
-        entropy: {type: number}
-        approx_kl: {type: number}
-        clip_frac: {type: number}
+        episode: {type: integer, minimum: 1, maximum: 100000}
+        c_r: {type: number, minimum: -1000000000, maximum: 1000000000}
+        c_l: {type: number, minimum: -1000000000, maximum: 1000000000}
+        lr_mult: {type: number, minimum: 0, maximum: 1000000000}
+        cumulative_reward: {type: number, minimum: -1000000000, maximum: 1000000000}
+        reward_rot: {type: number, minimum: -1000000000, maximum: 1000000000}
+        reward_lift: {type: number, minimum: -1000000000, maximum: 0}
+        mean_lift_mm: {type: number, minimum: -1000000000, maximum: 1000000000}
+        max_lift_mm: {type: number, minimum: -1000000000, maximum: 1000000000}
+        lift_success_pct: {type: number, minimum: 0, maximum: 100}
+        rotations: {type: number, minimum: -1000000000, maximum: 1000000000}
+        contact_pct: {type: number, minimum: 0, maximum: 100}
+        policy_loss: {type: number, minimum: -1000000000, maximum: 1000000000}
+        value_loss: {type: number, minimum: -1000000000, maximum: 1000000000}
+        entropy: {type: number, minimum: -1000000000, maximum: 1000000000}
+        approx_kl: {type: number, minimum: -1000000000, maximum: 1000000000}
+        clip_frac: {type: number, minimum: 0, maximum: 1}
     Summary:
       type: object
       properties:
