@@ -8,7 +8,7 @@ use experiment::sweep::FieldError;
 use serde_json::json;
 use thiserror::Error;
 
-use crate::model::describe_fields;
+use crate::model::{describe_fields, TrialState};
 use crate::store::StoreError;
 
 #[derive(Debug, Error)]
@@ -20,6 +20,13 @@ pub enum ApiError {
     BadRequest(String),
     #[error("missing or wrong bearer token")]
     Unauthorized,
+    /// Refused whatever the credentials: a browser-borne request to an unauthenticated
+    /// coordinator (foreign Host or Origin, a cross-site POST).
+    #[error("{0}")]
+    Forbidden(String),
+    /// Too many of something already (event-stream subscribers); try again later.
+    #[error("{0}")]
+    Busy(String),
     #[error("{0} not found")]
     NotFound(String),
     /// No route at this path.
@@ -41,8 +48,9 @@ pub enum ApiError {
     /// One entry per bad field.
     #[error("invalid request: {}", describe_fields(.0))]
     Invalid(Vec<FieldError>),
-    #[error("trial has {stored} of {total} episodes stored; send the rest before completing")]
-    IncompleteTrial { stored: i64, total: i64 },
+    /// `complete` with episodes missing: the lease ended and the attempt counted.
+    #[error("trial has {stored} of {total} episodes stored; the attempt is counted and the trial is {trial_state}")]
+    IncompleteTrial { stored: i64, total: i64, trial_state: TrialState, attempts: i64 },
     /// The request took longer than the coordinator allows; safe to retry.
     #[error("the request took longer than {0} s")]
     Timeout(u64),
@@ -61,7 +69,9 @@ impl From<StoreError> for ApiError {
             StoreError::LeaseNotCurrent { lease_id, state } => ApiError::LeaseNotCurrent { lease_id, state: state.to_string() },
             StoreError::Conflict(m) => ApiError::Conflict(m),
             StoreError::Invalid(fields) => ApiError::Invalid(fields),
-            StoreError::IncompleteTrial { stored, total } => ApiError::IncompleteTrial { stored, total },
+            StoreError::IncompleteTrial { stored, total, change } => {
+                ApiError::IncompleteTrial { stored, total, trial_state: change.state, attempts: change.attempts }
+            }
             StoreError::Database(e) => ApiError::Database(e),
             e @ (StoreError::Migrations(_) | StoreError::Corrupt(_)) => ApiError::Internal(e.to_string()),
         }
@@ -78,13 +88,14 @@ impl ApiError {
         match self {
             ApiError::MalformedJson(_) | ApiError::BadRequest(_) => StatusCode::BAD_REQUEST,
             ApiError::Unauthorized => StatusCode::UNAUTHORIZED,
+            ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
             ApiError::NotFound(_) | ApiError::NoRoute(_) => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::LeaseNotCurrent { .. } | ApiError::Conflict(_) | ApiError::NoData(_) => StatusCode::CONFLICT,
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid(_) | ApiError::IncompleteTrial { .. } => StatusCode::UNPROCESSABLE_ENTITY,
-            ApiError::Timeout(_) => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::Timeout(_) | ApiError::Busy(_) => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -94,6 +105,8 @@ impl ApiError {
             ApiError::MalformedJson(_) => "malformed_json",
             ApiError::BadRequest(_) => "bad_request",
             ApiError::Unauthorized => "unauthorized",
+            ApiError::Forbidden(_) => "forbidden",
+            ApiError::Busy(_) => "busy",
             ApiError::NotFound(_) => "not_found",
             ApiError::NoRoute(_) => "no_route",
             ApiError::MethodNotAllowed => "method_not_allowed",
@@ -120,15 +133,23 @@ impl IntoResponse for ApiError {
         match &self {
             ApiError::Invalid(fields) => body["fields"] = json!(fields),
             ApiError::LeaseNotCurrent { state, .. } => body["lease_state"] = json!(state),
-            ApiError::IncompleteTrial { stored, total } => {
+            ApiError::IncompleteTrial { stored, total, trial_state, attempts } => {
                 body["episodes_stored"] = json!(stored);
                 body["episodes_total"] = json!(total);
+                body["trial_state"] = json!(trial_state);
+                body["attempts"] = json!(attempts);
             }
             _ => {}
         }
         let mut resp = (status, Json(body)).into_response();
-        if let ApiError::Unauthorized = self {
-            resp.headers_mut().insert("www-authenticate", axum::http::HeaderValue::from_static("Bearer"));
+        match self {
+            ApiError::Unauthorized => {
+                resp.headers_mut().insert("www-authenticate", axum::http::HeaderValue::from_static("Bearer"));
+            }
+            ApiError::Busy(_) | ApiError::Timeout(_) => {
+                resp.headers_mut().insert("retry-after", axum::http::HeaderValue::from_static("5"));
+            }
+            _ => {}
         }
         resp
     }

@@ -8,6 +8,7 @@ use bytes::Bytes;
 use serde::de::DeserializeOwned;
 
 use crate::error::ApiError;
+use crate::store::same_secret;
 use crate::AppState;
 
 /// A JSON body: 415 without a JSON content type, 413 when too large, 400 when not JSON,
@@ -68,12 +69,7 @@ impl<S: Send + Sync> FromRequest<S> for RawBody {
 
 /// 415 unless the request says its body is JSON.
 fn require_json(req: &Request) -> Result<(), ApiError> {
-    let is_json = req
-        .headers()
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .is_some_and(|ct| ct.split(';').next().unwrap_or("").trim().eq_ignore_ascii_case("application/json"));
-    if is_json {
+    if is_json(req.headers()) {
         Ok(())
     } else {
         Err(ApiError::UnsupportedMediaType("application/json"))
@@ -96,6 +92,19 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     if let Ok(v) = serde_json::from_slice(bytes) {
         return Ok(v);
     }
+    // JSON (and api.yaml's JSON Schema) makes `3.0` an integer; serde's integers do not, so
+    // a body that failed is read again with such numbers as integers, and its error named.
+    if let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(bytes) {
+        integral_floats_to_integers(&mut value);
+        return match serde_path_to_error::deserialize::<_, T>(value) {
+            Ok(v) => Ok(v),
+            Err(e) => {
+                let path = e.path().to_string();
+                let field = if path == "." || path.is_empty() { "body".to_string() } else { path };
+                Err(ApiError::field(field, e.into_inner().to_string()))
+            }
+        };
+    }
     let de = &mut serde_json::Deserializer::from_slice(bytes);
     match serde_path_to_error::deserialize::<_, T>(de) {
         Ok(v) => Ok(v),
@@ -110,6 +119,24 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
                 _ => Err(ApiError::MalformedJson(inner.to_string())),
             }
         }
+    }
+}
+
+/// Rewrites every float with no fractional part (and within i64) as an integer; true when any
+/// was.
+fn integral_floats_to_integers(v: &mut serde_json::Value) -> bool {
+    use serde_json::Value;
+    match v {
+        Value::Number(n) if !n.is_i64() && !n.is_u64() => match n.as_f64() {
+            Some(f) if f.fract() == 0.0 && f.abs() < 9.0e15 => {
+                *v = Value::from(f as i64);
+                true
+            }
+            _ => false,
+        },
+        Value::Array(items) => items.iter_mut().fold(false, |any, x| integral_floats_to_integers(x) | any),
+        Value::Object(map) => map.values_mut().fold(false, |any, x| integral_floats_to_integers(x) | any),
+        _ => false,
     }
 }
 
@@ -145,11 +172,6 @@ fn bearer(parts: &Parts) -> Option<&str> {
     parts.headers.get(header::AUTHORIZATION)?.to_str().ok()?.strip_prefix("Bearer ").map(str::trim)
 }
 
-/// Compares without stopping at the first differing byte.
-fn same_secret(a: &str, b: &str) -> bool {
-    a.len() == b.len() && a.bytes().zip(b.bytes()).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
-}
-
 fn check(parts: &Parts, token: &Option<String>) -> Result<(), ApiError> {
     match token {
         None => Ok(()),
@@ -178,6 +200,32 @@ impl FromRequestParts<AppState> for AdminAuth {
     async fn from_request_parts(parts: &mut Parts, state: &AppState) -> Result<Self, ApiError> {
         check(parts, &state.config.admin_token).map(|_| AdminAuth)
     }
+}
+
+/// Present on admin calls without a JSON body (cancelling a sweep). Without an admin token,
+/// a page on another site could make the browser POST here (a form, or `fetch` in `no-cors`
+/// mode, needs no preflight); such a request can carry neither a JSON content type nor a
+/// custom header, so one of the two is required. Creating a sweep needs its JSON body anyway.
+pub struct NotCrossSite;
+
+impl FromRequestParts<AppState> for NotCrossSite {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, state: &AppState) -> Result<Self, ApiError> {
+        if state.config.admin_token.is_none() && !is_json(&parts.headers) && !parts.headers.contains_key("x-requested-with") {
+            return Err(ApiError::Forbidden(
+                "without an admin token, this call needs Content-Type: application/json (body {}) or an X-Requested-With header".into(),
+            ));
+        }
+        Ok(NotCrossSite)
+    }
+}
+
+fn is_json(headers: &axum::http::HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|ct| ct.split(';').next().unwrap_or("").trim().eq_ignore_ascii_case("application/json"))
 }
 
 /// The `X-Lease-Token` header every call on a lease carries.

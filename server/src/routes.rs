@@ -9,7 +9,7 @@ use axum::http::{header, StatusCode, Uri};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use experiment::protocol::{ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd};
+use experiment::protocol::{CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd};
 use experiment::replay::Replay;
 use experiment::sweep::SweepRequest;
 use futures_util::stream::Stream;
@@ -17,9 +17,9 @@ use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
-use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, OptionalJson, RawBody, RawJson, WorkerAuth};
+use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth};
 use crate::model::{LeaseId, SweepId, TrialChange, TrialId, TrialState};
-use crate::store::{now_s, LeaseEnded};
+use crate::store::{now_s, LeaseEnded, StoreError};
 use crate::{summary, AppState};
 
 type ApiResult<T> = Result<T, ApiError>;
@@ -73,7 +73,7 @@ pub async fn sweep_status(State(state): State<AppState>, ApiPath(id): ApiPath<i6
     Ok(Json(status).into_response())
 }
 
-pub async fn cancel_sweep(_: AdminAuth, State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+pub async fn cancel_sweep(_: AdminAuth, _: NotCrossSite, State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     state.store.cancel_sweep(SweepId(id), now_s()).await?;
     state.events.touch(SweepId(id));
     tracing::info!(sweep = id, "sweep cancelled");
@@ -86,11 +86,16 @@ pub async fn sweep_trials(State(state): State<AppState>, ApiPath(id): ApiPath<i6
     Ok(Json(json!({ "trials": trials })))
 }
 
-/// Streams the CSV trial by trial ([`crate::csv`]).
+/// Streams the CSV trial by trial ([`crate::csv`]), holding a heavy-read permit while it does.
 pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let trials = state.store.trials_of(SweepId(id)).await?;
+    let permit = state.heavy.permit().await?;
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<String, std::io::Error>>(4);
-    tokio::spawn(crate::csv::stream(state.store.clone(), trials, tx));
+    let store = state.store.clone();
+    tokio::spawn(async move {
+        crate::csv::stream(store, trials, tx).await;
+        drop(permit);
+    });
     let stream = futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) });
     Ok((
         [
@@ -112,8 +117,10 @@ pub async fn summary(
     ApiPath(id): ApiPath<i64>,
     ApiQuery(q): ApiQuery<SummaryQuery>,
 ) -> ApiResult<Json<summary::Summary>> {
+    let _permit = state.heavy.permit().await?;
     let data = summary::load(&state.store, SweepId(id), q.every).await?;
-    Ok(Json(summary::summarise(&data)))
+    let summarised = tokio::task::spawn_blocking(move || summary::summarise(&data)).await.map_err(|e| ApiError::Internal(e.to_string()))?;
+    Ok(Json(summarised))
 }
 
 #[derive(Debug, Deserialize)]
@@ -122,6 +129,7 @@ pub struct FigureQuery {
     pub variant: Option<String>,
 }
 
+/// A figure, drawn on the blocking pool under a heavy-read permit, cached per sweep version.
 pub async fn figure(
     State(state): State<AppState>,
     ApiPath((id, name)): ApiPath<(i64, String)>,
@@ -131,15 +139,29 @@ pub async fn figure(
         let names: Vec<_> = figures::Figure::ALL.iter().map(|f| format!("{}.svg", f.name())).collect();
         return Err(ApiError::NotFound(format!("figure {name:?} (figures are {})", names.join(", "))));
     };
+    let svg_response = |svg: std::sync::Arc<String>| ([(header::CONTENT_TYPE, "image/svg+xml")], svg.as_str().to_owned()).into_response();
+    let key = (SweepId(id), q.variant.clone().unwrap_or_default(), fig.name());
+    // Read before the data, so a change while drawing makes the next request draw again.
+    let version = state.events.version(SweepId(id));
+    if let Some(svg) = state.heavy.cached_figure(&key, version) {
+        return Ok(svg_response(svg));
+    }
+    let _permit = state.heavy.permit().await?;
+    if let Some(svg) = state.heavy.cached_figure(&key, version) {
+        return Ok(svg_response(svg));
+    }
     let data = summary::figure_data(&state.store, SweepId(id), q.variant.as_deref()).await?;
     if data.checkpoints.is_empty() && data.finals.is_empty() {
         return Err(ApiError::NoData(format!("sweep {id} has no episodes stored yet")));
     }
-    let svg = figures::render(fig, &data).map_err(|e| match e {
+    let drawn = tokio::task::spawn_blocking(move || figures::render(fig, &data)).await.map_err(|e| ApiError::Internal(e.to_string()))?;
+    let svg = drawn.map_err(|e| match e {
         figures::FigureError::NoData => ApiError::NoData(format!("not enough data for {} yet", fig.name())),
         figures::FigureError::Draw(m) => ApiError::Internal(format!("drawing {}: {m}", fig.name())),
     })?;
-    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+    let svg = std::sync::Arc::new(svg);
+    state.heavy.store_figure(key, version, svg.clone());
+    Ok(svg_response(svg))
 }
 
 pub async fn trial(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
@@ -179,10 +201,15 @@ pub async fn trial_policy(State(state): State<AppState>, ApiPath(id): ApiPath<i6
         .into_response())
 }
 
-pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Item = Result<SseEvent, Infallible>>> {
+pub async fn events_stream(State(state): State<AppState>) -> ApiResult<Sse<impl Stream<Item = Result<SseEvent, Infallible>>>> {
+    let open = state.events.subscribers();
+    if open >= state.config.max_event_subscribers {
+        return Err(ApiError::Busy(format!("{open} event streams are open already; try again later")));
+    }
     let rx = state.events.subscribe();
     let shutdown = state.shutdown.clone();
-    let stream = futures_util::stream::unfold((rx, shutdown, true), |(mut rx, mut shutdown, first)| async move {
+    let ends = tokio::time::Instant::now() + state.config.event_stream_max;
+    let stream = futures_util::stream::unfold((rx, shutdown, true), move |(mut rx, mut shutdown, first)| async move {
         if first {
             // Something at once, so clients see the stream open before the first change.
             return Some((Ok(SseEvent::default().comment("waddington events")), (rx, shutdown, false)));
@@ -191,6 +218,7 @@ pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Ite
             let next = tokio::select! {
                 r = rx.recv() => r,
                 _ = shutdown.wait_for(|s| *s) => return None,
+                _ = tokio::time::sleep_until(ends) => return None,
             };
             match next {
                 Ok(ev) => {
@@ -202,13 +230,13 @@ pub async fn events_stream(State(state): State<AppState>) -> Sse<impl Stream<Ite
             }
         }
     });
-    Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15)))
+    Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
 }
 
 // ----- leases -----
 
 pub async fn claim_lease(_: WorkerAuth, State(state): State<AppState>, ApiJson(req): ApiJson<ClaimRequest>) -> ApiResult<Response> {
-    if req.worker.trim().is_empty() || req.worker.len() > 128 || req.worker.chars().any(char::is_control) {
+    if req.worker.trim().is_empty() || req.worker.chars().count() > 128 || req.worker.chars().any(char::is_control) {
         return Err(ApiError::field("worker", "must be 1 to 128 printable characters"));
     }
     if req.slot > 1023 {
@@ -264,9 +292,12 @@ pub async fn put_checkpoint(
     LeaseToken(token): LeaseToken,
     ApiQuery(q): ApiQuery<CheckpointQuery>,
     RawBody(bytes): RawBody,
-) -> ApiResult<Json<serde_json::Value>> {
-    state.store.put_checkpoint(LeaseId(id), &token, q.episode, &bytes, now_s()).await?;
-    Ok(Json(json!({"episode": q.episode, "bytes": bytes.len()})))
+) -> ApiResult<Json<CheckpointReply>> {
+    let reply = state.store.put_checkpoint(LeaseId(id), &token, q.episode, &bytes, now_s()).await?;
+    if let Some(why) = reply.ignored {
+        tracing::warn!(lease = id, episode = q.episode, ?why, "checkpoint not kept");
+    }
+    Ok(Json(reply))
 }
 
 pub async fn get_checkpoint(
@@ -319,7 +350,14 @@ pub async fn complete(
     ApiPath(id): ApiPath<i64>,
     LeaseToken(token): LeaseToken,
 ) -> ApiResult<Json<LeaseEnd>> {
-    let end = state.store.complete(LeaseId(id), &token, now_s()).await?;
+    let end = match state.store.complete(LeaseId(id), &token, now_s()).await {
+        Err(StoreError::IncompleteTrial { stored, total, change }) => {
+            tracing::warn!(trial = change.trial_id.0, lease = id, stored, total, state = %change.state, "completion refused; attempt counted");
+            state.events.trial_changed(&change, None);
+            return Err(StoreError::IncompleteTrial { stored, total, change }.into());
+        }
+        r => r?,
+    };
     tracing::info!(trial = end.reply.trial_id.0, lease = id, "trial done");
     Ok(ended(&state, end))
 }
