@@ -111,6 +111,15 @@ async function main() {
     check(ranked.length > 0 && (!curricula.length || ranked.length === panels.length * curricula.length), `the ranking lists each curriculum per tactile mode (${ranked})`);
     const words = await page.locator(".ranking-text").first().innerText();
     check(/ranks first|are tied/.test(words) && /lift success/.test(words) && /rotations/.test(words), `the ranking says it in words: "${words.slice(0, 120)}…"`);
+    // The paper's title as a sentence: with two curricula × two tactile modes × two seeds done,
+    // the summary's two-way ANOVA says which factor explains more, and the page says it too.
+    const summaryNow = await (await page.request.get(`${base}/api/sweeps/${sweepId}/summary`)).json();
+    if ((summaryNow.anova2 || []).length > 0) {
+      const factors = await page.locator("#factor-effects").innerText();
+      check(/explains more/.test(factors) && /partial η²/.test(factors), `the two-way ANOVA is stated in words: "${factors.replace(/\s+/g, " ").slice(0, 140)}…"`);
+    } else {
+      check((await page.locator("#factor-effects").count()) === 0, "without a two-way ANOVA there is no curriculum-or-touch sentence");
+    }
     const rows = await page.locator("#trials-table tbody tr").count();
     check(rows === total, `the trials table has every trial (${rows})`);
     await page.screenshot({ path: path.join(shots, "4-sweep.png"), fullPage: true });
