@@ -584,6 +584,18 @@ impl UploadSink<'_> {
 
     /// Flushes if due, without ever blocking training for long: after a failure the next
     /// attempt waits for the back-off.
+    /// What the runner does next: stop when the lease is lost or the coordinator refused our
+    /// data, `on_shutdown` when the worker is shutting down, else go on.
+    fn next(&self, on_shutdown: Control) -> Control {
+        if self.flags.lost.load(Ordering::Relaxed) || self.refused.is_some() {
+            Control::Stop
+        } else if self.shutdown.load(Ordering::Relaxed) {
+            on_shutdown
+        } else {
+            Control::Continue
+        }
+    }
+
     fn flush_if_due(&mut self, force: bool) {
         let due = force
             || self.buffer.len() >= self.config.batch_episodes
@@ -630,13 +642,7 @@ impl TrialSink for UploadSink<'_> {
         let last = replay.episode == self.episodes_total;
         self.pending_replays.push((replay.clone(), last.then(|| policy.to_bytes())));
         self.flush_if_due(true);
-        if self.flags.lost.load(Ordering::Relaxed) || self.refused.is_some() {
-            Control::Stop
-        } else if self.shutdown.load(Ordering::Relaxed) {
-            Control::Stop
-        } else {
-            Control::Continue
-        }
+        self.next(Control::Stop)
     }
 
     fn on_episode(&mut self, metrics: &EpisodeMetrics) -> Control {
@@ -646,25 +652,13 @@ impl TrialSink for UploadSink<'_> {
             self.oldest.get_or_insert_with(Instant::now);
         }
         self.flush_if_due(false);
-        if self.flags.lost.load(Ordering::Relaxed) || self.refused.is_some() {
-            Control::Stop
-        } else if self.shutdown.load(Ordering::Relaxed) {
-            Control::CheckpointAndStop
-        } else {
-            Control::Continue
-        }
+        self.next(Control::CheckpointAndStop)
     }
 
     fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control {
         self.pending_checkpoint = Some(checkpoint.clone());
         self.flush_if_due(true);
-        if self.flags.lost.load(Ordering::Relaxed) || self.refused.is_some() {
-            Control::Stop
-        } else if self.shutdown.load(Ordering::Relaxed) {
-            // The runner stops after this checkpoint; the caller drains and releases.
-            Control::Stop
-        } else {
-            Control::Continue
-        }
+        // On shutdown the runner stops after this checkpoint; the caller drains and releases.
+        self.next(Control::Stop)
     }
 }
