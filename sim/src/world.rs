@@ -1,7 +1,7 @@
 //! Building the rapier world: floor, the hand on its slide, and the ball.
 //!
 //! Joints are rapier *impulse* joints (see the crate docs for why). The hand's bodies collide
-//! only with the ball and the floor, never with each other.
+//! only with the ball and the floor (the floor only where they can reach it), never with each other.
 
 use rapier3d::prelude::*;
 
@@ -14,6 +14,30 @@ const FLOOR: Group = Group::GROUP_3;
 
 fn groups(member: Group, filter: Group) -> InteractionGroups {
     InteractionGroups::new(member, filter, InteractionTestMode::And)
+}
+
+/// Clearance kept between the hand's lowest reachable point and the floor before the hand–floor
+/// pairs are left out: more than the slide limit's softness (< 2 mm, tested) and rapier's contact
+/// prediction distance (0.02 × the length unit).
+const FLOOR_CLEARANCE_M: f64 = 0.010;
+
+/// Height of the lowest point any hand collider can reach: the palm at the bottom of its slide,
+/// a finger hanging straight down (both links, the capsule's radius below the tip), or a knuckle
+/// at the middle hinge.
+pub fn hand_lowest_reach_m(config: &SimConfig) -> f64 {
+    let palm_z = config.mount_height_m + config.slide_range_m[0];
+    let palm_bottom = palm_z - 0.5 * config.palm_thickness_m;
+    let lowest_hinge = config.finger_bases_m.iter().map(|b| palm_z + b[2]).fold(f64::INFINITY, f64::min);
+    let tip = lowest_hinge - 2.0 * config.link_length_m - config.link_radius_m;
+    let knuckle = if config.knuckle_radius_m > 0.0 { lowest_hinge - config.link_length_m - config.knuckle_radius_m } else { f64::INFINITY };
+    palm_bottom.min(tip).min(knuckle)
+}
+
+/// Whether the hand can touch the floor at all. When it cannot (the SPEC's world: the fingertips
+/// stop 25 mm above it), the hand's colliders leave the floor out of their filter, so the narrow
+/// phase never tests those pairs: the same contacts, a tenth less physics time.
+pub fn hand_can_reach_floor(config: &SimConfig) -> bool {
+    hand_lowest_reach_m(config) < FLOOR_CLEARANCE_M
 }
 
 /// A joint of the hand, in whichever formulation the world uses.
@@ -159,6 +183,7 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
     }
     physics.physics_pipeline.counters.disable();
     let friction = config.friction as f32;
+    let hand_filter = if hand_can_reach_floor(config) { BALL | FLOOR } else { BALL };
 
     // Floor: the plane z = 0.
     let floor = physics.bodies.insert(RigidBodyBuilder::fixed());
@@ -181,7 +206,7 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
             .rotation(Vec3::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
             .mass(config.palm_mass_kg as f32)
             .friction(friction)
-            .collision_groups(groups(HAND, BALL | FLOOR)),
+            .collision_groups(groups(HAND, hand_filter)),
         palm,
         &mut physics.bodies,
     );
@@ -205,7 +230,7 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
                 .translation(Vec3::new(0.0, 0.0, -half))
                 .mass(config.link_mass_kg as f32)
                 .friction(friction)
-                .collision_groups(groups(HAND, BALL | FLOOR)),
+                .collision_groups(groups(HAND, hand_filter)),
             body,
             &mut physics.bodies,
         );
@@ -215,7 +240,7 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
                 ColliderBuilder::cylinder(0.5 * config.knuckle_length_m as f32, config.knuckle_radius_m as f32)
                     .mass(config.knuckle_mass_kg as f32)
                     .friction(friction)
-                    .collision_groups(groups(HAND, BALL | FLOOR)),
+                    .collision_groups(groups(HAND, hand_filter)),
                 body,
                 &mut physics.bodies,
             );

@@ -93,6 +93,10 @@ pub struct BenchSimArgs {
     /// Physics sub-steps per control step (default: the profile's).
     #[arg(long)]
     pub substeps: Option<u32>,
+    /// Override one world parameter (any `SimConfig` field), e.g. `--world solver_iterations=2`;
+    /// repeatable.
+    #[arg(long = "world", value_name = "KEY=VALUE")]
+    pub world: Vec<String>,
     /// Ball preset O1–O4.
     #[arg(long, default_value = "O1")]
     pub object: String,
@@ -280,7 +284,7 @@ impl Driver {
 
 pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
     let object = ObjectSpec::preset(&args.object).with_context(|| format!("unknown object {:?} (O1–O4)", args.object))?;
-    let mut config = world_from(&args.profile)?;
+    let mut config = experiment::params::apply_assignments(&world_from(&args.profile)?, &args.world, "world").map_err(anyhow::Error::msg)?;
     if let Some(n) = args.substeps {
         config.substeps = n;
     }
@@ -289,9 +293,10 @@ pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
         bail!("invalid world: {errors:?}");
     }
     println!(
-        "profile={} object={} joints=impulse control_dt_ms={} substep_ms={} substeps={} solver_iterations={} steps={} (one thread, random controller)",
+        "profile={} object={} joints={:?} control_dt_ms={} substep_ms={} substeps={} solver_iterations={} steps={} (one thread, random controller)",
         args.profile,
         object.id,
+        config.joints,
         config.control_dt_s * 1000.0,
         config.dt_s() * 1000.0,
         config.substeps,

@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use experiment::{params, EpisodeMetrics, LrSchedule, ObjectSpec, Profile, TactileMode, TrialSpec};
 use indicatif::{ProgressBar, ProgressStyle};
-use worker::trial::{run_trial, Checkpoint, Control, TrialSink};
+use worker::trial::{run_trial, Checkpoint, Control, TrialSink, TrialTimes};
 
 #[derive(clap::Args)]
 pub struct TrainArgs {
@@ -168,7 +168,16 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         end.policy.save(p).with_context(|| format!("writing {}", p.display()))?;
         println!("policy={}", p.display());
     }
-    println!("episodes={} rollout_s={:.1} update_s={:.1} metrics={}", end.episodes_done, end.rollout_time.as_secs_f64(), end.update_time.as_secs_f64(), args.out.display());
+    let t = &end.times;
+    println!(
+        "episodes={} physics_s={:.1} policy_s={:.1} update_s={:.1} other_s={:.1} metrics={}",
+        end.episodes_done,
+        t.physics.as_secs_f64(),
+        t.policy.as_secs_f64(),
+        t.update.as_secs_f64(),
+        t.other.as_secs_f64(),
+        args.out.display()
+    );
     Ok(())
 }
 
@@ -223,6 +232,11 @@ pub struct BenchTrialArgs {
     /// Study profile whose world and learner to time (paper, authors or lift).
     #[arg(long, default_value = "paper")]
     pub profile: String,
+    /// Trials run at once, one thread each (seeds 1..=slots), as a worker's slots run them.
+    /// With more than one, the single-slot rate is measured first and the per-slot rate is
+    /// compared with it.
+    #[arg(long, default_value_t = 1)]
+    pub slots: u32,
 }
 
 struct Discard;
@@ -235,21 +249,53 @@ impl TrialSink for Discard {
     }
 }
 
-/// A fixed short trial (C3, 3D force, O1, seed 1) in a profile's world and learner (the paper's
-/// by default: 1,000-step rollouts, 8 epochs, minibatch 64). Prints the rollout/update split, then `samples_per_s=`.
-pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
-    ppo::init_single_thread();
+/// The benchmark's trial: C3, 3D force, O1, in a profile's world and learner (the paper's by
+/// default: 1,000-step rollouts, 8 epochs, minibatch 64), no checkpoints.
+fn bench_spec(args: &BenchTrialArgs, seed: u64) -> anyhow::Result<TrialSpec> {
     let profile = Profile::parse(&args.profile).with_context(|| format!("unknown profile {:?}", args.profile))?;
-    let mut spec = TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), 1, args.episodes.max(2)).expect("C3 is a preset").with_profile(profile);
+    let mut spec = TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), seed, args.episodes.max(2)).expect("C3 is a preset").with_profile(profile);
     spec.steps_per_episode = args.steps_per_episode;
     spec.checkpoint_every = 0;
+    Ok(spec)
+}
+
+/// Runs `slots` bench trials at once; returns each one's stage times and the wall time of all.
+fn bench_slots(args: &BenchTrialArgs, slots: u32) -> anyhow::Result<(Vec<TrialTimes>, f64)> {
+    let specs = (1..=slots as u64).map(|seed| bench_spec(args, seed)).collect::<anyhow::Result<Vec<_>>>()?;
     let t0 = Instant::now();
-    let end = run_trial(&spec, None, &mut Discard)?;
-    let wall = t0.elapsed().as_secs_f64();
-    let samples = spec.episodes as f64 * spec.steps_per_episode as f64;
-    let (r, u) = (end.rollout_time.as_secs_f64(), end.update_time.as_secs_f64());
-    println!("episodes={} samples={samples} wall_s={wall:.2}", spec.episodes);
-    println!("rollout_s={r:.2} ({:.0}%, {:.1} µs/sample)  update_s={u:.2} ({:.0}%, {:.1} µs/sample)", 100.0 * r / (r + u), 1e6 * r / samples, 100.0 * u / (r + u), 1e6 * u / samples);
-    println!("samples_per_s={:.0}", samples / wall);
+    let ends = std::thread::scope(|scope| {
+        let handles: Vec<_> = specs.iter().map(|spec| scope.spawn(move || run_trial(spec, None, &mut Discard))).collect();
+        handles.into_iter().map(|h| h.join().expect("a bench trial panicked")).collect::<Result<Vec<_>, _>>()
+    })?;
+    Ok((ends.into_iter().map(|e| e.times).collect(), t0.elapsed().as_secs_f64()))
+}
+
+/// A fixed short trial (C3, 3D force, O1) in a profile's world and learner. Prints µs per
+/// sample by stage (physics, policy, update, other), then `samples_per_s=` (one slot's rate;
+/// with `--slots N`, the rate per slot of N trials at once, and its ratio to one slot's).
+pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
+    ppo::init_single_thread();
+    let samples = args.episodes.max(2) as f64 * args.steps_per_episode as f64;
+    let (times, wall) = bench_slots(&args, 1)?;
+    let t = &times[0];
+    let us = |d: std::time::Duration| 1e6 * d.as_secs_f64() / samples;
+    println!("profile={} episodes={} samples={samples} wall_s={wall:.2} (one thread)", args.profile, args.episodes.max(2));
+    println!(
+        "us_per_sample: physics={:.1} policy={:.1} update={:.1} other={:.1} total={:.1}",
+        us(t.physics),
+        us(t.policy),
+        us(t.update),
+        us(t.other),
+        us(t.total())
+    );
+    let one_slot = samples / wall;
+    if args.slots <= 1 {
+        println!("samples_per_s={one_slot:.0}");
+        return Ok(());
+    }
+    let (_, wall_n) = bench_slots(&args, args.slots)?;
+    let per_slot = samples / wall_n;
+    println!("slots={} wall_s={wall_n:.2} samples_per_s_all_slots={:.0} per_slot_vs_one_slot={:.2}", args.slots, per_slot * args.slots as f64, per_slot / one_slot);
+    println!("samples_per_s={per_slot:.0}");
     Ok(())
 }

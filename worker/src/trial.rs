@@ -192,9 +192,25 @@ pub struct TrialEnd {
     pub episodes_done: u32,
     /// The policy after the last episode done.
     pub policy: Policy,
-    /// Wall time in rollouts (simulation + acting) and in PPO updates, this run only.
-    pub rollout_time: Duration,
-    pub update_time: Duration,
+    /// Where this run's wall time went (not counting time before a resume).
+    pub times: TrialTimes,
+}
+
+/// Wall time of a trial by stage. `physics` is `HandEnv::step` (rapier, sensing, reward terms),
+/// `policy` the agent's action sampling, `update` the PPO updates, `other` the rest of the loop
+/// (resets, rollout bookkeeping, metrics, checkpoints, replays and the sink's uploads).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TrialTimes {
+    pub physics: Duration,
+    pub policy: Duration,
+    pub update: Duration,
+    pub other: Duration,
+}
+
+impl TrialTimes {
+    pub fn total(&self) -> Duration {
+        self.physics + self.policy + self.update + self.other
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -272,7 +288,8 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
 
     let phase_ends = spec.phase_end_samples();
     let scales = spec.lr_scales();
-    let (mut rollout_time, mut update_time) = (Duration::ZERO, Duration::ZERO);
+    let mut times = TrialTimes::default();
+    let run_start = Instant::now();
     // The update, at the schedule's multiplier for the sample count before the rollout (PPO1
     // computes lrmult at the top of an iteration, so the first update runs at 1).
     let update = |agent: &mut Agent, rollout: &mut Rollout, samples_done: u64, time: &mut Duration| -> Result<LastUpdate, TrialError> {
@@ -288,15 +305,17 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
         let episode = episodes_done; // 0-based
         let phase = spec.curriculum.at(episode);
 
-        let t0 = Instant::now();
-        let mut in_updates = Duration::ZERO;
         let mut obs = env.reset(episode_seed(spec.seed, episode));
         let (mut reward_rot, mut reward_lift) = (0.0, 0.0);
         for k in 0..spec.steps_per_episode {
             // The unclipped sample: the environment clips it to its action range ([−1, 1], or
             // the actuators' control ranges with physical actions); PPO keeps it unclipped.
+            let t0 = Instant::now();
             let action = agent.act(&obs);
+            let t1 = Instant::now();
             let step = env.step(&action);
+            times.policy += t1 - t0;
+            times.physics += t1.elapsed();
             reward_rot += phase.c_r * step.rot_term;
             reward_lift += phase.c_l * step.lift_term;
             let ends = step.done || k + 1 == spec.steps_per_episode;
@@ -308,7 +327,7 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
                 if !ends {
                     rollout.last_obs = Some(obs.clone());
                 }
-                last = update(&mut agent, &mut rollout, samples_done, &mut in_updates)?;
+                last = update(&mut agent, &mut rollout, samples_done, &mut times.update)?;
             }
             if ends {
                 break;
@@ -316,10 +335,8 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
         }
         let stats = env.episode_stats();
         if horizon.is_none() {
-            last = update(&mut agent, &mut rollout, samples_done, &mut in_updates)?;
+            last = update(&mut agent, &mut rollout, samples_done, &mut times.update)?;
         }
-        rollout_time += t0.elapsed() - in_updates;
-        update_time += in_updates;
         episodes_done += 1;
 
         let upd = last.stats;
@@ -364,7 +381,8 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
             break;
         }
     }
-    Ok(TrialEnd { completed: episodes_done == spec.episodes, episodes_done, policy: agent.policy(), rollout_time, update_time })
+    times.other = run_start.elapsed().saturating_sub(times.physics + times.policy + times.update);
+    Ok(TrialEnd { completed: episodes_done == spec.episodes, episodes_done, policy: agent.policy(), times })
 }
 
 /// One evaluation episode of `policy` (its mean action, clipped to [−1, 1] as training clips
