@@ -154,3 +154,12 @@ impl IntoResponse for ApiError {
         resp
     }
 }
+
+/// A handler's panic answered as the JSON 500 every other failure gets (for tower-http's
+/// `CatchPanicLayer`; without it the connection closes with no answer). The panic's message is
+/// logged, not sent.
+pub fn panic_response(payload: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let what = payload.downcast_ref::<String>().map(String::as_str).or_else(|| payload.downcast_ref::<&str>().copied()).unwrap_or("(no message)");
+    tracing::error!(panic = what, "a handler panicked");
+    ApiError::Internal("the request failed inside the coordinator (logged)".into()).into_response()
+}

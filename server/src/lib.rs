@@ -176,9 +176,15 @@ pub fn router(state: AppState) -> Router {
         Some(dir) => api.fallback_service(ServeDir::new(dir).append_index_html_on_directories(true)),
         None => api.fallback(no_route),
     };
-    app.layer(axum::middleware::from_fn_with_state(state.clone(), guard::check_host_and_origin))
+    catch_panics(app.layer(axum::middleware::from_fn_with_state(state.clone(), guard::check_host_and_origin)))
         .layer(TraceLayer::new_for_http())
         .with_state(state)
+}
+
+/// Answers a handler's panic with a JSON 500 instead of closing the connection. A panic inside
+/// a store transaction drops the transaction uncommitted, so nothing half-written is kept.
+pub fn catch_panics<S: Clone + Send + Sync + 'static>(app: Router<S>) -> Router<S> {
+    app.layer(tower_http::catch_panic::CatchPanicLayer::custom(error::panic_response))
 }
 
 /// A running coordinator (for tests and the CLI).

@@ -1,5 +1,14 @@
 //! Ingestion: a lease's episode rows, stored exactly once per (trial, episode) with the
 //! trial's checkpoint points (the summary's inputs), and its checkpoints.
+//!
+//! **Group commit.** With `synchronous=FULL` every commit waits for an fsync, so one
+//! transaction per worker batch caps ingestion near 40,000 rows/s at batches of 100. Batches
+//! are therefore handed to one writer task, which takes every batch waiting when it starts a
+//! transaction (up to [`MAX_GROUP`]), stores each inside its own savepoint — a batch that is
+//! refused rolls back alone, exactly as if it had had its own transaction — and commits once.
+//! Each caller is answered after that commit, so a 2xx still means "on disk". Should the group
+//! transaction itself fail (begin, a savepoint or the commit), nothing of it was stored and each
+//! batch is retried in a transaction of its own, so every caller gets its own real answer.
 
 use std::collections::HashSet;
 
@@ -7,6 +16,7 @@ use experiment::protocol::{CheckpointIgnored, CheckpointReply, IngestReply};
 use experiment::sweep::FieldError;
 use experiment::EpisodeMetrics;
 use sqlx::{QueryBuilder, Sqlite, Transaction};
+use tokio::sync::{mpsc, oneshot};
 
 use super::trials::episode_columns;
 use super::{Store, StoreError, StoreResult};
@@ -17,6 +27,23 @@ pub const MAX_BATCH: usize = 10_000;
 /// Rows per multi-row INSERT (18 parameters each, well under SQLite's limit).
 const INSERT_CHUNK: usize = 100;
 
+/// Most batches committed in one transaction by the group writer.
+pub const MAX_GROUP: usize = 64;
+/// Batches that may wait for the group writer before callers wait to queue.
+pub(super) const QUEUE_DEPTH: usize = 256;
+
+/// One worker batch waiting for the group writer.
+pub struct IngestJob {
+    pub lease_id: LeaseId,
+    pub token: String,
+    pub batch: Vec<EpisodeMetrics>,
+    pub now: f64,
+}
+
+/// The group writer's queue: a job and where to send its answer.
+pub(super) type IngestQueue = mpsc::Sender<(IngestJob, oneshot::Sender<StoreResult<Ingested>>)>;
+type IngestInbox = mpsc::Receiver<(IngestJob, oneshot::Sender<StoreResult<Ingested>>)>;
+
 /// An ingestion's answer, and where the rows went (for the events, not sent to the worker).
 #[derive(Debug, Clone)]
 pub struct Ingested {
@@ -25,15 +52,91 @@ pub struct Ingested {
     pub reply: IngestReply,
 }
 
+/// The group writer: runs until every [`Store`] handle holding the queue is dropped. `store`
+/// is a handle without a queue (it writes directly).
+pub(super) async fn group_writer(store: Store, mut inbox: IngestInbox) {
+    let mut jobs = Vec::with_capacity(MAX_GROUP);
+    while let Some(first) = inbox.recv().await {
+        jobs.push(first);
+        while jobs.len() < MAX_GROUP {
+            match inbox.try_recv() {
+                Ok(job) => jobs.push(job),
+                Err(_) => break,
+            }
+        }
+        let (group, replies): (Vec<IngestJob>, Vec<_>) = jobs.drain(..).unzip();
+        let results = store.ingest_group(&group).await;
+        for (reply, result) in replies.into_iter().zip(results) {
+            // A caller that went away (its connection closed) needs no answer.
+            let _ = reply.send(result);
+        }
+    }
+}
+
 impl Store {
     /// Stores a batch of episode rows, exactly once per (trial, episode), and the trial's
-    /// checkpoint points with them. A bad row refuses the whole batch.
+    /// checkpoint points with them. A bad row refuses the whole batch. Answers once the rows
+    /// are committed, in a group commit with whatever other batches were waiting.
     pub async fn ingest(&self, lease_id: LeaseId, token: &str, batch: &[EpisodeMetrics], now: f64) -> StoreResult<Ingested> {
         if batch.len() > MAX_BATCH {
             return Err(StoreError::field("episodes", format!("at most {MAX_BATCH} episodes per batch, got {}", batch.len())));
         }
+        let job = IngestJob { lease_id, token: token.to_string(), batch: batch.to_vec(), now };
+        let Some(queue) = &self.ingests else {
+            return self.ingest_alone(&job).await;
+        };
+        let (reply, answer) = oneshot::channel();
+        match queue.send((job, reply)).await {
+            Ok(()) => answer.await.map_err(|_| StoreError::Corrupt("the ingestion writer stopped with this batch unanswered".into()))?,
+            // The writer is gone (it panicked): store this batch on its own.
+            Err(mpsc::error::SendError((job, _))) => self.ingest_alone(&job).await,
+        }
+    }
+
+    /// Stores `jobs` in one transaction, each inside its own savepoint; one answer per job, in
+    /// order. Falls back to a transaction per job when the group transaction fails.
+    pub async fn ingest_group(&self, jobs: &[IngestJob]) -> Vec<StoreResult<Ingested>> {
+        if jobs.len() > 1 {
+            if let Ok(results) = self.try_ingest_group(jobs).await {
+                return results;
+            }
+            tracing::warn!(batches = jobs.len(), "group commit failed; storing each batch on its own");
+        }
+        let mut results = Vec::with_capacity(jobs.len());
+        for job in jobs {
+            results.push(self.ingest_alone(job).await);
+        }
+        results
+    }
+
+    /// The group transaction. Err: the transaction failed as a whole and nothing was stored.
+    async fn try_ingest_group(&self, jobs: &[IngestJob]) -> StoreResult<Vec<StoreResult<Ingested>>> {
         let mut tx = self.begin_immediate().await?;
-        let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
+        let mut results = Vec::with_capacity(jobs.len());
+        for job in jobs {
+            sqlx::query("SAVEPOINT batch").execute(&mut *tx).await?;
+            let result = self.ingest_in(&mut tx, job).await;
+            if result.is_err() {
+                sqlx::query("ROLLBACK TO batch").execute(&mut *tx).await?;
+            }
+            sqlx::query("RELEASE batch").execute(&mut *tx).await?;
+            results.push(result);
+        }
+        tx.commit().await?;
+        Ok(results)
+    }
+
+    async fn ingest_alone(&self, job: &IngestJob) -> StoreResult<Ingested> {
+        let mut tx = self.begin_immediate().await?;
+        let ingested = self.ingest_in(&mut tx, job).await?;
+        tx.commit().await?;
+        Ok(ingested)
+    }
+
+    /// One batch's writes inside `tx` (the caller commits).
+    async fn ingest_in(&self, tx: &mut Transaction<'static, Sqlite>, job: &IngestJob) -> StoreResult<Ingested> {
+        let (batch, now) = (&job.batch[..], job.now);
+        let lease = self.current_lease(tx, job.lease_id, &job.token, now).await?;
         validate_batch(batch, lease.episodes as u32)?;
 
         let mut inserted = 0u64;
@@ -47,7 +150,7 @@ impl Store {
                 }
             });
             q.push(" ON CONFLICT DO NOTHING");
-            inserted += q.build().execute(&mut *tx).await?.rows_affected();
+            inserted += q.build().execute(&mut **tx).await?.rows_affected();
         }
 
         let every = lease.point_every.max(1) as u32;
@@ -67,7 +170,7 @@ impl Store {
                     .push_bind(m.rotations);
             });
             q.push(" ON CONFLICT DO NOTHING");
-            q.build().execute(&mut *tx).await?;
+            q.build().execute(&mut **tx).await?;
         }
 
         let latest = batch.iter().max_by_key(|m| m.episode).copied().unwrap_or_default();
@@ -94,10 +197,9 @@ impl Store {
         .bind(latest.mean_lift_mm)
         .bind(latest.lift_success_pct)
         .bind(latest.rotations)
-        .fetch_one(&mut *tx)
+        .fetch_one(&mut **tx)
         .await?;
-        self.renew(&mut tx, &lease, now).await?;
-        tx.commit().await?;
+        self.renew(tx, &lease, now).await?;
         Ok(Ingested {
             sweep_id: lease.sweep_id,
             trial_id: lease.trial_id,

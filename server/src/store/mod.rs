@@ -33,7 +33,7 @@ mod tokens;
 mod trials;
 
 pub use crate::model::{LeaseId, SweepId, TrialChange, TrialId};
-pub use ingest::{Ingested, MAX_BATCH};
+pub use ingest::{IngestJob, Ingested, MAX_BATCH, MAX_GROUP};
 pub use leases::LeaseEnded;
 pub use sweeps::{SweepStatus, TrialCounts};
 pub use tokens::same_secret;
@@ -57,6 +57,8 @@ pub struct Store {
     /// Public reads only (read-only connections).
     reads: SqlitePool,
     pub policy: LeasePolicy,
+    /// The group writer's queue (see [`ingest`]); None in the writer's own handle.
+    ingests: Option<ingest::IngestQueue>,
 }
 
 /// Why the store refused or failed a call.
@@ -125,7 +127,10 @@ impl Store {
             .acquire_timeout(Duration::from_secs(30))
             .connect_with(options.read_only(true))
             .await?;
-        Ok(Store { pool, reads, policy })
+        let (queue, inbox) = tokio::sync::mpsc::channel(ingest::QUEUE_DEPTH);
+        let writer = Store { pool: pool.clone(), reads: reads.clone(), policy, ingests: None };
+        tokio::spawn(ingest::group_writer(writer, inbox));
+        Ok(Store { pool, reads, policy, ingests: Some(queue) })
     }
 
     pub fn pool(&self) -> &SqlitePool {

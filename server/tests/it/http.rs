@@ -802,3 +802,26 @@ fn event_streams_end_after_their_maximum_age() {
     assert_eq!(st, 200);
     assert!(started.elapsed() < Duration::from_secs(5), "the stream lasted {:?}", started.elapsed());
 }
+
+#[test]
+fn a_panicking_handler_is_answered_with_a_json_500_and_the_server_keeps_serving() {
+    use axum::routing::get;
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
+    let addr = rt.block_on(async {
+        let app: axum::Router = server::catch_panics(
+            axum::Router::new().route("/boom", get(|| async { panic!("a bug") as &'static str })).route("/fine", get(|| async { "fine" })),
+        );
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        tokio::spawn(async move { axum::serve(listener, app).await });
+        addr
+    });
+    let agent = ureq::Agent::new_with_config(ureq::Agent::config_builder().http_status_as_error(false).build());
+    let mut resp = agent.get(&format!("http://{addr}/boom")).call().expect("an answer, not a closed connection");
+    assert_eq!(resp.status().as_u16(), 500);
+    let body: serde_json::Value = serde_json::from_str(&resp.body_mut().read_to_string().unwrap()).unwrap();
+    assert_eq!(body["code"], "internal", "{body}");
+    assert!(!body["message"].as_str().unwrap().contains("a bug"), "the panic's text is logged, not sent: {body}");
+    let mut fine = agent.get(&format!("http://{addr}/fine")).call().unwrap();
+    assert_eq!(fine.body_mut().read_to_string().unwrap(), "fine");
+}

@@ -577,3 +577,42 @@ fn a_later_lease_replaces_a_checkpoint_it_did_not_resume_from() {
         assert_eq!((episode, bytes.as_slice()), (2, &b"fresh-after-2"[..]));
     });
 }
+
+#[test]
+fn a_group_commit_refuses_a_bad_batch_alone_and_stores_the_others_once() {
+    use server::store::IngestJob;
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = sweep(&s, 3, 4).await;
+        let mut grants = Vec::new();
+        for w in ["a", "b", "c"] {
+            grants.push(s.claim(w, 0, 1000.0).await.unwrap().0.unwrap());
+        }
+        let job = |g: &experiment::protocol::LeaseGrant, token: &str, batch: Vec<EpisodeMetrics>| IngestJob {
+            lease_id: g.lease.id,
+            token: token.to_string(),
+            batch,
+            now: 1001.0,
+        };
+        let jobs = vec![
+            job(&grants[0], &grants[0].lease.token, vec![metrics(1, 3.0), metrics(2, 4.0)]),
+            // Episode 9 of 4: refused, and with it the batch's valid first row.
+            job(&grants[1], &grants[1].lease.token, vec![metrics(1, 5.0), metrics(9, 6.0)]),
+            job(&grants[2], "wrong-token", vec![metrics(1, 7.0)]),
+            // The same rows again, later in the same group: stored once.
+            job(&grants[0], &grants[0].lease.token, vec![metrics(2, 4.0), metrics(3, 5.0)]),
+        ];
+        let results = s.ingest_group(&jobs).await;
+        assert_eq!(results.len(), 4);
+        let first = results[0].as_ref().unwrap();
+        assert_eq!((first.reply.inserted, first.reply.duplicates), (2, 0));
+        assert!(matches!(&results[1], Err(StoreError::Invalid(f)) if f[0].field == "episodes[1].episode"), "{:?}", results[1]);
+        assert!(matches!(results[2], Err(StoreError::LeaseNotCurrent { .. })), "{:?}", results[2]);
+        let last = results[3].as_ref().unwrap();
+        assert_eq!((last.reply.inserted, last.reply.duplicates, last.reply.episodes_stored), (1, 1, 3));
+        let trials = s.trials_of(sw).await.unwrap();
+        let done: Vec<i64> = grants.iter().map(|g| trials.iter().find(|t| t.id == g.trial.id).unwrap().episodes_stored).collect();
+        assert_eq!(done, [3, 0, 0], "only the first lease's rows are stored");
+    });
+}
