@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""The study core's claims, from the trials of several sweeps (docs/reproduction.md, §4).
+
+The service's own summary tests one sweep at a time; the core was run as several sweeps (seed 1
+and part of seed 2 in session 2, the rest later, on builds that give bit-identical trials — the
+first 100 episodes of a re-run trial matched session 2's rows exactly). This script joins them:
+
+    pip install scipy statsmodels pandas
+    python3 docs/reproduction/analyse.py --server http://127.0.0.1:8080 --sweeps 4,5,6 \
+        --earlier docs/reproduction/core/last100.json --out docs/reproduction/core2
+
+It reads every finished trial's episodes 1,901–2,000 from the coordinator's API, writes the
+joined per-trial table (`last100.json`) and the new trials' 50-episode block means
+(`blocks50.csv`) to --out, and prints the tables of docs/reproduction.md §3–4 as markdown.
+Statistics: one-way ANOVA of curriculum per tactile mode (scipy), two-way curriculum × tactile
+ANOVA with interaction and partial η² (statsmodels, type II sums of squares), No-tactile −
+3D-force paired by (curriculum, seed) (paired t). Every figure is of last-100-episode means.
+"""
+import argparse
+import csv
+import json
+import os
+import urllib.request
+
+import pandas as pd
+from scipy import stats
+import statsmodels.api as sm
+import statsmodels.formula.api as smf
+
+METRICS = {"lift": "lift_success_pct", "mm": "mean_lift_mm", "rot": "rotations", "contact": "contact_pct"}
+
+
+def get(server, path):
+    with urllib.request.urlopen(server + path) as r:
+        return json.load(r)
+
+
+def trial_rows(server, sweeps):
+    """Per finished trial: its factors, last-100 means and 50-episode blocks."""
+    rows, blocks = {}, []
+    for sweep in sweeps:
+        trials = get(server, f"/api/sweeps/{sweep}/trials")
+        trials = trials.get("trials", trials)
+        for t in trials:
+            if t["state"] != "done":
+                continue
+            eps = get(server, f"/api/trials/{t['id']}/episodes")
+            eps = sorted(eps.get("episodes", eps), key=lambda e: e["episode"])
+            last = eps[-1]["episode"]
+            tail = [e for e in eps if e["episode"] > last - 100]
+            row = {"sweep": sweep, "curriculum": t["curriculum"], "tactile": t["tactile"], "seed": t["seed"], "lr": t["lr_schedule"]}
+            for key, col in METRICS.items():
+                row[key] = sum(e[col] for e in tail) / len(tail)
+            rows[f"s{sweep}-t{t['id']}"] = row
+            for lo in range(1, last + 1, 50):
+                b = [e for e in eps if lo <= e["episode"] < lo + 50]
+                blocks.append({
+                    "trial_id": t["id"], "curriculum": t["curriculum"], "tactile": t["tactile"], "seed": t["seed"],
+                    "lr_schedule": t["lr_schedule"], "first_episode": lo, "last_episode": lo + len(b) - 1,
+                    **{f"mean_{c}": round(sum(e[c] for e in b) / len(b), 4) for c in
+                       ("cumulative_reward", "mean_lift_mm", "lift_success_pct", "rotations", "contact_pct", "entropy")},
+                })
+    return rows, blocks
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--server", default="http://127.0.0.1:8080")
+    ap.add_argument("--sweeps", required=True, help="comma-separated sweep ids")
+    ap.add_argument("--earlier", help="last100.json of earlier trials to join")
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args()
+
+    rows, blocks = trial_rows(a.server, [int(s) for s in a.sweeps.split(",")])
+    if a.earlier:
+        for k, r in json.load(open(a.earlier)).items():
+            rows[f"earlier-t{k}"] = r
+    os.makedirs(a.out, exist_ok=True)
+    json.dump(rows, open(os.path.join(a.out, "last100.json"), "w"), indent=1, sort_keys=True)
+    if blocks:
+        with open(os.path.join(a.out, "blocks50.csv"), "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(blocks[0]))
+            w.writeheader()
+            w.writerows(blocks)
+
+    df = pd.DataFrame(rows.values())
+    df = df[df["lr"] == "constant"]
+    # One trial per (curriculum, tactile, seed): a cell run twice would be the same trial.
+    df = df.drop_duplicates(["curriculum", "tactile", "seed"])
+    print(f"trials: {len(df)}; seeds per cell:")
+    print(df.pivot_table(index="curriculum", columns="tactile", values="seed", aggfunc="count").to_markdown())
+
+    print("\n## Last-100-episode means over seeds (lift success %, rotations)\n")
+    cell = df.groupby(["curriculum", "tactile"]).agg(n=("seed", "count"), lift=("lift", "mean"), lift_sd=("lift", "std"),
+                                                     rot=("rot", "mean"), rot_sd=("rot", "std"), mm=("mm", "mean"))
+    print(cell.round(2).to_markdown())
+
+    print("\n## (a) one-way ANOVA of curriculum, per tactile mode\n")
+    for tactile, g in df.groupby("tactile"):
+        for m in ("lift", "rot"):
+            groups = [x[m].values for _, x in g.groupby("curriculum")]
+            if all(len(x) >= 1 for x in groups) and sum(len(x) for x in groups) > len(groups):
+                f, p = stats.f_oneway(*groups)
+                print(f"- {tactile} {m}: F({len(groups) - 1}, {sum(len(x) for x in groups) - len(groups)}) = {f:.2f}, p = {p:.4f} (n = {len(g)})")
+
+    print("\n## (a') two-way curriculum x tactile ANOVA\n")
+    full = df.groupby(["curriculum", "tactile"]).size()
+    interaction = bool((full >= 2).all() and len(full) == 10)
+    for m in ("lift", "rot"):
+        formula = f"{m} ~ C(curriculum) * C(tactile)" if interaction else f"{m} ~ C(curriculum) + C(tactile)"
+        table = sm.stats.anova_lm(smf.ols(formula, data=df).fit(), typ=2)
+        resid = table.loc["Residual", "sum_sq"]
+        print(f"### {m} ({'with interaction' if interaction else 'additive'})\n")
+        for term in table.index[:-1]:
+            ss, dof, f, p = table.loc[term, ["sum_sq", "df", "F", "PR(>F)"]]
+            print(f"- {term}: F({dof:.0f}, {table.loc['Residual', 'df']:.0f}) = {f:.2f}, p = {p:.4f}, partial eta^2 = {ss / (ss + resid):.3f}")
+        print()
+
+    print("## (b) No-tactile minus 3D-force, paired by (curriculum, seed)\n")
+    wide = df.pivot_table(index=["curriculum", "seed"], columns="tactile", values=["lift", "rot"]).dropna()
+    for m in ("lift", "rot"):
+        d = wide[(m, "none")] - wide[(m, "3d")]
+        t, p = stats.ttest_rel(wide[(m, "none")], wide[(m, "3d")])
+        half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / len(d) ** 0.5
+        print(f"- {m}: {d.mean():+.2f} ± {half:.2f} (95 % CI), t({len(d) - 1}) = {t:.2f}, p = {p:.4f}, {len(d)} pairs")
+    print()
+    print(wide.round(2).to_markdown())
+
+
+if __name__ == "__main__":
+    main()
