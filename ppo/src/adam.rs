@@ -35,11 +35,11 @@ impl Adam {
         let step = (lr * (1.0 - self.beta2.powi(t)).sqrt() / (1.0 - self.beta1.powi(t))) as f32;
         let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
         for (k, p) in params.iter_mut().enumerate() {
-            let (m, v, g) = (&mut self.m[k], &mut self.v[k], &grads[k]);
-            for i in 0..p.len() {
-                m[i] = b1 * m[i] + (1.0 - b1) * g[i];
-                v[i] = b2 * v[i] + (1.0 - b2) * g[i] * g[i];
-                p[i] -= step * m[i] / (v[i].sqrt() + eps);
+            // Zipped rather than indexed, so that the loop vectorises (the same bits).
+            for (((p, m), v), &g) in p.iter_mut().zip(&mut self.m[k]).zip(&mut self.v[k]).zip(&grads[k]) {
+                *m = b1 * *m + (1.0 - b1) * g;
+                *v = b2 * *v + (1.0 - b2) * g * g;
+                *p -= step * *m / (v.sqrt() + eps);
             }
         }
     }

@@ -1,15 +1,16 @@
 //! The learner: policy net, log-std, value net, Adam and the sampling RNG, with the seeded
 //! construction that makes a trial reproducible bit for bit.
 
-use candle_core::{Device, Tensor, Var};
 use experiment::PpoConfig;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::adam::Adam;
+use crate::fused::Workspace;
 use crate::gaussian;
-use crate::nets::{Mlp, MlpVars, ObsNorm};
+use crate::nets::{Mlp, ObsNorm};
 use crate::policy::Policy;
+use crate::update::Backprop;
 use crate::PpoError;
 
 /// RNG streams drawn from the one trial seed.
@@ -21,7 +22,7 @@ pub struct Agent {
     pub(crate) cfg: PpoConfig,
     pub(crate) obs_dim: usize,
     pub(crate) act_dim: usize,
-    /// Master parameters (Adam updates these; the candle vars mirror them).
+    /// Master parameters (Adam updates these).
     pub(crate) pi: Mlp,
     pub(crate) log_std: Vec<f32>,
     pub(crate) vf: Mlp,
@@ -31,10 +32,9 @@ pub struct Agent {
     pub(crate) obs_norm: Option<ObsNorm>,
     /// Updates done so far.
     pub(crate) updates: u64,
-    pub(crate) dev: Device,
-    pub(crate) pi_vars: MlpVars,
-    pub(crate) log_std_var: Var,
-    pub(crate) vf_vars: MlpVars,
+    /// Which code takes the update's gradient, and the fused path's buffers.
+    pub(crate) backprop: Backprop,
+    pub(crate) work: Workspace,
 }
 
 impl Agent {
@@ -68,10 +68,6 @@ impl Agent {
         updates: u64,
     ) -> Result<Self, PpoError> {
         crate::init_single_thread();
-        let dev = Device::Cpu;
-        let pi_vars = MlpVars::new(&pi, &dev)?;
-        let vf_vars = MlpVars::new(&vf, &dev)?;
-        let log_std_var = Var::from_tensor(&Tensor::from_slice(&log_std, log_std.len(), &dev)?)?;
         let mut agent = Agent {
             obs_dim: pi.n_in(),
             act_dim: pi.n_out(),
@@ -83,11 +79,10 @@ impl Agent {
             rng,
             obs_norm,
             updates,
-            dev,
-            pi_vars,
-            log_std_var,
-            vf_vars,
+            backprop: Backprop::default(),
+            work: Workspace::default(),
         };
+        agent.work = Workspace::new(&agent.param_sizes());
         agent.adam = match adam {
             Some(a) => a,
             None => Adam::new(&agent.param_sizes(), agent.cfg.adam_eps),
@@ -150,20 +145,6 @@ impl Agent {
         p.push(&mut self.log_std);
         p.extend(self.vf.params_mut());
         p
-    }
-
-    pub(crate) fn vars(&self) -> Vec<&Var> {
-        let mut v: Vec<&Var> = self.pi_vars.vars.iter().collect();
-        v.push(&self.log_std_var);
-        v.extend(self.vf_vars.vars.iter());
-        v
-    }
-
-    /// Copies the master parameters into the candle variables after an Adam step.
-    pub(crate) fn sync_vars(&self) -> candle_core::Result<()> {
-        self.pi_vars.sync_from(&self.pi, &self.dev)?;
-        self.vf_vars.sync_from(&self.vf, &self.dev)?;
-        self.log_std_var.set(&Tensor::from_slice(&self.log_std, self.log_std.len(), &self.dev)?)
     }
 
     /// Observations as the nets see them (normalised when that option is on).

@@ -4,7 +4,7 @@ use candle_core::Tensor;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-const LN_2PI: f64 = 1.837_877_066_409_345_5;
+pub(crate) const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
 /// One standard normal draw by Box–Muller (two uniforms per draw, the second angle discarded,
 /// so the RNG's position alone is the sampler's state).

@@ -1,4 +1,4 @@
-//! PPO (SPEC §4) in candle on the CPU.
+//! PPO (SPEC §4) on the CPU, with a hand-written backward; candle's autograd is its reference.
 //!
 //! - [`Agent`]: separate policy and value MLPs (64, 64, tanh), a diagonal Gaussian with a
 //!   learned state-independent log-std, Adam; [`Agent::act`] samples, [`Agent::update`] runs
@@ -12,29 +12,35 @@
 //! from ChaCha8 streams of the one seed; kernels run on one thread (see [`init_single_thread`]).
 //!
 //! Speed (paper settings, 23 observations, 7 actions): acting is a hand-written forward over
-//! the master parameters (≈ 2.5 µs per step with sampling); the update is candle with two
-//! changes that keep its results deterministic: a vectorisable tanh as a custom op (libm's
-//! scalar `tanhf` was two thirds of a minibatch step) and the clipped surrogate's gradient
-//! taken through a mask computed from the ratio (candle's clamp/minimum backward is a dozen
-//! ops each). A minibatch step of 64 costs ≈ 0.4 ms, ≈ 40–55 µs per sample at 8 epochs.
+//! the master parameters (≈ 2.5 µs per step with sampling). The update is hand-written too
+//! (`fused.rs`): a batched forward that keeps both hidden layers, the backward through the
+//! three dense layers of each net, in f32 blocks the compiler vectorises (AVX-512 or AVX2
+//! chosen at run time, the same bits on every x86-64 CPU), no allocation per minibatch. It is
+//! held to candle's autograd (`reference.rs`, [`Backprop::Candle`]) within 1e-6 per gradient
+//! element. A minibatch step of 64 costs ≈ 0.12 ms against candle's ≈ 0.33 ms (measured on a
+//! loaded machine); the update ≈ 14 µs per sample at 8 epochs against ≈ 45 µs. Both use
+//! [`nets::fast_tanh`] (libm's scalar `tanhf` was two thirds of a candle minibatch step) and
+//! take the clipped surrogate's gradient through a mask computed from the ratio (`update.rs`).
 //!
 //! **Architecture Invariant:** no I/O except reading and writing policy files; no serde_json.
 
 pub mod adam;
 pub mod agent;
 pub mod checkpoint;
+mod fused;
 pub mod gae;
 pub mod gaussian;
 pub mod nets;
 pub mod pendulum;
 pub mod policy;
+mod reference;
 pub mod rollout;
 pub mod update;
 
 pub use agent::Agent;
 pub use policy::Policy;
 pub use rollout::{Rollout, StepEnd};
-pub use update::UpdateStats;
+pub use update::{Backprop, UpdateStats};
 
 #[derive(Debug, thiserror::Error)]
 pub enum PpoError {

@@ -1,9 +1,10 @@
 //! The two MLPs (SPEC §4): observation → 64 → 64 → output, tanh hidden layers, linear head.
 //!
 //! Parameters live in plain `Vec<f32>`s (the master copy that Adam updates and checkpoints
-//! store). Two forwards read them: a hand-written one for rollouts (batch 1, no allocation
-//! beyond two hidden buffers) and candle's for the update, where autograd needs it. They agree
-//! to ~1e-6 (tested); both are deterministic.
+//! store). The hand-written forward here serves rollouts (batch 1); the update's batched
+//! forward (`fused.rs`) sums in the same order and gives the same bits (tested). Candle's
+//! forward over [`MlpVars`] is the reference the update is tested against; they agree to ~1e-6
+//! (tested); all are deterministic.
 //!
 //! Both use [`fast_tanh`], a rational approximation that the compiler vectorises, instead of
 //! libm's scalar `tanhf`: at batch 64, `tanhf` took about two thirds of a candle minibatch
@@ -156,14 +157,6 @@ impl MlpVars {
             .map(|(data, shape)| Var::from_tensor(&Tensor::from_slice(data, shape, dev)?))
             .collect::<candle_core::Result<_>>()?;
         Ok(MlpVars { vars })
-    }
-
-    /// Copies the master parameters into the candle variables.
-    pub fn sync_from(&self, mlp: &Mlp, dev: &Device) -> candle_core::Result<()> {
-        for (var, (data, shape)) in self.vars.iter().zip(mlp.params()) {
-            var.set(&Tensor::from_slice(data, shape, dev)?)?;
-        }
-        Ok(())
     }
 
     /// `x` is `[batch, n_in]`; returns `[batch, n_out]`.

@@ -6,12 +6,12 @@
 //!
 //!   L(θ, φ) = −E[min(r·Â, clip(r, 1−ε·lrmult, 1+ε·lrmult)·Â)] − c_ent·S[π_θ] + c_vf·E[(V_φ(s) − R)²]
 
-use candle_core::{Tensor, D};
 use rand::Rng;
 
 use crate::agent::Agent;
+use crate::fused::{self, LossCoefs, Samples};
 use crate::gae::gae;
-use crate::gaussian;
+use crate::reference;
 use crate::rollout::{Rollout, StepEnd};
 use crate::PpoError;
 
@@ -28,24 +28,30 @@ pub struct UpdateStats {
     pub minibatch_steps: u32,
 }
 
-/// One minibatch, gathered from the rollout.
-struct Batch {
-    obs: Tensor,
-    actions: Tensor,
-    adv: Tensor,
-    ret: Tensor,
-    old_logp: Tensor,
-    old_v: Tensor,
+/// Which code runs the update's forwards and takes the loss's gradient. Both give the same
+/// update to float rounding (tested); each is deterministic on its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Backprop {
+    /// The hand-written batched forward and backward of `fused.rs`.
+    #[default]
+    Fused,
+    /// candle's autograd (`reference.rs`), the reference the fused path is tested against.
+    Candle,
 }
 
 impl Agent {
+    /// Chooses the update's gradient code (the fused path unless told otherwise).
+    pub fn set_backprop(&mut self, backprop: Backprop) {
+        self.backprop = backprop;
+    }
+
     /// Optimises on `rollout` with the schedule's multiplier `lr_mult` for this update.
     pub fn update(&mut self, rollout: &Rollout, lr_mult: f64) -> Result<UpdateStats, PpoError> {
         let n = rollout.len();
         if n == 0 {
             return Err(PpoError::EmptyRollout);
         }
-        let (d, a) = (self.obs_dim, self.act_dim);
+        let d = self.obs_dim;
         let cfg = self.cfg.clone();
 
         // 1. Observation statistics first (option), so old and new policies see the same inputs.
@@ -54,12 +60,11 @@ impl Agent {
         }
         let obs = self.prepare_obs(&rollout.obs);
 
-        // 2. The old policy's log-probs and values, in one batched candle forward.
-        let obs_t = Tensor::from_slice(&obs, (n, d), &self.dev)?;
-        let act_t = Tensor::from_slice(&rollout.actions, (n, a), &self.dev)?;
-        let mean = self.pi_vars.forward(&obs_t)?;
-        let old_logp: Vec<f32> = gaussian::log_prob(&mean, self.log_std_var.as_tensor(), &act_t)?.to_vec1()?;
-        let values: Vec<f32> = self.vf_vars.forward(&obs_t)?.squeeze(1)?.to_vec1()?;
+        // 2. The old policy's log-probs and values, in one batched forward.
+        let (old_logp, values) = match self.backprop {
+            Backprop::Fused => fused::log_probs_and_values(&self.pi, &self.log_std, &self.vf, &obs, &rollout.actions, &mut self.work),
+            Backprop::Candle => reference::log_probs_and_values(&self.pi, &self.log_std, &self.vf, &obs, &rollout.actions)?,
+        };
 
         // 3. What each step bootstraps from: V(s_{t+1}), V(next obs) after a truncation, 0 after
         //    a terminal; the rollout's last step bootstraps from V(last_obs).
@@ -71,8 +76,10 @@ impl Agent {
             Vec::new()
         } else {
             let b = self.prepare_obs(&boot_obs);
-            let t = Tensor::from_slice(&b, (b.len() / d, d), &self.dev)?;
-            self.vf_vars.forward(&t)?.squeeze(1)?.to_vec1()?
+            match self.backprop {
+                Backprop::Fused => fused::values(&self.vf, &b, &mut self.work),
+                Backprop::Candle => reference::values(&self.vf, &b)?,
+            }
         };
         let mut boot = boot_v.into_iter();
         let mut next_values = vec![0f32; n];
@@ -91,6 +98,7 @@ impl Agent {
         if !cfg.minibatch_adv_norm {
             normalise(&mut adv);
         }
+        let all = Samples { obs, actions: rollout.actions.clone(), adv, ret, old_logp, old_v: values };
 
         // 5. Epochs of shuffled minibatches. Like PPO1's Dataset, a remainder smaller than a
         //    minibatch is skipped each epoch (a rollout smaller than one minibatch is one batch).
@@ -98,24 +106,16 @@ impl Agent {
         let alpha = cfg.learning_rate * lr_mult;
         let mb = cfg.minibatch.min(n);
         let mut order: Vec<usize> = (0..n).collect();
+        let mut batch = Samples::default();
         let mut sums = UpdateStats::default();
         for _epoch in 0..cfg.epochs {
             shuffle(&mut order, &mut self.rng);
             for chunk in order.chunks_exact(mb) {
-                let mut batch_adv: Vec<f32> = chunk.iter().map(|&i| adv[i]).collect();
+                batch.gather(&all, chunk);
                 if cfg.minibatch_adv_norm {
-                    normalise(&mut batch_adv);
+                    normalise(&mut batch.adv);
                 }
-                let gather = |src: &[f32], w: usize| -> Vec<f32> { chunk.iter().flat_map(|&i| &src[i * w..(i + 1) * w]).copied().collect() };
-                let b = Batch {
-                    obs: Tensor::from_vec(gather(&obs, d), (mb, d), &self.dev)?,
-                    actions: Tensor::from_vec(gather(&rollout.actions, a), (mb, a), &self.dev)?,
-                    adv: Tensor::from_vec(batch_adv, mb, &self.dev)?,
-                    ret: Tensor::from_vec(gather(&ret, 1), mb, &self.dev)?,
-                    old_logp: Tensor::from_vec(gather(&old_logp, 1), mb, &self.dev)?,
-                    old_v: Tensor::from_vec(gather(&values, 1), mb, &self.dev)?,
-                };
-                let s = self.minibatch_step(&b, eps, alpha)?;
+                let s = self.minibatch_step(&batch, eps, alpha)?;
                 sums.policy_loss += s.policy_loss;
                 sums.value_loss += s.value_loss;
                 sums.entropy += s.entropy;
@@ -137,55 +137,17 @@ impl Agent {
     }
 
     /// The loss on one minibatch, its gradient, and one Adam step of size α.
-    fn minibatch_step(&mut self, b: &Batch, eps: f64, alpha: f64) -> Result<UpdateStats, PpoError> {
-        let log_std = self.log_std_var.as_tensor();
-
-        // Clipped surrogate.
-        let mean = self.pi_vars.forward(&b.obs)?;
-        let logp = gaussian::log_prob(&mean, log_std, &b.actions)?;
-        let log_ratio = (&logp - &b.old_logp)?;
-        let ratio = log_ratio.exp()?;
-        // min(r·Â, clip(r)·Â) is r·Â where that term is the smaller one and a constant
-        // elsewhere, so its gradient is that of mean(mask·r·Â). Choosing the mask from the
-        // ratio's values (rather than with candle's clamp/minimum ops, whose backward is a
-        // dozen ops each) gives the same gradient, including at ties, at a fraction of the cost.
-        let (r, adv): (Vec<f32>, Vec<f32>) = (ratio.to_vec1()?, b.adv.to_vec1()?);
-        let mut surrogate = 0f64;
-        let masked_adv: Vec<f32> = r
-            .iter()
-            .zip(&adv)
-            .map(|(&r, &a)| {
-                let (unclipped, clipped) = (r * a, r.clamp(1.0 - eps as f32, 1.0 + eps as f32) * a);
-                surrogate += unclipped.min(clipped) as f64;
-                if unclipped <= clipped { a } else { 0.0 }
-            })
-            .collect();
-        let masked_adv = Tensor::from_vec(masked_adv, r.len(), &self.dev)?;
-        let policy_loss_grad = (&ratio * &masked_adv)?.mean_all()?.neg()?;
-        let policy_loss = -surrogate / r.len() as f64;
-
-        // Entropy bonus S (state-independent for a fixed-variance-per-dimension Gaussian).
-        let entropy = gaussian::entropy(log_std)?;
-
-        // Value MSE, optionally clipped around the old values.
-        let v = self.vf_vars.forward(&b.obs)?.squeeze(D::Minus1)?;
-        let value_loss = if self.cfg.clip_value {
-            let v_clipped = (&b.old_v + (&v - &b.old_v)?.clamp(-eps, eps)?)?;
-            (&v - &b.ret)?.sqr()?.maximum(&(&v_clipped - &b.ret)?.sqr()?)?.mean_all()?
-        } else {
-            (&v - &b.ret)?.sqr()?.mean_all()?
+    fn minibatch_step(&mut self, b: &Samples, eps: f64, alpha: f64) -> Result<UpdateStats, PpoError> {
+        let c = LossCoefs { eps, ent_coef: self.cfg.ent_coef, vf_coef: self.cfg.vf_coef, clip_value: self.cfg.clip_value };
+        let stats = match self.backprop {
+            Backprop::Fused => fused::loss_gradient(&self.pi, &self.log_std, &self.vf, b, c, &mut self.work),
+            Backprop::Candle => {
+                let (g, stats) = reference::loss_gradient(&self.pi, &self.log_std, &self.vf, b, c)?;
+                self.work.grads = g;
+                stats
+            }
         };
-
-        // The differentiable loss; its value differs from L only by the constant clipped terms.
-        let loss = ((&policy_loss_grad - (&entropy * self.cfg.ent_coef)?)? + (&value_loss * self.cfg.vf_coef)?)?;
-        let grads = loss.backward()?;
-        let mut g: Vec<Vec<f32>> = Vec::with_capacity(13);
-        for var in self.vars() {
-            g.push(match grads.get(var.as_tensor()) {
-                Some(t) => t.flatten_all()?.to_vec1()?,
-                None => vec![0.0; var.elem_count()],
-            });
-        }
+        let mut g = std::mem::take(&mut self.work.grads);
         if let Some(max_norm) = self.cfg.max_grad_norm {
             let norm = g.iter().flatten().map(|&x| (x as f64).powi(2)).sum::<f64>().sqrt();
             if norm > max_norm {
@@ -196,26 +158,37 @@ impl Agent {
         let mut adam = std::mem::replace(&mut self.adam, crate::adam::Adam::new(&[], 0.0));
         adam.step(&mut self.params_mut(), &g, alpha);
         self.adam = adam;
+        self.work.grads = g;
         // Option: project log σ back into its range after the step (a remedy for σ growing
         // without bound when the entropy bonus outweighs a flat reward; off in every profile).
         if let Some([lo, hi]) = self.cfg.log_std_range {
             self.log_std.iter_mut().for_each(|x| *x = x.clamp(lo as f32, hi as f32));
         }
-        self.sync_vars()?;
-
-        let lr: Vec<f32> = log_ratio.to_vec1()?;
-        let m = lr.len() as f64;
-        let approx_kl = lr.iter().map(|&x| (x as f64).exp() - 1.0 - x as f64).sum::<f64>() / m;
-        let clip_frac = r.iter().filter(|&&x| (x as f64 - 1.0).abs() > eps).count() as f64 / m;
-        Ok(UpdateStats {
-            policy_loss,
-            value_loss: value_loss.to_scalar::<f32>()? as f64,
-            entropy: entropy.to_scalar::<f32>()? as f64,
-            approx_kl,
-            clip_frac,
-            minibatch_steps: 1,
-        })
+        Ok(stats)
     }
+}
+
+/// min(r·Â, clip(r)·Â) is r·Â where that term is the smaller one and a constant elsewhere, so
+/// its gradient is that of mean(m·r·Â) with m = 1 there and 0 elsewhere. Choosing the mask from
+/// the ratio's values (rather than with candle's clamp/minimum ops, whose backward is a dozen
+/// ops each) gives the same gradient, including at ties. Writes m·Â per row into `masked_adv`
+/// and returns Σ min(r·Â, clip(r)·Â).
+pub(crate) fn surrogate_mask(r: &[f32], adv: &[f32], eps: f64, masked_adv: &mut [f32]) -> f64 {
+    let mut surrogate = 0f64;
+    for ((&r, &a), m) in r.iter().zip(adv).zip(masked_adv) {
+        let (unclipped, clipped) = (r * a, r.clamp(1.0 - eps as f32, 1.0 + eps as f32) * a);
+        surrogate += unclipped.min(clipped) as f64;
+        *m = if unclipped <= clipped { a } else { 0.0 };
+    }
+    surrogate
+}
+
+/// approx_kl and clip_frac of a minibatch from its log r and r.
+pub(crate) fn ratio_stats(log_ratio: &[f32], r: &[f32], eps: f64) -> (f64, f64) {
+    let m = log_ratio.len() as f64;
+    let approx_kl = log_ratio.iter().map(|&x| (x as f64).exp() - 1.0 - x as f64).sum::<f64>() / m;
+    let clip_frac = r.iter().filter(|&&x| (x as f64 - 1.0).abs() > eps).count() as f64 / m;
+    (approx_kl, clip_frac)
 }
 
 /// (x − mean) / (std + 1e-8) in place.
@@ -231,5 +204,55 @@ fn shuffle(v: &mut [usize], rng: &mut rand_chacha::ChaCha8Rng) {
     for i in (1..v.len()).rev() {
         let j = rng.random_range(0..=i);
         v.swap(i, j);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use experiment::ppo_config::InitScheme;
+    use experiment::PpoConfig;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::nets::Mlp;
+
+    /// A rollout of random observations and actions with a truncation and a cut at the end.
+    fn random_rollout(seed: u64) -> Rollout {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut r = Rollout::new(23, 7);
+        for t in 0..300 {
+            let obs: Vec<f32> = (0..23).map(|_| rng.random::<f32>() * 2.0 - 1.0).collect();
+            let act: Vec<f32> = (0..7).map(|_| rng.random::<f32>() * 2.0 - 1.0).collect();
+            let end = if t == 150 { StepEnd::Truncated } else { StepEnd::Continue };
+            r.push(&obs, &act, obs[0] - act[0].abs(), end, &obs);
+        }
+        r.last_obs = Some(vec![0.5; 23]);
+        r
+    }
+
+    fn max_diff(a: &Mlp, b: &Mlp) -> f32 {
+        a.params().iter().zip(b.params()).flat_map(|((x, _), (y, _))| x.iter().zip(y).map(|(p, q)| (p - q).abs())).fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn fused_updates_track_the_candle_updates() {
+        let base = PpoConfig { learning_rate: 1e-3, epochs: 4, ..PpoConfig::default() };
+        let lift = PpoConfig { ent_coef: 0.0, vf_coef: 0.5, max_grad_norm: Some(0.5), minibatch_adv_norm: true, init: InitScheme::Orthogonal, clip_value: true, obs_norm: true, ..base.clone() };
+        for cfg in [base, lift] {
+            let mut fused = Agent::new(23, 7, cfg.clone(), 9).unwrap();
+            let mut candle = Agent::new(23, 7, cfg.clone(), 9).unwrap();
+            candle.set_backprop(Backprop::Candle);
+            for k in 0..3 {
+                let r = random_rollout(k);
+                let (a, b) = (fused.update(&r, 1.0).unwrap(), candle.update(&r, 1.0).unwrap());
+                assert!((a.policy_loss - b.policy_loss).abs() < 1e-4 && (a.value_loss - b.value_loss).abs() < 1e-4 * b.value_loss.max(1.0), "{a:?} vs {b:?}");
+            }
+            // 3 updates of 4 epochs: 48 Adam steps of at most ~1e-3 each.
+            let log_std = fused.log_std.iter().zip(&candle.log_std).map(|(p, q)| (p - q).abs()).fold(0.0, f32::max);
+            let (pi, vf) = (max_diff(&fused.pi, &candle.pi), max_diff(&fused.vf, &candle.vf));
+            eprintln!("after 3 updates, max |fused − candle|: policy {pi:e}, log σ {log_std:e}, value {vf:e}");
+            assert!(pi < 1e-5 && log_std < 1e-5 && vf < 1e-5, "policy {pi}, log σ {log_std}, value {vf}");
+        }
     }
 }
