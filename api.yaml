@@ -856,6 +856,7 @@ components:
         rollout_steps: {type: integer, description: 'steps per rollout; 0 = one episode (SPEC), otherwise PPO1 segments across episode ends'}
         lr_phase_end_samples: {type: array, items: {type: integer}, description: 'LR phase ends fixed in samples (the authors: [1000000, 2000000]); empty = the curriculum''s'}
         log_std_range: {type: [array, 'null'], items: {type: number}, description: '[low, high] bounds on log σ; null = unbounded'}
+        backprop: {type: string, enum: [fused, candle], description: 'the update''s gradient code: the hand-written fused path (default) or candle''s autograd (reproduces trials run before the fused path)'}
     ResolvedSweep:
       type: object
       description: the definition after presets and defaults, as stored

@@ -116,6 +116,15 @@ mod tests {
     }
 
     #[test]
+    fn backprop_is_a_named_choice() {
+        use crate::ppo_config::Backprop;
+        assert_eq!(apply(&PpoConfig::default(), &map(r#"{"backprop": "candle"}"#)).unwrap().backprop, Backprop::Candle);
+        assert_eq!(PpoConfig::default().backprop, Backprop::Fused);
+        let errors = apply(&PpoConfig::default(), &map(r#"{"backprop": "gpu"}"#)).unwrap_err();
+        assert_eq!(errors[0].0, "backprop", "{errors:?}");
+    }
+
+    #[test]
     fn assignments_parse_json_then_strings() {
         assert_eq!(parse_assignment("link_mass_kg=0.068").unwrap(), ("link_mass_kg".into(), serde_json::json!(0.068)));
         assert_eq!(parse_assignment("init=orthogonal").unwrap(), ("init".into(), serde_json::json!("orthogonal")));

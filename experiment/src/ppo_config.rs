@@ -14,6 +14,20 @@ pub enum InitScheme {
     Normc,
 }
 
+/// Which code computes the update's forwards and the loss's gradient. The two give the same
+/// update to float rounding (gradients within 1e-6, tested), not bit for bit, so a trial's
+/// numbers depend on the choice; each is deterministic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Backprop {
+    /// The hand-written batched forward and backward (`ppo/src/fused.rs`), ≈ 3× faster.
+    #[default]
+    Fused,
+    /// candle's autograd (`ppo/src/reference.rs`): the reference, and the code every trial
+    /// before the fused path ran (commit 7ee44ea and earlier), so it reproduces those trials.
+    Candle,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PpoConfig {
@@ -59,6 +73,8 @@ pub struct PpoConfig {
     /// Keep the policy's log σ within [low, high] (a remedy for σ growing without bound); none
     /// by default, as in PPO1.
     pub log_std_range: Option<[f64; 2]>,
+    /// The update's gradient code.
+    pub backprop: Backprop,
 }
 
 impl Default for PpoConfig {
@@ -83,6 +99,7 @@ impl Default for PpoConfig {
             rollout_steps: 0,
             lr_phase_end_samples: Vec::new(),
             log_std_range: None,
+            backprop: Backprop::Fused,
         }
     }
 }

@@ -72,6 +72,7 @@ impl Agent {
             obs_dim: pi.n_in(),
             act_dim: pi.n_out(),
             adam: Adam::new(&[], cfg.adam_eps),
+            backprop: cfg.backprop,
             cfg,
             pi,
             log_std,
@@ -79,7 +80,6 @@ impl Agent {
             rng,
             obs_norm,
             updates,
-            backprop: Backprop::default(),
             work: Workspace::default(),
         };
         agent.work = Workspace::new(&agent.param_sizes());

@@ -28,19 +28,10 @@ pub struct UpdateStats {
     pub minibatch_steps: u32,
 }
 
-/// Which code runs the update's forwards and takes the loss's gradient. Both give the same
-/// update to float rounding (tested); each is deterministic on its own.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Backprop {
-    /// The hand-written batched forward and backward of `fused.rs`.
-    #[default]
-    Fused,
-    /// candle's autograd (`reference.rs`), the reference the fused path is tested against.
-    Candle,
-}
+pub use experiment::ppo_config::Backprop;
 
 impl Agent {
-    /// Chooses the update's gradient code (the fused path unless told otherwise).
+    /// Chooses the update's gradient code (the config's `backprop` unless told otherwise).
     pub fn set_backprop(&mut self, backprop: Backprop) {
         self.backprop = backprop;
     }

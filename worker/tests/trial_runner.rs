@@ -222,3 +222,23 @@ fn replays_come_at_each_checkpoint_and_the_end_and_leave_the_metrics_unchanged()
     // The ball starts at rest on the floor: its first frame is near z = radius.
     assert!((replays[0].0.frames[0][1] as f64 - spec.object.radius_m).abs() < 0.01);
 }
+
+/// The study's trials before the fused update (docs/reproduction.md: session 2's core, and every
+/// trial run by commit 7ee44ea) stay reproducible: with `backprop = candle` this build gives
+/// their numbers bit for bit. The figures are that build's `waddington train --profile lift
+/// --curriculum C1 --tactile 3d --episodes 3 --steps-per-episode 200 --seed 5`. A change to the
+/// world or the candle path breaks this test on purpose: such a change must say in the README
+/// that the earlier trials no longer reproduce.
+#[test]
+fn candle_backprop_reproduces_trials_run_before_the_fused_update_bit_for_bit() {
+    let mut spec = TrialSpec::paper("C1", TactileMode::Force3d, ObjectSpec::o1(), 5, 3).unwrap().with_profile(experiment::Profile::Lift);
+    spec.steps_per_episode = 200;
+    spec.checkpoint_every = 0;
+    spec.ppo.backprop = experiment::ppo_config::Backprop::Candle;
+    let rewards: Vec<f64> = run(&spec, None).metrics.iter().map(|m| m.cumulative_reward).collect();
+    assert_eq!(rewards, [-234.24998399708437, -287.676589591767, -293.10277343827033]);
+    spec.ppo.backprop = experiment::ppo_config::Backprop::Fused;
+    let fused: Vec<f64> = run(&spec, None).metrics.iter().map(|m| m.cumulative_reward).collect();
+    assert_eq!(fused[0], rewards[0], "the first episode runs before any update");
+    assert_ne!(fused, rewards, "the fused path rounds differently");
+}
