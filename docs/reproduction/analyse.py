@@ -12,6 +12,10 @@ first 100 episodes of a re-run trial matched session 2's rows exactly). This scr
 It reads every finished trial's episodes 1,901–2,000 from the coordinator's API, writes the
 joined per-trial table (`last100.json`) and the new trials' 50-episode block means
 (`blocks50.csv`) to --out, and prints the tables of docs/reproduction.md §3–4 as markdown.
+With --earlier-blocks (the earlier trials' blocks50.csv) it also draws the joined landscape,
+`waddington.svg` (needs matplotlib): per tactile mode and curriculum, the mean over seeds of
+(rotations, lift success) of the 50-episode blocks ending at episodes 250, 500, …, 2,000,
+negative rotations drawn as 0 as in the paper's Fig. 2.
 Statistics: one-way ANOVA of curriculum per tactile mode (scipy), two-way curriculum × tactile
 ANOVA with interaction and partial η² (statsmodels, type II sums of squares), No-tactile −
 3D-force paired by (curriculum, seed) (paired t). Every figure is of last-100-episode means.
@@ -63,11 +67,50 @@ def trial_rows(server, sweeps):
     return rows, blocks
 
 
+COLOURS = {"C1": "#1f77b4", "C2": "#ff7f0e", "C3": "#2ca02c", "C4": "#d62728", "C5": "#9467bd"}
+LABELS = {"C1": "C1 [L | L+R]", "C2": "C2 [R | L+R]", "C3": "C3 [L+R | L+R]", "C4": "C4 [L+R | R]", "C5": "C5 [L+R | L]"}
+
+
+def landscape(blocks, path):
+    """Mean paths over seeds in (rotations, lift success), one panel per tactile mode."""
+    import matplotlib
+    matplotlib.use("svg")
+    import matplotlib.pyplot as plt
+
+    ends = list(range(250, 2001, 250))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharex=True, sharey=True)
+    for ax, (tactile, title) in zip(axes, [("none", "No-tactile"), ("3d", "3D force")]):
+        for cur in sorted(COLOURS):
+            g = blocks[(blocks["tactile"] == tactile) & (blocks["curriculum"] == cur)]
+            g = g.drop_duplicates(["seed", "last_episode"])
+            pts = g[g["last_episode"].isin(ends)].groupby("last_episode")[["mean_rotations", "mean_lift_success_pct"]].mean()
+            if pts.empty:
+                continue
+            n = g["seed"].nunique()
+            x, y = pts["mean_rotations"].clip(lower=0).values, pts["mean_lift_success_pct"].values
+            ax.plot(x, y, "-", color=COLOURS[cur], lw=1.8, label=f"{LABELS[cur]} (n = {n})")
+            for i in range(len(x) - 1):
+                ax.annotate("", xy=(x[i + 1], y[i + 1]), xytext=(x[i], y[i]), arrowprops=dict(arrowstyle="->", color=COLOURS[cur], lw=1.4))
+            ax.plot(x[0], y[0], "o", color=COLOURS[cur], ms=4)
+            if 1000 in pts.index:
+                sw = pts.loc[1000]
+                ax.plot(max(sw["mean_rotations"], 0), sw["mean_lift_success_pct"], "D", color=COLOURS[cur], ms=6)
+        ax.set_title(title)
+        ax.set_xlabel("completed rotations per episode (50-episode block mean)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[0].set_ylabel("lift success (% of steps in 21–29 mm)")
+    fig.suptitle("Study core, lift profile, O1: mean over seeds at episodes 250, 500, …, 2,000 (diamond: the switch)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--server", default="http://127.0.0.1:8080")
     ap.add_argument("--sweeps", required=True, help="comma-separated sweep ids")
     ap.add_argument("--earlier", help="last100.json of earlier trials to join")
+    ap.add_argument("--earlier-blocks", help="blocks50.csv of the earlier trials, for the joined landscape")
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
 
@@ -82,6 +125,13 @@ def main():
             w = csv.DictWriter(f, fieldnames=list(blocks[0]))
             w.writeheader()
             w.writerows(blocks)
+
+    if a.earlier_blocks:
+        joined = pd.concat([pd.read_csv(a.earlier_blocks), pd.DataFrame(blocks)], ignore_index=True)
+        # Finished trials only (an earlier export may hold a trial that was still running).
+        last = joined.groupby(["curriculum", "tactile", "seed", "lr_schedule"])["last_episode"].transform("max")
+        joined = joined[last == 2000]
+        landscape(joined[joined["lr_schedule"] == "constant"], os.path.join(a.out, "waddington.svg"))
 
     df = pd.DataFrame(rows.values())
     df = df[df["lr"] == "constant"]
