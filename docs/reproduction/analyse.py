@@ -105,6 +105,25 @@ def landscape(blocks, path):
     fig.savefig(path)
 
 
+def scheduler(blocks, rows, switch=1000, band=(21.0, 29.0)):
+    """Claim (c): C5 No-tactile under each LR schedule: per seed, the first 50-episode block
+    after the switch whose mean lift is in the band, and the last 100 episodes."""
+    print("## (c) the scheduler comparison, C5 No-tactile\n")
+    print("| LR schedule | seed | first 50-episode block after the switch in the band (episodes after the switch) | lift success, last 100 (%) | mean lift, last 100 (mm) |")
+    print("|---|---|---|---|---|")
+    c5 = blocks[(blocks["curriculum"] == "C5") & (blocks["tactile"] == "none")].drop_duplicates(["lr_schedule", "seed", "last_episode"])
+    r = rows[(rows["curriculum"] == "C5") & (rows["tactile"] == "none")].drop_duplicates(["lr", "seed"])
+    for lr in ("constant", "linear", "piecewise"):
+        for seed in sorted(c5[c5["lr_schedule"] == lr]["seed"].unique()):
+            g = c5[(c5["lr_schedule"] == lr) & (c5["seed"] == seed) & (c5["first_episode"] > switch)].sort_values("first_episode")
+            hit = g[(g["mean_mean_lift_mm"] >= band[0]) & (g["mean_mean_lift_mm"] <= band[1])]
+            when = f"{int(hit['last_episode'].iloc[0]) - switch}" if len(hit) else "never"
+            t = r[(r["lr"] == lr) & (r["seed"] == seed)]
+            last = f"{t['lift'].iloc[0]:.1f} | {t['mm'].iloc[0]:.1f}" if len(t) else "– | –"
+            print(f"| {lr} | {seed} | {when} | {last} |")
+    print()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--server", default="http://127.0.0.1:8080")
@@ -133,6 +152,9 @@ def main():
         joined = joined[last == 2000]
         landscape(joined[joined["lr_schedule"] == "constant"], os.path.join(a.out, "waddington.svg"))
 
+    if a.earlier_blocks:
+        scheduler(joined, pd.DataFrame(rows.values()))
+
     df = pd.DataFrame(rows.values())
     df = df[df["lr"] == "constant"]
     # One trial per (curriculum, tactile, seed): a cell run twice would be the same trial.
@@ -140,10 +162,24 @@ def main():
     print(f"trials: {len(df)}; seeds per cell:")
     print(df.pivot_table(index="curriculum", columns="tactile", values="seed", aggfunc="count").to_markdown())
 
-    print("\n## Last-100-episode means over seeds (lift success %, rotations)\n")
-    cell = df.groupby(["curriculum", "tactile"]).agg(n=("seed", "count"), lift=("lift", "mean"), lift_sd=("lift", "std"),
-                                                     rot=("rot", "mean"), rot_sd=("rot", "std"), mm=("mm", "mean"))
-    print(cell.round(2).to_markdown())
+    print("\n## Per cell: mean over seeds of each trial's last 100 episodes (± 95 % CI over seeds)\n")
+    print("| tactile | curriculum | seeds | lift success (%) | mean lift (mm) | rotations per episode | contact (%) | per seed: lift % / turns |")
+    print("|---|---|---|---|---|---|---|---|")
+    for tactile in ("none", "3d"):
+        for cur in sorted(df["curriculum"].unique()):
+            g = df[(df["tactile"] == tactile) & (df["curriculum"] == cur)].sort_values("seed")
+            if g.empty:
+                continue
+
+            def ci(col):
+                m = g[col].mean()
+                if len(g) < 2:
+                    return f"{m:.1f}"
+                half = stats.t.ppf(0.975, len(g) - 1) * g[col].std(ddof=1) / len(g) ** 0.5
+                return f"{m:.1f} ± {half:.1f}"
+
+            seeds = ", ".join(f"s{r.seed}: {r.lift:.0f} / {r.rot:.1f}" for r in g.itertuples())
+            print(f"| {tactile} | {cur} | {len(g)} | {ci('lift')} | {ci('mm')} | {ci('rot')} | {ci('contact')} | {seeds} |")
 
     print("\n## (a) one-way ANOVA of curriculum, per tactile mode\n")
     for tactile, g in df.groupby("tactile"):
