@@ -124,12 +124,67 @@ def scheduler(blocks, rows, switch=1000, band=(21.0, 29.0)):
     print()
 
 
+def ablation_seed(blocks, variant_of):
+    """Per ablation trial (1,000 episodes): the table's figures, from its 50-episode blocks."""
+    out = []
+    for tid, g in blocks.groupby("trial_id"):
+        g = g.sort_values("first_episode")
+        if g["last_episode"].max() < 1000:
+            continue
+        tail = g[g["first_episode"] > 900]
+        hundreds = g.assign(h=(g["first_episode"] - 1) // 100).groupby("h")["mean_lift_success_pct"].mean()
+        first = next((int(h + 1) * 100 for h, v in hundreds.items() if v >= 20.0), None)
+        out.append({"variant": variant_of[tid], "seed": int(g["seed"].iloc[0]), "lift": tail["mean_lift_success_pct"].mean(),
+                    "mm": tail["mean_mean_lift_mm"].mean(), "contact": tail["mean_contact_pct"].mean(),
+                    "entropy": g["mean_entropy"].iloc[-1], "first": first})
+    return out
+
+
+def ablation(server, sweep, earlier_dir):
+    """The ablation table, both seeds: session 2's seed 1 (its export) and `sweep`'s trials."""
+    summary = json.load(open(os.path.join(earlier_dir, "summary.json")))
+    rows = ablation_seed(pd.read_csv(os.path.join(earlier_dir, "blocks50.csv")), {f["trial_id"]: f["variant"] for f in summary["finals"]})
+    trials = get(server, f"/api/sweeps/{sweep}/trials")
+    trials = trials.get("trials", trials)
+    new_blocks = []
+    for t in trials:
+        if t["state"] != "done":
+            continue
+        eps = get(server, f"/api/trials/{t['id']}/episodes")
+        eps = eps.get("episodes", eps)
+        for lo in range(1, 1001, 50):
+            b = [e for e in eps if lo <= e["episode"] < lo + 50]
+            new_blocks.append({"trial_id": t["id"], "seed": t["seed"], "first_episode": lo, "last_episode": lo + 49,
+                               **{f"mean_{c}": sum(e[c] for e in b) / len(b) for c in ("mean_lift_mm", "lift_success_pct", "contact_pct", "entropy")}})
+    if new_blocks:
+        rows += ablation_seed(pd.DataFrame(new_blocks), {t["id"]: t["variant"] for t in trials})
+    df = pd.DataFrame(rows)
+    print("## Ablation: C1's lift-only half, episodes 901–1,000, per seed and mean ± 95 % CI over seeds\n")
+    print("| variant | lift success (%) | mean lift (mm) | contact (%) | entropy at the end (nats) | first 100-episode block ≥ 20 % lift | per seed: lift % |")
+    print("|---|---|---|---|---|---|---|")
+    for variant in dict.fromkeys(df["variant"]):
+        g = df[df["variant"] == variant].sort_values("seed")
+
+        def ci(col):
+            m = g[col].mean()
+            if len(g) < 2:
+                return f"{m:.1f}"
+            return f"{m:.1f} ± {stats.t.ppf(0.975, len(g) - 1) * g[col].std(ddof=1) / len(g) ** 0.5:.1f}"
+
+        firsts = ", ".join(str(int(f)) if f == f and f is not None else "never" for f in g["first"])
+        seeds = ", ".join(f"s{r.seed}: {r.lift:.1f}" for r in g.itertuples())
+        print(f"| {variant} | {ci('lift')} | {ci('mm')} | {ci('contact')} | {ci('entropy')} | {firsts} | {seeds} |")
+    print()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--server", default="http://127.0.0.1:8080")
     ap.add_argument("--sweeps", required=True, help="comma-separated sweep ids")
     ap.add_argument("--earlier", help="last100.json of earlier trials to join")
     ap.add_argument("--earlier-blocks", help="blocks50.csv of the earlier trials, for the joined landscape")
+    ap.add_argument("--ablation-sweep", type=int, help="the ablation's sweep id (its seed 2), joined with --ablation-earlier")
+    ap.add_argument("--ablation-earlier", default="docs/reproduction/ablation", help="the ablation's earlier export (summary.json, blocks50.csv)")
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
 
@@ -154,6 +209,8 @@ def main():
 
     if a.earlier_blocks:
         scheduler(joined, pd.DataFrame(rows.values()))
+    if a.ablation_sweep:
+        ablation(a.server, a.ablation_sweep, a.ablation_earlier)
 
     df = pd.DataFrame(rows.values())
     df = df[df["lr"] == "constant"]
