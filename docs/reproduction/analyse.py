@@ -160,7 +160,7 @@ def ablation(server, sweep, earlier_dir):
         rows += ablation_seed(pd.DataFrame(new_blocks), {t["id"]: t["variant"] for t in trials})
     df = pd.DataFrame(rows)
     print("## Ablation: C1's lift-only half, episodes 901–1,000, per seed and mean ± 95 % CI over seeds\n")
-    print("| variant | lift success (%) | mean lift (mm) | contact (%) | entropy at the end (nats) | first 100-episode block ≥ 20 % lift | per seed: lift % |")
+    print("| variant | lift success (%) | mean lift (mm) | contact (%) | entropy, episodes 951–1,000 (nats) | first 100-episode block ≥ 20 % lift | per seed: lift % |")
     print("|---|---|---|---|---|---|---|")
     for variant in dict.fromkeys(df["variant"]):
         g = df[df["variant"] == variant].sort_values("seed")
