@@ -73,6 +73,10 @@ pub struct PpoConfig {
     /// Keep the policy's log σ within [low, high] (a remedy for σ growing without bound); none
     /// by default, as in PPO1.
     pub log_std_range: Option<[f64; 2]>,
+    /// The learner sees each reward times this (the value targets and the value loss are in
+    /// these units; episode metrics are not). 1 in SPEC §4; a fixed stand-in for SB3's
+    /// `VecNormalize(norm_reward=True)`, which divides by the running s.d. of the discounted return.
+    pub reward_scale: f64,
     /// The update's gradient code.
     pub backprop: Backprop,
 }
@@ -99,6 +103,7 @@ impl Default for PpoConfig {
             rollout_steps: 0,
             lr_phase_end_samples: Vec::new(),
             log_std_range: None,
+            reward_scale: 1.0,
             backprop: Backprop::Fused,
         }
     }
@@ -121,6 +126,7 @@ impl PpoConfig {
         range("learning_rate", self.learning_rate, 0.0, 1.0);
         range("adam_eps", self.adam_eps, 1e-12, 1.0);
         range("log_std_init", self.log_std_init, -10.0, 5.0);
+        range("reward_scale", self.reward_scale, 1e-6, 1e6);
         if let Some(g) = self.max_grad_norm {
             range("max_grad_norm", g, 1e-9, 1e6);
         }

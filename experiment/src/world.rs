@@ -154,6 +154,9 @@ pub struct SimConfig {
     pub solver_iterations: u32,
     /// rapier's `num_internal_stabilization_iterations` (position-error passes per sub-step).
     pub stabilization_iterations: u32,
+    /// rapier's `num_internal_pgs_iterations`: velocity passes within each of its internal
+    /// sub-steps (which rebuild every joint's rows; these passes do not).
+    pub pgs_iterations: u32,
     /// rapier's `warmstart_joints`: start each joint solve from the last sub-step's impulses.
     pub warmstart_joints: bool,
     /// rapier's length unit: its tolerances (allowed penetration 0.005·unit, contact prediction
@@ -227,6 +230,7 @@ impl Default for SimConfig {
             substeps: 5,
             solver_iterations: 3,
             stabilization_iterations: 1,
+            pgs_iterations: 1,
             warmstart_joints: false,
             length_unit_m: 0.1,
             ball_damping: BallDampingModel::SolverMotors,
@@ -363,6 +367,9 @@ impl SimConfig {
         }
         if !(1..=100).contains(&self.solver_iterations) {
             errors.push(("solver_iterations", format!("must be 1 to 100, got {}", self.solver_iterations)));
+        }
+        if !(1..=100).contains(&self.pgs_iterations) {
+            errors.push(("pgs_iterations", format!("must be 1 to 100, got {}", self.pgs_iterations)));
         }
         if self.stabilization_iterations > 100 {
             errors.push(("stabilization_iterations", format!("must be 0 to 100, got {}", self.stabilization_iterations)));

@@ -85,7 +85,14 @@ impl Agent {
         }
 
         // 4. GAE(γ, λ): Â and the value targets R = Â + V.
-        let (mut adv, ret) = gae(&rollout.rewards, &values, &next_values, &ended, cfg.gamma, cfg.lambda);
+        let scaled: Vec<f32>;
+        let rewards = if cfg.reward_scale == 1.0 {
+            &rollout.rewards
+        } else {
+            scaled = rollout.rewards.iter().map(|&r| (r as f64 * cfg.reward_scale) as f32).collect();
+            &scaled
+        };
+        let (mut adv, ret) = gae(rewards, &values, &next_values, &ended, cfg.gamma, cfg.lambda);
         if !cfg.minibatch_adv_norm {
             normalise(&mut adv);
         }

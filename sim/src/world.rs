@@ -174,6 +174,7 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
     params.dt = config.dt_s() as f32;
     params.num_solver_iterations = config.solver_iterations.max(1) as usize;
     params.num_internal_stabilization_iterations = config.stabilization_iterations as usize;
+    params.num_internal_pgs_iterations = config.pgs_iterations.max(1) as usize;
     params.warmstart_joints = config.warmstart_joints;
     params.length_unit = config.length_unit_m as f32;
     // Coulomb friction writes the tangential impulses the 3D pad sensors read.
