@@ -716,7 +716,7 @@ components:
         - required: [name, curricula, tactile, objects, seeds]
       properties:
         name: {type: string, minLength: 1, maxLength: 100}
-        preset: {type: string, enum: [paper, quick]}
+        preset: {type: string, enum: [paper, paper-lift, paper-lift-norm, quick]}
         curricula:
           type: array
           minItems: 1
@@ -757,7 +757,7 @@ components:
             - {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
         profile:
           type: string
-          enum: [paper, authors, lift]
+          enum: [paper, authors, lift, lift-norm]
           description: |
             The study profile: the world and learner every trial starts from (docs/profiles.md).
             `paper` (default) is the paper's text; `authors` the authors' released code as it ran;
@@ -781,7 +781,7 @@ components:
             required: [name]
             properties:
               name: {type: string, minLength: 1, maxLength: 64, description: 'printable; not starting with = + - @'}
-              profile: {type: string, enum: [paper, authors, lift]}
+              profile: {type: string, enum: [paper, authors, lift, lift-norm]}
               world: {$ref: '#/components/schemas/WorldOverrides'}
               ppo: {$ref: '#/components/schemas/PpoOverrides'}
         checkpoint_every: {type: integer, minimum: 0, description: the worker checkpoints after every this many episodes (default 10)}
@@ -878,7 +878,7 @@ components:
             type: object
             properties:
               name: {type: string}
-              profile: {type: string, enum: [paper, authors, lift]}
+              profile: {type: string, enum: [paper, authors, lift, lift-norm]}
               world: {type: object}
               ppo: {type: object}
         checkpoint_every: {type: integer}

@@ -71,7 +71,7 @@ COLOURS = {"C1": "#1f77b4", "C2": "#ff7f0e", "C3": "#2ca02c", "C4": "#d62728", "
 LABELS = {"C1": "C1 [L | L+R]", "C2": "C2 [R | L+R]", "C3": "C3 [L+R | L+R]", "C4": "C4 [L+R | R]", "C5": "C5 [L+R | L]"}
 
 
-def landscape(blocks, path):
+def landscape(blocks, path, profile="lift"):
     """Mean paths over seeds in (rotations, lift success), one panel per tactile mode."""
     import matplotlib
     matplotlib.use("svg")
@@ -100,7 +100,7 @@ def landscape(blocks, path):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
     axes[0].set_ylabel("lift success (% of steps in 21–29 mm)")
-    fig.suptitle("Study core, lift profile, O1: mean over seeds at episodes 250, 500, …, 2,000 (diamond: the switch)", fontsize=10)
+    fig.suptitle(f"Study core, {profile} profile, O1: mean over seeds at episodes 250, 500, …, 2,000 (diamond: the switch)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path)
 
@@ -158,8 +158,35 @@ def ablation(server, sweep, earlier_dir):
                                **{f"mean_{c}": sum(e[c] for e in b) / len(b) for c in ("mean_lift_mm", "lift_success_pct", "contact_pct", "entropy")}})
     if new_blocks:
         rows += ablation_seed(pd.DataFrame(new_blocks), {t["id"]: t["variant"] for t in trials})
-    df = pd.DataFrame(rows)
-    print("## Ablation: C1's lift-only half, episodes 901–1,000, per seed and mean ± 95 % CI over seeds\n")
+    variant_table(pd.DataFrame(rows), "Ablation")
+
+
+def lift_only_blocks(server, sweeps):
+    """50-episode blocks of every finished 1,000-episode trial of `sweeps`, and their variants."""
+    blocks, variant_of = [], {}
+    for sweep in sweeps:
+        trials = get(server, f"/api/sweeps/{sweep}/trials")
+        for t in trials.get("trials", trials):
+            if t["state"] != "done":
+                continue
+            variant_of[t["id"]] = t["variant"]
+            eps = get(server, f"/api/trials/{t['id']}/episodes")
+            eps = eps.get("episodes", eps)
+            for lo in range(1, 1001, 50):
+                b = [e for e in eps if lo <= e["episode"] < lo + 50]
+                blocks.append({"trial_id": t["id"], "seed": t["seed"], "first_episode": lo, "last_episode": lo + 49,
+                               **{f"mean_{c}": sum(e[c] for e in b) / len(b) for c in ("mean_lift_mm", "lift_success_pct", "contact_pct", "entropy")}})
+    return pd.DataFrame(blocks), variant_of
+
+
+def screen(server, sweeps):
+    """The learner screen: variants of C1's lift-only half, joined over `sweeps`."""
+    blocks, variant_of = lift_only_blocks(server, sweeps)
+    variant_table(pd.DataFrame(ablation_seed(blocks, variant_of)), "Screen")
+
+
+def variant_table(df, title):
+    print(f"## {title}: C1's lift-only half, episodes 901–1,000, per seed and mean ± 95 % CI over seeds\n")
     print("| variant | lift success (%) | mean lift (mm) | contact (%) | entropy, episodes 951–1,000 (nats) | first 100-episode block ≥ 20 % lift | per seed: lift % |")
     print("|---|---|---|---|---|---|---|")
     for variant in dict.fromkeys(df["variant"]):
@@ -185,6 +212,8 @@ def main():
     ap.add_argument("--earlier-blocks", help="blocks50.csv of the earlier trials, for the joined landscape")
     ap.add_argument("--ablation-sweep", type=int, help="the ablation's sweep id (its seed 2), joined with --ablation-earlier")
     ap.add_argument("--ablation-earlier", default="docs/reproduction/ablation", help="the ablation's earlier export (summary.json, blocks50.csv)")
+    ap.add_argument("--screen-sweeps", help="comma-separated sweep ids of a learner screen (variants of C1's lift-only half)")
+    ap.add_argument("--profile", default="lift", help="the profile named in the landscape's title")
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
 
@@ -200,17 +229,18 @@ def main():
             w.writeheader()
             w.writerows(blocks)
 
-    if a.earlier_blocks:
-        joined = pd.concat([pd.read_csv(a.earlier_blocks), pd.DataFrame(blocks)], ignore_index=True)
+    if a.earlier_blocks or blocks:
+        earlier = [pd.read_csv(a.earlier_blocks)] if a.earlier_blocks else []
+        joined = pd.concat(earlier + [pd.DataFrame(blocks)], ignore_index=True)
         # Finished trials only (an earlier export may hold a trial that was still running).
         last = joined.groupby(["curriculum", "tactile", "seed", "lr_schedule"])["last_episode"].transform("max")
         joined = joined[last == 2000]
-        landscape(joined[joined["lr_schedule"] == "constant"], os.path.join(a.out, "waddington.svg"))
-
-    if a.earlier_blocks:
+        landscape(joined[joined["lr_schedule"] == "constant"], os.path.join(a.out, "waddington.svg"), a.profile)
         scheduler(joined, pd.DataFrame(rows.values()))
     if a.ablation_sweep:
         ablation(a.server, a.ablation_sweep, a.ablation_earlier)
+    if a.screen_sweeps:
+        screen(a.server, [int(s) for s in a.screen_sweeps.split(",")])
 
     df = pd.DataFrame(rows.values())
     df = df[df["lr"] == "constant"]

@@ -22,16 +22,23 @@ pub enum Profile {
     /// per-minibatch advantage normalisation, orthogonal init): the reading under which lift is
     /// learnt here (docs/reproduction.md). Not the paper's Table 3: a documented departure.
     Lift,
+    /// `lift` with the observation and reward normalisation of SB3's standard MuJoCo setup
+    /// (`VecNormalize`): running mean/variance of each observation, and the learner's rewards
+    /// times 0.1. Of the learners screened, the one that learns to hold the ball on every seed
+    /// (docs/reproduction.md §2); not the paper's Table 3: a documented departure.
+    #[serde(rename = "lift-norm")]
+    LiftNorm,
 }
 
 impl Profile {
-    pub const ALL: [Profile; 3] = [Profile::Paper, Profile::Authors, Profile::Lift];
+    pub const ALL: [Profile; 4] = [Profile::Paper, Profile::Authors, Profile::Lift, Profile::LiftNorm];
 
     pub fn as_str(self) -> &'static str {
         match self {
             Profile::Paper => "paper",
             Profile::Authors => "authors",
             Profile::Lift => "lift",
+            Profile::LiftNorm => "lift-norm",
         }
     }
 
@@ -45,7 +52,7 @@ impl Profile {
         match self {
             Profile::Paper => paper,
             Profile::Authors => SimConfig::authors(),
-            Profile::Lift => SimConfig { link_mass_kg: AUTHORS_LINK_MASS_KG, ..paper },
+            Profile::Lift | Profile::LiftNorm => SimConfig { link_mass_kg: AUTHORS_LINK_MASS_KG, ..paper },
         }
     }
 
@@ -77,9 +84,15 @@ impl Profile {
                 init: InitScheme::Orthogonal,
                 ..paper
             },
+            Profile::LiftNorm => PpoConfig { obs_norm: true, reward_scale: LIFT_NORM_REWARD_SCALE, ..Profile::Lift.ppo() },
         }
     }
 }
+
+/// The `lift-norm` learner's reward scale: returns at rest are ≈ −116 (1.16 per step over
+/// γ = 0.99's horizon), so its value targets are ≈ −12, of the order of its normalised
+/// observations.
+pub const LIFT_NORM_REWARD_SCALE: f64 = 0.1;
 
 /// Mass of each finger link in the authors' XML (`MOhand_ball_*.xml`: 0.068 kg per capsule).
 pub const AUTHORS_LINK_MASS_KG: f64 = 0.068;
@@ -106,5 +119,15 @@ mod tests {
         }
         assert_ne!(Profile::Authors.world(), Profile::Paper.world());
         assert_ne!(Profile::Lift.ppo(), Profile::Paper.ppo());
+        assert_eq!(Profile::LiftNorm.world(), Profile::Lift.world());
+    }
+
+    #[test]
+    fn lift_norm_is_lift_with_observation_and_reward_normalisation_only() {
+        // The screen and study of docs/reproduction.md ran as `lift` with exactly these two
+        // overrides; this keeps them reproducible under the profile's name.
+        let lift = Profile::Lift.ppo();
+        assert_eq!(Profile::LiftNorm.ppo(), PpoConfig { obs_norm: true, reward_scale: 0.1, ..lift });
+        assert!(!lift.obs_norm && lift.reward_scale == 1.0);
     }
 }

@@ -114,7 +114,7 @@ pub struct SweepRequest {
 }
 
 /// The presets' names.
-pub const PRESETS: [&str; 3] = ["paper", "paper-lift", "quick"];
+pub const PRESETS: [&str; 4] = ["paper", "paper-lift", "paper-lift-norm", "quick"];
 
 impl SweepRequest {
     /// The full study of SPEC §3–4: C1–C5 × none/3d × O1–O4 × 60 seeds × 2,000 episodes.
@@ -151,16 +151,21 @@ impl SweepRequest {
         }
     }
 
+    /// The paper's full study in the `lift-norm` profile: `paper-lift` with observation and
+    /// reward normalisation, the learner that holds the ball on every seed screened.
+    pub fn paper_lift_norm() -> Self {
+        SweepRequest { name: Some("paper (lift-norm profile)".to_string()), profile: Some("lift-norm".to_string()), ..Self::paper_lift() }
+    }
+
     /// A small sweep that shows both skills within minutes on a laptop. Tune it here: this is
     /// the one place its values live.
     ///
-    /// C1 ([L | L+R]) and C2 ([R | L+R]) × No-tactile × O1 × seed 1 × 1,800 episodes of 1,000
-    /// steps in the `lift` profile at a constant step size: 3.6 M samples, about 5 minutes on 2
-    /// cores. C1 learns to hold the ball in the band in its lift-only half (≈ 80 % lift success
-    /// by episode 900, measured in the study's C1 trial, whose first 900 episodes are these)
-    /// and then adds rotation; C2 rolls the ball along the floor and never lifts. So the
-    /// Waddington figure shows one path leaving the rotation axis and one along it. Lift
-    /// needs ~700 lift-only episodes here, which is why this sweep is long and small.
+    /// C1 ([L | L+R]) and C2 ([R | L+R]) × No-tactile × O1 × seed 1 × 1,200 episodes of 1,000
+    /// steps in the `lift-norm` profile at a constant step size: 2.4 M samples, a few minutes on
+    /// 2 cores. C1 holds the ball in the band in its lift-only half (the study's C1 trial, whose
+    /// first 600 episodes are these: 71 % lift success in episodes 201–400, 97 % in 401–600) and
+    /// then adds rotation while holding it; C2 rolls the ball along the floor and never lifts.
+    /// So the Waddington figure shows one path leaving the rotation axis and one along it.
     pub fn quick() -> Self {
         SweepRequest {
             name: Some("quick".to_string()),
@@ -169,10 +174,10 @@ impl SweepRequest {
             tactile: Some(vec!["none".to_string()]),
             objects: Some(vec![ObjectRef::Preset("O1".to_string())]),
             seeds: Some(Seeds::Count(1)),
-            episodes: Some(1800),
+            episodes: Some(1200),
             steps_per_episode: Some(1000),
             lr_schedule: Some(OneOrMany::One("constant".to_string())),
-            profile: Some("lift".to_string()),
+            profile: Some("lift-norm".to_string()),
             world: None,
             ppo: None,
             variants: None,
@@ -185,6 +190,7 @@ impl SweepRequest {
         match name.to_ascii_lowercase().as_str() {
             "paper" => Some(Self::paper()),
             "paper-lift" => Some(Self::paper_lift()),
+            "paper-lift-norm" => Some(Self::paper_lift_norm()),
             "quick" => Some(Self::quick()),
             _ => None,
         }
@@ -615,6 +621,9 @@ mod tests {
         let req: SweepRequest = serde_json::from_str(r#"{"preset": "paper-lift", "profile": "paper", "seeds": 1}"#).unwrap();
         let def = req.resolve().unwrap();
         assert_eq!((def.variants[0].profile, def.variants[0].world.link_mass_kg), (Profile::Paper, 0.034));
+        let norm = SweepRequest { preset: Some("paper-lift-norm".into()), ..Default::default() }.resolve().unwrap();
+        assert_eq!((norm.trial_count(), norm.variants[0].profile), (2400, Profile::LiftNorm));
+        assert!(norm.variants[0].ppo.obs_norm && norm.variants[0].ppo.reward_scale == 0.1);
     }
 
     #[test]

@@ -175,3 +175,25 @@ fn log_std_range_holds_sigma_where_the_entropy_bonus_would_push_it_out() {
     assert!(held.policy().log_std().iter().all(|&x| (-1.0..=0.25).contains(&x)), "held: {:?}", held.policy().log_std());
     assert!(held.policy().log_std().iter().any(|&x| x == 0.25));
 }
+
+#[test]
+fn reward_scale_is_the_same_update_as_rewards_multiplied_by_it() {
+    // A power of two scales exactly in f32, so the two learners must agree bit for bit; and a
+    // scale is not a no-op: the value targets (and so the value net) change.
+    let run = |scale: f64, multiply: f32| {
+        let mut agent = Agent::new(OBS, ACT, PpoConfig { reward_scale: scale, ..fast_config() }, 9).unwrap();
+        let mut stats = Vec::new();
+        for k in 0..3 {
+            let mut r = toy_rollout(&mut agent, 200, k);
+            r.rewards.iter_mut().for_each(|x| *x *= multiply);
+            stats.push(agent.update(&r, 1.0).unwrap());
+        }
+        (agent.state_bytes(), stats)
+    };
+    let (scaled, s_scaled) = run(0.25, 1.0);
+    let (multiplied, s_multiplied) = run(1.0, 0.25);
+    assert!(scaled == multiplied, "reward_scale 0.25 must equal rewards × 0.25");
+    assert_eq!(s_scaled, s_multiplied);
+    assert!(run(1.0, 1.0).0 != scaled, "a reward scale must change the learner");
+    assert!(PpoConfig { reward_scale: 0.0, ..fast_config() }.validate().iter().any(|(f, _)| *f == "reward_scale"));
+}

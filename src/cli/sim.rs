@@ -87,7 +87,7 @@ pub struct SimArgs {
 
 #[derive(clap::Args)]
 pub struct BenchSimArgs {
-    /// Study profile whose world to measure: paper, authors or lift.
+    /// Study profile whose world to measure: paper, authors, lift or lift-norm.
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Physics sub-steps per control step (default: the profile's).
@@ -135,7 +135,7 @@ fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
 }
 
 fn world_from(profile: &str) -> anyhow::Result<SimConfig> {
-    Ok(Profile::parse(profile).with_context(|| format!("unknown profile {profile:?} (paper, authors, lift)"))?.world())
+    Ok(Profile::parse(profile).with_context(|| format!("unknown profile {profile:?} (paper, authors, lift, lift-norm)"))?.world())
 }
 
 /// Both step-response tables: the profile's world, and the same world without joint friction.

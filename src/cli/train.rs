@@ -21,7 +21,7 @@ pub struct TrainArgs {
     /// Ball preset O1–O4.
     #[arg(long, default_value = "O1")]
     pub object: String,
-    /// Study profile: the world and learner (paper, authors or lift; docs/profiles.md).
+    /// Study profile: the world and learner (paper, authors, lift or lift-norm; docs/profiles.md).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
@@ -229,7 +229,7 @@ pub struct BenchTrialArgs {
     pub episodes: u32,
     #[arg(long, default_value_t = 1000)]
     pub steps_per_episode: u32,
-    /// Study profile whose world and learner to time (paper, authors or lift).
+    /// Study profile whose world and learner to time (paper, authors, lift or lift-norm).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Trials run at once, one thread each (seeds 1..=slots), as a worker's slots run them.
