@@ -227,10 +227,12 @@ async function viewSweeps() {
 // rest (including what the form does not show, e.g. the quick preset's PPO settings).
 const PRESETS = {
   quick: { name: "quick", curricula: ["C1", "C2"], tactile: ["none"], objects: ["O1"], seeds: 1,
-    episodes: 1800, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
+    episodes: 1200, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
   paper: { name: "paper", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
     episodes: 2000, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 10 },
   "paper-lift": { name: "paper (lift profile)", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
+    episodes: 2000, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
+  "paper-lift-norm": { name: "paper (lift-norm profile)", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
     episodes: 2000, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
 };
 
@@ -247,6 +249,7 @@ function viewNew() {
     h("option", { value: "quick" }, "quick — minutes on a laptop"),
     h("option", { value: "paper" }, "paper — the full study (2,400 trials), the paper's text"),
     h("option", { value: "paper-lift" }, "paper-lift — the full study in the lift profile"),
+    h("option", { value: "paper-lift-norm" }, "paper-lift-norm — the full study in the lift-norm profile (lift on every seed screened)"),
     h("option", { value: "" }, "none — every factor from this form"));
   form.append(
     summary,

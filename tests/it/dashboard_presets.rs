@@ -20,7 +20,7 @@ fn js_list(values: &Value) -> String {
 
 #[test]
 fn form_presets_show_the_coordinators_preset_values() {
-    for (name, preset) in [("quick", SweepRequest::quick()), ("paper", SweepRequest::paper()), ("\"paper-lift\"", SweepRequest::paper_lift())] {
+    for (name, preset) in [("quick", SweepRequest::quick()), ("paper", SweepRequest::paper()), ("\"paper-lift\"", SweepRequest::paper_lift()), ("\"paper-lift-norm\"", SweepRequest::paper_lift_norm())] {
         let js = js_preset(name);
         let v = serde_json::to_value(&preset).unwrap();
         for key in ["seeds", "episodes", "steps_per_episode", "checkpoint_every"] {

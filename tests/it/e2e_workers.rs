@@ -150,13 +150,18 @@ fn coordinator_restarted_mid_sweep_loses_nothing() {
     }
     c.proc.sigkill();
     assert!(done_at_kill < 24, "the first trial finished before the restart; make it longer");
-    std::thread::sleep(Duration::from_secs(2));
+    // Stay down until the worker has met the outage (its next metrics batch or heartbeat), so
+    // the test does not depend on how fast episodes run on a loaded machine.
+    let down_until = Instant::now() + Duration::from_secs(120);
+    while !(w.log_text().contains("unreachable") || w.log_text().contains("could not send")) {
+        assert!(Instant::now() < down_until, "the worker never noticed the coordinator was gone");
+        std::thread::sleep(Duration::from_millis(100));
+    }
     c = Coordinator::start(&dir, port, &[]);
 
     let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
     assert_eq!(s["state"], "done", "{s}");
     assert_eq!(s["episodes_done"], 48);
-    assert!(w.log_text().contains("unreachable") || w.log_text().contains("could not send"), "the worker should have seen the outage");
     let restarted = rows_by_key(&c.get_text(&format!("/api/sweeps/{id}/episodes.csv")));
     let calm = rows_by_key(&undisturbed_csv("restart-calm", &sweep));
     assert_eq!(restarted.len(), 48);

@@ -242,3 +242,18 @@ fn candle_backprop_reproduces_trials_run_before_the_fused_update_bit_for_bit() {
     assert_eq!(fused[0], rewards[0], "the first episode runs before any update");
     assert_ne!(fused, rewards, "the fused path rounds differently");
 }
+
+#[test]
+fn lift_norm_trial_is_deterministic_and_resumes_with_its_observation_statistics() {
+    // The lift-norm learner carries running observation statistics in its checkpoint; a trial
+    // resumed from one must continue exactly, and the normalisation must change the trial.
+    let spec = short_trial(6, 3).with_profile(experiment::Profile::LiftNorm);
+    assert!(spec.ppo.obs_norm && spec.ppo.reward_scale == 0.1);
+    let straight = run(&spec, None);
+    assert_eq!(straight.metrics, run(&spec, None).metrics, "same spec, same metrics bit for bit");
+    let ck = Checkpoint::from_bytes(&straight.checkpoints[0].to_bytes()).unwrap();
+    let resumed = run(&spec, Some(&ck));
+    assert_eq!(resumed.metrics, straight.metrics[2..]);
+    let lift = run(&short_trial(6, 3).with_profile(experiment::Profile::Lift), None);
+    assert_ne!(lift.metrics, straight.metrics);
+}
