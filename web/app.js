@@ -249,7 +249,7 @@ function viewNew() {
     h("option", { value: "quick" }, "quick — minutes on a laptop"),
     h("option", { value: "paper" }, "paper — the full study (2,400 trials), the paper's text"),
     h("option", { value: "paper-lift" }, "paper-lift — the full study in the lift profile"),
-    h("option", { value: "paper-lift-norm" }, "paper-lift-norm — the full study in the lift-norm profile (lift on every seed screened)"),
+    h("option", { value: "paper-lift-norm" }, "paper-lift-norm — the full study in the lift-norm profile (the most reliable lifter screened)"),
     h("option", { value: "" }, "none — every factor from this form"));
   form.append(
     summary,

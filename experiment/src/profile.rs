@@ -25,7 +25,7 @@ pub enum Profile {
     /// `lift` with the observation and reward normalisation of SB3's standard MuJoCo setup
     /// (`VecNormalize`): running mean/variance of each observation, and the learner's rewards
     /// times 0.1. Of the learners screened, the one that learns to hold the ball on every seed
-    /// (docs/reproduction.md §2); not the paper's Table 3: a documented departure.
+    /// (docs/reproduction.md §1.2); not the paper's Table 3: a documented departure.
     #[serde(rename = "lift-norm")]
     LiftNorm,
 }

@@ -152,7 +152,7 @@ impl SweepRequest {
     }
 
     /// The paper's full study in the `lift-norm` profile: `paper-lift` with observation and
-    /// reward normalisation, the learner that holds the ball on every seed screened.
+    /// reward normalisation, the learner that learns the hold most reliably of those screened.
     pub fn paper_lift_norm() -> Self {
         SweepRequest { name: Some("paper (lift-norm profile)".to_string()), profile: Some("lift-norm".to_string()), ..Self::paper_lift() }
     }
