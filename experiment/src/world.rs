@@ -144,6 +144,15 @@ pub struct SimConfig {
     pub pip_friction_damping_nms_per_rad: f64,
 
     pub joints: JointFormulation,
+    /// The hand moves in x–z planes (every hinge turns about y, the slide runs along z): with
+    /// impulse joints, hold the palm to its slide and the links to turns about y by rapier's
+    /// per-body axis locks (exact, and no solver rows) instead of by the joints' rows (soft,
+    /// rebuilt and solved at every internal sub-step). Each hinge keeps its 3 translation rows
+    /// of 5, the slide none: 23 % fewer instructions per control step. The links' translations
+    /// stay on the joints' rows: rapier's 3D Coulomb friction leaves out the coupling of the two
+    /// tangent directions through an anisotropic inverse mass (a translation lock), and with
+    /// locked pads the scripted grasp loses the ball. No effect with multibody joints.
+    pub planar_body_locks: bool,
     /// With multibody joints only: the ball's y is held by this spring (critically damped)
     /// instead of a lock.
     pub ball_y_spring_n_per_m: f64,
@@ -225,6 +234,7 @@ impl Default for SimConfig {
             mcp_friction_damping_nms_per_rad: 0.0,
             pip_friction_damping_nms_per_rad: 0.0,
             joints: JointFormulation::Impulse,
+            planar_body_locks: true,
             ball_y_spring_n_per_m: 2000.0,
             control_dt_s: 0.010,
             substeps: 5,

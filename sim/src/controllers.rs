@@ -67,10 +67,11 @@ impl LiftScript {
         let lift = config.desired_centre_height_m - object.radius_m;
         let sag_loaded = (config.hand_mass_kg() + object.mass_kg) * g / k;
         // The grasp holds the ball's centre this far below where the palm's travel alone would
-        // put it: 8 mm for the 50 g balls, about 19 mm for the 5 g ones, which the closing
-        // fingers squeeze higher (measured for this grasp with a grid over hold heights).
+        // put it: 6 mm for the 50 g balls, about 19 mm for the 5 g ones, which the closing
+        // fingers squeeze higher (measured for this grasp with a grid over hold heights, in the
+        // world with and without planar locks: O1 74 %, O2 71–72 % in the band either way).
         let light = (1.0 - object.mass_kg / 0.050).clamp(0.0, 1.0);
-        let grasp_drop = 0.008 + 0.012 * light;
+        let grasp_drop = 0.006 + 0.014 * light;
         let hold_slide = low_slide + lift + sag_loaded - grasp_drop;
         // Close the base joints further on the larger ball (measured by the same grid).
         let q1_closed = if object.radius_m >= 0.0325 { 0.6 } else { 0.4 };

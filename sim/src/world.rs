@@ -185,6 +185,16 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
     physics.physics_pipeline.counters.disable();
     let friction = config.friction as f32;
     let hand_filter = if hand_can_reach_floor(config) { BALL | FLOOR } else { BALL };
+    // Planar locks (see `SimConfig::planar_body_locks`): the palm keeps only its slide's axis;
+    // the links keep their translations (the hinges' rows hold those) and the turn about y.
+    // Gyroscopic forces are off on those bodies: rapier's gyroscopic pass ignores axis locks,
+    // and for a turn about y, a principal axis of every link, the gyroscopic torque is zero.
+    let planar = config.planar_body_locks && config.joints == JointFormulation::Impulse;
+    let (palm_locks, link_locks) = if planar {
+        (LockedAxes::TRANSLATION_LOCKED_X | LockedAxes::TRANSLATION_LOCKED_Y | LockedAxes::ROTATION_LOCKED, LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Z)
+    } else {
+        (LockedAxes::empty(), LockedAxes::empty())
+    };
 
     // Floor: the plane z = 0.
     let floor = physics.bodies.insert(RigidBodyBuilder::fixed());
@@ -199,7 +209,11 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
     let anchor = physics.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, 0.0, mount_z)));
     let palm_z = config.mount_height_m + pose.slide_m;
     let palm = physics.bodies.insert(
-        RigidBodyBuilder::dynamic().translation(Vec3::new(0.0, 0.0, palm_z as f32)).can_sleep(false),
+        RigidBodyBuilder::dynamic()
+            .translation(Vec3::new(0.0, 0.0, palm_z as f32))
+            .locked_axes(palm_locks)
+            .gyroscopic_forces_enabled(!planar)
+            .can_sleep(false),
     );
     // Parry cylinders run along y: turn the disc so its axis is z.
     physics.colliders.insert_with_parent(
@@ -219,12 +233,17 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         .motor_model(MotorModel::ForceBased)
         .motor_position(pose.slide_m as f32, config.palm_stiffness_n_per_m as f32, slide_damping as f32)
         .contacts_enabled(false);
-    let slide = insert_joint(&mut physics, config.joints, anchor, palm, slide_joint.build().into());
+    let mut slide_joint: GenericJoint = slide_joint.build().into();
+    if planar {
+        // The palm's own locks leave it only the slide's axis: no rows needed.
+        slide_joint.locked_axes = JointAxesMask::empty();
+    }
+    let slide = insert_joint(&mut physics, config.joints, anchor, palm, slide_joint);
     let slide_free: GenericJoint = PrismaticJointBuilder::new(Vec3::Z).contacts_enabled(false).build().into();
     insert_friction(&mut physics, anchor, palm, slide_free, JointAxis::LinX, config.slide_frictionloss_n, config.slide_friction_damping_ns_per_m, slide_folded);
 
     let link = |physics: &mut PhysicsWorld, pose: Pose| {
-        let body = physics.bodies.insert(RigidBodyBuilder::dynamic().pose(pose).can_sleep(false));
+        let body = physics.bodies.insert(RigidBodyBuilder::dynamic().pose(pose).locked_axes(link_locks).gyroscopic_forces_enabled(!planar).can_sleep(false));
         let half = 0.5 * config.link_length_m as f32;
         let collider = physics.colliders.insert_with_parent(
             ColliderBuilder::capsule_z(half, config.link_radius_m as f32)
@@ -260,7 +279,13 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
             .motor_model(MotorModel::ForceBased)
             .motor_position(q0 as f32, config.finger_stiffness_nm_per_rad as f32, servo_damping as f32)
             .contacts_enabled(false);
-        insert_joint(physics, config.joints, parent, child, joint.build().into())
+        let mut joint: GenericJoint = joint.build().into();
+        if planar {
+            // The joint frame's x is the hinge (world y); the links' own locks hold the turns
+            // about the two other axes, so only the three translation rows remain.
+            joint.locked_axes = JointAxesMask::LIN_AXES;
+        }
+        insert_joint(physics, config.joints, parent, child, joint)
     };
 
     let fingers = Finger::ALL.map(|finger| {

@@ -226,12 +226,14 @@ fn replays_come_at_each_checkpoint_and_the_end_and_leave_the_metrics_unchanged()
 /// The study's trials before the fused update (docs/reproduction.md: session 2's core, and every
 /// trial run by commit 7ee44ea) stay reproducible: with `backprop = candle` this build gives
 /// their numbers bit for bit. The figures are that build's `waddington train --profile lift
-/// --curriculum C1 --tactile 3d --episodes 3 --steps-per-episode 200 --seed 5`. A change to the
-/// world or the candle path breaks this test on purpose: such a change must say in the README
-/// that the earlier trials no longer reproduce.
+/// --curriculum C1 --tactile 3d --episodes 3 --steps-per-episode 200 --seed 5`, in the world of
+/// that time: the hand held in its plane by joint rows (`planar_body_locks: false`). A change to
+/// that world or the candle path breaks this test on purpose: such a change must say in the
+/// README that the earlier trials no longer reproduce.
 #[test]
 fn candle_backprop_reproduces_trials_run_before_the_fused_update_bit_for_bit() {
     let mut spec = TrialSpec::paper("C1", TactileMode::Force3d, ObjectSpec::o1(), 5, 3).unwrap().with_profile(experiment::Profile::Lift);
+    spec.world.planar_body_locks = false;
     spec.steps_per_episode = 200;
     spec.checkpoint_every = 0;
     spec.ppo.backprop = experiment::ppo_config::Backprop::Candle;
