@@ -125,6 +125,18 @@ mod tests {
     }
 
     #[test]
+    fn a_world_stored_before_planar_locks_reads_as_the_world_it_ran_in() {
+        let mut stored = serde_json::to_value(SimConfig::default()).unwrap();
+        stored.as_object_mut().unwrap().remove("planar_body_locks");
+        let old: SimConfig = serde_json::from_value(stored).unwrap();
+        assert!(!old.planar_body_locks);
+        assert!(SimConfig::default().planar_body_locks);
+        // Overrides lay keys over a whole world, so a sweep that does not name it gets the default.
+        assert!(apply(&SimConfig::default(), &map(r#"{"substeps": 4}"#)).unwrap().planar_body_locks);
+        assert!(!apply(&SimConfig::default(), &map(r#"{"planar_body_locks": false}"#)).unwrap().planar_body_locks);
+    }
+
+    #[test]
     fn assignments_parse_json_then_strings() {
         assert_eq!(parse_assignment("link_mass_kg=0.068").unwrap(), ("link_mass_kg".into(), serde_json::json!(0.068)));
         assert_eq!(parse_assignment("init=orthogonal").unwrap(), ("init".into(), serde_json::json!("orthogonal")));

@@ -152,6 +152,9 @@ pub struct SimConfig {
     /// stay on the joints' rows: rapier's 3D Coulomb friction leaves out the coupling of the two
     /// tangent directions through an anisotropic inverse mass (a translation lock), and with
     /// locked pads the scripted grasp loses the ball. No effect with multibody joints.
+    /// On in every profile; a stored world that predates this field (a trial spec in the
+    /// coordinator's database or a `--trial-spec` file) reads as `false`, the world it ran in.
+    #[serde(default)]
     pub planar_body_locks: bool,
     /// With multibody joints only: the ball's y is held by this spring (critically damped)
     /// instead of a lock.

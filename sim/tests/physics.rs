@@ -249,6 +249,7 @@ fn pads_carry_the_ball_weight_while_the_hand_holds_it_still() {
     let mut controller = Controller::lift(&config, &object);
     let mut obs = env.reset(1);
     let mut checked = 0;
+    let mut worst: f64 = 0.0;
     let mut vz_before = 0.0;
     for step in 0..1000 {
         obs = env.step(&controller.act(step, &obs)).obs;
@@ -266,9 +267,11 @@ fn pads_carry_the_ball_weight_while_the_hand_holds_it_still() {
             continue; // something other than a pad touches the ball
         }
         checked += 1;
+        worst = worst.max((pad_z - weight).abs() / weight);
         assert!(pads.iter().all(|p| p.n >= 0.0), "a pad pulls: {pads:?}");
         assert!((pad_z - weight).abs() < 0.02 * weight, "step {step}: pads lift {pad_z} N, weight {weight} N");
     }
+    eprintln!("pads carry the weight within {:.3} % over {checked} still steps", 100.0 * worst);
     assert!(checked >= 100, "only {checked} still, pad-only holding steps");
 }
 

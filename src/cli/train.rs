@@ -237,6 +237,14 @@ pub struct BenchTrialArgs {
     /// compared with it.
     #[arg(long, default_value_t = 1)]
     pub slots: u32,
+    /// Override one world parameter (any `SimConfig` field), e.g. `--world planar_body_locks=false`;
+    /// repeatable.
+    #[arg(long = "world", value_name = "KEY=VALUE")]
+    pub world: Vec<String>,
+    /// Times the single-slot trial is run; with more than one, each run's line is printed and
+    /// `samples_per_s` is their median (on a shared or virtual machine, runs differ by 10–30 %).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: u32,
 }
 
 struct Discard;
@@ -256,6 +264,11 @@ fn bench_spec(args: &BenchTrialArgs, seed: u64) -> anyhow::Result<TrialSpec> {
     let mut spec = TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), seed, args.episodes.max(2)).expect("C3 is a preset").with_profile(profile);
     spec.steps_per_episode = args.steps_per_episode;
     spec.checkpoint_every = 0;
+    spec.world = experiment::params::apply_assignments(&spec.world, &args.world, "world").map_err(anyhow::Error::msg)?;
+    let errors = spec.world.validate();
+    if !errors.is_empty() {
+        anyhow::bail!("invalid world: {}", errors.iter().map(|(f, m)| format!("world.{f}: {m}")).collect::<Vec<_>>().join("; "));
+    }
     Ok(spec)
 }
 
@@ -276,19 +289,27 @@ fn bench_slots(args: &BenchTrialArgs, slots: u32) -> anyhow::Result<(Vec<TrialTi
 pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
     ppo::init_single_thread();
     let samples = args.episodes.max(2) as f64 * args.steps_per_episode as f64;
-    let (times, wall) = bench_slots(&args, 1)?;
-    let t = &times[0];
     let us = |d: std::time::Duration| 1e6 * d.as_secs_f64() / samples;
-    println!("profile={} episodes={} samples={samples} wall_s={wall:.2} (one thread)", args.profile, args.episodes.max(2));
-    println!(
-        "us_per_sample: physics={:.1} policy={:.1} update={:.1} other={:.1} total={:.1}",
-        us(t.physics),
-        us(t.policy),
-        us(t.update),
-        us(t.other),
-        us(t.total())
-    );
-    let one_slot = samples / wall;
+    let mut rates = Vec::new();
+    for _ in 0..args.repeat.max(1) {
+        let (times, wall) = bench_slots(&args, 1)?;
+        let t = &times[0];
+        println!("profile={} episodes={} samples={samples} wall_s={wall:.2} (one thread)", args.profile, args.episodes.max(2));
+        println!(
+            "us_per_sample: physics={:.1} policy={:.1} update={:.1} other={:.1} total={:.1}",
+            us(t.physics),
+            us(t.policy),
+            us(t.update),
+            us(t.other),
+            us(t.total())
+        );
+        rates.push(samples / wall);
+    }
+    rates.sort_by(f64::total_cmp);
+    let one_slot = rates[rates.len() / 2];
+    if rates.len() > 1 {
+        println!("runs={} samples_per_s_min={:.0} median={one_slot:.0} max={:.0}", rates.len(), rates[0], rates[rates.len() - 1]);
+    }
     if args.slots <= 1 {
         println!("samples_per_s={one_slot:.0}");
         return Ok(());

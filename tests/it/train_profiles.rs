@@ -37,3 +37,39 @@ fn train_in_the_authors_profile_is_its_own_world_and_bit_identical_across_runs()
     let (ok, _, err) = train(&dir, "z.csv", &["--profile", "nope"]);
     assert!(!ok && err.contains("unknown profile"), "{err}");
 }
+
+#[test]
+fn bench_trial_takes_world_overrides_and_reports_the_median_of_repeats() {
+    let bench = |extra: &[&str]| {
+        let mut args = vec!["bench", "trial", "--episodes", "2", "--steps-per-episode", "50"];
+        args.extend_from_slice(extra);
+        let run = Command::new(common::BIN).args(&args).output().unwrap();
+        (run.status.success(), String::from_utf8_lossy(&run.stdout).to_string(), String::from_utf8_lossy(&run.stderr).to_string())
+    };
+    let (ok, out, err) = bench(&["--repeat", "3", "--world", "planar_body_locks=false"]);
+    assert!(ok, "{err}");
+    assert_eq!(out.matches("us_per_sample: physics=").count(), 3, "{out}");
+    let runs = out.lines().find(|l| l.starts_with("runs=3 ")).unwrap_or_else(|| panic!("no runs line:\n{out}"));
+    let field = |line: &str, key: &str| -> f64 { line.split(' ').find_map(|kv| kv.strip_prefix(key)).unwrap().parse().unwrap() };
+    let (min, median, max) = (field(runs, "samples_per_s_min="), field(runs, "median="), field(runs, "max="));
+    assert!(min <= median && median <= max && min > 0.0, "{runs}");
+    let last = out.lines().last().unwrap();
+    assert_eq!(field(last, "samples_per_s="), median, "the last line is the median:\n{out}");
+    let (ok, _, err) = bench(&["--world", "planar_body_locks=maybe"]);
+    assert!(!ok && err.contains("world.planar_body_locks"), "{err}");
+}
+
+#[test]
+fn planar_body_locks_change_the_trajectory_and_false_is_the_joint_row_world() {
+    // The same trial in the two formulations of the hand: the same first reset, different
+    // physics, each bit-identical on rerun.
+    let dir = common::temp_dir("train-planar");
+    let (ok, planar, err) = train(&dir, "p.csv", &[]);
+    assert!(ok, "{err}");
+    let (ok, rows, err) = train(&dir, "r.csv", &["--world", "planar_body_locks=false"]);
+    assert!(ok, "{err}");
+    let (ok, rows_again, err) = train(&dir, "r2.csv", &["--world", "planar_body_locks=false"]);
+    assert!(ok, "{err}");
+    assert_eq!(rows, rows_again);
+    assert_ne!(planar, rows, "the body locks are a different solve");
+}
