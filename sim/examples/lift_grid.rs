@@ -1,4 +1,7 @@
-//! Scratch: the scripted lift's hold height and closing angle, over the four balls.
+//! The grid behind `LiftScript`'s constants: the scripted lift's lift success (mean of seeds
+//! 1–3) for hold heights 2 mm below to 3 mm above the script's and closing angles ±0.1 around
+//! it, on O1–O4. `cargo run --release -p sim --example lift_grid` (the default world);
+//! `OFF=1` for the world of joint rows (`planar_body_locks: false`).
 use sim::*;
 fn main() {
     let mut config = SimConfig::default();
