@@ -148,13 +148,13 @@ pub struct SimConfig {
     /// impulse joints, hold the palm to its slide and the links to turns about y by rapier's
     /// per-body axis locks (exact, and no solver rows) instead of by the joints' rows (soft,
     /// rebuilt and solved at every internal sub-step). Each hinge keeps its 3 translation rows
-    /// of 5, the slide none: 23 % fewer instructions per control step. The links' translations
-    /// stay on the joints' rows: rapier's 3D Coulomb friction leaves out the coupling of the two
-    /// tangent directions through an anisotropic inverse mass (a translation lock), and with
-    /// locked pads the scripted grasp loses the ball. No effect with multibody joints.
-    /// On in every profile; a stored world that predates this field (a trial spec in the
-    /// coordinator's database or a `--trial-spec` file) reads as `false`, the world it ran in.
-    #[serde(default)]
+    /// of 5, the slide none: 22 % fewer instructions per control step, 24 % more samples per
+    /// second. The links' translations stay on the joints' rows: rapier's 3D Coulomb friction
+    /// leaves out the coupling of the two tangent directions through an anisotropic inverse
+    /// mass (a translation lock), and with locked pads the scripted grasp loses the ball.
+    /// No effect with multibody joints. Off by default: in the `lift-norm` screen (C1's
+    /// lift-only half, 20 seeds each, docs/reproduction.md §3.1) fewer trials learned the hold
+    /// with it than with the joint rows.
     pub planar_body_locks: bool,
     /// With multibody joints only: the ball's y is held by this spring (critically damped)
     /// instead of a lock.
@@ -237,7 +237,7 @@ impl Default for SimConfig {
             mcp_friction_damping_nms_per_rad: 0.0,
             pip_friction_damping_nms_per_rad: 0.0,
             joints: JointFormulation::Impulse,
-            planar_body_locks: true,
+            planar_body_locks: false,
             ball_y_spring_n_per_m: 2000.0,
             control_dt_s: 0.010,
             substeps: 5,

@@ -377,3 +377,52 @@ fn authors_reset_spreads_ball_and_velocities_and_never_starts_the_ball_in_the_fl
     assert!((sd / 0.0577 - 1.0).abs() < 0.15, "x s.d. {sd}");
     assert!(lifted > 150 && moving > 180, "lifted {lifted}, moving {moving} of 200");
 }
+
+#[test]
+fn planar_body_locks_keep_the_hand_in_its_plane_on_its_hinges_and_in_its_limits() {
+    // The option's physics in both hands: under random actions the palm stays on its slide's
+    // axis, every link turns about y only, the hinge anchors hold (measured 0.29 mm paper,
+    // 0.08 mm authors) and no limit is overshot; and the scripted grasp still lifts O1.
+    for profile in PROFILES {
+        let config = SimConfig { planar_body_locks: true, ..profile.world() };
+        let mut env = HandEnv::new(config.clone(), ObjectSpec::o1(), TactileMode::None);
+        let mut controller = Controller::random(3);
+        let mut obs = env.reset(3);
+        let (mut drift_mm, mut overshoot_deg, mut off_plane): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        for step in 0..1000 {
+            obs = env.step_normalized(&controller.act(step, &obs)).obs;
+            drift_mm = drift_mm.max(env.joint_drift_m() * 1000.0);
+            let q = env.state().joint_pos;
+            for finger in Finger::ALL {
+                for joint in 0..2 {
+                    let [lo, hi] = config.joint_range_rad(finger, joint);
+                    let v = q[1 + 2 * finger as usize + joint];
+                    overshoot_deg = overshoot_deg.max((lo - v).max(v - hi).to_degrees());
+                }
+            }
+            let world = env.world();
+            let bodies = &world.physics.bodies;
+            let palm = bodies[world.palm].translation();
+            off_plane = off_plane.max(palm.x.abs().max(palm.y.abs()) as f64);
+            for parts in world.fingers {
+                for body in [parts.proximal, parts.distal] {
+                    let r = bodies[body].rotation();
+                    off_plane = off_plane.max(r.x.abs().max(r.z.abs()) as f64);
+                }
+            }
+        }
+        assert!(drift_mm < 1.0, "{profile:?}: anchors {drift_mm} mm apart");
+        assert!(overshoot_deg < 0.5, "{profile:?}: hinge limit overshoot {overshoot_deg}°");
+        assert!(off_plane < 1e-3, "{profile:?}: the hand left its plane by {off_plane}");
+    }
+    let config = SimConfig { planar_body_locks: true, ..SimConfig::default() };
+    let object = ObjectSpec::o1();
+    let mut env = HandEnv::new(config.clone(), object.clone(), TactileMode::None);
+    let mut controller = Controller::lift(&config, &object);
+    let mut obs = env.reset(1);
+    for step in 0..1000 {
+        obs = env.step(&controller.act(step, &obs)).obs;
+    }
+    let stats = env.episode_stats();
+    assert!(stats.lift_success_pct >= 50.0, "{stats:?}");
+}
