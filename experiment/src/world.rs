@@ -153,8 +153,9 @@ pub struct SimConfig {
     /// leaves out the coupling of the two tangent directions through an anisotropic inverse
     /// mass (a translation lock), and with locked pads the scripted grasp loses the ball.
     /// No effect with multibody joints. Off by default: in the `lift-norm` screen (C1's
-    /// lift-only half, 20 seeds each, docs/reproduction.md §3.1) fewer trials learned the hold
-    /// with it than with the joint rows.
+    /// lift-only half, 20 seeds each, docs/reproduction.md §3.1) as many trials learned the
+    /// hold with it, but more ended near zero and the mean was lower (51 % against 61 %,
+    /// p = 0.25): not shown to leave learning unchanged.
     pub planar_body_locks: bool,
     /// With multibody joints only: the ball's y is held by this spring (critically damped)
     /// instead of a lock.

@@ -20,7 +20,7 @@
 //! sub-step, at most 0.5 mm of hinge-anchor drift and 1.5° of limit overshoot. With
 //! `SimConfig::planar_body_locks` the palm and links are held in their plane by per-body axis
 //! locks instead of joint rows: ≈ 15 µs per sub-step, 0.3 mm, no overshoot (off by default:
-//! fewer seeds learned the hold with it). Multibody joints keep hinges and limits exact but
+//! not shown to leave learning unchanged). Multibody joints keep hinges and limits exact but
 //! cost ≈ 35 µs per sub-step (≈ 5,600 control steps/s), and the scripted grasp tuned on
 //! impulse joints does not transfer to them.
 //!
