@@ -817,7 +817,7 @@ components:
         finger_damping_nms_per_rad: {type: number}
         pad_start_m: {type: number}
         joints: {type: string, enum: [impulse, multibody]}
-        planar_body_locks: {type: boolean, description: "Hold the palm to its slide and the links to turns about y by per-body axis locks instead of joint rows (impulse joints only). Default false (joint rows: the world of every trial before this option); true is 24 % faster, not shown to leave learning unchanged (docs/reproduction.md §3.1)."}
+        planar_body_locks: {type: boolean, description: "Hold the palm to its slide and the links to turns about y by per-body axis locks instead of joint rows (impulse joints only). Default true (24 % faster; the lift-norm screen learned the hold as often, docs/reproduction.md §3.1); false is the joint-row world of every trial before this option, and a stored spec without the field reads as false."}
         ball_y_spring_n_per_m: {type: number}
         control_dt_s: {type: number}
         substeps: {type: integer}

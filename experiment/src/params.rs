@@ -126,15 +126,14 @@ mod tests {
 
     #[test]
     fn a_world_stored_before_planar_locks_reads_as_the_world_it_ran_in() {
-        // Specs stored before the field existed lack it: they read as the joint-row world, the
-        // default, and a sweep turns the locks on by naming them.
         let mut stored = serde_json::to_value(SimConfig::default()).unwrap();
         stored.as_object_mut().unwrap().remove("planar_body_locks");
         let old: SimConfig = serde_json::from_value(stored).unwrap();
         assert!(!old.planar_body_locks);
-        assert_eq!(old, SimConfig::default());
-        assert!(!apply(&SimConfig::default(), &map(r#"{"substeps": 4}"#)).unwrap().planar_body_locks);
-        assert!(apply(&SimConfig::default(), &map(r#"{"planar_body_locks": true}"#)).unwrap().planar_body_locks);
+        assert!(SimConfig::default().planar_body_locks);
+        // Overrides lay keys over a whole world, so a sweep that does not name it gets the default.
+        assert!(apply(&SimConfig::default(), &map(r#"{"substeps": 4}"#)).unwrap().planar_body_locks);
+        assert!(!apply(&SimConfig::default(), &map(r#"{"planar_body_locks": false}"#)).unwrap().planar_body_locks);
     }
 
     #[test]

@@ -152,10 +152,12 @@ pub struct SimConfig {
     /// second. The links' translations stay on the joints' rows: rapier's 3D Coulomb friction
     /// leaves out the coupling of the two tangent directions through an anisotropic inverse
     /// mass (a translation lock), and with locked pads the scripted grasp loses the ball.
-    /// No effect with multibody joints. Off by default: in the `lift-norm` screen (C1's
-    /// lift-only half, 20 seeds each, docs/reproduction.md §3.1) as many trials learned the
-    /// hold with it, but more ended near zero and the mean was lower (51 % against 61 %,
-    /// p = 0.25): not shown to leave learning unchanged.
+    /// No effect with multibody joints. On in every profile since session 5: the `lift-norm`
+    /// screen (C1's lift-only half, 30 seeds per world, docs/reproduction.md §3.1) learned the
+    /// hold as often with it as with the joint rows. A stored world that predates this field
+    /// (a trial spec in the coordinator's database or a `--trial-spec` file) reads as `false`,
+    /// the world it ran in.
+    #[serde(default)]
     pub planar_body_locks: bool,
     /// With multibody joints only: the ball's y is held by this spring (critically damped)
     /// instead of a lock.
@@ -238,7 +240,7 @@ impl Default for SimConfig {
             mcp_friction_damping_nms_per_rad: 0.0,
             pip_friction_damping_nms_per_rad: 0.0,
             joints: JointFormulation::Impulse,
-            planar_body_locks: false,
+            planar_body_locks: true,
             ball_y_spring_n_per_m: 2000.0,
             control_dt_s: 0.010,
             substeps: 5,

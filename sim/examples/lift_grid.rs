@@ -1,11 +1,11 @@
 //! The grid behind `LiftScript`'s constants: the scripted lift's lift success (mean of seeds
 //! 1–3) for hold heights 2 mm below to 3 mm above the script's and closing angles ±0.1 around
-//! it, on O1–O4. `cargo run --release -p sim --example lift_grid` (the default world, joint
-//! rows); `PLANAR=1` for the planar body locks.
+//! it, on O1–O4. `cargo run --release -p sim --example lift_grid` (the default world, planar
+//! locks); `OFF=1` for the joint rows (`planar_body_locks: false`).
 use sim::*;
 fn main() {
     let mut config = SimConfig::default();
-    config.planar_body_locks = std::env::var("PLANAR").is_ok();
+    config.planar_body_locks = std::env::var("OFF").is_err();
     let objects = [ObjectSpec::o1(), ObjectSpec::o2(), ObjectSpec::o3(), ObjectSpec::o4()];
     for delta_mm in [-2.0f64, -1.0, 0.0, 1.0, 2.0, 3.0] {
         for dq1 in [-0.1f32, 0.0, 0.1] {

@@ -15,14 +15,13 @@
 //! link toward its tip, t2 along the hinge axis, n the inward normal, positive when pressing),
 //! averaged over the control step's sub-steps.
 //!
-//! Joint formulation: rapier *impulse* joints by default ([`JointFormulation`]). Measured with
-//! the random controller on O1 (one thread, 2 ms sub-steps, 3 solver iterations): ≈ 20 µs per
-//! sub-step, at most 0.5 mm of hinge-anchor drift and 1.5° of limit overshoot. With
-//! `SimConfig::planar_body_locks` the palm and links are held in their plane by per-body axis
-//! locks instead of joint rows: ≈ 15 µs per sub-step, 0.3 mm, no overshoot (off by default:
-//! not shown to leave learning unchanged). Multibody joints keep hinges and limits exact but
-//! cost ≈ 35 µs per sub-step (≈ 5,600 control steps/s), and the scripted grasp tuned on
-//! impulse joints does not transfer to them.
+//! Joint formulation: rapier *impulse* joints by default ([`JointFormulation`]), the hand held
+//! in its plane by per-body axis locks (`SimConfig::planar_body_locks`, on since session 5):
+//! with the random controller on O1 (one thread, 2 ms sub-steps, 3 solver iterations) ≈ 15 µs
+//! per sub-step, 0.3 mm of hinge-anchor drift, no limit overshoot; with joint rows alone
+//! ≈ 20 µs and 0.36 mm. Multibody joints keep hinges and limits exact but cost ≈ 35 µs per
+//! sub-step (≈ 5,600 control steps/s), and the scripted grasp tuned on impulse joints does not
+//! transfer to them.
 //!
 //! The ball's x spring and three dampings are, by default, motors of a joint from a fixed
 //! origin ([`BallDampingModel::SolverMotors`]), solved implicitly by rapier with the contacts:

@@ -46,7 +46,7 @@ fn bench_trial_takes_world_overrides_and_reports_the_median_of_repeats() {
         let run = Command::new(common::BIN).args(&args).output().unwrap();
         (run.status.success(), String::from_utf8_lossy(&run.stdout).to_string(), String::from_utf8_lossy(&run.stderr).to_string())
     };
-    let (ok, out, err) = bench(&["--repeat", "3", "--world", "planar_body_locks=true"]);
+    let (ok, out, err) = bench(&["--repeat", "3", "--world", "planar_body_locks=false"]);
     assert!(ok, "{err}");
     assert_eq!(out.matches("us_per_sample: physics=").count(), 3, "{out}");
     let runs = out.lines().find(|l| l.starts_with("runs=3 ")).unwrap_or_else(|| panic!("no runs line:\n{out}"));
@@ -62,17 +62,17 @@ fn bench_trial_takes_world_overrides_and_reports_the_median_of_repeats() {
 #[test]
 fn planar_body_locks_change_the_trajectory_and_false_is_the_joint_row_world() {
     // The same trial in the two formulations of the hand: different physics, each
-    // bit-identical on rerun, and the joint rows are the default.
+    // bit-identical on rerun, and the planar locks are the default.
     let dir = common::temp_dir("train-planar");
-    let (ok, planar, err) = train(&dir, "p.csv", &["--world", "planar_body_locks=true"]);
+    let (ok, planar, err) = train(&dir, "p.csv", &[]);
     assert!(ok, "{err}");
-    let (ok, planar_again, err) = train(&dir, "p2.csv", &["--world", "planar_body_locks=true"]);
+    let (ok, planar_named, err) = train(&dir, "p2.csv", &["--world", "planar_body_locks=true"]);
     assert!(ok, "{err}");
-    assert_eq!(planar, planar_again);
-    let (ok, rows, err) = train(&dir, "r.csv", &[]);
+    assert_eq!(planar, planar_named, "the default is the planar world");
+    let (ok, rows, err) = train(&dir, "r.csv", &["--world", "planar_body_locks=false"]);
     assert!(ok, "{err}");
-    let (ok, rows_named, err) = train(&dir, "r2.csv", &["--world", "planar_body_locks=false"]);
+    let (ok, rows_again, err) = train(&dir, "r2.csv", &["--world", "planar_body_locks=false"]);
     assert!(ok, "{err}");
-    assert_eq!(rows, rows_named, "the default is the joint-row world");
+    assert_eq!(rows, rows_again);
     assert_ne!(planar, rows, "the body locks are a different solve");
 }
