@@ -5,11 +5,11 @@
 
 use std::process::Command;
 
-use serde_yaml::Value;
+use yaml_serde::Value;
 
 fn compose() -> Value {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docker-compose.yml")).unwrap();
-    serde_yaml::from_str(&text).unwrap()
+    yaml_serde::from_str(&text).unwrap()
 }
 
 fn command_of(service: &Value) -> Vec<String> {

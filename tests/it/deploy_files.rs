@@ -4,7 +4,7 @@
 //! use one slot per core they are given, and the Kubernetes coordinator's port, volume, probes
 //! and Service must agree with its `--listen` and `--db`.
 
-use serde_yaml::Value;
+use yaml_serde::Value;
 
 use crate::compose_file::{assert_flags_accepted, flag_value};
 
@@ -40,7 +40,7 @@ fn slurm_array_runs_workers_with_the_binarys_flags_one_slot_per_core_and_the_tok
 }
 
 fn manifests(path: &str) -> Vec<Value> {
-    read(path).split("\n---\n").map(|doc| serde_yaml::from_str(doc).unwrap()).collect()
+    read(path).split("\n---\n").map(|doc| yaml_serde::from_str(doc).unwrap()).collect()
 }
 
 fn of_kind<'a>(docs: &'a [Value], kind: &str) -> &'a Value {
