@@ -30,6 +30,13 @@ pub struct EpisodeMetrics {
     pub rotations: f64,
     /// Percentage of steps with any pad touching the ball.
     pub contact_pct: f64,
+    /// Percentage of steps with the lift inside the band *and* at least two fingers touching the
+    /// ball (any of their links, pads included): the ball held. A ball batted or juggled with
+    /// the links passes through the band meeting one finger at a time, so it scores lift
+    /// success but little grasp.
+    /// `None` in rows of builds that did not measure it (a worker older than the measure).
+    #[serde(default)]
+    pub grasp_pct: Option<f64>,
     /// PPO statistics of the update after this episode.
     pub policy_loss: f64,
     pub value_loss: f64,
@@ -40,7 +47,7 @@ pub struct EpisodeMetrics {
 
 impl EpisodeMetrics {
     /// Column names, in CSV order, matching [`EpisodeMetrics::values`].
-    pub const COLUMNS: [&'static str; 17] = [
+    pub const COLUMNS: [&'static str; 18] = [
         "episode",
         "c_r",
         "c_l",
@@ -53,6 +60,7 @@ impl EpisodeMetrics {
         "lift_success_pct",
         "rotations",
         "contact_pct",
+        "grasp_pct",
         "policy_loss",
         "value_loss",
         "entropy",
@@ -60,8 +68,9 @@ impl EpisodeMetrics {
         "clip_frac",
     ];
 
-    /// The values in [`EpisodeMetrics::COLUMNS`] order (the episode as a float).
-    pub fn values(&self) -> [f64; 17] {
+    /// The values in [`EpisodeMetrics::COLUMNS`] order (the episode as a float; a grasp that
+    /// was not measured as NaN).
+    pub fn values(&self) -> [f64; 18] {
         [
             self.episode as f64,
             self.c_r,
@@ -75,6 +84,7 @@ impl EpisodeMetrics {
             self.lift_success_pct,
             self.rotations,
             self.contact_pct,
+            self.grasp_pct.unwrap_or(f64::NAN),
             self.policy_loss,
             self.value_loss,
             self.entropy,
@@ -83,8 +93,8 @@ impl EpisodeMetrics {
         ]
     }
 
-    /// True when every value is finite.
+    /// True when every value is finite (a grasp that was not measured is no value).
     pub fn is_finite(&self) -> bool {
-        self.values().iter().all(|v| v.is_finite())
+        self.values().iter().zip(Self::COLUMNS).all(|(v, c)| v.is_finite() || (c == "grasp_pct" && self.grasp_pct.is_none()))
     }
 }

@@ -28,7 +28,11 @@ pub fn rows(t: &TrialRow, episodes: &[EpisodeMetrics]) -> String {
         chunk.push_str(&prefix);
         chunk.push_str(&format!(",{},{},{}", m.episode, f.lr_schedule, variant));
         for x in &m.values()[1..] {
-            chunk.push_str(&format!(",{x}"));
+            if x.is_nan() {
+                chunk.push(','); // an unmeasured grasp: an empty field
+            } else {
+                chunk.push_str(&format!(",{x}"));
+            }
         }
         chunk.push('\n');
     }

@@ -265,8 +265,9 @@ impl HandEnv {
         let ball = self.ball_state();
         let lift_mm = (ball.z_m - self.object.radius_m) * 1000.0;
         let (band_lo, band_hi) = self.lift_band_mm();
-        let contact = pads.iter().any(|p| p.touching_ball);
-        self.metrics.record(lift_mm, band_lo, band_hi, contact, self.theta - self.theta_start);
+        let pad_contact = pads.iter().any(|p| p.touching_ball);
+        let fingers = sensing::fingers_touching_ball(&self.world);
+        self.metrics.record(lift_mm, band_lo, band_hi, pad_contact, fingers, self.theta - self.theta_start);
 
         Step {
             obs: self.observe(),
@@ -349,6 +350,11 @@ impl HandEnv {
     /// Total contact force on the ball in the last sub-step, world frame (N).
     pub fn ball_contact_force(&self) -> [f64; 3] {
         sensing::ball_contact_force(&self.world)
+    }
+
+    /// What touched the ball in the last sub-step, by part, and its deepest overlap.
+    pub fn ball_contacts(&self) -> sensing::BallContacts {
+        sensing::ball_contacts(&self.world)
     }
 
     fn set_targets(&mut self, a: &[f64; ACTION_DIM]) {

@@ -116,3 +116,65 @@ pub fn ball_contact_force(world: &World) -> [f64; 3] {
     let f = total * inv_dt;
     [f.x as f64, f.y as f64, f.z as f64]
 }
+
+/// What held the ball during the last sub-step, for telling a grasp from a bat: the size of
+/// the contact force on the ball from each part of the hand and from the floor (N), and the
+/// deepest overlap of the ball with anything (m; 0 when nothing overlaps). Pad forces are the
+/// distal links' share that lands on their pads ([`pad_force`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BallContacts {
+    pub from_palm_n: f64,
+    pub from_proximal_n: f64,
+    pub from_distal_n: f64,
+    pub from_floor_n: f64,
+    pub penetration_m: f64,
+}
+
+/// How many fingers touch the ball (any of their links, pads included) in the last sub-step:
+/// with two or more the hand holds the ball; a ball batted or juggled meets one at a time.
+pub fn fingers_touching_ball(world: &World) -> usize {
+    let body_of = |c: ColliderHandle| world.physics.colliders.get(c).and_then(|c| c.parent());
+    let mut touching = [false; 3];
+    for (other, _, _) in contacts_on(world, world.ball_collider) {
+        let body = body_of(other);
+        for (t, f) in touching.iter_mut().zip(&world.fingers) {
+            *t |= body == Some(f.proximal) || body == Some(f.distal);
+        }
+    }
+    touching.iter().filter(|t| **t).count()
+}
+
+pub fn ball_contacts(world: &World) -> BallContacts {
+    let inv_dt = 1.0 / world.physics.integration_parameters.dt;
+    let body_of = |c: ColliderHandle| world.physics.colliders.get(c).and_then(|c| c.parent());
+    let mut parts = [Vec3::ZERO; 4]; // palm, proximal, distal, floor (anything else)
+    for (other, _, on_ball) in contacts_on(world, world.ball_collider) {
+        let body = body_of(other);
+        let part = if body == Some(world.palm) {
+            0
+        } else if world.fingers.iter().any(|f| body == Some(f.proximal)) {
+            1
+        } else if world.fingers.iter().any(|f| body == Some(f.distal)) {
+            2
+        } else {
+            3
+        };
+        parts[part] += on_ball;
+    }
+    let mut penetration_m = 0.0f64;
+    for pair in world.physics.narrow_phase.contact_pairs_with(world.ball_collider) {
+        for manifold in pair.manifolds() {
+            for p in &manifold.points {
+                penetration_m = penetration_m.max(-p.dist as f64);
+            }
+        }
+    }
+    let n = |v: Vec3| (v * inv_dt).length() as f64;
+    BallContacts {
+        from_palm_n: n(parts[0]),
+        from_proximal_n: n(parts[1]),
+        from_distal_n: n(parts[2]),
+        from_floor_n: n(parts[3]),
+        penetration_m,
+    }
+}

@@ -31,6 +31,19 @@ pub const TRACE_COLUMNS: [&str; 25] = [
     "reward_lift",
 ];
 
+/// Columns `waddington sim` appends to each trace row: the size of the contact force on the
+/// ball from the palm, the proximal links, the distal links (pads included) and the floor (N),
+/// and the ball's deepest overlap with anything (mm): what tells a grasp from a bat, and whether
+/// a bat is physically sound (overlaps of a millimetre or less).
+pub const CONTACT_COLUMNS: [&str; 5] = ["ball_from_palm_n", "ball_from_proximal_n", "ball_from_distal_n", "ball_from_floor_n", "ball_penetration_mm"];
+
+impl crate::sensing::BallContacts {
+    /// The values in [`CONTACT_COLUMNS`] order.
+    pub fn trace_values(&self) -> [f64; 5] {
+        [self.from_palm_n, self.from_proximal_n, self.from_distal_n, self.from_floor_n, 1e3 * self.penetration_m]
+    }
+}
+
 impl State {
     /// The values in [`TRACE_COLUMNS`] order; the reward parts are c_R·ω_y and −c_L·κ·|z_b − z_d|.
     pub fn trace_values(&self, c_r: f64, c_l: f64) -> [f64; 25] {

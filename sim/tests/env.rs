@@ -178,6 +178,7 @@ fn idle_hand_never_touches_the_ball() {
     }
     let stats = env.episode_stats();
     assert_eq!(stats.contact_pct, 0.0);
+    assert_eq!(stats.grasp_pct, 0.0);
     assert!(stats.max_lift_mm.abs() < 1.0 && stats.rotations.abs() < 1e-3, "{stats:?}");
 }
 
@@ -195,6 +196,8 @@ fn scripted_lift_holds_o1_in_the_band_for_half_an_episode() {
         }
         let stats = env.episode_stats();
         assert!(stats.lift_success_pct >= 50.0, "seed {seed}: {stats:?}");
+        // The script holds the ball between its pads: the band's steps are grasp steps.
+        assert!(stats.grasp_pct <= stats.lift_success_pct && stats.grasp_pct >= 0.9 * stats.lift_success_pct, "seed {seed}: {stats:?}");
     }
 }
 

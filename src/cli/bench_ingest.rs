@@ -106,6 +106,7 @@ pub(super) fn synthetic_episode(trial: i64, episode: u32, total: u32) -> Episode
         lift_success_pct: 100.0 * progress * wobble,
         rotations: 3.0 * progress * (wobble - 0.2),
         contact_pct: 50.0,
+        grasp_pct: Some(40.0 * progress),
         policy_loss: -0.01,
         value_loss: 1.0,
         entropy: 9.9,

@@ -7,11 +7,13 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use experiment::Profile;
+use sim::trace::CONTACT_COLUMNS;
 use sim::{BallState, Controller, HandEnv, ObjectSpec, SimConfig, TactileMode, TRACE_COLUMNS};
 
 #[derive(clap::Args)]
 pub struct SimArgs {
-    /// Study profile whose world to simulate: paper (SPEC §1), authors (SPEC §8) or lift.
+    /// Study profile whose world to simulate: paper, authors, lift or lift-norm (lift-norm's
+    /// world is lift's).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
@@ -70,7 +72,7 @@ pub struct SimArgs {
     pub ball_vz: f64,
     #[arg(long, default_value_t = 0.0)]
     pub ball_wy: f64,
-    /// Simulated time (s); 10 s = one SPEC episode.
+    /// Simulated time (s); 10 s = one episode of the paper's 1,000 steps of 10 ms.
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
     /// A trial's spec (JSON: experiment::TrialSpec, or `GET /api/trials/{id}`'s answer): the
@@ -250,17 +252,19 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         )),
         None => Box::new(std::io::BufWriter::new(std::io::stdout().lock())),
     };
-    writeln!(out, "{}", TRACE_COLUMNS.join(","))?;
+    writeln!(out, "{},{}", TRACE_COLUMNS.join(","), CONTACT_COLUMNS.join(","))?;
     for step in 0..steps {
         obs = controller.step(&mut env, step, &obs).obs;
-        let row: Vec<String> = env.state().trace_values(args.c_r, args.c_l).iter().map(|v| format!("{v}")).collect();
+        let state = env.state().trace_values(args.c_r, args.c_l);
+        let contacts = env.ball_contacts().trace_values();
+        let row: Vec<String> = state.iter().chain(&contacts).map(|v| format!("{v}")).collect();
         writeln!(out, "{}", row.join(","))?;
     }
     out.flush()?;
     let s = env.episode_stats();
     eprintln!(
-        "object={} controller={} tactile={} seed={} steps={} mean_lift_mm={:.2} max_lift_mm={:.2} lift_success_pct={:.1} rotations={:.3} contact_pct={:.1}",
-        object.id, args.controller, tactile.as_str(), args.seed, s.steps, s.mean_lift_mm, s.max_lift_mm, s.lift_success_pct, s.rotations, s.contact_pct
+        "object={} controller={} tactile={} seed={} steps={} mean_lift_mm={:.2} max_lift_mm={:.2} lift_success_pct={:.1} rotations={:.3} contact_pct={:.1} grasp_pct={:.1}",
+        object.id, args.controller, tactile.as_str(), args.seed, s.steps, s.mean_lift_mm, s.max_lift_mm, s.lift_success_pct, s.rotations, s.contact_pct, s.grasp_pct
     );
     Ok(())
 }

@@ -353,6 +353,7 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
             lift_success_pct: stats.lift_success_pct,
             rotations: stats.rotations,
             contact_pct: stats.contact_pct,
+            grasp_pct: Some(stats.grasp_pct),
             policy_loss: upd.policy_loss,
             value_loss: upd.value_loss,
             entropy: upd.entropy,

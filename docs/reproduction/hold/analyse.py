@@ -173,7 +173,47 @@ def main():
                                     "p_two_sided": mcnemar_exact(only_h1, only_h3)}
     with open(f"{out}/summary.json", "w") as f:
         json.dump(summary, f, indent=1)
+    with open(f"{out}/tables.md", "w") as f:
+        f.write(markdown(rows))
     print(json.dumps(summary, indent=1))
+
+
+def fmt(v, digits=1):
+    if v in (None, ""):
+        return "–"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return "–" if math.isnan(v) else f"{v:.{digits}f}"
+    return str(v)
+
+
+def markdown(rows):
+    """Per-seed tables: the hold (every screen), and the second half where a trial has one."""
+    out = []
+    for screen in SWEEPS:
+        rs = sorted((r for r in rows if r["screen"] == screen), key=lambda r: r["seed"])
+        if not rs:
+            continue
+        out.append(f"### {screen}\n")
+        out.append("| seed | state | lift success 901–1,000 % | hold | pad contact 901–1,000 % | first 50-episode block ≥ 85 % | replay at 1,000: lift % | frames with 2 pads in the band % |")
+        out.append("|---|---|---|---|---|---|---|---|")
+        for r in rs:
+            out.append("| " + " | ".join(fmt(r.get(k)) for k in (
+                "seed", "state", "lift_success_pct_901_1000", "hold", "contact_pct_901_1000",
+                "first_hold_block", "replay1000_lift_success_pct", "replay1000_grasp_frames_pct")) + " |")
+        ends = [r for r in rs if "lift_success_pct_1901_2000" in r]
+        if ends:
+            out.append("\nSecond half (lift + rotation):\n")
+            out.append("| seed | lift success 1,001–1,200 % | lift success 1,901–2,000 % | turns per episode 1,901–2,000 | pad contact % | mean return 1,901–2,000 | end | value loss 951–1,000 → 1,001–1,050 | KL | clip fraction | entropy |")
+            out.append("|---|---|---|---|---|---|---|---|---|---|---|")
+            for r in ends:
+                pair = lambda k, d=3: f"{fmt(r[k + '_951_1000'], d)} → {fmt(r[k + '_1001_1050'], d)}"
+                out.append("| " + " | ".join([fmt(r["seed"]), fmt(r["lift_success_pct_1001_1200"]), fmt(r["lift_success_pct_1901_2000"]),
+                                              fmt(r["rotations_1901_2000"], 2), fmt(r["contact_pct_1901_2000"]), fmt(r["return_1901_2000"], 0),
+                                              r["end_state"], pair("value_loss", 4), pair("approx_kl"), pair("clip_frac", 2), pair("entropy", 2)]) + " |")
+        out.append("")
+    return "\n".join(out) + "\n"
 
 
 if __name__ == "__main__":

@@ -146,7 +146,8 @@ impl Store {
             q.push_values(chunk, |mut b, m| {
                 b.push_bind(lease.trial_id).push_bind(m.episode as i64);
                 for v in &m.values()[1..] {
-                    b.push_bind(*v);
+                    // NaN is only ever an unmeasured grasp (validated below): stored as NULL.
+                    b.push_bind(Some(*v).filter(|v| !v.is_nan()));
                 }
             });
             q.push(" ON CONFLICT DO NOTHING");
@@ -296,8 +297,11 @@ fn validate_batch(batch: &[EpisodeMetrics], total: u32) -> StoreResult<()> {
             errors.push(FieldError { field: format!("episodes[{i}].episode"), message: format!("episode {} appears twice in the batch", m.episode) });
         }
         for (name, v) in EpisodeMetrics::COLUMNS.iter().zip(m.values()).skip(1) {
+            if *name == "grasp_pct" && m.grasp_pct.is_none() {
+                continue; // not measured by the worker's build: stored as NULL
+            }
             let range = match *name {
-                "lift_success_pct" | "contact_pct" => Some((0.0, 100.0)),
+                "lift_success_pct" | "contact_pct" | "grasp_pct" => Some((0.0, 100.0)),
                 "clip_frac" => Some((0.0, 1.0)),
                 "lr_mult" => Some((0.0, MAX_METRIC_ABS)),
                 "reward_lift" => Some((-MAX_METRIC_ABS, 0.0)),
