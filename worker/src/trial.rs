@@ -246,63 +246,92 @@ fn validate(spec: &TrialSpec) -> Result<(), TrialError> {
     }
 }
 
-/// Runs `spec` from the start, or from `resume`, handing metrics and checkpoints to `sink`.
-pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn TrialSink) -> Result<TrialEnd, TrialError> {
-    validate(spec)?;
-    let mut env = HandEnv::new(spec.sim_config(), spec.object.clone(), spec.tactile);
-    let obs_dim = env.obs_dim();
-    let header_of = |episodes_done: u32, samples_done: u64, pending: Option<Pending>| Header {
-        format: CHECKPOINT_FORMAT.to_string(),
-        episodes_done,
-        samples_done,
-        seed: spec.seed,
-        curriculum: spec.curriculum.id.clone(),
-        object: spec.object.id.clone(),
-        tactile: spec.tactile.as_str().to_string(),
-        obs_dim,
-        pending,
-    };
-    // None: one rollout per episode (SPEC §4). Some(n): PPO1's segments of n steps that cross
-    // episode ends; a step that ends an episode bootstraps from 0 (the time limit is treated as
-    // terminal, as PPO1 does), the last step of a segment cut mid-episode from V(next obs). Each
-    // episode's row reports the latest update's figures. A trial's last partial segment is not
-    // trained on (the trial is over).
-    let horizon = (spec.ppo.rollout_steps > 0).then_some(spec.ppo.rollout_steps as usize);
+/// What every episode of a trial reads, worked out once from the spec.
+struct Plan<'a> {
+    spec: &'a TrialSpec,
+    obs_dim: usize,
+    /// None: one rollout per episode (SPEC §4). Some(n): PPO1's segments of n steps that cross
+    /// episode ends; a step that ends an episode bootstraps from 0 (the time limit is treated
+    /// as terminal, as PPO1 does), the last step of a segment cut mid-episode from V(next obs).
+    /// Each episode's row reports the latest update's figures. A trial's last partial segment
+    /// is not trained on (the trial is over).
+    horizon: Option<usize>,
+    phase_ends: Vec<u64>,
+    scales: Vec<f64>,
+}
 
-    let mut rollout = Rollout::new(obs_dim, ACTION_DIM);
-    let mut last = LastUpdate::default();
-    let (mut agent, mut episodes_done, mut samples_done) = match resume {
-        None => (Agent::new(obs_dim, ACTION_DIM, spec.ppo.clone(), spec.seed)?, 0, 0),
-        Some(ck) => {
-            let h = &ck.header;
-            let want = header_of(h.episodes_done, h.samples_done, h.pending.clone());
-            if *h != want || h.episodes_done > spec.episodes || h.pending.is_some() != horizon.is_some() {
-                return Err(TrialError::CheckpointMismatch(format!("checkpoint {h:?}, trial {want:?}")));
-            }
-            if let Some(p) = &h.pending {
-                last = p.restore(&mut rollout)?;
-            }
-            (Agent::from_state_bytes(ck.agent_state(), spec.ppo.clone())?, h.episodes_done, h.samples_done)
+impl<'a> Plan<'a> {
+    fn new(spec: &'a TrialSpec, obs_dim: usize) -> Self {
+        let horizon = (spec.ppo.rollout_steps > 0).then_some(spec.ppo.rollout_steps as usize);
+        Plan { spec, obs_dim, horizon, phase_ends: spec.phase_end_samples(), scales: spec.lr_scales() }
+    }
+
+    /// The checkpoint header of this trial at this point.
+    fn header(&self, episodes_done: u32, samples_done: u64, pending: Option<Pending>) -> Header {
+        Header {
+            format: CHECKPOINT_FORMAT.to_string(),
+            episodes_done,
+            samples_done,
+            seed: self.spec.seed,
+            curriculum: self.spec.curriculum.id.clone(),
+            object: self.spec.object.id.clone(),
+            tactile: self.spec.tactile.as_str().to_string(),
+            obs_dim: self.obs_dim,
+            pending,
         }
-    };
+    }
+}
 
-    let phase_ends = spec.phase_end_samples();
-    let scales = spec.lr_scales();
-    let mut times = TrialTimes::default();
-    let run_start = Instant::now();
-    // The update, at the schedule's multiplier for the sample count before the rollout (PPO1
-    // computes lrmult at the top of an iteration, so the first update runs at 1).
-    let update = |agent: &mut Agent, rollout: &mut Rollout, samples_done: u64, time: &mut Duration| -> Result<LastUpdate, TrialError> {
+/// The learner and where the trial is: everything a checkpoint holds.
+struct Learner {
+    agent: Agent,
+    /// Steps gathered since the last update.
+    rollout: Rollout,
+    last: LastUpdate,
+    episodes_done: u32,
+    samples_done: u64,
+}
+
+impl Learner {
+    /// A new learner seeded with `spec.seed`, or the one `resume` holds once it is checked to
+    /// belong to this trial.
+    fn start(plan: &Plan, resume: Option<&Checkpoint>) -> Result<Self, TrialError> {
+        let spec = plan.spec;
+        let mut rollout = Rollout::new(plan.obs_dim, ACTION_DIM);
+        let Some(ck) = resume else {
+            let agent = Agent::new(plan.obs_dim, ACTION_DIM, spec.ppo.clone(), spec.seed)?;
+            return Ok(Learner { agent, rollout, last: LastUpdate::default(), episodes_done: 0, samples_done: 0 });
+        };
+        let h = &ck.header;
+        let want = plan.header(h.episodes_done, h.samples_done, h.pending.clone());
+        if *h != want || h.episodes_done > spec.episodes || h.pending.is_some() != plan.horizon.is_some() {
+            return Err(TrialError::CheckpointMismatch(format!("checkpoint {h:?}, trial {want:?}")));
+        }
+        let last = match &h.pending {
+            Some(p) => p.restore(&mut rollout)?,
+            None => LastUpdate::default(),
+        };
+        let agent = Agent::from_state_bytes(ck.agent_state(), spec.ppo.clone())?;
+        Ok(Learner { agent, rollout, last, episodes_done: h.episodes_done, samples_done: h.samples_done })
+    }
+
+    /// The update, at the schedule's multiplier for the sample count before the rollout (PPO1
+    /// computes lrmult at the top of an iteration, so the first update runs at 1).
+    fn update(&mut self, plan: &Plan, time: &mut Duration) -> Result<(), TrialError> {
         let t = Instant::now();
-        let lr_mult = spec.lr_schedule.multiplier(samples_done - rollout.len() as u64, &phase_ends, &scales);
-        let stats = agent.update(rollout, lr_mult)?;
-        rollout.clear();
+        let before = self.samples_done - self.rollout.len() as u64;
+        let lr_mult = plan.spec.lr_schedule.multiplier(before, &plan.phase_ends, &plan.scales);
+        let stats = self.agent.update(&self.rollout, lr_mult)?;
+        self.rollout.clear();
         *time += t.elapsed();
-        Ok(LastUpdate { lr_mult, stats })
-    };
+        self.last = LastUpdate { lr_mult, stats };
+        Ok(())
+    }
 
-    while episodes_done < spec.episodes {
-        let episode = episodes_done; // 0-based
+    /// The next episode: its rollout, its update(s), and its row.
+    fn run_episode(&mut self, plan: &Plan, env: &mut HandEnv, times: &mut TrialTimes) -> Result<EpisodeMetrics, TrialError> {
+        let spec = plan.spec;
+        let episode = self.episodes_done; // 0-based
         let phase = spec.curriculum.at(episode);
 
         let mut obs = env.reset(episode_seed(spec.seed, episode));
@@ -311,7 +340,7 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
             // The unclipped sample: the environment clips it to its action range ([−1, 1], or
             // the actuators' control ranges with physical actions); PPO keeps it unclipped.
             let t0 = Instant::now();
-            let action = agent.act(&obs);
+            let action = self.agent.act(&obs);
             let t1 = Instant::now();
             let step = env.step(&action);
             times.policy += t1 - t0;
@@ -320,31 +349,31 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
             reward_lift += phase.c_l * step.lift_term;
             let ends = step.done || k + 1 == spec.steps_per_episode;
             let end = if ends { StepEnd::Terminal } else { StepEnd::Continue };
-            rollout.push(&obs, &action, step.reward(phase.c_r, phase.c_l) as f32, end, &[]);
-            samples_done += 1;
+            self.rollout.push(&obs, &action, step.reward(phase.c_r, phase.c_l) as f32, end, &[]);
+            self.samples_done += 1;
             obs = step.obs;
-            if horizon == Some(rollout.len()) {
+            if plan.horizon == Some(self.rollout.len()) {
                 if !ends {
-                    rollout.last_obs = Some(obs.clone());
+                    self.rollout.last_obs = Some(obs.clone());
                 }
-                last = update(&mut agent, &mut rollout, samples_done, &mut times.update)?;
+                self.update(plan, &mut times.update)?;
             }
             if ends {
                 break;
             }
         }
         let stats = env.episode_stats();
-        if horizon.is_none() {
-            last = update(&mut agent, &mut rollout, samples_done, &mut times.update)?;
+        if plan.horizon.is_none() {
+            self.update(plan, &mut times.update)?;
         }
-        episodes_done += 1;
+        self.episodes_done += 1;
 
-        let upd = last.stats;
-        let metrics = EpisodeMetrics {
-            episode: episodes_done,
+        let upd = self.last.stats;
+        Ok(EpisodeMetrics {
+            episode: self.episodes_done,
             c_r: phase.c_r,
             c_l: phase.c_l,
-            lr_mult: last.lr_mult,
+            lr_mult: self.last.lr_mult,
             cumulative_reward: reward_rot + reward_lift,
             reward_rot,
             reward_lift,
@@ -358,31 +387,52 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
             entropy: upd.entropy,
             approx_kl: upd.approx_kl,
             clip_frac: upd.clip_frac,
-        };
-        let mut control = sink.on_episode(&metrics);
-        let due = spec.checkpoint_every > 0 && episodes_done % spec.checkpoint_every == 0;
+        })
+    }
+
+    /// Hands an episode's row to the sink, then a checkpoint and a replay when they are due
+    /// (or the sink asks); returns what the sink wants next.
+    fn report(&self, plan: &Plan, metrics: &EpisodeMetrics, sink: &mut dyn TrialSink) -> Control {
+        let spec = plan.spec;
+        let mut control = sink.on_episode(metrics);
+        let due = spec.checkpoint_every > 0 && self.episodes_done % spec.checkpoint_every == 0;
         if due || control == Control::CheckpointAndStop {
-            let pending = horizon.map(|_| Pending::capture(&rollout, &last));
-            let ck = Checkpoint::new(header_of(episodes_done, samples_done, pending), &agent.state_bytes());
+            let pending = plan.horizon.map(|_| Pending::capture(&self.rollout, &self.last));
+            let ck = Checkpoint::new(plan.header(self.episodes_done, self.samples_done, pending), &self.agent.state_bytes());
             let after = sink.on_checkpoint(&ck);
             if control == Control::Continue {
                 control = after;
             }
         }
-        let last_episode = episodes_done == spec.episodes;
+        let last_episode = self.episodes_done == spec.episodes;
         if sink.wants_replays() && (due || control == Control::CheckpointAndStop || last_episode) && control != Control::Stop {
-            let policy = agent.policy();
-            let after = sink.on_replay(&evaluate(spec, &policy, episodes_done), &policy);
+            let policy = self.agent.policy();
+            let after = sink.on_replay(&evaluate(spec, &policy, self.episodes_done), &policy);
             if control == Control::Continue {
                 control = after;
             }
         }
-        if control != Control::Continue {
+        control
+    }
+}
+
+/// Runs `spec` from the start, or from `resume`, handing metrics and checkpoints to `sink`.
+pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn TrialSink) -> Result<TrialEnd, TrialError> {
+    validate(spec)?;
+    let mut env = HandEnv::new(spec.sim_config(), spec.object.clone(), spec.tactile);
+    let plan = Plan::new(spec, env.obs_dim());
+    let mut learner = Learner::start(&plan, resume)?;
+    let mut times = TrialTimes::default();
+    let run_start = Instant::now();
+    while learner.episodes_done < spec.episodes {
+        let metrics = learner.run_episode(&plan, &mut env, &mut times)?;
+        if learner.report(&plan, &metrics, sink) != Control::Continue {
             break;
         }
     }
     times.other = run_start.elapsed().saturating_sub(times.physics + times.policy + times.update);
-    Ok(TrialEnd { completed: episodes_done == spec.episodes, episodes_done, policy: agent.policy(), times })
+    let episodes_done = learner.episodes_done;
+    Ok(TrialEnd { completed: episodes_done == spec.episodes, episodes_done, policy: learner.agent.policy(), times })
 }
 
 /// One evaluation episode of `policy` (its mean action, clipped to [−1, 1] as training clips
