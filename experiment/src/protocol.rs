@@ -54,6 +54,9 @@ pub enum TrialState {
 }
 
 impl TrialState {
+    pub const ALL: [TrialState; 5] = [TrialState::Queued, TrialState::Running, TrialState::Done, TrialState::Failed, TrialState::Cancelled];
+
+    /// The state's text: in SQL (`trials.state`, bound as a parameter), in JSON and in logs.
     pub fn as_str(self) -> &'static str {
         match self {
             TrialState::Queued => "queued",
@@ -137,6 +140,23 @@ pub enum CheckpointIgnored {
     AheadOfEpisodes,
 }
 
+/// `PUT /api/leases/{id}/replays/{episode}`'s answer: the replay as stored.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ReplayReply {
+    pub episode: u32,
+    pub frames: u64,
+    /// Size of the stored JSON.
+    pub bytes: u64,
+}
+
+/// `PUT /api/leases/{id}/replays/{episode}/policy`'s answer: the policy as stored.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PolicyReply {
+    pub episode: u32,
+    /// Size of the stored safetensors.
+    pub bytes: u64,
+}
+
 /// `POST /api/leases/{id}/heartbeat`.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct HeartbeatRequest {
@@ -206,4 +226,17 @@ pub struct LeaseEnd {
     pub trial_id: TrialId,
     pub trial_state: TrialState,
     pub attempts: i64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trial_state_reads_the_same_in_json_as_in_its_text() {
+        for state in TrialState::ALL {
+            assert_eq!(serde_json::to_value(state).unwrap(), state.as_str());
+            assert_eq!(serde_json::from_value::<TrialState>(state.as_str().into()).unwrap(), state);
+        }
+    }
 }

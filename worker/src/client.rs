@@ -19,9 +19,13 @@ use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use experiment::protocol::{CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatRequest, LeaseEnding, LeaseGrant, LeaseInfo};
+use experiment::protocol::{
+    CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd, LeaseEnding, LeaseGrant,
+    LeaseInfo, PolicyReply, ReplayReply,
+};
 use experiment::replay::Replay;
 use experiment::EpisodeMetrics;
+use serde::de::DeserializeOwned;
 use serde::Serialize;
 
 use crate::trial::{run_trial, Checkpoint, Control, TrialError, TrialSink};
@@ -87,10 +91,10 @@ pub enum ClientError {
     Panicked,
 }
 
-/// The outcome of one call to the coordinator.
-enum Reply {
-    Ok(serde_json::Value),
-    Bytes(Vec<u8>),
+/// The outcome of one call to the coordinator: its answer read as `T` (a protocol reply, or a
+/// checkpoint's bytes), or why there is none.
+enum Reply<T> {
+    Ok(T),
     NoContent,
     /// 409: the lease is not current; drop the trial.
     LeaseLost,
@@ -132,15 +136,25 @@ impl Coordinator {
         r
     }
 
-    fn get(&self, path: &str, lease: &LeaseInfo) -> Reply {
+    fn get_bytes(&self, path: &str, lease: &LeaseInfo) -> Reply<Vec<u8>> {
         let mut r = self.http.get(&format!("{}{path}", self.base)).header("X-Lease-Token", &lease.token);
         if let Some(t) = &self.token {
             r = r.header("Authorization", &format!("Bearer {t}"));
         }
-        Self::classify(path, r.call(), true)
+        Self::classify(path, r.call(), |body| body.with_config().limit(1 << 30).read_to_vec())
     }
 
-    fn classify(what: &str, result: Result<ureq::http::Response<ureq::Body>, ureq::Error>, bytes: bool) -> Reply {
+    /// A reply whose 2xx body is the JSON of `T`.
+    fn classify_json<T: DeserializeOwned>(what: &str, result: Result<ureq::http::Response<ureq::Body>, ureq::Error>) -> Reply<T> {
+        Self::classify(what, result, |body| body.read_json())
+    }
+
+    /// Sorts an answer by what the worker does about it; `read` reads a 2xx body.
+    fn classify<T>(
+        what: &str,
+        result: Result<ureq::http::Response<ureq::Body>, ureq::Error>,
+        read: impl FnOnce(&mut ureq::Body) -> Result<T, ureq::Error>,
+    ) -> Reply<T> {
         let mut resp = match result {
             Ok(r) => r,
             Err(e) => return Reply::Unreachable(e.to_string()),
@@ -148,13 +162,13 @@ impl Coordinator {
         let status = resp.status().as_u16();
         match status {
             204 => Reply::NoContent,
-            200..=299 if bytes => match resp.body_mut().with_config().limit(1 << 30).read_to_vec() {
-                Ok(b) => Reply::Bytes(b),
-                Err(e) => Reply::Unreachable(e.to_string()),
-            },
-            200..=299 => match resp.body_mut().read_json() {
+            200..=299 => match read(resp.body_mut()) {
                 Ok(v) => Reply::Ok(v),
-                Err(e) => Reply::Unreachable(e.to_string()),
+                // The answer arrived whole but is not the protocol's: asking again cannot help.
+                Err(ureq::Error::Json(e)) if !e.is_io() => {
+                    Reply::Fatal(ClientError::Refused { what: what.to_string(), status, body: format!("unreadable answer: {e}") })
+                }
+                Err(e) => Reply::Unreachable(format!("{what}: {e}")),
             },
             409 => Reply::LeaseLost,
             500..=599 | 429 | 408 => Reply::Unreachable(format!("{what}: HTTP {status}")),
@@ -169,40 +183,45 @@ impl Coordinator {
         }
     }
 
-    fn post_json(&self, path: &str, lease: Option<&LeaseInfo>, body: &impl Serialize) -> Reply {
-        Self::classify(path, self.request("POST", path, lease).send_json(body), false)
+    fn post_json<T: DeserializeOwned>(&self, path: &str, lease: Option<&LeaseInfo>, body: &impl Serialize) -> Reply<T> {
+        Self::classify_json(path, self.request("POST", path, lease).send_json(body))
     }
 
-    fn lease(&self, name: &str, slot: usize) -> Reply {
+    /// A lease (201), or `NoContent` when nothing is queued.
+    fn lease(&self, name: &str, slot: usize) -> Reply<LeaseGrant> {
         self.post_json("/api/leases", None, &ClaimRequest { worker: name.to_string(), slot: slot as u32 })
     }
 
-    fn heartbeat(&self, lease: &LeaseInfo, episode: u32) -> Reply {
+    fn heartbeat(&self, lease: &LeaseInfo, episode: u32) -> Reply<HeartbeatReply> {
         self.post_json(&format!("/api/leases/{}/heartbeat", lease.id), Some(lease), &HeartbeatRequest { episode: Some(episode) })
     }
 
-    fn send_episodes(&self, lease: &LeaseInfo, episodes: &[EpisodeMetrics]) -> Reply {
+    fn send_episodes(&self, lease: &LeaseInfo, episodes: &[EpisodeMetrics]) -> Reply<IngestReply> {
         self.post_json(&format!("/api/leases/{}/episodes", lease.id), Some(lease), &EpisodeBatch { episodes: episodes.to_vec() })
     }
 
-    fn put_checkpoint(&self, lease: &LeaseInfo, checkpoint: &Checkpoint) -> Reply {
+    fn get_checkpoint(&self, lease: &LeaseInfo) -> Reply<Vec<u8>> {
+        self.get_bytes(&format!("/api/leases/{}/checkpoint", lease.id), lease)
+    }
+
+    fn put_checkpoint(&self, lease: &LeaseInfo, checkpoint: &Checkpoint) -> Reply<CheckpointReply> {
         let path = format!("/api/leases/{}/checkpoint?episode={}", lease.id, checkpoint.episodes_done());
         let r = self.request("PUT", &path, Some(lease)).header("Content-Type", "application/octet-stream").send(checkpoint.as_bytes());
-        Self::classify(&path, r, false)
+        Self::classify_json(&path, r)
     }
 
-    fn put_replay(&self, lease: &LeaseInfo, replay: &Replay) -> Reply {
+    fn put_replay(&self, lease: &LeaseInfo, replay: &Replay) -> Reply<ReplayReply> {
         let path = format!("/api/leases/{}/replays/{}", lease.id, replay.episode);
-        Self::classify(&path, self.request("PUT", &path, Some(lease)).send_json(replay), false)
+        Self::classify_json(&path, self.request("PUT", &path, Some(lease)).send_json(replay))
     }
 
-    fn put_policy(&self, lease: &LeaseInfo, episode: u32, policy: &[u8]) -> Reply {
+    fn put_policy(&self, lease: &LeaseInfo, episode: u32, policy: &[u8]) -> Reply<PolicyReply> {
         let path = format!("/api/leases/{}/replays/{episode}/policy", lease.id);
         let r = self.request("PUT", &path, Some(lease)).header("Content-Type", "application/octet-stream").send(policy);
-        Self::classify(&path, r, false)
+        Self::classify_json(&path, r)
     }
 
-    fn end(&self, lease: &LeaseInfo, how: LeaseEnding, reason: Option<&str>) -> Reply {
+    fn end(&self, lease: &LeaseInfo, how: LeaseEnding, reason: Option<&str>) -> Reply<LeaseEnd> {
         let path = format!("/api/leases/{}/{how}", lease.id);
         match reason {
             Some(r) => self.post_json(&path, Some(lease), &FailRequest { reason: r.to_string() }),
@@ -279,14 +298,8 @@ fn run_slot(c: &Coordinator, config: &WorkerConfig, slot: usize, shutdown: &Atom
     let mut backoff = Backoff::new(config.max_backoff);
     while !shutdown.load(Ordering::Relaxed) {
         match c.lease(&config.name, slot) {
-            Reply::Ok(v) => {
+            Reply::Ok(lease) => {
                 backoff.reset();
-                let lease: LeaseGrant = match serde_json::from_value(v) {
-                    Ok(l) => l,
-                    Err(e) => {
-                        return Err(ClientError::Refused { what: "lease".into(), status: 201, body: format!("unreadable lease: {e}") })
-                    }
-                };
                 run_leased(c, config, lease, shutdown)?;
             }
             Reply::NoContent => {
@@ -300,7 +313,7 @@ fn run_slot(c: &Coordinator, config: &WorkerConfig, slot: usize, shutdown: &Atom
                 backoff.wait(shutdown);
             }
             Reply::Fatal(e) => return Err(e),
-            Reply::LeaseLost | Reply::Bytes(_) => backoff.wait(shutdown),
+            Reply::LeaseLost => backoff.wait(shutdown),
         }
     }
     Ok(())
@@ -397,8 +410,8 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdow
 fn fetch_checkpoint(c: &Coordinator, lease: &LeaseInfo, config: &WorkerConfig, shutdown: &AtomicBool) -> Result<Option<Checkpoint>, ()> {
     let mut backoff = Backoff::new(config.max_backoff);
     loop {
-        match c.get(&format!("/api/leases/{}/checkpoint", lease.id), lease) {
-            Reply::Bytes(b) => {
+        match c.get_checkpoint(lease) {
+            Reply::Ok(b) => {
                 return match Checkpoint::from_bytes(&b) {
                     Ok(ck) => Ok(Some(ck)),
                     // A corrupt checkpoint cannot be resumed from; the trial starts over, and
@@ -412,7 +425,7 @@ fn fetch_checkpoint(c: &Coordinator, lease: &LeaseInfo, config: &WorkerConfig, s
             Reply::LeaseLost => return Err(()),
             Reply::Fatal(ClientError::Refused { status: 404, .. }) => return Ok(None),
             Reply::Fatal(_) => return Err(()),
-            Reply::NoContent | Reply::Ok(_) | Reply::Unreachable(_) => {
+            Reply::NoContent | Reply::Unreachable(_) => {
                 if shutdown.load(Ordering::Relaxed) {
                     return Err(());
                 }
@@ -447,8 +460,7 @@ fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: LeaseEnding, reason: Optio
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
         match c.end(lease, how, reason) {
-            Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => return Ok(()),
-            Reply::LeaseLost => return Ok(()),
+            Reply::Ok(_) | Reply::NoContent | Reply::LeaseLost => return Ok(()),
             Reply::Fatal(ClientError::Unauthorized(b)) => return Err(ClientError::Unauthorized(b)),
             // "complete" refused (422 incomplete_trial: some row is missing): the coordinator
             // has ended the lease, counted the attempt and requeued (or failed) the trial.
@@ -467,6 +479,26 @@ fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: LeaseEnding, reason: Optio
                 }
                 backoff.wait(&AtomicBool::new(false));
             }
+        }
+    }
+}
+
+/// An upload's fate, as [`UploadSink::settle`] reads a reply.
+enum Upload<T> {
+    /// Acknowledged, with the coordinator's answer unless it sent none (204).
+    Acked(Option<T>),
+    /// Not sent (unreachable, or the lease is lost): kept for the next attempt, if any.
+    Later,
+    /// Refused for what it is: sending it again cannot help.
+    Refused(ClientError),
+}
+
+impl<T> Upload<T> {
+    fn map<U>(self, f: impl FnOnce(T) -> U) -> Upload<U> {
+        match self {
+            Upload::Acked(v) => Upload::Acked(v.map(f)),
+            Upload::Later => Upload::Later,
+            Upload::Refused(e) => Upload::Refused(e),
         }
     }
 }
@@ -499,31 +531,44 @@ struct UploadSink<'a> {
 }
 
 impl UploadSink<'_> {
-    /// One attempt to send the buffer and then any pending checkpoint. Returns true when
-    /// nothing is left to send. Marks the lease lost on 409.
+    /// What an upload's reply means here: acknowledged (with the coordinator's answer, when it
+    /// sent one), or not sent. A 409 marks the lease lost; an unreachable coordinator is logged
+    /// and the upload stays pending.
+    fn settle<T>(&self, what: &str, reply: Reply<T>) -> Upload<T> {
+        match reply {
+            Reply::Ok(v) => Upload::Acked(Some(v)),
+            Reply::NoContent => Upload::Acked(None),
+            Reply::LeaseLost => {
+                self.flags.lost.store(true, Ordering::Relaxed);
+                Upload::Later
+            }
+            Reply::Unreachable(e) => {
+                tracing::warn!(lease = self.lease.id.0, "could not upload {what} ({e}); will retry");
+                Upload::Later
+            }
+            Reply::Fatal(e) => Upload::Refused(e),
+        }
+    }
+
+    /// One attempt to send the buffer, then any pending checkpoint, then the pending replays.
+    /// Returns true when nothing is left to send. Marks the lease lost on 409.
     fn try_flush(&mut self) -> bool {
         while !self.buffer.is_empty() {
             // Chunks stay well under the coordinator's batch and body limits, however much
             // piled up during an outage.
             let n = self.buffer.len().min(MAX_ROWS_PER_REQUEST);
-            match self.c.send_episodes(self.lease, &self.buffer[..n]) {
-                Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => {
+            let reply = self.c.send_episodes(self.lease, &self.buffer[..n]);
+            match self.settle(&format!("{} episodes", self.buffer.len()), reply) {
+                Upload::Acked(_) => {
                     self.buffer.drain(..n);
                     if self.buffer.is_empty() {
                         self.oldest = None;
                     }
                 }
-                Reply::LeaseLost => {
-                    self.flags.lost.store(true, Ordering::Relaxed);
-                    return false;
-                }
-                Reply::Unreachable(e) => {
-                    tracing::warn!(lease = self.lease.id.0, "could not send {} episodes ({e}); keeping them", self.buffer.len());
-                    return false;
-                }
+                Upload::Later => return false,
                 // The coordinator refuses the rows themselves (e.g. a non-finite metric):
                 // resending cannot help, so the trial is reported failed.
-                Reply::Fatal(e) => {
+                Upload::Refused(e) => {
                     tracing::error!(lease = self.lease.id.0, "episodes refused: {e}");
                     self.refused = Some(e.to_string());
                     return false;
@@ -531,49 +576,34 @@ impl UploadSink<'_> {
             }
         }
         if let Some(ck) = &self.pending_checkpoint {
-            match self.c.put_checkpoint(self.lease, ck) {
-                Reply::Ok(v) => {
-                    if let Ok(CheckpointReply { stored: false, ignored, episode, .. }) = serde_json::from_value(v) {
+            match self.settle("the checkpoint", self.c.put_checkpoint(self.lease, ck)) {
+                Upload::Acked(reply) => {
+                    if let Some(CheckpointReply { stored: false, ignored, episode, .. }) = reply {
                         tracing::warn!(lease = self.lease.id.0, episode, "checkpoint not kept by the coordinator: {ignored:?}");
                     }
                     self.pending_checkpoint = None;
                 }
-                Reply::NoContent | Reply::Bytes(_) => self.pending_checkpoint = None,
-                Reply::LeaseLost => {
-                    self.flags.lost.store(true, Ordering::Relaxed);
-                    return false;
-                }
-                Reply::Unreachable(e) => {
-                    tracing::warn!(lease = self.lease.id.0, "could not upload checkpoint ({e}); will retry");
-                    return false;
-                }
-                Reply::Fatal(e) => {
+                Upload::Later => return false,
+                Upload::Refused(e) => {
                     tracing::error!("checkpoint refused: {e}");
                     self.pending_checkpoint = None;
                 }
             }
         }
-        while let Some((replay, policy)) = self.pending_replays.first_mut() {
+        while let Some((replay, policy)) = self.pending_replays.first() {
             // The replay first: the policy is stored with it. Both are idempotent, so a retry
             // after a half-done attempt sends both again harmlessly.
-            let mut reply = self.c.put_replay(self.lease, replay);
-            if let (Reply::Ok(_) | Reply::NoContent, Some(bytes)) = (&reply, policy.as_ref()) {
-                reply = self.c.put_policy(self.lease, replay.episode, bytes);
+            let mut sent = self.settle("a replay", self.c.put_replay(self.lease, replay)).map(|_| ());
+            if let (Upload::Acked(_), Some(bytes)) = (&sent, policy) {
+                sent = self.settle("a policy", self.c.put_policy(self.lease, replay.episode, bytes)).map(|_| ());
             }
-            match reply {
-                Reply::Ok(_) | Reply::NoContent | Reply::Bytes(_) => {
+            match sent {
+                Upload::Acked(_) => {
                     self.pending_replays.remove(0);
                 }
-                Reply::LeaseLost => {
-                    self.flags.lost.store(true, Ordering::Relaxed);
-                    return false;
-                }
-                Reply::Unreachable(e) => {
-                    tracing::warn!(lease = self.lease.id.0, "could not upload a replay ({e}); will retry");
-                    return false;
-                }
+                Upload::Later => return false,
                 // A refused replay is not worth failing the trial for; it is dropped.
-                Reply::Fatal(e) => {
+                Upload::Refused(e) => {
                     tracing::error!("replay refused: {e}");
                     self.pending_replays.remove(0);
                 }
@@ -582,8 +612,6 @@ impl UploadSink<'_> {
         true
     }
 
-    /// Flushes if due, without ever blocking training for long: after a failure the next
-    /// attempt waits for the back-off.
     /// What the runner does next: stop when the lease is lost or the coordinator refused our
     /// data, `on_shutdown` when the worker is shutting down, else go on.
     fn next(&self, on_shutdown: Control) -> Control {
@@ -596,6 +624,8 @@ impl UploadSink<'_> {
         }
     }
 
+    /// Flushes if due, without ever blocking training for long: after a failure the next
+    /// attempt waits for the back-off.
     fn flush_if_due(&mut self, force: bool) {
         let due = force
             || self.buffer.len() >= self.config.batch_episodes
