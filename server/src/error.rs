@@ -9,7 +9,7 @@ use serde_json::json;
 use thiserror::Error;
 
 use crate::model::{describe_fields, TrialState};
-use crate::store::StoreError;
+use crate::store::{NotCurrent, StoreError};
 
 #[derive(Debug, Error)]
 pub enum ApiError {
@@ -36,7 +36,7 @@ pub enum ApiError {
     MethodNotAllowed,
     /// The lease expired, was re-leased, released, completed or cancelled.
     #[error("lease {lease_id} is not current ({state}); drop the trial")]
-    LeaseNotCurrent { lease_id: i64, state: String },
+    LeaseNotCurrent { lease_id: i64, state: NotCurrent },
     #[error("{0}")]
     Conflict(String),
     #[error("{0}")]
@@ -66,7 +66,7 @@ impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> Self {
         match e {
             StoreError::NotFound(what) => ApiError::NotFound(what),
-            StoreError::LeaseNotCurrent { lease_id, state } => ApiError::LeaseNotCurrent { lease_id, state: state.to_string() },
+            StoreError::LeaseNotCurrent { lease_id, state } => ApiError::LeaseNotCurrent { lease_id, state },
             StoreError::Conflict(m) => ApiError::Conflict(m),
             StoreError::Invalid(fields) => ApiError::Invalid(fields),
             StoreError::IncompleteTrial { stored, total, change } => {
@@ -132,7 +132,7 @@ impl IntoResponse for ApiError {
         let mut body = json!({ "code": self.code(), "message": self.to_string() });
         match &self {
             ApiError::Invalid(fields) => body["fields"] = json!(fields),
-            ApiError::LeaseNotCurrent { state, .. } => body["lease_state"] = json!(state),
+            ApiError::LeaseNotCurrent { state, .. } => body["lease_state"] = json!(state.as_str()),
             ApiError::IncompleteTrial { stored, total, trial_state, attempts } => {
                 body["episodes_stored"] = json!(stored);
                 body["episodes_total"] = json!(total);

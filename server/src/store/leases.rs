@@ -2,6 +2,8 @@
 //! (complete, release, fail); a lease not renewed expires and its trial is requeued with one
 //! more attempt, or failed after the maximum.
 
+use std::fmt;
+
 use experiment::protocol::{CheckpointInfo, LeaseGrant, LeaseInfo, LeaseEnd, LeasedTrial};
 use experiment::TrialSpec;
 use sqlx::{Sqlite, Transaction};
@@ -16,6 +18,37 @@ use crate::model::{LeaseId, LeaseState, SweepId, SweepState, TrialChange, TrialI
 pub struct LeaseEnded {
     pub sweep_id: SweepId,
     pub reply: LeaseEnd,
+}
+
+/// Why a worker's call about a lease was refused: the lease is not current.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NotCurrent {
+    /// It ended: released, completed, failed, cancelled, or expired and requeued.
+    Ended(LeaseState),
+    /// Still active in the table but past its expiry (the next claim requeues its trial).
+    Expired,
+    /// The trial has been leased again since.
+    Superseded,
+    /// The token is not the lease's.
+    WrongToken,
+}
+
+impl NotCurrent {
+    /// As the refusal's `lease_state` says it (api.yaml): the lease's state when it ended.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            NotCurrent::Ended(state) => state.as_str(),
+            NotCurrent::Expired => LeaseState::Expired.as_str(),
+            NotCurrent::Superseded => "superseded",
+            NotCurrent::WrongToken => "wrong_token",
+        }
+    }
+}
+
+impl fmt::Display for NotCurrent {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 /// The current lease, as checked at the start of every worker call.
@@ -140,18 +173,18 @@ impl Store {
         let Some(l) = row else {
             return Err(StoreError::NotFound(format!("lease {lease_id}")));
         };
-        let not_current = |state: &'static str| Err(StoreError::LeaseNotCurrent { lease_id: lease_id.0, state });
+        let not_current = |state| Err(StoreError::LeaseNotCurrent { lease_id: lease_id.0, state });
         if !same_token(&l.token, token) {
-            return not_current("wrong_token");
+            return not_current(NotCurrent::WrongToken);
         }
         if l.state != LeaseState::Active {
-            return not_current(l.state.as_str());
+            return not_current(NotCurrent::Ended(l.state));
         }
         if l.expires_at < now {
-            return not_current("expired");
+            return not_current(NotCurrent::Expired);
         }
         if l.trial_lease != Some(lease_id) {
-            return not_current("superseded");
+            return not_current(NotCurrent::Superseded);
         }
         Ok(CurrentLease { id: lease_id, trial_id: l.trial_id, sweep_id: l.sweep_id, episodes: l.episodes, point_every: l.point_every, cell: l.cell })
     }
@@ -277,7 +310,7 @@ impl Store {
         let row: Option<AttemptEnd> = sqlx::query_as(
             "UPDATE trials SET
                  attempts = attempts + ?1,
-                 state = CASE WHEN attempts + ?1 >= ?2 THEN 'failed' ELSE 'queued' END,
+                 state = CASE WHEN attempts + ?1 >= ?2 THEN ?7 ELSE ?8 END,
                  fail_reason = CASE WHEN attempts + ?1 >= ?2 THEN ?3 || ' (' || (attempts + ?1) || ' attempts)' ELSE fail_reason END,
                  lease_id = NULL, worker = NULL, slot = NULL, updated_at = ?4
              WHERE id = ?5 AND lease_id = ?6
@@ -289,6 +322,8 @@ impl Store {
         .bind(now)
         .bind(trial_id)
         .bind(lease_id)
+        .bind(TrialState::Failed)
+        .bind(TrialState::Queued)
         .fetch_optional(&mut **tx)
         .await?;
         let Some(end) = row else { return Ok(None) };

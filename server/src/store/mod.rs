@@ -34,7 +34,7 @@ mod trials;
 
 pub use crate::model::{LeaseId, SweepId, TrialChange, TrialId};
 pub use ingest::{IngestJob, Ingested, MAX_BATCH, MAX_GROUP};
-pub use leases::LeaseEnded;
+pub use leases::{LeaseEnded, NotCurrent};
 pub use sweeps::{SweepStatus, TrialCounts};
 pub use tokens::same_secret;
 pub use trials::TrialRow;
@@ -69,7 +69,7 @@ pub enum StoreError {
     /// The lease expired, was re-leased, released, completed or cancelled, or the token is
     /// wrong; `state` says which.
     #[error("lease {lease_id} is not current ({state}); drop the trial")]
-    LeaseNotCurrent { lease_id: i64, state: &'static str },
+    LeaseNotCurrent { lease_id: i64, state: NotCurrent },
     /// The call does not fit the current state (e.g. cancelling a finished sweep).
     #[error("{0}")]
     Conflict(String),

@@ -230,13 +230,20 @@ impl Store {
     pub(super) async fn finish_sweep_if_done(&self, tx: &mut Transaction<'static, Sqlite>, sweep_id: SweepId, now: f64) -> StoreResult<()> {
         sqlx::query(
             "UPDATE sweeps SET
-                 state = CASE WHEN EXISTS (SELECT 1 FROM trials WHERE sweep_id = ?1 AND state = 'done') THEN 'done' ELSE 'failed' END,
+                 state = CASE WHEN EXISTS (SELECT 1 FROM trials WHERE sweep_id = ?1 AND state = ?3) THEN ?4 ELSE ?5 END,
                  finished_at = ?2
-             WHERE id = ?1 AND state IN ('queued', 'running')
-               AND NOT EXISTS (SELECT 1 FROM trials WHERE sweep_id = ?1 AND state IN ('queued', 'running'))",
+             WHERE id = ?1 AND state IN (?6, ?7)
+               AND NOT EXISTS (SELECT 1 FROM trials WHERE sweep_id = ?1 AND state IN (?8, ?9))",
         )
         .bind(sweep_id)
         .bind(now)
+        .bind(TrialState::Done)
+        .bind(SweepState::Done)
+        .bind(SweepState::Failed)
+        .bind(SweepState::Queued)
+        .bind(SweepState::Running)
+        .bind(TrialState::Queued)
+        .bind(TrialState::Running)
         .execute(&mut **tx)
         .await?;
         Ok(())
