@@ -2,11 +2,19 @@
 //! SQLite file and a worker with one slot per core as real child processes talking HTTP over
 //! loopback, submits the `quick` sweep, shows a progress bar until the sweep ends, then saves
 //! the figures, the summary and the CSV export and says where they are.
+//!
+//! The children run in a process group of their own (the coordinator's), so a terminal's
+//! Ctrl-C reaches the demo alone; on SIGINT or SIGTERM (a service manager's, `timeout`'s) the
+//! demo stops the worker first, so it checkpoints and releases its leases while the coordinator
+//! still answers, then the coordinator, and exits.
 
 use std::fs;
 use std::net::TcpListener;
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
@@ -30,17 +38,59 @@ pub struct DemoArgs {
     /// Submit this sweep definition (JSON file) instead of the preset.
     #[arg(long)]
     pub sweep: Option<PathBuf>,
-    /// Keep the coordinator serving the dashboard after the sweep ends, until Ctrl-C.
+    /// Keep the coordinator serving the dashboard after the sweep ends, until Ctrl-C or SIGTERM.
     #[arg(long)]
     pub keep_serving: bool,
 }
 
-/// Kills the child processes when the demo ends, however it ends.
-struct Children(Vec<(&'static str, Child)>);
+/// The child processes, stopped when the demo ends, however it ends; `stop` is set by SIGINT
+/// and SIGTERM.
+struct Children {
+    running: Vec<(&'static str, Child)>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Children {
+    /// Listens for SIGINT and SIGTERM from now on.
+    fn new() -> anyhow::Result<Self> {
+        let stop = Arc::new(AtomicBool::new(false));
+        for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+            signal_hook::flag::register(signal, stop.clone()).context("installing a signal handler")?;
+        }
+        Ok(Children { running: Vec::new(), stop })
+    }
+
+    /// Starts `command` as the demo's `name`, in the children's process group: the first child
+    /// leads a new group, the others join it.
+    fn spawn(&mut self, name: &'static str, command: &mut Command) -> anyhow::Result<()> {
+        let group = self.running.first().map_or(0, |(_, leader)| leader.id() as i32);
+        let child = command.process_group(group).spawn().with_context(|| format!("starting the {name}"))?;
+        self.running.push((name, child));
+        Ok(())
+    }
+
+    /// An error once a signal asked the demo to stop, or a child exited by itself.
+    fn ensure_running(&mut self) -> anyhow::Result<()> {
+        if self.stop_requested() {
+            bail!("interrupted; stopping the worker and the coordinator");
+        }
+        for (name, child) in self.running.iter_mut() {
+            if let Some(status) = child.try_wait()? {
+                bail!("the {name} exited early ({status}); see its log");
+            }
+        }
+        Ok(())
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+}
 
 impl Drop for Children {
     fn drop(&mut self) {
-        for (_, child) in self.0.iter_mut().rev() {
+        // The worker first: it checkpoints and releases its leases while the coordinator answers.
+        for (_, child) in self.running.iter_mut().rev() {
             stop_gracefully(child);
         }
     }
@@ -90,26 +140,26 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let exe = std::env::current_exe()?;
     let slots = args.slots.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
 
-    let mut children = Children(Vec::new());
-    let coordinator = Command::new(&exe)
-        .args(["serve", "--db"])
-        .arg(&db)
-        .args(["--listen", &format!("127.0.0.1:{port}")])
-        .stdout(Stdio::null())
-        .stderr(log_file(out, "coordinator.log")?)
-        .spawn()
-        .context("starting the coordinator")?;
-    children.0.push(("coordinator", coordinator));
+    let mut children = Children::new()?;
+    children.spawn(
+        "coordinator",
+        Command::new(&exe)
+            .args(["serve", "--db"])
+            .arg(&db)
+            .args(["--listen", &format!("127.0.0.1:{port}")])
+            .stdout(Stdio::null())
+            .stderr(log_file(out, "coordinator.log")?),
+    )?;
     let http = agent();
     wait_healthy(&http, &base, &mut children)?;
 
-    let worker = Command::new(&exe)
-        .args(["work", "--server", &base, "--slots", &slots.to_string(), "--name", "demo"])
-        .stdout(Stdio::null())
-        .stderr(log_file(out, "worker.log")?)
-        .spawn()
-        .context("starting the worker")?;
-    children.0.push(("worker", worker));
+    children.spawn(
+        "worker",
+        Command::new(&exe)
+            .args(["work", "--server", &base, "--slots", &slots.to_string(), "--name", "demo"])
+            .stdout(Stdio::null())
+            .stderr(log_file(out, "worker.log")?),
+    )?;
 
     let sweep = post_json(&http, &format!("{base}/api/sweeps"), &definition)?;
     let id = sweep["id"].as_str().map(str::to_string).unwrap_or_else(|| sweep["id"].to_string());
@@ -128,10 +178,12 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     }
     if args.keep_serving {
         println!("Serving the dashboard at {base}/ — Ctrl-C to stop.");
-        // The coordinator keeps running; the worker has nothing left to do.
-        loop {
-            std::thread::sleep(Duration::from_secs(3600));
+        // The coordinator keeps running (the worker has nothing left to do) until a signal;
+        // then the children are stopped as `children` drops.
+        while !children.stop_requested() {
+            std::thread::sleep(Duration::from_millis(100));
         }
+        println!("Stopping the worker and the coordinator.");
     }
     if state != "done" {
         bail!("the sweep ended {state}; see {}", out.join("worker.log").display());
@@ -151,19 +203,10 @@ fn agent() -> ureq::Agent {
     ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(60))).build().into()
 }
 
-fn ensure_running(children: &mut Children) -> anyhow::Result<()> {
-    for (name, child) in children.0.iter_mut() {
-        if let Some(status) = child.try_wait()? {
-            bail!("the {name} exited early ({status}); see its log");
-        }
-    }
-    Ok(())
-}
-
 fn wait_healthy(http: &ureq::Agent, base: &str, children: &mut Children) -> anyhow::Result<()> {
     let deadline = Instant::now() + Duration::from_secs(30);
     while Instant::now() < deadline {
-        ensure_running(children)?;
+        children.ensure_running()?;
         if let Ok(r) = http.get(&format!("{base}/healthz")).call() {
             if r.status().is_success() {
                 return Ok(());
@@ -204,7 +247,7 @@ fn follow(http: &ureq::Agent, base: &str, id: &str, children: &mut Children) -> 
     let plain = !std::io::IsTerminal::is_terminal(&std::io::stderr());
     let mut last_line = Instant::now();
     loop {
-        ensure_running(children)?;
+        children.ensure_running()?;
         let s = get_json(http, &format!("{base}/api/sweeps/{id}"))?;
         if plain && last_line.elapsed() >= Duration::from_secs(10) {
             last_line = Instant::now();

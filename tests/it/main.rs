@@ -8,6 +8,7 @@ mod dashboard_browser;
 mod dashboard_palette;
 mod dashboard_presets;
 mod demo;
+mod demo_signals;
 mod deploy_files;
 mod e2e_workers;
 mod policy_replay;
