@@ -52,6 +52,21 @@ pub struct GroupPoint {
     pub cumulative_reward: Describe,
 }
 
+impl GroupPoint {
+    /// Mean, spread and CI of each metric over a cell's trials at one checkpoint episode.
+    fn of(c: &CellSums) -> Self {
+        let d = |sum: f64, sq: f64| Describe::from_sums(c.count, sum, sq);
+        let (s, q) = (&c.sum, &c.sum_sq);
+        GroupPoint {
+            episode: c.episode,
+            lift_success_pct: d(s.lift_success_pct, q.lift_success_pct),
+            mean_lift_mm: d(s.mean_lift_mm, q.mean_lift_mm),
+            rotations: d(s.rotations, q.rotations),
+            cumulative_reward: d(s.cumulative_reward, q.cumulative_reward),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Anova {
     pub variant: String,
@@ -128,9 +143,7 @@ fn resolve_every(meta: &SweepMeta, every: Option<u32>) -> StoreResult<u32> {
     match every {
         None => Ok(meta.default_every()),
         Some(0) => Err(StoreError::field("every", "must be at least 1")),
-        Some(e) if e > experiment::sweep::MAX_EPISODES => {
-            Err(StoreError::field("every", format!("must be at most {}", experiment::sweep::MAX_EPISODES)))
-        }
+        Some(e) if e > experiment::sweep::MAX_EPISODES => Err(StoreError::field("every", format!("must be at most {}", experiment::sweep::MAX_EPISODES))),
         // Longer than the trial: only the last episode, as api.yaml says.
         Some(e) if e > meta.episodes => Ok(meta.episodes),
         Some(e) => Ok(e),
@@ -168,20 +181,7 @@ pub fn summarise(data: &SweepData) -> Summary {
                 tactile: t.factors.tactile.clone(),
                 curriculum: t.factors.curriculum.clone(),
                 lr_schedule: t.factors.lr_schedule.clone(),
-                points: sums
-                    .iter()
-                    .map(|c| {
-                        let d = |sum: f64, sq: f64| Describe::from_sums(c.count, sum, sq);
-                        let (s, q) = (&c.sum, &c.sum_sq);
-                        GroupPoint {
-                            episode: c.episode,
-                            lift_success_pct: d(s.lift_success_pct, q.lift_success_pct),
-                            mean_lift_mm: d(s.mean_lift_mm, q.mean_lift_mm),
-                            rotations: d(s.rotations, q.rotations),
-                            cumulative_reward: d(s.cumulative_reward, q.cumulative_reward),
-                        }
-                    })
-                    .collect(),
+                points: sums.into_iter().map(GroupPoint::of).collect(),
             }
         })
         .collect();
@@ -218,172 +218,218 @@ pub fn summarise(data: &SweepData) -> Summary {
 /// One curriculum's trials in a cell: seed → the summary's metrics at the last episode.
 type BySeed = BTreeMap<i64, SummaryMetrics>;
 
+/// The entry of `list` that `is` picks, or `new()` pushed at its end: entries stay in the order
+/// they were first seen (the queue's order, for curricula and tactile modes).
+fn find_or_push<T>(list: &mut Vec<T>, is: impl Fn(&T) -> bool, new: impl FnOnce() -> T) -> &mut T {
+    let i = match list.iter().position(is) {
+        Some(i) => i,
+        None => {
+            list.push(new());
+            list.len() - 1
+        }
+    };
+    &mut list[i]
+}
+
+/// The trials that reached the last episode, with their metrics there (rotations clipped at 0).
+fn finished(data: &SweepData) -> impl Iterator<Item = (&TrialFinal, SummaryMetrics)> {
+    let last = data.meta.episodes;
+    data.trials.iter().filter_map(move |t| {
+        let m = t.latest.filter(|_| t.last_episode == last)?;
+        Some((t, SummaryMetrics { rotations: m.rotations.max(0.0), ..m }))
+    })
+}
+
+/// Metric `mi` of `a` minus the same seed's of `b`, over the seeds both have.
+fn paired_differences(a: &BySeed, b: &BySeed, mi: usize) -> Vec<f64> {
+    a.iter().filter_map(|(seed, x)| b.get(seed).map(|y| x.values()[mi] - y.values()[mi])).collect()
+}
+
+/// (variant, object, tactile, lr schedule): where curricula are compared with each other.
+type CellKey = (String, String, String, String);
+
 /// One-way ANOVA of curriculum and paired-by-seed differences between curricula, per
 /// object × tactile × lr schedule, over trials that reached the last episode.
 fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
-    let last = data.meta.episodes;
-    let mut cells: BTreeMap<(String, String, String, String), Vec<(String, BySeed)>> = BTreeMap::new();
-    for t in &data.trials {
-        let Some(m) = t.latest.filter(|_| t.last_episode == last) else { continue };
+    let mut cells: BTreeMap<CellKey, Vec<(String, BySeed)>> = BTreeMap::new();
+    for (t, m) in finished(data) {
         let f = &t.factors;
         let cell = cells.entry((f.variant.clone(), f.object.clone(), f.tactile.clone(), f.lr_schedule.clone())).or_default();
-        let idx = match cell.iter().position(|(c, _)| *c == t.factors.curriculum) {
-            Some(i) => i,
-            None => {
-                cell.push((t.factors.curriculum.clone(), BTreeMap::new()));
-                cell.len() - 1
-            }
-        };
-        cell[idx].1.insert(t.factors.seed, SummaryMetrics { rotations: m.rotations.max(0.0), ..m });
+        let (_, seeds) = find_or_push(cell, |(c, _)| *c == f.curriculum, || (f.curriculum.clone(), BTreeMap::new()));
+        seeds.insert(f.seed, m);
     }
     let mut anova = Vec::new();
     let mut paired = Vec::new();
-    for ((variant, object, tactile, lr), curricula) in &cells {
+    for (key, curricula) in &cells {
         for (mi, &metric) in SummaryMetrics::NAMES.iter().enumerate() {
-            let groups: Vec<Vec<f64>> = curricula.iter().map(|(_, seeds)| seeds.values().map(|v| v.values()[mi]).collect()).collect();
-            let (f, p) = one_way_anova(&groups).map_or((None, None), |(f, p)| (Some(f), Some(p)));
-            anova.push(Anova {
-                variant: variant.clone(),
-                object: object.clone(),
-                tactile: tactile.clone(),
-                lr_schedule: lr.clone(),
-                metric,
-                groups: groups.len(),
-                n: groups.iter().map(Vec::len).sum(),
-                f,
-                p,
-            });
-            let family_start = paired.len();
-            for i in 0..curricula.len() {
-                for j in i + 1..curricula.len() {
-                    let diffs: Vec<f64> =
-                        curricula[i].1.iter().filter_map(|(seed, a)| curricula[j].1.get(seed).map(|b| a.values()[mi] - b.values()[mi])).collect();
-                    if diffs.is_empty() {
-                        continue;
-                    }
-                    paired.push(Paired {
-                        variant: variant.clone(),
-                        object: object.clone(),
-                        tactile: tactile.clone(),
-                        lr_schedule: lr.clone(),
-                        metric,
-                        a: curricula[i].0.clone(),
-                        b: curricula[j].0.clone(),
-                        difference: Describe::of(&diffs),
-                        p: paired_t_p(&diffs),
-                        p_holm: None,
-                    });
-                }
-            }
-            let family = &mut paired[family_start..];
-            let adjusted = holm(&family.iter().map(|p| p.p).collect::<Vec<_>>());
-            for (p, adj) in family.iter_mut().zip(adjusted) {
-                p.p_holm = adj;
-            }
+            anova.push(one_way(key, curricula, mi, metric));
+            paired.extend(curriculum_pairs(key, curricula, mi, metric));
         }
     }
     (anova, paired)
 }
 
+/// The one-way ANOVA of metric `mi` over the curricula of one cell.
+fn one_way(key: &CellKey, curricula: &[(String, BySeed)], mi: usize, metric: &'static str) -> Anova {
+    let (variant, object, tactile, lr) = key;
+    let groups: Vec<Vec<f64>> = curricula.iter().map(|(_, seeds)| seeds.values().map(|v| v.values()[mi]).collect()).collect();
+    let (f, p) = one_way_anova(&groups).map_or((None, None), |(f, p)| (Some(f), Some(p)));
+    Anova {
+        variant: variant.clone(),
+        object: object.clone(),
+        tactile: tactile.clone(),
+        lr_schedule: lr.clone(),
+        metric,
+        groups: groups.len(),
+        n: groups.iter().map(Vec::len).sum(),
+        f,
+        p,
+    }
+}
+
+/// Every pair of curricula of one cell compared by seed on metric `mi`, Holm-corrected as one
+/// family.
+fn curriculum_pairs(key: &CellKey, curricula: &[(String, BySeed)], mi: usize, metric: &'static str) -> Vec<Paired> {
+    let (variant, object, tactile, lr) = key;
+    let mut family = Vec::new();
+    for (i, (a, a_seeds)) in curricula.iter().enumerate() {
+        for (b, b_seeds) in &curricula[i + 1..] {
+            let diffs = paired_differences(a_seeds, b_seeds, mi);
+            if diffs.is_empty() {
+                continue;
+            }
+            family.push(Paired {
+                variant: variant.clone(),
+                object: object.clone(),
+                tactile: tactile.clone(),
+                lr_schedule: lr.clone(),
+                metric,
+                a: a.clone(),
+                b: b.clone(),
+                difference: Describe::of(&diffs),
+                p: paired_t_p(&diffs),
+                p_holm: None,
+            });
+        }
+    }
+    let adjusted = holm(&family.iter().map(|p| p.p).collect::<Vec<_>>());
+    for (p, adj) in family.iter_mut().zip(adjusted) {
+        p.p_holm = adj;
+    }
+    family
+}
+
+/// (variant, object, lr schedule): where curriculum and tactile mode are crossed.
+type DesignKey = (String, String, String);
+
+/// One curriculum's tactile modes: mode → seed → metrics, modes in queue order.
+type Modes = Vec<(String, BySeed)>;
+
 /// Curriculum × tactile at the last episode, per variant × object × lr schedule: the two-way
 /// ANOVA over the seeds that finished in every curriculum and tactile mode (so the design is
 /// balanced), and No-tactile minus each other mode paired by seed, per curriculum.
 fn tactile_tests_at_last_episode(data: &SweepData) -> (Vec<Anova2>, Vec<TactilePaired>) {
-    let last = data.meta.episodes;
-    // (variant, object, lr) → curriculum → tactile → seed → metrics; curricula and modes in
-    // queue order.
-    type Grid = Vec<(String, Vec<(String, BySeed)>)>;
-    let mut grids: BTreeMap<(String, String, String), Grid> = BTreeMap::new();
-    for t in &data.trials {
-        let Some(m) = t.latest.filter(|_| t.last_episode == last) else { continue };
+    // Curricula in queue order, each with its modes.
+    let mut grids: BTreeMap<DesignKey, Vec<(String, Modes)>> = BTreeMap::new();
+    for (t, m) in finished(data) {
         let f = &t.factors;
         let grid = grids.entry((f.variant.clone(), f.object.clone(), f.lr_schedule.clone())).or_default();
-        let ci = grid.iter().position(|(c, _)| *c == f.curriculum).unwrap_or_else(|| {
-            grid.push((f.curriculum.clone(), Vec::new()));
-            grid.len() - 1
-        });
-        let modes = &mut grid[ci].1;
-        let ti = modes.iter().position(|(m, _)| *m == f.tactile).unwrap_or_else(|| {
-            modes.push((f.tactile.clone(), BTreeMap::new()));
-            modes.len() - 1
-        });
-        modes[ti].1.insert(f.seed, SummaryMetrics { rotations: m.rotations.max(0.0), ..m });
+        let (_, modes) = find_or_push(grid, |(c, _)| *c == f.curriculum, || (f.curriculum.clone(), Vec::new()));
+        let (_, seeds) = find_or_push(modes, |(mode, _)| *mode == f.tactile, || (f.tactile.clone(), BTreeMap::new()));
+        seeds.insert(f.seed, m);
     }
     let mut anova2 = Vec::new();
     let mut tactile_paired = Vec::new();
-    for ((variant, object, lr), grid) in &grids {
-        let mut modes: Vec<String> = Vec::new();
-        for (_, ms) in grid {
-            for (m, _) in ms {
-                if !modes.contains(m) {
-                    modes.push(m.clone());
-                }
-            }
-        }
-        // Only curricula that have finished trials in every mode take part in the two-way
-        // design (a running sweep has some cells still empty); seeds present in every cell.
-        let complete: Vec<&(String, Vec<(String, BySeed)>)> = grid.iter().filter(|(_, ms)| modes.iter().all(|m| ms.iter().any(|(mm, _)| mm == m))).collect();
-        let seeds: Vec<i64> = complete
-            .first()
-            .and_then(|(_, ms)| ms.first())
-            .map(|(_, s)| s.keys().copied().collect::<Vec<_>>())
-            .unwrap_or_default()
-            .into_iter()
-            .filter(|seed| complete.iter().all(|(_, ms)| modes.iter().all(|m| ms.iter().any(|(mm, s)| mm == m && s.contains_key(seed)))))
-            .collect();
+    for (key, grid) in &grids {
+        let design = Balanced::of(grid);
         for (mi, &metric) in SummaryMetrics::NAMES.iter().enumerate() {
-            let cells: Vec<Vec<Vec<f64>>> = complete
-                .iter()
-                .map(|(_, ms)| {
-                    modes
-                        .iter()
-                        .map(|m| {
-                            let by_seed = &ms.iter().find(|(mm, _)| mm == m).expect("every mode present").1;
-                            seeds.iter().map(|s| by_seed[s].values()[mi]).collect()
-                        })
-                        .collect()
-                })
-                .collect();
-            if let Some(r) = two_way_anova(&cells) {
-                for (effect, e) in [("curriculum", r.a), ("tactile", r.b), ("interaction", r.interaction)] {
-                    anova2.push(Anova2 {
-                        variant: variant.clone(),
-                        object: object.clone(),
-                        lr_schedule: lr.clone(),
-                        metric,
-                        effect,
-                        df: e.df,
-                        df_error: r.df_error,
-                        f: e.f,
-                        p: e.p,
-                        partial_eta_sq: e.partial_eta_sq,
-                        seeds: seeds.len(),
-                    });
-                }
-            }
-            for (curriculum, ms) in grid {
-                let Some((_, none)) = ms.iter().find(|(m, _)| m == "none") else { continue };
-                for (mode, other) in ms.iter().filter(|(m, _)| m != "none") {
-                    let diffs: Vec<f64> = none.iter().filter_map(|(seed, a)| other.get(seed).map(|b| a.values()[mi] - b.values()[mi])).collect();
-                    if diffs.is_empty() {
-                        continue;
-                    }
-                    tactile_paired.push(TactilePaired {
-                        variant: variant.clone(),
-                        object: object.clone(),
-                        lr_schedule: lr.clone(),
-                        curriculum: curriculum.clone(),
-                        metric,
-                        a: "none".to_string(),
-                        b: mode.clone(),
-                        difference: Describe::of(&diffs),
-                        p: paired_t_p(&diffs),
-                    });
-                }
-            }
+            anova2.extend(two_way(key, &design, mi, metric));
+            tactile_paired.extend(none_minus_others(key, grid, mi, metric));
         }
     }
     (anova2, tactile_paired)
+}
+
+/// The balanced part of a curriculum × tactile grid: the curricula with finished trials in
+/// every mode (a running sweep has some cells still empty) and the seeds present in every one
+/// of their cells.
+struct Balanced<'a> {
+    modes: Vec<&'a str>,
+    curricula: Vec<&'a Modes>,
+    seeds: Vec<i64>,
+}
+
+impl<'a> Balanced<'a> {
+    fn of(grid: &'a [(String, Modes)]) -> Self {
+        let mut modes: Vec<&str> = Vec::new();
+        for (mode, _) in grid.iter().flat_map(|(_, ms)| ms) {
+            find_or_push(&mut modes, |m| *m == mode.as_str(), || mode.as_str());
+        }
+        let has = |ms: &Modes, mode: &str, seed: Option<&i64>| ms.iter().any(|(m, s)| m == mode && seed.is_none_or(|seed| s.contains_key(seed)));
+        let curricula: Vec<&Modes> = grid.iter().map(|(_, ms)| ms).filter(|ms| modes.iter().all(|m| has(ms, m, None))).collect();
+        let first_cell = curricula.first().and_then(|ms| ms.first()).map(|(_, s)| s.keys().copied().collect::<Vec<_>>());
+        let seeds = first_cell.unwrap_or_default().into_iter().filter(|seed| curricula.iter().all(|ms| modes.iter().all(|m| has(ms, m, Some(seed))))).collect();
+        Balanced { modes, curricula, seeds }
+    }
+
+    /// Metric `mi` as cells[curriculum][mode][seed].
+    fn cells(&self, mi: usize) -> Vec<Vec<Vec<f64>>> {
+        let cell = |ms: &Modes, mode: &str| -> Vec<f64> {
+            let by_seed = &ms.iter().find(|(m, _)| m == mode).expect("every mode present").1;
+            self.seeds.iter().map(|s| by_seed[s].values()[mi]).collect()
+        };
+        self.curricula.iter().map(|ms| self.modes.iter().map(|m| cell(ms, m)).collect()).collect()
+    }
+}
+
+/// The two-way ANOVA's three effects on metric `mi`, if the balanced design allows one.
+fn two_way(key: &DesignKey, design: &Balanced, mi: usize, metric: &'static str) -> Vec<Anova2> {
+    let (variant, object, lr) = key;
+    let Some(r) = two_way_anova(&design.cells(mi)) else { return Vec::new() };
+    let df_error = r.df_error;
+    [("curriculum", r.a), ("tactile", r.b), ("interaction", r.interaction)]
+        .into_iter()
+        .map(|(effect, e)| Anova2 {
+            variant: variant.clone(),
+            object: object.clone(),
+            lr_schedule: lr.clone(),
+            metric,
+            effect,
+            df: e.df,
+            df_error,
+            f: e.f,
+            p: e.p,
+            partial_eta_sq: e.partial_eta_sq,
+            seeds: design.seeds.len(),
+        })
+        .collect()
+}
+
+/// No-tactile minus each other mode on metric `mi`, paired by seed, for each curriculum.
+fn none_minus_others(key: &DesignKey, grid: &[(String, Modes)], mi: usize, metric: &'static str) -> Vec<TactilePaired> {
+    let (variant, object, lr) = key;
+    let mut out = Vec::new();
+    for (curriculum, modes) in grid {
+        let Some((_, none)) = modes.iter().find(|(m, _)| m == "none") else { continue };
+        for (mode, other) in modes.iter().filter(|(m, _)| m != "none") {
+            let diffs = paired_differences(none, other, mi);
+            if diffs.is_empty() {
+                continue;
+            }
+            out.push(TactilePaired {
+                variant: variant.clone(),
+                object: object.clone(),
+                lr_schedule: lr.clone(),
+                curriculum: curriculum.clone(),
+                metric,
+                a: "none".to_string(),
+                b: mode.clone(),
+                difference: Describe::of(&diffs),
+                p: paired_t_p(&diffs),
+            });
+        }
+    }
+    out
 }
 
 /// The figures' input, from the same data as the summary plus per-episode lift bands read at
@@ -473,5 +519,4 @@ mod tests {
         assert_eq!(checkpoints(250, 2000), [250, 500, 750, 1000, 1250, 1500, 1750, 2000]);
         assert_eq!(checkpoints(4, 10), [4, 8, 10]);
     }
-
 }
