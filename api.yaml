@@ -53,6 +53,23 @@ paths:
         '500': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /api/vocabulary:
+    get:
+      summary: The study's names, colours and presets, as the dashboard and the figures show them.
+      description: |
+        The curricula C1–C5, tactile modes, objects and learning-rate schedules with their
+        display names and the figures' colours, the lift band's colour, the colours of a user's
+        own curricula, and each preset's values as the new-sweep form shows them. Constants of
+        the coordinator's build: the dashboard defines none of these itself.
+      responses:
+        '200':
+          description: The vocabulary
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Vocabulary'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps:
     get:
       summary: Every sweep, newest first, with its status.
@@ -1191,6 +1208,70 @@ components:
               b: {type: string}
               difference: {$ref: '#/components/schemas/Describe'}
               p: {type: [number, 'null']}
+    Vocabulary:
+      type: object
+      additionalProperties: false
+      required: [curricula, extra_colours, band_colour, tactile, objects, lr_schedules, presets]
+      properties:
+        curricula:
+          type: array
+          description: the paper's curricula in order, each with its label (e.g. "C1 [L | L+R]") and colour
+          items: {$ref: '#/components/schemas/VocabularyEntry'}
+        extra_colours:
+          type: array
+          minItems: 1
+          description: |
+            A curriculum not in `curricula` is drawn in extra_colours[h mod the list's length],
+            h the FNV-1a 64-bit hash of its id's UTF-8 bytes (offset basis 0xcbf29ce484222325,
+            prime 0x100000001b3).
+          items: {$ref: '#/components/schemas/Colour'}
+        band_colour: {$ref: '#/components/schemas/Colour'}
+        tactile:
+          type: array
+          items: {$ref: '#/components/schemas/VocabularyEntry'}
+        objects:
+          type: array
+          items:
+            type: object
+            additionalProperties: false
+            required: [id, mass_g, radius_mm]
+            properties:
+              id: {type: string}
+              mass_g: {type: number}
+              radius_mm: {type: number}
+        lr_schedules:
+          type: array
+          items: {$ref: '#/components/schemas/VocabularyEntry'}
+        presets:
+          type: array
+          description: the presets in the form's order, with the values the coordinator applies for each
+          items:
+            type: object
+            additionalProperties: false
+            required: [id, summary, name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedule, checkpoint_every]
+            properties:
+              id: {type: string, enum: [paper, paper-lift, paper-lift-norm, quick]}
+              summary: {type: string}
+              name: {type: string}
+              curricula: {type: array, items: {type: string}}
+              tactile: {type: array, items: {type: string}}
+              objects: {type: array, items: {type: string}}
+              seeds: {type: integer, minimum: 1, description: 'n: seeds 1..=n'}
+              episodes: {type: integer, minimum: 1}
+              steps_per_episode: {type: integer, minimum: 1}
+              lr_schedule: {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
+              checkpoint_every: {type: integer, minimum: 0}
+    VocabularyEntry:
+      type: object
+      additionalProperties: false
+      required: [id, label]
+      properties:
+        id: {type: string}
+        label: {type: string}
+        colour: {$ref: '#/components/schemas/Colour'}
+    Colour:
+      type: string
+      pattern: '^#[0-9a-f]{6}$'
     Describe:
       type: object
       properties:

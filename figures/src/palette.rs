@@ -1,5 +1,6 @@
-//! Colours and display names shared by every figure and by the dashboard (`web/style.css`
-//! and `web/app.js` repeat these hex values; a test keeps them in step).
+//! Colours and display names shared by every figure and by the dashboard, which reads them
+//! from the coordinator's `GET /api/vocabulary` (server/src/vocabulary.rs) instead of keeping
+//! copies.
 
 use plotters::style::RGBColor;
 

@@ -20,6 +20,7 @@ pub mod reads;
 pub mod routes;
 pub mod store;
 pub mod summary;
+pub mod vocabulary;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -42,6 +43,7 @@ use store::{LeasePolicy, Store};
 /// these; a test compares this list with api.yaml and with the live router.
 pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/healthz"),
+    ("get", "/api/vocabulary"),
     ("get", "/api/sweeps"),
     ("post", "/api/sweeps"),
     ("get", "/api/sweeps/{id}"),
@@ -142,6 +144,7 @@ pub fn router(state: AppState) -> Router {
     use routes::*;
     let api = Router::new()
         .route("/healthz", get(healthz))
+        .route("/api/vocabulary", get(vocabulary))
         .route("/api/sweeps", get(list_sweeps).post(create_sweep))
         .route("/api/sweeps/{id}", get(sweep_status))
         .route("/api/sweeps/{id}/cancel", post(cancel_sweep))

@@ -29,6 +29,11 @@ pub async fn healthz(State(state): State<AppState>) -> ApiResult<Json<serde_json
     Ok(Json(json!({"ok": true, "version": env!("CARGO_PKG_VERSION")})))
 }
 
+/// The study's names, colours and presets for the dashboard ([`crate::vocabulary`]).
+pub async fn vocabulary() -> Json<&'static crate::vocabulary::Vocabulary> {
+    Json(crate::vocabulary::vocabulary())
+}
+
 pub async fn no_route(uri: Uri) -> ApiError {
     ApiError::NoRoute(uri.path().to_string())
 }
