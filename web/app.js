@@ -4,6 +4,8 @@
 //   #/sweep/ID    one sweep: figures, the curriculum ranking, its trials
 //   #/trial/ID    one trial: its learning curves and its checkpoints' replays, animated
 // Everything shown comes from the coordinator's JSON API (api.yaml) and its SVG figures.
+// Each navigation is a generation (see route()): a view checks it after every await, so an
+// answer that arrives after the user has moved on never draws over the newer page.
 "use strict";
 
 // ---------------------------------------------------------------------------------------------
@@ -75,37 +77,33 @@ function duration(seconds) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The study's vocabulary (the same names and colours as the figures)
+// The study's vocabulary: curricula, tactile modes, objects, schedules and presets with the
+// figures' names and colours, read once from GET /api/vocabulary (server/src/vocabulary.rs).
+// Nothing of it is written here, so the dashboard and the SVG figures share one source.
 
-const PRESET_CURRICULA = {
-  C1: "[L | L+R]", C2: "[R | L+R]", C3: "[L+R | L+R]", C4: "[L+R | R]", C5: "[L+R | L]",
-};
-const TACTILE_LABELS = { none: "No-tactile", "3d": "3D-force", normal: "Normal-force", binary: "Binary-touch" };
-const OBJECTS = ["O1", "O2", "O3", "O4"];
-const SCHEDULES = ["constant", "linear", "piecewise"];
+let vocab = null;
 
-function cssVar(name) {
-  return getComputedStyle(document.documentElement).getPropertyValue(name).trim();
-}
-
-/** A curriculum's colour: the CSS custom property for C1–C5, else one of the extra colours
- *  chosen by the same FNV-1a hash of the id as figures/ uses. */
+/** A curriculum's colour: the figures' for C1–C5, else one of the extra colours chosen by the
+ *  FNV-1a 64-bit hash of the id's UTF-8 bytes, as figures/ does (api.yaml, Vocabulary). */
 function curriculumColour(id) {
-  const upper = String(id).toUpperCase();
-  if (PRESET_CURRICULA[upper]) return cssVar(`--curriculum-${upper}`);
+  const known = vocab.curricula.find((c) => c.id === String(id).toUpperCase());
+  if (known) return known.colour;
   let hash = 0xcbf29ce484222325n;
   for (const b of new TextEncoder().encode(String(id))) {
     hash = ((hash ^ BigInt(b)) * 0x100000001b3n) & 0xffffffffffffffffn;
   }
-  return cssVar(`--curriculum-extra-${Number(hash % 5n)}`);
+  return vocab.extra_colours[Number(hash % BigInt(vocab.extra_colours.length))];
 }
 
 function curriculumLabel(id) {
-  const upper = String(id).toUpperCase();
-  return PRESET_CURRICULA[upper] ? `${upper} ${PRESET_CURRICULA[upper]}` : String(id);
+  const known = vocab.curricula.find((c) => c.id === String(id).toUpperCase());
+  return known ? known.label : String(id);
 }
 
-function tactileLabel(t) { return TACTILE_LABELS[t] || t; }
+function tactileLabel(t) {
+  const known = vocab.tactile.find((m) => m.id === t);
+  return known ? known.label : t;
+}
 
 function swatch(id) {
   return h("span", { class: "swatch", style: `background:${curriculumColour(id)}` });
@@ -185,9 +183,10 @@ function stateBadge(state) {
 // ---------------------------------------------------------------------------------------------
 // #/sweeps
 
-async function viewSweeps() {
+async function viewSweeps(gen) {
   app.replaceChildren(h("h1", {}, "Sweeps"), h("p", { class: "muted" }, "Loading…"));
   const { sweeps } = await api("/api/sweeps");
+  current(gen);
   const list = h("div", { id: "sweep-list" });
   const cards = new Map();
   const card = (st) => h("article", { class: "card sweep-card", "data-sweep-id": st.id },
@@ -221,22 +220,12 @@ async function viewSweeps() {
 // ---------------------------------------------------------------------------------------------
 // #/new
 
-// The presets' values, shown in the form when a preset is picked (experiment::sweep::
-// SweepRequest::quick/paper, checked by tests/dashboard_presets.rs). With a preset, the request
-// names it and carries only the fields the user changed, so the server's preset decides the
-// rest (including what the form does not show, e.g. the quick preset's PPO settings).
-const PRESETS = {
-  quick: { name: "quick", curricula: ["C1", "C2"], tactile: ["none"], objects: ["O1"], seeds: 1,
-    episodes: 1200, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
-  paper: { name: "paper", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
-    episodes: 2000, steps_per_episode: 1000, lr_schedule: ["piecewise"], checkpoint_every: 10 },
-  "paper-lift": { name: "paper (lift profile)", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
-    episodes: 2000, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
-  "paper-lift-norm": { name: "paper (lift-norm profile)", curricula: ["C1", "C2", "C3", "C4", "C5"], tactile: ["none", "3d"], objects: OBJECTS, seeds: 60,
-    episodes: 2000, steps_per_episode: 1000, lr_schedule: ["constant"], checkpoint_every: 50 },
-};
+// The presets' values (vocab.presets: the coordinator's presets, resolved), shown in the form
+// when a preset is picked. With a preset, the request names it and carries only the fields the
+// user changed, so the server's preset decides the rest (including what the form does not
+// show, e.g. the quick preset's PPO settings).
 
-function viewNew() {
+function viewNew(gen) {
   const form = h("form", { class: "sweep-form", id: "new-sweep", novalidate: true });
   const summary = h("div", { class: "form-error", role: "alert", hidden: true, id: "form-error" });
   const row = (key, label, control, hint) => [
@@ -246,31 +235,30 @@ function viewNew() {
   const choices = (key, values, labelOf) => h("div", { class: "choices", id: `f-${key}` },
     values.map((v) => h("label", {}, h("input", { type: "checkbox", name: key, value: v }), " ", labelOf(v))));
   const presetSelect = h("select", { id: "f-preset", name: "preset" },
-    h("option", { value: "quick" }, "quick — minutes on a laptop"),
-    h("option", { value: "paper" }, "paper — the full study (2,400 trials), the paper's text"),
-    h("option", { value: "paper-lift" }, "paper-lift — the full study in the lift profile"),
-    h("option", { value: "paper-lift-norm" }, "paper-lift-norm — the full study in the lift-norm profile (the most reliable lifter screened)"),
+    vocab.presets.map((p) => h("option", { value: p.id }, `${p.id} — ${p.summary}`)),
     h("option", { value: "" }, "none — every factor from this form"));
+  const formStatus = h("span", { class: "muted", id: "form-status" });
+  const objectsHint = vocab.objects.map((o) => `${o.id}: ${fmt(o.mass_g, 0)} g, ${fmt(o.radius_mm, 0)} mm`).join(" · ");
   form.append(
     summary,
     ...row("preset", "Preset", presetSelect, "Fills the fields below; fields you change override the preset."),
     ...row("name", "Name", h("input", { type: "text", id: "f-name", name: "name" })),
-    ...row("curricula", "Curricula", choices("curricula", Object.keys(PRESET_CURRICULA), (c) => curriculumLabel(c)),
+    ...row("curricula", "Curricula", choices("curricula", vocab.curricula.map((c) => c.id), curriculumLabel),
       "Lift (L) and rotation (R) rewards [first half | second half]."),
-    ...row("tactile", "Tactile", choices("tactile", Object.keys(TACTILE_LABELS), tactileLabel)),
-    ...row("objects", "Objects", choices("objects", OBJECTS, (o) => o), "O1: 50 g, 35 mm · O2: 50 g, 30 mm · O3: 5 g, 35 mm · O4: 5 g, 30 mm"),
+    ...row("tactile", "Tactile", choices("tactile", vocab.tactile.map((m) => m.id), tactileLabel)),
+    ...row("objects", "Objects", choices("objects", vocab.objects.map((o) => o.id), (o) => o), objectsHint),
     ...row("seeds", "Seeds", h("input", { type: "number", id: "f-seeds", name: "seeds", step: 1 }), "n: seeds 1…n, paired across the other factors."),
     ...row("episodes", "Episodes per trial", h("input", { type: "number", id: "f-episodes", name: "episodes", step: 1 }), "The curriculum switches half way."),
     ...row("steps_per_episode", "Steps per episode", h("input", { type: "number", id: "f-steps_per_episode", name: "steps_per_episode", step: 1 }), "1,000 steps of 10 ms = 10 s."),
-    ...row("lr_schedule", "LR schedules", choices("lr_schedule", SCHEDULES, (x) => x), "More than one adds the scheduler comparison figure."),
+    ...row("lr_schedule", "LR schedules", choices("lr_schedule", vocab.lr_schedules.map((x) => x.id), (x) => x), "More than one adds the scheduler comparison figure."),
     ...row("checkpoint_every", "Checkpoint every", h("input", { type: "number", id: "f-checkpoint_every", name: "checkpoint_every", step: 1 }), "episodes"),
     ...row("token", "Admin token", h("input", { type: "password", id: "f-token", name: "token", autocomplete: "off" }), "Only if the coordinator was started with one."),
-    h("div", { class: "form-actions" }, h("button", { type: "submit", id: "create-sweep" }, "Create sweep"), h("span", { class: "muted", id: "form-status" })),
+    h("div", { class: "form-actions" }, h("button", { type: "submit", id: "create-sweep" }, "Create sweep"), formStatus),
   );
 
   const fill = (preset) => {
     for (const box of form.querySelectorAll("[data-field]")) delete box.dataset.dirty;
-    const p = PRESETS[preset];
+    const p = vocab.presets.find((x) => x.id === preset);
     if (!p) return;
     form.elements.name.value = p.name;
     for (const key of ["curricula", "tactile", "objects", "lr_schedule"]) {
@@ -298,15 +286,16 @@ function viewNew() {
     if (token) { headers.Authorization = `Bearer ${token}`; localStorage.setItem("waddington-admin-token", token); }
     const button = form.querySelector("button");
     button.disabled = true;
-    document.getElementById("form-status").textContent = "Creating…";
+    formStatus.textContent = "Creating…";
     try {
       const created = await api("/api/sweeps", { method: "POST", headers, body: JSON.stringify(body) });
-      location.hash = `#/sweep/${created.id}`;
+      // Only the form still shown moves to its sweep; one the user left stays left.
+      if (gen === generation) location.hash = `#/sweep/${created.id}`;
     } catch (err) {
-      showErrors(form, summary, err);
+      if (gen === generation) showErrors(form, summary, err);
     } finally {
       button.disabled = false;
-      document.getElementById("form-status").textContent = "";
+      formStatus.textContent = "";
     }
   });
   app.replaceChildren(h("h1", {}, "New sweep"), form);
@@ -387,9 +376,10 @@ const FIGURES = [
     caption: "Mean lift ± 1 s.d. over episodes for each learning-rate schedule, and the episodes after the switch needed to reach the band." },
 ];
 
-async function viewSweep(id) {
+async function viewSweep(id, gen) {
   app.replaceChildren(h("p", { class: "muted" }, "Loading…"));
   let status = await api(`/api/sweeps/${id}`);
+  current(gen);
   const head = h("div", { class: "card", id: "sweep-status" });
   const drawHead = () => head.replaceChildren(
     h("h1", {}, status.name, " ", stateBadge(status.state)),
@@ -438,20 +428,23 @@ async function viewSweep(id) {
     busy = true;
     try {
       const [summary, list] = await Promise.all([api(`/api/sweeps/${id}/summary`), api(`/api/sweeps/${id}/trials`)]);
+      current(gen);
       drawRanking(ranking, summary, status);
       trialRows = drawTrials(trials, list.trials, status);
       if (Date.now() - lastFigures >= FIGURE_EVERY_MS || status.state !== "running") {
         lastFigures = Date.now();
-        await drawFigures(id, figureBoxes, summary, figureVariant());
+        await drawFigures(id, figureBoxes, summary, figureVariant(), gen);
       }
     } catch (err) {
+      if (err instanceof Superseded) return;
       ranking.replaceChildren(h("div", { class: "error-box" }, `Could not load the results: ${err.message}`));
     } finally {
       busy = false;
-      if (stale) { stale = false; refresh(); }
+      if (stale && gen === generation) { stale = false; refresh(); }
     }
   };
   await refresh();
+  current(gen);
 
   // Live: the header follows every sweep event; results are re-read when episodes arrive,
   // at most every few seconds, and once more when the sweep ends.
@@ -498,7 +491,7 @@ function figureUrl(id, name, variant) {
 
 /** Fetches each figure's SVG and puts it inline (so it scales and can be inspected); a figure
  *  with nothing to draw yet is not requested. */
-async function drawFigures(id, boxes, summary, variant) {
+async function drawFigures(id, boxes, summary, variant, gen) {
   const hasCheckpoints = (summary.groups || []).some((g) => (g.points || []).length > 0);
   const hasFinals = (summary.finals || []).length > 0;
   await Promise.all([...boxes.entries()].map(async ([name, box]) => {
@@ -509,16 +502,20 @@ async function drawFigures(id, boxes, summary, variant) {
     }
     try {
       const res = await fetch(figureUrl(id, name, variant), { cache: "no-store" });
+      current(gen);
       if (res.status === 409) {
         body.replaceChildren(h("div", { class: "placeholder" }, "No data for this figure yet."));
         return;
       }
       if (!res.ok) throw new Error(`HTTP ${res.status}`);
-      const doc = new DOMParser().parseFromString(await res.text(), "image/svg+xml");
+      const text = await res.text();
+      current(gen);
+      const doc = new DOMParser().parseFromString(text, "image/svg+xml");
       const svg = doc.documentElement;
       if (svg.nodeName !== "svg") throw new Error("not an SVG document");
       body.replaceChildren(document.importNode(svg, true));
     } catch (err) {
+      if (err instanceof Superseded) throw err;
       body.replaceChildren(h("div", { class: "error-box" }, `The figure could not be drawn: ${err.message}`));
     }
   }));
@@ -662,12 +659,13 @@ const CURVES = [
   { key: "mean_lift_mm", title: "Mean lift", unit: "mm", band: true },
 ];
 
-async function viewTrial(id) {
+async function viewTrial(id, gen) {
   app.replaceChildren(h("p", { class: "muted" }, "Loading…"));
   // Kept across redraws, so a replay playing is not interrupted by the refresh.
-  const replay = replayPlayer(id);
+  const replay = replayPlayer(id, gen);
   const draw = async () => {
     const [trial, eps] = await Promise.all([api(`/api/trials/${id}`), api(`/api/trials/${id}/episodes`)]);
+    current(gen);
     const spec = trial.spec || {};
     const phases = (spec.curriculum && spec.curriculum.phases) || [];
     const switches = [];
@@ -704,12 +702,13 @@ async function viewTrial(id) {
     return trial.state;
   };
   const state = await draw();
+  current(gen);
   if (state === "running" || state === "queued") {
     let busy = false;
     every(4000, async () => {
       if (busy) return;
       busy = true;
-      try { await draw(); } finally { busy = false; }
+      try { await draw().catch(ignoreSuperseded); } finally { busy = false; }
     });
   }
 }
@@ -722,7 +721,7 @@ const REPLAY_SPEEDS = [0.25, 0.5, 1, 2, 4];
 /** Drawing scale: SVG units per metre, and pad-force arrows in metres per newton. */
 const PX_PER_M = 2000, ARROW_M_PER_N = 0.02;
 
-function replayPlayer(trialId) {
+function replayPlayer(trialId, gen) {
   const select = h("select", { id: "replay-episode", "aria-label": "checkpoint" });
   const play = h("button", { id: "replay-play", type: "button" }, "Pause");
   const speed = h("select", { id: "replay-speed", "aria-label": "speed" },
@@ -775,7 +774,11 @@ function replayPlayer(trialId) {
     show(Number(scrubber.value));
   });
   const load = async (episode) => {
-    if (!loaded.has(episode)) loaded.set(episode, await api(`/api/trials/${trialId}/replays/${episode}`));
+    if (!loaded.has(episode)) {
+      const fetched = await api(`/api/trials/${trialId}/replays/${episode}`);
+      current(gen);
+      loaded.set(episode, fetched);
+    }
     replay = loaded.get(episode);
     parts = buildReplayScene(svg, replay);
     scrubber.max = replay.frames.length - 1;
@@ -784,12 +787,13 @@ function replayPlayer(trialId) {
     clockS = Math.min(clockS, (replay.frames.length - 1) * frameDt());
     show(Math.floor(clockS / frameDt()));
   };
-  select.addEventListener("change", () => load(Number(select.value)));
+  select.addEventListener("change", () => load(Number(select.value)).catch(ignoreSuperseded));
   cleanups.push(() => cancelAnimationFrame(raf));
   raf = requestAnimationFrame(tick);
 
   const refresh = async () => {
     const list = (await api(`/api/trials/${trialId}/replays`)).replays;
+    current(gen);
     const key = list.map((r) => r.episode).join(",");
     if (key === known) return;
     known = key;
@@ -812,7 +816,7 @@ function buildReplayScene(svg, replay) {
   const X = (x) => W / 2 + x * PX_PER_M, Y = (z) => floorY - z * PX_PER_M;
   const band = g.lift_band_z_m;
   svg.replaceChildren(
-    s("rect", { class: "replay-band", x: 0, width: W, y: Y(band[1]), height: (band[1] - band[0]) * PX_PER_M, fill: cssVar("--band"), "fill-opacity": 0.18 }),
+    s("rect", { class: "replay-band", x: 0, width: W, y: Y(band[1]), height: (band[1] - band[0]) * PX_PER_M, fill: vocab.band_colour, "fill-opacity": 0.18 }),
     s("text", { x: W - 6, y: Y(band[1]) - 4, "text-anchor": "end", fill: "#2e7d4f", "font-size": 12 }, "lift band (ball centre)"),
     s("rect", { class: "replay-floor", x: 0, y: floorY, width: W, height: H - floorY, fill: "#d8d2c4" }),
     s("line", { x1: 0, x2: W, y1: floorY, y2: floorY, stroke: "#6b6252", "stroke-width": 2 }),
@@ -825,7 +829,7 @@ function buildReplayScene(svg, replay) {
     fingers: [0, 1, 2].map((i) => ({
       proximal: add(s("line", { class: "replay-link", stroke: i === 2 ? "#4b5563" : "#6b7280", "stroke-width": linkW, "stroke-linecap": "round", "stroke-opacity": i === 1 ? 0.6 : 1 })),
       distal: add(s("line", { class: "replay-link", stroke: i === 2 ? "#4b5563" : "#6b7280", "stroke-width": linkW, "stroke-linecap": "round", "stroke-opacity": i === 1 ? 0.6 : 1 })),
-      pad: add(s("line", { class: "replay-pad", stroke: cssVar("--band"), "stroke-width": linkW + 1, "stroke-linecap": "round" })),
+      pad: add(s("line", { class: "replay-pad", stroke: vocab.band_colour, "stroke-width": linkW + 1, "stroke-linecap": "round" })),
     })),
     ball: add(s("circle", { class: "replay-ball", r: g.ball_radius_m * PX_PER_M, fill: "#f2b134", stroke: "#a8741a", "stroke-width": 1.5 })),
     mark: add(s("line", { class: "replay-mark", stroke: "#5a3b00", "stroke-width": 3, "stroke-linecap": "round" })),
@@ -908,7 +912,7 @@ function lineChart(points, { colour, switches, total, unit, band }) {
   svg.append(grid);
   if (band) {
     svg.append(s("rect", { class: "band", x: L, width: W - L - R, y: Y(band[1]), height: Math.max(0, Y(band[0]) - Y(band[1])),
-      fill: cssVar("--band"), "fill-opacity": 0.18, stroke: cssVar("--band") }),
+      fill: vocab.band_colour, "fill-opacity": 0.18, stroke: vocab.band_colour }),
       s("text", { x: W - R - 4, y: Y(band[0]) - 4, "text-anchor": "end", fill: "#2e7d4f" }, "desired lift ± 4 mm"));
   }
   for (const sw of switches) {
@@ -941,18 +945,43 @@ function tickText(v) {
 // ---------------------------------------------------------------------------------------------
 // Router
 
+// The route's generation: route() counts every navigation, and a view that awaited anything
+// calls current(gen) before it draws or subscribes, so a stale view stops there.
+let generation = 0;
+
+class Superseded extends Error {
+  constructor() { super("the user navigated away"); }
+}
+
+/** Throws Superseded unless generation `gen` is still the one shown. */
+function current(gen) {
+  if (gen !== generation) throw new Superseded();
+}
+
+/** For a promise nobody awaits: a view that stopped because the user moved on is no error. */
+function ignoreSuperseded(err) {
+  if (!(err instanceof Superseded)) throw err;
+}
+
 async function route() {
+  const gen = ++generation;
   for (const fn of cleanups) fn();
   cleanups = [];
   const hash = location.hash || "#/sweeps";
   const [, page, id] = hash.match(/^#\/([a-z]+)(?:\/(\d+))?/) || [];
   for (const a of document.querySelectorAll("[data-nav]")) a.classList.toggle("active", a.dataset.nav === page);
   try {
-    if (page === "new") viewNew();
-    else if (page === "sweep" && id) await viewSweep(id);
-    else if (page === "trial" && id) await viewTrial(id);
-    else await viewSweeps();
+    if (!vocab) {
+      const loaded = await api("/api/vocabulary");
+      vocab = vocab || loaded;
+      current(gen);
+    }
+    if (page === "new") viewNew(gen);
+    else if (page === "sweep" && id) await viewSweep(id, gen);
+    else if (page === "trial" && id) await viewTrial(id, gen);
+    else await viewSweeps(gen);
   } catch (err) {
+    if (err instanceof Superseded || gen !== generation) return;
     app.replaceChildren(h("h1", {}, "Something went wrong"),
       h("div", { class: "error-box" }, err.status === 404 ? "Not found." : `The coordinator answered: ${err.message}`),
       h("p", {}, h("a", { href: "#/sweeps" }, "Back to the sweeps")));
