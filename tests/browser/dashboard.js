@@ -5,7 +5,11 @@
 //
 // Environment: CHROMIUM (default /usr/bin/chromium), EXPECT_CURRICULA (e.g. "C1,C3"),
 // EXPECT_TACTILE (e.g. "none,3d"), DONE_TIMEOUT_S (default 600), QUICK_PRESET_JSON (the quick
-// preset as experiment::sweep::SweepRequest::quick() serialises).
+// preset as experiment::sweep::SweepRequest::quick() serialises), EXPECT_VOCABULARY (what the
+// page must show, computed in Rust from figures::palette and experiment's presets:
+// {colours: {id: "#rrggbb"}, labels: {id: label}, tactile_labels: {mode: label},
+// band_colour, presets: [{id, name, curricula, tactile, objects, seeds, episodes,
+// steps_per_episode, lr_schedule, checkpoint_every}]}).
 // Protocol with the caller: prints "READY" once the sweep list is shown (the caller then
 // starts the worker), and lines "CHECK <what>" as checks pass; exits 1 with "FAIL <why>".
 "use strict";
@@ -27,6 +31,13 @@ const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
 const curricula = (process.env.EXPECT_CURRICULA || "").split(",").filter(Boolean);
 const tactile = (process.env.EXPECT_TACTILE || "").split(",").filter(Boolean);
 const doneTimeout = 1000 * Number(process.env.DONE_TIMEOUT_S || 600);
+const expected = JSON.parse(process.env.EXPECT_VOCABULARY || "null");
+
+/** "#1f77b4" → "rgb(31, 119, 180)", as getComputedStyle spells a colour. */
+function rgb(hex) {
+  const [r, g, b] = [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
+  return `rgb(${r}, ${g}, ${b})`;
+}
 
 function check(cond, what) {
   if (!cond) throw new Error(what);
@@ -35,6 +46,7 @@ function check(cond, what) {
 
 async function main() {
   if (!base || !sweepId || !shots) throw new Error("usage: dashboard.js <base-url> <sweep-id> <screenshot-dir>");
+  if (!expected) throw new Error("EXPECT_VOCABULARY is not set");
   if (!fs.existsSync(executablePath)) throw new Error(`no Chromium at ${executablePath}: install Debian's chromium package`);
   fs.mkdirSync(shots, { recursive: true });
   const profile = fs.mkdtempSync(path.join(os.tmpdir(), "wadd-chromium-"));
@@ -122,6 +134,26 @@ async function main() {
     }
     const rows = await page.locator("#trials-table tbody tr").count();
     check(rows === total, `the trials table has every trial (${rows})`);
+
+    // 3b. The page draws in the figures' colours and names (served by GET /api/vocabulary).
+    const swatches = async (selector) => page.$$eval(selector, (trs) => trs.map((tr) => {
+      const cell = tr.querySelector(".swatch").parentElement;
+      return { colour: getComputedStyle(tr.querySelector(".swatch")).backgroundColor, label: cell.textContent.trim() };
+    }));
+    const rankingRows = await page.$$eval(".ranking-table tbody tr", (trs) => trs.map((tr) => tr.getAttribute("data-curriculum")));
+    const rankingSwatches = await swatches(".ranking-table tbody tr");
+    check(rankingSwatches.every((s, i) => s.colour === rgb(expected.colours[rankingRows[i]]) && s.label === expected.labels[rankingRows[i]]),
+      `the ranking shows each curriculum in the figures' colour and name (${rankingSwatches.map((s) => `${s.label} ${s.colour}`)})`);
+    const trialCurricula = (await (await page.request.get(`${base}/api/sweeps/${sweepId}/trials`)).json()).trials.map((t) => t.curriculum);
+    const trialSwatches = await swatches("#trials-table tbody tr");
+    check(trialSwatches.length === trialCurricula.length
+      && trialSwatches.every((s, i) => s.colour === rgb(expected.colours[trialCurricula[i]]) && s.label === expected.labels[trialCurricula[i]]),
+      "the trials table shows each trial's curriculum in the figures' colour and name");
+    const tactileCells = await page.$$eval("#trials-table tbody tr td:nth-child(3)", (tds) => tds.map((td) => td.textContent));
+    check(tactileCells.every((t) => Object.values(expected.tactile_labels).includes(t)), `the trials table names tactile modes as the figures do (${[...new Set(tactileCells)]})`);
+    const hashed = await page.evaluate((ids) => Object.fromEntries(ids.map((id) => [id, curriculumColour(id)])), Object.keys(expected.colours));
+    check(Object.entries(expected.colours).every(([id, hex]) => hashed[id] === hex),
+      `the page colours every curriculum, a user's own too, as figures::curriculum_colour_hex does (${JSON.stringify(hashed)})`);
     await page.screenshot({ path: path.join(shots, "4-sweep.png"), fullPage: true });
     await page.locator("#figure-waddington").screenshot({ path: path.join(shots, "5-waddington.png") });
 
@@ -130,6 +162,10 @@ async function main() {
     await page.locator(".curve svg path.curve-line").first().waitFor();
     const curves = await page.locator(".curve svg path.curve-line").count();
     check(curves === 4, `the trial page draws four learning curves (${curves})`);
+    const strokes = await page.$$eval(".curve svg path.curve-line", (ps) => ps.map((p) => p.getAttribute("stroke")));
+    check(strokes.every((c) => c === expected.colours[trialCurricula[0]]), `the curves are drawn in the trial's curriculum colour (${trialCurricula[0]}: ${strokes[0]})`);
+    const band = await page.getAttribute(".curve svg rect.band", "fill");
+    check(band === expected.band_colour, `the desired lift band is the figures' colour (${band})`);
     check((await page.locator(".curve svg line.switch").count()) === 4, "each learning curve marks the curriculum switch");
     await page.screenshot({ path: path.join(shots, "6-trial.png"), fullPage: true });
 
@@ -170,9 +206,42 @@ async function main() {
 
     check(errors.length === 0, `no console errors while browsing (${errors.join(" | ")})`);
 
-    // 5. The new-sweep form refuses an invalid sweep, visibly, and stays on the form.
+    // 5. A slow answer for a page the user has left does not draw over the newer page: the
+    // sweep's status is held back until the user has moved on to the form.
+    let release, intercepted;
+    const held = new Promise((r) => { release = r; });
+    const seen = new Promise((r) => { intercepted = r; });
+    await page.route(`**/api/sweeps/${sweepId}`, async (r) => { intercepted(); await held; await r.continue(); });
+    await page.evaluate((id) => { location.hash = `#/sweep/${id}`; }, sweepId);
+    await seen;
     await page.click("a[data-nav=new]");
     await page.locator("#new-sweep").waitFor();
+    const late = page.waitForResponse((r) => r.url() === `${base}/api/sweeps/${sweepId}`);
+    release();
+    await late;
+    await page.waitForTimeout(500);
+    check((await page.locator("#new-sweep").count()) === 1 && (await page.locator("#sweep-status").count()) === 0,
+      "a sweep page answered after the user moved on does not replace the form");
+    await page.unroute(`**/api/sweeps/${sweepId}`);
+
+    // 5b. The form offers the coordinator's presets and fills in each one's values.
+    const offered = await page.$$eval("#f-preset option", (os) => os.map((o) => o.value).filter(Boolean));
+    check(JSON.stringify([...offered].sort()) === JSON.stringify(expected.presets.map((p) => p.id).sort()), `the form offers every preset (${offered})`);
+    for (const want of expected.presets) {
+      await page.selectOption("#f-preset", want.id);
+      const shown = await page.evaluate(() => {
+        const form = document.getElementById("new-sweep");
+        const checked = (key) => [...form.querySelectorAll(`input[name=${key}]:checked`)].map((b) => b.value);
+        const number = (key) => Number(form.elements[key].value);
+        return { name: form.elements.name.value, curricula: checked("curricula"), tactile: checked("tactile"), objects: checked("objects"),
+          seeds: number("seeds"), episodes: number("episodes"), steps_per_episode: number("steps_per_episode"),
+          lr_schedule: checked("lr_schedule"), checkpoint_every: number("checkpoint_every") };
+      });
+      const mismatched = Object.keys(shown).filter((k) => JSON.stringify(shown[k]) !== JSON.stringify(want[k]));
+      check(mismatched.length === 0, `preset ${want.id}: the form shows the coordinator's values (${mismatched.map((k) => `${k} ${JSON.stringify(shown[k])} ≠ ${JSON.stringify(want[k])}`).join("; ") || "all fields"})`);
+    }
+
+    // 5c. The new-sweep form refuses an invalid sweep, visibly, and stays on the form.
     for (const box of await page.locator("input[name=curricula]").all()) await box.uncheck();
     await page.fill("#f-episodes", "0");
     await page.fill("#f-name", "should be refused");

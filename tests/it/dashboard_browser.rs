@@ -3,7 +3,11 @@
 //! (Debian's `chromium`, driven by playwright-core from `tests/browser/dashboard.js`) looking
 //! at the sweep list while the worker runs, the sweep page's figures, a trial's curves and its
 //! animated replays (frames advance, pause, scrubber, speed, checkpoint selector), and the
-//! new-sweep form (refusing an invalid sweep, then creating one from the quick preset). Screenshots are kept in `target/dashboard-screenshots/`.
+//! new-sweep form (refusing an invalid sweep, then creating one from the quick preset). It also
+//! holds the page to the figures' vocabulary (colours, names, each preset's values: computed
+//! here from `figures` and `experiment`, not from the page or the coordinator's vocabulary
+//! route) and checks that an answer for a page the user has left does not draw over the newer
+//! page. Screenshots are kept in `target/dashboard-screenshots/`.
 //!
 //! Needs: `node`, `/usr/bin/chromium` (or `$CHROMIUM`) and `npm ci --prefix tests/browser`;
 //! without them the test fails and says what is missing.
@@ -77,11 +81,7 @@ struct Http {
 
 impl Http {
     fn new(base: &str) -> Self {
-        let agent = ureq::Agent::config_builder()
-            .http_status_as_error(false)
-            .timeout_global(Some(Duration::from_secs(60)))
-            .build()
-            .into();
+        let agent = ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(60))).build().into();
         Http { agent, base: base.to_string() }
     }
 
@@ -100,6 +100,39 @@ impl Http {
         let mut r = req.send_json(body).unwrap_or_else(|e| panic!("POST {path}: {e}"));
         (r.status().as_u16(), r.body_mut().read_json().unwrap_or(Value::Null))
     }
+}
+
+/// What the page must show, from the figures' palette and the presets as the coordinator
+/// resolves them (tests/browser/dashboard.js, EXPECT_VOCABULARY).
+fn expected_vocabulary() -> Value {
+    let mut colours = serde_json::Map::new();
+    // The paper's curricula, a lower-case spelling of one, and users' own ids (one not ASCII).
+    for id in figures::CURRICULUM_COLOURS.iter().map(|(id, _)| *id).chain(["c2", "my-curriculum", "C9", "lift first, then roll ü"]) {
+        colours.insert(id.to_string(), json!(figures::curriculum_colour_hex(id)));
+    }
+    let labels: serde_json::Map<String, Value> =
+        figures::CURRICULUM_COLOURS.iter().map(|(id, _)| (id.to_string(), json!(figures::curriculum_label(id)))).collect();
+    let tactile_labels: serde_json::Map<String, Value> =
+        experiment::TactileMode::ALL.iter().map(|m| (m.as_str().to_string(), json!(figures::tactile_label(m.as_str())))).collect();
+    let presets: Vec<Value> = experiment::sweep::PRESETS
+        .iter()
+        .map(|id| {
+            let def = experiment::sweep::SweepRequest::preset_named(id).unwrap().resolve().unwrap();
+            json!({
+                "id": id,
+                "name": def.name,
+                "curricula": def.curricula.iter().map(|c| c.id.as_str()).collect::<Vec<_>>(),
+                "tactile": def.tactile.iter().map(|m| m.as_str()).collect::<Vec<_>>(),
+                "objects": def.objects.iter().map(|o| o.id.as_str()).collect::<Vec<_>>(),
+                "seeds": def.seeds.len(),
+                "episodes": def.episodes,
+                "steps_per_episode": def.steps_per_episode,
+                "lr_schedule": def.lr_schedules.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+                "checkpoint_every": def.checkpoint_every,
+            })
+        })
+        .collect();
+    json!({"colours": colours, "labels": labels, "tactile_labels": tactile_labels, "band_colour": figures::BAND_HEX, "presets": presets})
 }
 
 fn start_coordinator(dir: &Path) -> (Running, String) {
@@ -187,6 +220,7 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
         .env("EXPECT_TACTILE", TACTILE.join(","))
         .env("DONE_TIMEOUT_S", "600")
         .env("QUICK_PRESET_JSON", serde_json::to_string(&experiment::sweep::SweepRequest::quick()).unwrap())
+        .env("EXPECT_VOCABULARY", expected_vocabulary().to_string())
         .current_dir(&browser_dir)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

@@ -6,7 +6,6 @@ mod common;
 mod compose_file;
 mod dashboard_browser;
 mod dashboard_palette;
-mod dashboard_presets;
 mod demo;
 mod deploy_files;
 mod e2e_workers;
