@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::names::is_printable_id;
+
 /// The rotation coefficient of the paper's curricula.
 pub const C_R: f64 = 0.51;
 /// The lift coefficient of the paper's curricula.
@@ -108,7 +110,7 @@ impl Curriculum {
     pub fn validate(&self) -> Vec<(String, String)> {
         let mut errors = Vec::new();
         // The id names the curriculum in the CSV, figures and dashboard: the sweep names' rule.
-        if self.id.chars().count() > 32 || !crate::sweep::is_printable_id(&self.id) {
+        if self.id.chars().count() > 32 || !is_printable_id(&self.id) {
             errors.push(("id".to_string(), "must be 1 to 32 printable characters, not starting with = + - @".to_string()));
         }
         if self.phases.is_empty() || self.phases.len() > 16 {

@@ -7,6 +7,7 @@
 
 pub mod curriculum;
 pub mod metrics;
+pub mod names;
 pub mod object;
 pub mod params;
 pub mod protocol;
@@ -26,12 +27,6 @@ pub use ppo_config::PpoConfig;
 pub use profile::Profile;
 pub use schedule::LrSchedule;
 pub use trial::{TactileMode, TrialSpec};
-pub use world::SimConfig;
+// The lift task's targets (SPEC §2, §5): the world's defaults, which the balls' bands use too.
+pub use world::{SimConfig, DESIRED_CENTRE_HEIGHT_M, LIFT_BAND_HALF_WIDTH_MM, LIFT_PENALTY_SCALE_PER_M};
 
-/// Desired lift of the ball centre above its resting height is derived from this absolute
-/// target height of the centre (SPEC §2: z_d = 0.060 m, i.e. 25 mm of lift for the 35 mm ball).
-pub const DESIRED_CENTRE_HEIGHT_M: f64 = 0.060;
-/// Half-width of the lift band counted as success (SPEC §5: ±4 mm).
-pub const LIFT_BAND_HALF_WIDTH_MM: f64 = 4.0;
-/// Scale of the lift penalty (SPEC §2: κ = 95 m⁻¹).
-pub const LIFT_PENALTY_SCALE_PER_M: f64 = 95.0;

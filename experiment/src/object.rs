@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::world::{DESIRED_CENTRE_HEIGHT_M, LIFT_BAND_HALF_WIDTH_MM};
+
 /// One ball. It moves only in x and z and turns only about y; a spring pulls it back to x = 0
 /// and viscous damping acts on x, z and the y rotation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -67,13 +69,13 @@ impl ObjectSpec {
     /// Desired lift of the ball centre above its resting height, in mm (SPEC §2, §5):
     /// 25 mm for the 35 mm ball, 30 mm for the 30 mm ball.
     pub fn desired_lift_mm(&self) -> f64 {
-        (crate::DESIRED_CENTRE_HEIGHT_M - self.radius_m) * 1000.0
+        (DESIRED_CENTRE_HEIGHT_M - self.radius_m) * 1000.0
     }
 
     /// The lift band counted as success, in mm of lift: desired ± 4 mm.
     pub fn lift_band_mm(&self) -> (f64, f64) {
         let d = self.desired_lift_mm();
-        (d - crate::LIFT_BAND_HALF_WIDTH_MM, d + crate::LIFT_BAND_HALF_WIDTH_MM)
+        (d - LIFT_BAND_HALF_WIDTH_MM, d + LIFT_BAND_HALF_WIDTH_MM)
     }
 
     /// Checks that every physical value is finite and in a range the simulator handles.

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ppo_config::InitScheme;
+pub use crate::world::AUTHORS_LINK_MASS_KG;
 use crate::{PpoConfig, SimConfig};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -94,8 +95,6 @@ impl Profile {
 /// observations.
 pub const LIFT_NORM_REWARD_SCALE: f64 = 0.1;
 
-/// Mass of each finger link in the authors' XML (`MOhand_ball_*.xml`: 0.068 kg per capsule).
-pub const AUTHORS_LINK_MASS_KG: f64 = 0.068;
 
 #[cfg(test)]
 mod tests {

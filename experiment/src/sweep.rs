@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::names::is_printable_id;
 use crate::params::{self, Overrides};
 use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig, Profile, SimConfig, TactileMode, TrialSpec};
 
@@ -223,222 +224,16 @@ impl SweepRequest {
         let mut errors = Vec::new();
         let mut err = |field: &str, message: String| errors.push(FieldError { field: field.to_string(), message });
 
-        let req = match self.preset.as_deref() {
-            None => self,
-            Some(p) => match SweepRequest::preset_named(p) {
-                Some(base) => self.over(base),
-                None => {
-                    err("preset", format!("unknown preset {p:?}; expected one of {PRESETS:?}"));
-                    self
-                }
-            },
-        };
-
-        let name = req.name.clone().unwrap_or_default();
-        if req.name.is_none() {
-            err("name", "is required".to_string());
-        } else if name.trim().is_empty() || name.chars().count() > 100 || name.chars().any(char::is_control) {
-            err("name", "must be 1 to 100 printable characters".to_string());
-        }
-
-        let episodes = req.episodes.unwrap_or(2000);
-        if !(1..=MAX_EPISODES).contains(&episodes) {
-            err("episodes", format!("must be 1 to {MAX_EPISODES}, got {episodes}"));
-        }
-        let steps_per_episode = req.steps_per_episode.unwrap_or(1000);
-        if !(1..=MAX_STEPS_PER_EPISODE).contains(&steps_per_episode) {
-            err("steps_per_episode", format!("must be 1 to {MAX_STEPS_PER_EPISODE}, got {steps_per_episode}"));
-        }
-        let checkpoint_every = req.checkpoint_every.unwrap_or(10);
-        if checkpoint_every > MAX_EPISODES {
-            err("checkpoint_every", format!("must be 0 to {MAX_EPISODES}, got {checkpoint_every}"));
-        }
-
-        let lr_phase_scales = req.lr_phase_scales.clone().unwrap_or_default();
-        if lr_phase_scales.len() > 16 {
-            err("lr_phase_scales", format!("at most 16 scales, got {}", lr_phase_scales.len()));
-        }
-        for (i, v) in lr_phase_scales.iter().enumerate() {
-            if !v.is_finite() || !(0.0..=10.0).contains(v) {
-                err(&format!("lr_phase_scales[{i}]"), format!("must be a finite number in [0, 10], got {v}"));
-            }
-        }
-
-        let mut curricula = Vec::new();
-        match &req.curricula {
-            None => err("curricula", "is required".to_string()),
-            Some(list) if list.is_empty() || list.len() > 32 => err("curricula", "must list 1 to 32 curricula".to_string()),
-            Some(list) => {
-                for (i, c) in list.iter().enumerate() {
-                    let resolved = match c {
-                        CurriculumRef::Preset(id) => match Curriculum::preset(id, episodes.max(1)) {
-                            // A preset has two halves, so it needs at least 2 episodes.
-                            Some(_) if episodes < 2 => {
-                                err(&format!("curricula[{i}]"), format!("preset {id} switches at the half and needs episodes of at least 2, got {episodes}"));
-                                continue;
-                            }
-                            Some(c) => c,
-                            None => {
-                                err(&format!("curricula[{i}]"), format!("unknown curriculum {id:?}; presets are C1 to C5, or give {{\"id\", \"phases\"}}"));
-                                continue;
-                            }
-                        },
-                        CurriculumRef::Custom(c) => {
-                            let problems = c.validate();
-                            for (f, m) in &problems {
-                                err(&format!("curricula[{i}].{f}"), m.clone());
-                            }
-                            if !problems.is_empty() {
-                                continue;
-                            }
-                            let total: u64 = c.phases.iter().map(|p| p.episodes as u64).sum();
-                            if total != episodes as u64 {
-                                err(&format!("curricula[{i}].phases"), format!("phase lengths sum to {total}, but episodes is {episodes}"));
-                                continue;
-                            }
-                            c.clone()
-                        }
-                    };
-                    if curricula.iter().any(|k: &Curriculum| k.id == resolved.id) {
-                        err(&format!("curricula[{i}]"), format!("curriculum id {:?} appears twice", resolved.id));
-                        continue;
-                    }
-                    curricula.push(resolved);
-                }
-            }
-        }
-
-        let mut tactile = Vec::new();
-        match &req.tactile {
-            None => err("tactile", "is required".to_string()),
-            Some(list) if list.is_empty() => err("tactile", "must list at least one tactile mode".to_string()),
-            Some(list) => {
-                for (i, t) in list.iter().enumerate() {
-                    match TactileMode::parse(t) {
-                        Some(m) if tactile.contains(&m) => err(&format!("tactile[{i}]"), format!("{t:?} appears twice")),
-                        Some(m) => tactile.push(m),
-                        None => err(&format!("tactile[{i}]"), format!("unknown tactile mode {t:?}; expected none, 3d, normal or binary")),
-                    }
-                }
-            }
-        }
-
-        let mut objects = Vec::new();
-        match &req.objects {
-            None => err("objects", "is required".to_string()),
-            Some(list) if list.is_empty() || list.len() > 32 => err("objects", "must list 1 to 32 objects".to_string()),
-            Some(list) => {
-                for (i, o) in list.iter().enumerate() {
-                    let resolved = match o {
-                        ObjectRef::Preset(id) => match ObjectSpec::preset(id) {
-                            Some(o) => o,
-                            None => {
-                                err(&format!("objects[{i}]"), format!("unknown object {id:?}; presets are O1 to O4, or give a full spec"));
-                                continue;
-                            }
-                        },
-                        ObjectRef::Custom(o) => {
-                            let problems = o.validate();
-                            for (f, m) in &problems {
-                                err(&format!("objects[{i}].{f}"), m.clone());
-                            }
-                            if !problems.is_empty() {
-                                continue;
-                            }
-                            o.clone()
-                        }
-                    };
-                    if objects.iter().any(|k: &ObjectSpec| k.id == resolved.id) {
-                        err(&format!("objects[{i}]"), format!("object id {:?} appears twice", resolved.id));
-                        continue;
-                    }
-                    objects.push(resolved);
-                }
-            }
-        }
-
-        let mut seeds = Vec::new();
-        match &req.seeds {
-            None => err("seeds", "is required".to_string()),
-            Some(Seeds::Count(n)) if *n == 0 || *n > MAX_TRIALS => err("seeds", format!("a count must be 1 to {MAX_TRIALS}, got {n}")),
-            Some(Seeds::Count(n)) => seeds.extend(1..=*n),
-            Some(Seeds::List(list)) if list.is_empty() || list.len() as u64 > MAX_TRIALS => {
-                err("seeds", format!("a list must hold 1 to {MAX_TRIALS} seeds"))
-            }
-            Some(Seeds::List(list)) => {
-                for (i, &s) in list.iter().enumerate() {
-                    if s > MAX_SEED {
-                        err(&format!("seeds[{i}]"), format!("must be at most {MAX_SEED}, got {s}"));
-                    } else if seeds.contains(&s) {
-                        err(&format!("seeds[{i}]"), format!("seed {s} appears twice"));
-                    } else {
-                        seeds.push(s);
-                    }
-                }
-            }
-        }
-
-        let mut lr_schedules = Vec::new();
-        let given = req.lr_schedule.as_ref().map(|l| l.to_vec()).unwrap_or_else(|| vec!["piecewise".to_string()]);
-        if given.is_empty() {
-            err("lr_schedule", "must name at least one schedule".to_string());
-        }
-        for (i, s) in given.iter().enumerate() {
-            let field = if matches!(req.lr_schedule, Some(OneOrMany::Many(_))) { format!("lr_schedule[{i}]") } else { "lr_schedule".to_string() };
-            match LrSchedule::parse(s) {
-                Some(l) if lr_schedules.contains(&l) => err(&field, format!("{s:?} appears twice")),
-                Some(l) => lr_schedules.push(l),
-                None => err(&field, format!("unknown schedule {s:?}; expected constant, linear or piecewise")),
-            }
-        }
-
-        let sweep_profile = match req.profile.as_deref() {
-            None => Profile::Paper,
-            Some(p) => Profile::parse(p).unwrap_or_else(|| {
-                err("profile", format!("unknown profile {p:?}; expected one of {:?}", Profile::ALL.map(Profile::as_str)));
-                Profile::Paper
-            }),
-        };
-        let empty = Overrides::new();
-        let (sweep_world, sweep_ppo) = (req.world.as_ref().unwrap_or(&empty), req.ppo.as_ref().unwrap_or(&empty));
-        let mut variants = Vec::new();
-        let given: Vec<(String, VariantRequest)> = match &req.variants {
-            None => vec![(String::new(), VariantRequest::default())],
-            Some(list) if list.is_empty() || list.len() > 32 => {
-                err("variants", "must list 1 to 32 variants".to_string());
-                Vec::new()
-            }
-            Some(list) => list.iter().enumerate().map(|(i, v)| (format!("variants[{i}]."), v.clone())).collect(),
-        };
-        for (path, v) in &given {
-            let name = v.name.clone().unwrap_or_default();
-            if !path.is_empty() {
-                if !is_printable_id(&name) {
-                    err(&format!("{path}name"), "is required: 1 to 64 printable characters, not starting with = + - @".to_string());
-                } else if variants.iter().any(|k: &Variant| k.name == name) {
-                    err(&format!("{path}name"), format!("variant {name:?} appears twice"));
-                }
-            }
-            let profile = match v.profile.as_deref() {
-                None => sweep_profile,
-                Some(p) => Profile::parse(p).unwrap_or_else(|| {
-                    err(&format!("{path}profile"), format!("unknown profile {p:?}; expected one of {:?}", Profile::ALL.map(Profile::as_str)));
-                    sweep_profile
-                }),
-            };
-            let world_over = params::merge(sweep_world, v.world.as_ref().unwrap_or(&empty));
-            let ppo_over = params::merge(sweep_ppo, v.ppo.as_ref().unwrap_or(&empty));
-            // A key given in the variant is named under it; one from the sweep, at the top.
-            let field = |section: &str, key: &str, own: &Option<Overrides>| {
-                if own.as_ref().is_some_and(|o| o.contains_key(key)) { format!("{path}{section}.{key}") } else { format!("{section}.{key}") }
-            };
-            if world_over.contains_key("steps_per_episode") {
-                err(&field("world", "steps_per_episode", &v.world), "is the trial's: set steps_per_episode at the top of the sweep".to_string());
-            }
-            let world = resolve_section(&profile.world(), &world_over, SimConfig::validate, "world", path, &v.world, &mut err);
-            let ppo = resolve_section(&profile.ppo(), &ppo_over, PpoConfig::validate, "ppo", path, &v.ppo, &mut err);
-            variants.push(Variant { name, profile, world, ppo });
-        }
+        let req = self.with_preset(&mut err);
+        let name = resolve_name(req.name.as_deref(), &mut err);
+        let (episodes, steps_per_episode, checkpoint_every) = resolve_lengths(&req, &mut err);
+        let lr_phase_scales = resolve_lr_phase_scales(req.lr_phase_scales.clone().unwrap_or_default(), &mut err);
+        let curricula = resolve_curricula(req.curricula.as_deref(), episodes, &mut err);
+        let tactile = resolve_tactile(req.tactile.as_deref(), &mut err);
+        let objects = resolve_objects(req.objects.as_deref(), &mut err);
+        let seeds = resolve_seeds(req.seeds.as_ref(), &mut err);
+        let lr_schedules = resolve_lr_schedules(req.lr_schedule.as_ref(), &mut err);
+        let variants = resolve_variants(&req, &mut err);
 
         let trials = variants.len() as u64 * curricula.len() as u64 * tactile.len() as u64 * objects.len() as u64 * seeds.len() as u64 * lr_schedules.len() as u64;
         if trials > MAX_TRIALS {
@@ -452,6 +247,266 @@ impl SweepRequest {
         }
         Ok(SweepDef { name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedules, variants, checkpoint_every, lr_phase_scales })
     }
+
+    /// The request laid over its preset, if it names one (an unknown preset is an error, and
+    /// the request stands alone).
+    fn with_preset(self, err: &mut impl FnMut(&str, String)) -> SweepRequest {
+        match self.preset.as_deref() {
+            None => self,
+            Some(p) => match SweepRequest::preset_named(p) {
+                Some(base) => self.over(base),
+                None => {
+                    err("preset", format!("unknown preset {p:?}; expected one of {PRESETS:?}"));
+                    self
+                }
+            },
+        }
+    }
+}
+
+// `SweepRequest::resolve`'s checks, one per field or factor, in the order its errors are listed.
+// Each reports through `err` and returns what it could resolve.
+
+fn resolve_name(name: Option<&str>, err: &mut impl FnMut(&str, String)) -> String {
+    match name {
+        None => err("name", "is required".to_string()),
+        Some(n) if n.trim().is_empty() || n.chars().count() > 100 || n.chars().any(char::is_control) => {
+            err("name", "must be 1 to 100 printable characters".to_string())
+        }
+        Some(_) => {}
+    }
+    name.unwrap_or_default().to_string()
+}
+
+/// Episodes, steps per episode and the checkpoint interval, with their defaults.
+fn resolve_lengths(req: &SweepRequest, err: &mut impl FnMut(&str, String)) -> (u32, u32, u32) {
+    let episodes = req.episodes.unwrap_or(2000);
+    if !(1..=MAX_EPISODES).contains(&episodes) {
+        err("episodes", format!("must be 1 to {MAX_EPISODES}, got {episodes}"));
+    }
+    let steps_per_episode = req.steps_per_episode.unwrap_or(1000);
+    if !(1..=MAX_STEPS_PER_EPISODE).contains(&steps_per_episode) {
+        err("steps_per_episode", format!("must be 1 to {MAX_STEPS_PER_EPISODE}, got {steps_per_episode}"));
+    }
+    let checkpoint_every = req.checkpoint_every.unwrap_or(10);
+    if checkpoint_every > MAX_EPISODES {
+        err("checkpoint_every", format!("must be 0 to {MAX_EPISODES}, got {checkpoint_every}"));
+    }
+    (episodes, steps_per_episode, checkpoint_every)
+}
+
+fn resolve_lr_phase_scales(scales: Vec<f64>, err: &mut impl FnMut(&str, String)) -> Vec<f64> {
+    if scales.len() > 16 {
+        err("lr_phase_scales", format!("at most 16 scales, got {}", scales.len()));
+    }
+    for (i, v) in scales.iter().enumerate() {
+        if !v.is_finite() || !(0.0..=10.0).contains(v) {
+            err(&format!("lr_phase_scales[{i}]"), format!("must be a finite number in [0, 10], got {v}"));
+        }
+    }
+    scales
+}
+
+fn resolve_curricula(list: Option<&[CurriculumRef]>, episodes: u32, err: &mut impl FnMut(&str, String)) -> Vec<Curriculum> {
+    let mut curricula = Vec::new();
+    match list {
+        None => err("curricula", "is required".to_string()),
+        Some(list) if list.is_empty() || list.len() > 32 => err("curricula", "must list 1 to 32 curricula".to_string()),
+        Some(list) => {
+            for (i, c) in list.iter().enumerate() {
+                let Some(resolved) = resolve_curriculum(i, c, episodes, err) else { continue };
+                if curricula.iter().any(|k: &Curriculum| k.id == resolved.id) {
+                    err(&format!("curricula[{i}]"), format!("curriculum id {:?} appears twice", resolved.id));
+                    continue;
+                }
+                curricula.push(resolved);
+            }
+        }
+    }
+    curricula
+}
+
+/// `curricula[i]`: a preset spread over `episodes`, or a custom curriculum that sums to them.
+fn resolve_curriculum(i: usize, c: &CurriculumRef, episodes: u32, err: &mut impl FnMut(&str, String)) -> Option<Curriculum> {
+    match c {
+        CurriculumRef::Preset(id) => match Curriculum::preset(id, episodes.max(1)) {
+            // A preset has two halves, so it needs at least 2 episodes.
+            Some(_) if episodes < 2 => {
+                err(&format!("curricula[{i}]"), format!("preset {id} switches at the half and needs episodes of at least 2, got {episodes}"));
+                None
+            }
+            Some(c) => Some(c),
+            None => {
+                err(&format!("curricula[{i}]"), format!("unknown curriculum {id:?}; presets are C1 to C5, or give {{\"id\", \"phases\"}}"));
+                None
+            }
+        },
+        CurriculumRef::Custom(c) => {
+            let problems = c.validate();
+            for (f, m) in &problems {
+                err(&format!("curricula[{i}].{f}"), m.clone());
+            }
+            if !problems.is_empty() {
+                return None;
+            }
+            let total: u64 = c.phases.iter().map(|p| p.episodes as u64).sum();
+            if total != episodes as u64 {
+                err(&format!("curricula[{i}].phases"), format!("phase lengths sum to {total}, but episodes is {episodes}"));
+                return None;
+            }
+            Some(c.clone())
+        }
+    }
+}
+
+fn resolve_tactile(list: Option<&[String]>, err: &mut impl FnMut(&str, String)) -> Vec<TactileMode> {
+    let mut tactile = Vec::new();
+    match list {
+        None => err("tactile", "is required".to_string()),
+        Some([]) => err("tactile", "must list at least one tactile mode".to_string()),
+        Some(list) => {
+            for (i, t) in list.iter().enumerate() {
+                match TactileMode::parse(t) {
+                    Some(m) if tactile.contains(&m) => err(&format!("tactile[{i}]"), format!("{t:?} appears twice")),
+                    Some(m) => tactile.push(m),
+                    None => err(&format!("tactile[{i}]"), format!("unknown tactile mode {t:?}; expected none, 3d, normal or binary")),
+                }
+            }
+        }
+    }
+    tactile
+}
+
+fn resolve_objects(list: Option<&[ObjectRef]>, err: &mut impl FnMut(&str, String)) -> Vec<ObjectSpec> {
+    let mut objects = Vec::new();
+    match list {
+        None => err("objects", "is required".to_string()),
+        Some(list) if list.is_empty() || list.len() > 32 => err("objects", "must list 1 to 32 objects".to_string()),
+        Some(list) => {
+            for (i, o) in list.iter().enumerate() {
+                let Some(resolved) = resolve_object(i, o, err) else { continue };
+                if objects.iter().any(|k: &ObjectSpec| k.id == resolved.id) {
+                    err(&format!("objects[{i}]"), format!("object id {:?} appears twice", resolved.id));
+                    continue;
+                }
+                objects.push(resolved);
+            }
+        }
+    }
+    objects
+}
+
+/// `objects[i]`: a preset, or a custom ball that passes its checks.
+fn resolve_object(i: usize, o: &ObjectRef, err: &mut impl FnMut(&str, String)) -> Option<ObjectSpec> {
+    match o {
+        ObjectRef::Preset(id) => {
+            let preset = ObjectSpec::preset(id);
+            if preset.is_none() {
+                err(&format!("objects[{i}]"), format!("unknown object {id:?}; presets are O1 to O4, or give a full spec"));
+            }
+            preset
+        }
+        ObjectRef::Custom(o) => {
+            let problems = o.validate();
+            for (f, m) in &problems {
+                err(&format!("objects[{i}].{f}"), m.clone());
+            }
+            problems.is_empty().then(|| o.clone())
+        }
+    }
+}
+
+fn resolve_seeds(given: Option<&Seeds>, err: &mut impl FnMut(&str, String)) -> Vec<u64> {
+    let mut seeds = Vec::new();
+    match given {
+        None => err("seeds", "is required".to_string()),
+        Some(Seeds::Count(n)) if *n == 0 || *n > MAX_TRIALS => err("seeds", format!("a count must be 1 to {MAX_TRIALS}, got {n}")),
+        Some(Seeds::Count(n)) => seeds.extend(1..=*n),
+        Some(Seeds::List(list)) if list.is_empty() || list.len() as u64 > MAX_TRIALS => err("seeds", format!("a list must hold 1 to {MAX_TRIALS} seeds")),
+        Some(Seeds::List(list)) => {
+            for (i, &s) in list.iter().enumerate() {
+                if s > MAX_SEED {
+                    err(&format!("seeds[{i}]"), format!("must be at most {MAX_SEED}, got {s}"));
+                } else if seeds.contains(&s) {
+                    err(&format!("seeds[{i}]"), format!("seed {s} appears twice"));
+                } else {
+                    seeds.push(s);
+                }
+            }
+        }
+    }
+    seeds
+}
+
+/// One schedule or a list of them (default `piecewise`); a list's entries are named by index.
+fn resolve_lr_schedules(given: Option<&OneOrMany<String>>, err: &mut impl FnMut(&str, String)) -> Vec<LrSchedule> {
+    let mut lr_schedules = Vec::new();
+    let names = given.map(|l| l.to_vec()).unwrap_or_else(|| vec!["piecewise".to_string()]);
+    if names.is_empty() {
+        err("lr_schedule", "must name at least one schedule".to_string());
+    }
+    for (i, s) in names.iter().enumerate() {
+        let field = if matches!(given, Some(OneOrMany::Many(_))) { format!("lr_schedule[{i}]") } else { "lr_schedule".to_string() };
+        match LrSchedule::parse(s) {
+            Some(l) if lr_schedules.contains(&l) => err(&field, format!("{s:?} appears twice")),
+            Some(l) => lr_schedules.push(l),
+            None => err(&field, format!("unknown schedule {s:?}; expected constant, linear or piecewise")),
+        }
+    }
+    lr_schedules
+}
+
+/// The sweep's variants (one unnamed when it lists none), each its profile's world and learner
+/// with the sweep's overrides and then its own laid over.
+fn resolve_variants(req: &SweepRequest, err: &mut impl FnMut(&str, String)) -> Vec<Variant> {
+    let sweep_profile = match req.profile.as_deref() {
+        None => Profile::Paper,
+        Some(p) => Profile::parse(p).unwrap_or_else(|| {
+            err("profile", format!("unknown profile {p:?}; expected one of {:?}", Profile::ALL.map(Profile::as_str)));
+            Profile::Paper
+        }),
+    };
+    let empty = Overrides::new();
+    let (sweep_world, sweep_ppo) = (req.world.as_ref().unwrap_or(&empty), req.ppo.as_ref().unwrap_or(&empty));
+    let mut variants = Vec::new();
+    let given: Vec<(String, VariantRequest)> = match &req.variants {
+        None => vec![(String::new(), VariantRequest::default())],
+        Some(list) if list.is_empty() || list.len() > 32 => {
+            err("variants", "must list 1 to 32 variants".to_string());
+            Vec::new()
+        }
+        Some(list) => list.iter().enumerate().map(|(i, v)| (format!("variants[{i}]."), v.clone())).collect(),
+    };
+    for (path, v) in &given {
+        let name = v.name.clone().unwrap_or_default();
+        if !path.is_empty() {
+            if !is_printable_id(&name) {
+                err(&format!("{path}name"), "is required: 1 to 64 printable characters, not starting with = + - @".to_string());
+            } else if variants.iter().any(|k: &Variant| k.name == name) {
+                err(&format!("{path}name"), format!("variant {name:?} appears twice"));
+            }
+        }
+        let profile = match v.profile.as_deref() {
+            None => sweep_profile,
+            Some(p) => Profile::parse(p).unwrap_or_else(|| {
+                err(&format!("{path}profile"), format!("unknown profile {p:?}; expected one of {:?}", Profile::ALL.map(Profile::as_str)));
+                sweep_profile
+            }),
+        };
+        let world_over = params::merge(sweep_world, v.world.as_ref().unwrap_or(&empty));
+        let ppo_over = params::merge(sweep_ppo, v.ppo.as_ref().unwrap_or(&empty));
+        // A key given in the variant is named under it; one from the sweep, at the top.
+        let field = |section: &str, key: &str, own: &Option<Overrides>| {
+            if own.as_ref().is_some_and(|o| o.contains_key(key)) { format!("{path}{section}.{key}") } else { format!("{section}.{key}") }
+        };
+        if world_over.contains_key("steps_per_episode") {
+            err(&field("world", "steps_per_episode", &v.world), "is the trial's: set steps_per_episode at the top of the sweep".to_string());
+        }
+        let world = resolve_section(&profile.world(), &world_over, SimConfig::validate, "world", path, &v.world, err);
+        let ppo = resolve_section(&profile.ppo(), &ppo_over, PpoConfig::validate, "ppo", path, &v.ppo, err);
+        variants.push(Variant { name, profile, world, ppo });
+    }
+    variants
 }
 
 /// A profile's config with its overrides laid over and validated; every bad key or value is
@@ -493,12 +548,6 @@ fn merged(base: Option<Overrides>, over: Option<Overrides>) -> Option<Overrides>
         (Some(b), Some(o)) => Some(params::merge(&b, &o)),
         (b, o) => o.or(b),
     }
-}
-
-/// Names users give (variant names): printable, not empty, and not text a spreadsheet would
-/// evaluate as a formula.
-pub fn is_printable_id(s: &str) -> bool {
-    !s.trim().is_empty() && s.chars().count() <= 64 && !s.chars().any(char::is_control) && !s.starts_with(['=', '+', '-', '@'])
 }
 
 /// One bad field of a request.

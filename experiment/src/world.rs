@@ -12,6 +12,16 @@ pub const AUTHORS_PALM_ABOVE_HINGES_M: f64 = 0.010;
 pub const AUTHORS_SLIDE_FRICTION_DAMPING_NS_PER_M: f64 = 413.0;
 pub const AUTHORS_MCP_FRICTION_DAMPING_NMS_PER_RAD: f64 = 0.117;
 pub const AUTHORS_PIP_FRICTION_DAMPING_NMS_PER_RAD: f64 = 0.017;
+/// Mass of each finger link in the authors' XML (`MOhand_ball_*.xml`: 0.068 kg per capsule).
+pub const AUTHORS_LINK_MASS_KG: f64 = 0.068;
+
+/// Desired lift of the ball centre above its resting height is derived from this absolute
+/// target height of the centre (SPEC §2: z_d = 0.060 m, i.e. 25 mm of lift for the 35 mm ball).
+pub const DESIRED_CENTRE_HEIGHT_M: f64 = 0.060;
+/// Half-width of the lift band counted as success (SPEC §5: ±4 mm).
+pub const LIFT_BAND_HALF_WIDTH_MM: f64 = 4.0;
+/// Scale of the lift penalty (SPEC §2: κ = 95 m⁻¹).
+pub const LIFT_PENALTY_SCALE_PER_M: f64 = 95.0;
 
 /// Which finger, in the order of the action and observation vectors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -259,9 +269,9 @@ impl Default for SimConfig {
             reset_ball_angle_noise_rad: 0.0,
             reset_linear_velocity_noise_m_s: 0.0,
             reset_angular_velocity_noise_rad_s: 0.0,
-            desired_centre_height_m: crate::DESIRED_CENTRE_HEIGHT_M,
-            lift_penalty_scale_per_m: crate::LIFT_PENALTY_SCALE_PER_M,
-            lift_band_half_width_mm: crate::LIFT_BAND_HALF_WIDTH_MM,
+            desired_centre_height_m: DESIRED_CENTRE_HEIGHT_M,
+            lift_penalty_scale_per_m: LIFT_PENALTY_SCALE_PER_M,
+            lift_band_half_width_mm: LIFT_BAND_HALF_WIDTH_MM,
         }
     }
 }
@@ -282,7 +292,7 @@ impl SimConfig {
             mount_height_m: paper.mount_height_m + AUTHORS_PALM_ABOVE_HINGES_M,
             finger_bases_m: [below_palm(index), below_palm(middle), below_palm(thumb)],
             slide_start_m: 0.0,
-            link_mass_kg: crate::profile::AUTHORS_LINK_MASS_KG,
+            link_mass_kg: AUTHORS_LINK_MASS_KG,
             knuckle_radius_m: 0.010,
             knuckle_length_m: 0.010,
             knuckle_mass_kg: 1000.0 * std::f64::consts::PI * 0.010 * 0.010 * 0.010,
