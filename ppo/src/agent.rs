@@ -1,17 +1,18 @@
 //! The learner: policy net, log-std, value net, Adam and the sampling RNG, with the seeded
 //! construction that makes a trial reproducible bit for bit.
 
+use experiment::ppo_config::Backprop;
 use experiment::PpoConfig;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::adam::Adam;
+use crate::checkpoint::{Reader, Writer, STATE_FORMAT};
+use crate::error::PpoError;
 use crate::fused::Workspace;
 use crate::gaussian;
 use crate::nets::{Mlp, ObsNorm};
 use crate::policy::Policy;
-use crate::update::Backprop;
-use crate::PpoError;
 
 /// RNG streams drawn from the one trial seed.
 const INIT_STREAM: u64 = 0;
@@ -67,7 +68,6 @@ impl Agent {
         obs_norm: Option<ObsNorm>,
         updates: u64,
     ) -> Result<Self, PpoError> {
-        crate::init_single_thread();
         let mut agent = Agent {
             obs_dim: pi.n_in(),
             act_dim: pi.n_out(),
@@ -153,5 +153,66 @@ impl Agent {
             Some(n) => obs.chunks(self.obs_dim).flat_map(|o| n.apply(o)).collect(),
             None => obs.to_vec(),
         }
+    }
+}
+
+impl Agent {
+    /// The full training state (both nets, log-std, Adam moments and step, RNG position,
+    /// observation statistics, update count). The `PpoConfig` is not stored: the caller owns it
+    /// (it is part of the trial spec) and passes it back to [`Agent::from_state_bytes`].
+    pub fn state_bytes(&self) -> Vec<u8> {
+        let mut w = Writer::default();
+        w.meta.insert("format".into(), STATE_FORMAT.into());
+        w.mlp("pi", &self.pi);
+        w.f32("log_std", vec![self.log_std.len()], &self.log_std);
+        w.mlp("vf", &self.vf);
+        for (k, (m, v)) in self.adam.m.iter().zip(&self.adam.v).enumerate() {
+            w.f32(&format!("adam.m{k:02}"), vec![m.len()], m);
+            w.f32(&format!("adam.v{k:02}"), vec![v.len()], v);
+        }
+        w.obs_norm(&self.obs_norm);
+        let pos = self.rng.get_word_pos();
+        w.u64("adam.t", &[self.adam.t]);
+        w.u64("updates", &[self.updates]);
+        w.u8("rng.seed", &self.rng.get_seed());
+        w.u64("rng.stream", &[self.rng.get_stream()]);
+        w.u64("rng.word_pos", &[pos as u64, (pos >> 64) as u64]);
+        w.finish()
+    }
+
+    /// Restores a learner saved by [`Agent::state_bytes`]; it continues exactly where that one
+    /// stopped.
+    pub fn from_state_bytes(bytes: &[u8], cfg: PpoConfig) -> Result<Self, PpoError> {
+        let r = Reader::new(bytes, STATE_FORMAT)?;
+        let pi = r.mlp("pi")?;
+        let vf = r.mlp("vf")?;
+        let (_, log_std) = r.f32("log_std")?;
+        if log_std.len() != pi.n_out() || vf.n_out() != 1 || vf.n_in() != pi.n_in() {
+            return Err(PpoError::Format("nets do not match each other".into()));
+        }
+        let mut adam = Adam::new(&[], cfg.adam_eps);
+        adam.t = r.scalar_u64("adam.t")?;
+        for k in 0..13 {
+            adam.m.push(r.f32(&format!("adam.m{k:02}"))?.1);
+            adam.v.push(r.f32(&format!("adam.v{k:02}"))?.1);
+        }
+        let seed: [u8; 32] = r.u8("rng.seed")?.try_into().map_err(|_| PpoError::Format("rng.seed: expected 32 bytes".into()))?;
+        let mut rng = ChaCha8Rng::from_seed(seed);
+        rng.set_stream(r.scalar_u64("rng.stream")?);
+        let pos = match r.u64("rng.word_pos")?[..] {
+            [lo, hi] => lo as u128 | (hi as u128) << 64,
+            _ => return Err(PpoError::Format("rng.word_pos: expected two words".into())),
+        };
+        rng.set_word_pos(pos);
+        let obs_norm = r.obs_norm()?;
+        if cfg.obs_norm != obs_norm.is_some() || pi.layers[0].n_out != cfg.hidden {
+            return Err(PpoError::Format("checkpoint does not match the PPO config".into()));
+        }
+        let agent = Agent::assemble(cfg, pi, log_std, vf, Some(adam), rng, obs_norm, r.scalar_u64("updates")?)?;
+        let sizes = agent.param_sizes();
+        if agent.adam.m.iter().map(Vec::len).ne(sizes.iter().copied()) || agent.adam.v.iter().map(Vec::len).ne(sizes.iter().copied()) {
+            return Err(PpoError::Format("Adam moments do not match the nets".into()));
+        }
+        Ok(agent)
     }
 }

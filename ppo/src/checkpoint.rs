@@ -1,19 +1,15 @@
-//! The learner's full state as safetensors bytes: parameters and Adam moments (f32 tensors),
-//! observation statistics (f64), counters and the RNG's seed and position (u64, u8). The
-//! header's `__metadata__` holds only the format name: safetensors writes metadata from a hash
+//! The file formats, as safetensors bytes: a policy file ([`POLICY_FORMAT`], read and written by
+//! `policy.rs`) and the learner's full state ([`STATE_FORMAT`], by `agent.rs`): parameters and
+//! Adam moments (f32 tensors), observation statistics (f64), counters and the RNG's seed and
+//! position (u64, u8). The header's `__metadata__` holds only the format name: safetensors writes metadata from a hash
 //! map in arbitrary order, and the same state must give the same bytes.
 
 use std::collections::HashMap;
 
-use experiment::PpoConfig;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
-use crate::adam::Adam;
-use crate::agent::Agent;
+use crate::error::PpoError;
 use crate::nets::{Dense, Mlp, ObsNorm};
-use crate::PpoError;
 
 pub(crate) const STATE_FORMAT: &str = "waddington-ppo-state/1";
 pub(crate) const POLICY_FORMAT: &str = "waddington-policy/1";
@@ -129,66 +125,5 @@ impl<'a> Reader<'a> {
         }
         let count = self.f64("obs_norm.count")?.first().copied().ok_or_else(|| PpoError::Format("obs_norm.count empty".into()))?;
         Ok(Some(ObsNorm { mean: self.f64("obs_norm.mean")?, var: self.f64("obs_norm.var")?, count }))
-    }
-}
-
-impl Agent {
-    /// The full training state (both nets, log-std, Adam moments and step, RNG position,
-    /// observation statistics, update count). The `PpoConfig` is not stored: the caller owns it
-    /// (it is part of the trial spec) and passes it back to [`Agent::from_state_bytes`].
-    pub fn state_bytes(&self) -> Vec<u8> {
-        let mut w = Writer::default();
-        w.meta.insert("format".into(), STATE_FORMAT.into());
-        w.mlp("pi", &self.pi);
-        w.f32("log_std", vec![self.log_std.len()], &self.log_std);
-        w.mlp("vf", &self.vf);
-        for (k, (m, v)) in self.adam.m.iter().zip(&self.adam.v).enumerate() {
-            w.f32(&format!("adam.m{k:02}"), vec![m.len()], m);
-            w.f32(&format!("adam.v{k:02}"), vec![v.len()], v);
-        }
-        w.obs_norm(&self.obs_norm);
-        let pos = self.rng.get_word_pos();
-        w.u64("adam.t", &[self.adam.t]);
-        w.u64("updates", &[self.updates]);
-        w.u8("rng.seed", &self.rng.get_seed());
-        w.u64("rng.stream", &[self.rng.get_stream()]);
-        w.u64("rng.word_pos", &[pos as u64, (pos >> 64) as u64]);
-        w.finish()
-    }
-
-    /// Restores a learner saved by [`Agent::state_bytes`]; it continues exactly where that one
-    /// stopped.
-    pub fn from_state_bytes(bytes: &[u8], cfg: PpoConfig) -> Result<Self, PpoError> {
-        let r = Reader::new(bytes, STATE_FORMAT)?;
-        let pi = r.mlp("pi")?;
-        let vf = r.mlp("vf")?;
-        let (_, log_std) = r.f32("log_std")?;
-        if log_std.len() != pi.n_out() || vf.n_out() != 1 || vf.n_in() != pi.n_in() {
-            return Err(PpoError::Format("nets do not match each other".into()));
-        }
-        let mut adam = Adam::new(&[], cfg.adam_eps);
-        adam.t = r.scalar_u64("adam.t")?;
-        for k in 0..13 {
-            adam.m.push(r.f32(&format!("adam.m{k:02}"))?.1);
-            adam.v.push(r.f32(&format!("adam.v{k:02}"))?.1);
-        }
-        let seed: [u8; 32] = r.u8("rng.seed")?.try_into().map_err(|_| PpoError::Format("rng.seed: expected 32 bytes".into()))?;
-        let mut rng = ChaCha8Rng::from_seed(seed);
-        rng.set_stream(r.scalar_u64("rng.stream")?);
-        let pos = match r.u64("rng.word_pos")?[..] {
-            [lo, hi] => lo as u128 | (hi as u128) << 64,
-            _ => return Err(PpoError::Format("rng.word_pos: expected two words".into())),
-        };
-        rng.set_word_pos(pos);
-        let obs_norm = r.obs_norm()?;
-        if cfg.obs_norm != obs_norm.is_some() || pi.layers[0].n_out != cfg.hidden {
-            return Err(PpoError::Format("checkpoint does not match the PPO config".into()));
-        }
-        let agent = Agent::assemble(cfg, pi, log_std, vf, Some(adam), rng, obs_norm, r.scalar_u64("updates")?)?;
-        let sizes = agent.param_sizes();
-        if agent.adam.m.iter().map(Vec::len).ne(sizes.iter().copied()) || agent.adam.v.iter().map(Vec::len).ne(sizes.iter().copied()) {
-            return Err(PpoError::Format("Adam moments do not match the nets".into()));
-        }
-        Ok(agent)
     }
 }

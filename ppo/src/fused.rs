@@ -10,7 +10,7 @@
 //!   forward   h1 = tanh(x·W1 + b1),  h2 = tanh(h1·W2 + b2),  y = h2·W3 + b3   (μ or V)
 //!   policy    z = (a − μ)/σ,  log π = −½Σ_j z_j² − Σ_j log σ_j − ½A·ln 2π,  r = exp(log π − log π_old)
 //!   loss      L = −(1/B)Σ m·r·Â − c_ent·Σ_j log σ_j + c_vf·(1/B)Σ ℓ
-//!             m = 1 where r·Â ≤ clip(r, 1 ± ε)·Â, else 0 (update.rs's mask trick);
+//!             m = 1 where r·Â ≤ clip(r, 1 ± ε)·Â, else 0 (loss.rs's mask trick);
 //!             ℓ = (V − R)², or with clip_value max((V − R)², (V_c − R)²),
 //!             V_c = V_old + clamp(V − V_old, −ε, ε)
 //!   backward  g = ∂L/∂log π = −m·r·Â/B;  ∂L/∂μ_j = g·z_j/σ_j;
@@ -25,51 +25,7 @@
 
 use crate::gaussian::LN_2PI;
 use crate::nets::{fast_tanh, Dense, Mlp};
-use crate::update::{ratio_stats, surrogate_mask, UpdateStats};
-
-/// Per-sample arrays of a rollout, or of one minibatch gathered from it: `obs` `[B, d]`,
-/// `actions` `[B, A]`, and per row Â, R, log π_old and V_old.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Samples {
-    pub obs: Vec<f32>,
-    pub actions: Vec<f32>,
-    pub adv: Vec<f32>,
-    pub ret: Vec<f32>,
-    pub old_logp: Vec<f32>,
-    pub old_v: Vec<f32>,
-}
-
-impl Samples {
-    pub fn rows(&self) -> usize {
-        self.adv.len()
-    }
-
-    /// Rows `idx` of `all`, into this buffer (which keeps its capacity between minibatches).
-    pub fn gather(&mut self, all: &Samples, idx: &[usize]) {
-        let n = all.rows();
-        let rows = |dst: &mut Vec<f32>, src: &[f32]| {
-            let w = src.len() / n;
-            dst.clear();
-            idx.iter().for_each(|&i| dst.extend_from_slice(&src[i * w..(i + 1) * w]));
-        };
-        rows(&mut self.obs, &all.obs);
-        rows(&mut self.actions, &all.actions);
-        rows(&mut self.adv, &all.adv);
-        rows(&mut self.ret, &all.ret);
-        rows(&mut self.old_logp, &all.old_logp);
-        rows(&mut self.old_v, &all.old_v);
-    }
-}
-
-/// The loss's coefficients for one minibatch step.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct LossCoefs {
-    /// ε·lrmult, for the ratio and (option) the value clip.
-    pub eps: f64,
-    pub ent_coef: f64,
-    pub vf_coef: f64,
-    pub clip_value: bool,
-}
+use crate::loss::{ratio_stats, surrogate_mask, LossCoefs, Samples, UpdateStats};
 
 /// An MLP's activations on a batch: both hidden layers (kept for the backward) and the output.
 #[derive(Debug, Default)]

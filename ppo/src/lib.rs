@@ -20,16 +20,22 @@
 //! element. A minibatch step of 64 costs ≈ 0.12 ms against candle's ≈ 0.33 ms (measured on a
 //! loaded machine); the update ≈ 14 µs per sample at 8 epochs against ≈ 45 µs. Both use
 //! [`nets::fast_tanh`] (libm's scalar `tanhf` was two thirds of a candle minibatch step) and
-//! take the clipped surrogate's gradient through a mask computed from the ratio (`update.rs`).
+//! take the clipped surrogate's gradient through a mask computed from the ratio (`loss.rs`).
+//!
+//! Modules, each using only those before it: `error`, `gaussian`, `adam`, `gae`, `rollout`, `nets`;
+//! `checkpoint` (the file formats); `policy`; `loss` (what the update and its gradient codes
+//! exchange); `fused` and `reference` (the two gradient codes); `agent`; `update`; `pendulum`.
 //!
 //! **Architecture Invariant:** no I/O except reading and writing policy files; no serde_json.
 
 pub mod adam;
 pub mod agent;
 pub mod checkpoint;
+mod error;
 mod fused;
 pub mod gae;
 pub mod gaussian;
+mod loss;
 pub mod nets;
 pub mod pendulum;
 pub mod policy;
@@ -38,32 +44,8 @@ pub mod rollout;
 pub mod update;
 
 pub use agent::Agent;
+pub use error::PpoError;
 pub use policy::Policy;
+pub use reference::init_single_thread;
 pub use rollout::{Rollout, StepEnd};
 pub use update::{Backprop, UpdateStats};
-
-#[derive(Debug, thiserror::Error)]
-pub enum PpoError {
-    #[error("invalid PPO config: {0}")]
-    Config(String),
-    #[error("empty rollout")]
-    EmptyRollout,
-    #[error("tensor: {0}")]
-    Candle(#[from] candle_core::Error),
-    #[error("bad model file: {0}")]
-    Format(String),
-    #[error("io: {0}")]
-    Io(std::io::Error),
-}
-
-/// Makes candle's matmul single-threaded (it reads `RAYON_NUM_THREADS` on every call, and hands
-/// tiny matmuls to rayon otherwise, which is ten times slower here). Sets the variable once, if
-/// the user has not set it; call it early (the agent calls it on construction).
-pub fn init_single_thread() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        if std::env::var_os("RAYON_NUM_THREADS").is_none() {
-            std::env::set_var("RAYON_NUM_THREADS", "1");
-        }
-    });
-}

@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use crate::checkpoint::{Reader, Writer, POLICY_FORMAT, STATE_FORMAT};
+use crate::error::PpoError;
 use crate::nets::{Mlp, ObsNorm};
-use crate::PpoError;
 
 /// The policy net, its log-std (kept for the record) and the observation statistics it was
 /// trained with, if any. Saved as safetensors.

@@ -2,17 +2,33 @@
 //! that the hand-written path (`fused.rs`) is tested against, and the update's path under
 //! [`Backprop::Candle`](crate::Backprop). It builds candle variables from the master parameters
 //! on every call, as a reference may; it is several times slower than the fused path.
+//!
+//! Its products run on the calling thread ([`init_single_thread`]): each worker slot is a thread
+//! of its own, and the results must not depend on how many there are.
 
 use candle_core::{Device, Tensor, Var, D};
 
-use crate::fused::{LossCoefs, Samples};
+use crate::error::PpoError;
 use crate::gaussian;
+use crate::loss::{ratio_stats, surrogate_mask, LossCoefs, Samples, UpdateStats};
 use crate::nets::{Mlp, MlpVars};
-use crate::update::{ratio_stats, surrogate_mask, UpdateStats};
-use crate::PpoError;
+
+/// Keeps candle's matrix products on the calling thread, without touching the environment.
+///
+/// candle 0.11 reads `RAYON_NUM_THREADS` on every product and, unless it says 1, asks gemm for
+/// rayon parallelism; gemm then splits a product across threads once its work (m·n·k) passes
+/// gemm's threading threshold, as the update's batched forwards over a 1,000-step rollout do.
+/// Raising that threshold out of reach (an atomic inside gemm, safe to set from any thread at
+/// any time) keeps every product on one thread whatever the environment says. Elementwise ops
+/// on tensors of 64 Ki elements or more (rollouts of over 1,024 steps) may still use candle's
+/// own thread pool; their results are the same on any number of threads.
+pub fn init_single_thread() {
+    gemm::set_threading_threshold(usize::MAX);
+}
 
 /// log π_old and V_old of every row of `obs` / `actions`, in one batched candle forward.
 pub(crate) fn log_probs_and_values(pi: &Mlp, log_std: &[f32], vf: &Mlp, obs: &[f32], actions: &[f32]) -> Result<(Vec<f32>, Vec<f32>), PpoError> {
+    init_single_thread();
     let dev = Device::Cpu;
     let (n, a) = (actions.len() / log_std.len(), log_std.len());
     let obs_t = Tensor::from_slice(obs, (n, obs.len() / n), &dev)?;
@@ -24,6 +40,7 @@ pub(crate) fn log_probs_and_values(pi: &Mlp, log_std: &[f32], vf: &Mlp, obs: &[f
 
 /// V of every row of `obs`.
 pub(crate) fn values(vf: &Mlp, obs: &[f32]) -> Result<Vec<f32>, PpoError> {
+    init_single_thread();
     let dev = Device::Cpu;
     let t = Tensor::from_slice(obs, (obs.len() / vf.n_in(), vf.n_in()), &dev)?;
     Ok(MlpVars::new(vf, &dev)?.forward(&t)?.squeeze(1)?.to_vec1()?)
@@ -32,6 +49,7 @@ pub(crate) fn values(vf: &Mlp, obs: &[f32]) -> Result<Vec<f32>, PpoError> {
 /// The loss on `b` and its gradient for the 13 parameter arrays (policy w1 … b3, log σ,
 /// value w1 … b3), with the minibatch's statistics.
 pub(crate) fn loss_gradient(pi: &Mlp, log_std: &[f32], vf: &Mlp, b: &Samples, c: LossCoefs) -> Result<(Vec<Vec<f32>>, UpdateStats), PpoError> {
+    init_single_thread();
     let dev = Device::Cpu;
     let (rows, a) = (b.rows(), log_std.len());
     let pi_vars = MlpVars::new(pi, &dev)?;
@@ -43,7 +61,7 @@ pub(crate) fn loss_gradient(pi: &Mlp, log_std: &[f32], vf: &Mlp, b: &Samples, c:
     let actions = Tensor::from_slice(&b.actions, (rows, a), &dev)?;
     let (ret, old_v) = (vec(&b.ret)?, vec(&b.old_v)?);
 
-    // Clipped surrogate, its gradient through the mask (update.rs).
+    // Clipped surrogate, its gradient through the mask (loss.rs).
     let mean = pi_vars.forward(&obs)?;
     let logp = gaussian::log_prob(&mean, log_std, &actions)?;
     let log_ratio = (&logp - &vec(&b.old_logp)?)?;

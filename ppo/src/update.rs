@@ -8,25 +8,15 @@
 
 use rand::Rng;
 
+use crate::adam::Adam;
 use crate::agent::Agent;
-use crate::fused::{self, LossCoefs, Samples};
+use crate::error::PpoError;
+use crate::fused;
 use crate::gae::gae;
+pub use crate::loss::UpdateStats;
+use crate::loss::{LossCoefs, Samples};
 use crate::reference;
 use crate::rollout::{Rollout, StepEnd};
-use crate::PpoError;
-
-/// What an update reports, averaged over its minibatch steps.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct UpdateStats {
-    pub policy_loss: f64,
-    pub value_loss: f64,
-    pub entropy: f64,
-    /// E[(r − 1) − ln r], the low-variance KL estimator CleanRL logs.
-    pub approx_kl: f64,
-    /// Fraction of samples whose ratio left [1 − ε, 1 + ε].
-    pub clip_frac: f64,
-    pub minibatch_steps: u32,
-}
 
 pub use experiment::ppo_config::Backprop;
 
@@ -153,7 +143,7 @@ impl Agent {
                 g.iter_mut().flatten().for_each(|x| *x *= s);
             }
         }
-        let mut adam = std::mem::replace(&mut self.adam, crate::adam::Adam::new(&[], 0.0));
+        let mut adam = std::mem::replace(&mut self.adam, Adam::new(&[], 0.0));
         adam.step(&mut self.params_mut(), &g, alpha);
         self.adam = adam;
         self.work.grads = g;
@@ -164,29 +154,6 @@ impl Agent {
         }
         Ok(stats)
     }
-}
-
-/// min(r·Â, clip(r)·Â) is r·Â where that term is the smaller one and a constant elsewhere, so
-/// its gradient is that of mean(m·r·Â) with m = 1 there and 0 elsewhere. Choosing the mask from
-/// the ratio's values (rather than with candle's clamp/minimum ops, whose backward is a dozen
-/// ops each) gives the same gradient, including at ties. Writes m·Â per row into `masked_adv`
-/// and returns Σ min(r·Â, clip(r)·Â).
-pub(crate) fn surrogate_mask(r: &[f32], adv: &[f32], eps: f64, masked_adv: &mut [f32]) -> f64 {
-    let mut surrogate = 0f64;
-    for ((&r, &a), m) in r.iter().zip(adv).zip(masked_adv) {
-        let (unclipped, clipped) = (r * a, r.clamp(1.0 - eps as f32, 1.0 + eps as f32) * a);
-        surrogate += unclipped.min(clipped) as f64;
-        *m = if unclipped <= clipped { a } else { 0.0 };
-    }
-    surrogate
-}
-
-/// approx_kl and clip_frac of a minibatch from its log r and r.
-pub(crate) fn ratio_stats(log_ratio: &[f32], r: &[f32], eps: f64) -> (f64, f64) {
-    let m = log_ratio.len() as f64;
-    let approx_kl = log_ratio.iter().map(|&x| (x as f64).exp() - 1.0 - x as f64).sum::<f64>() / m;
-    let clip_frac = r.iter().filter(|&&x| (x as f64 - 1.0).abs() > eps).count() as f64 / m;
-    (approx_kl, clip_frac)
 }
 
 /// (x − mean) / (std + 1e-8) in place.
