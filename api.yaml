@@ -774,7 +774,7 @@ components:
             - {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
         profile:
           type: string
-          enum: [paper, authors, lift, lift-norm]
+          enum: [paper, authors, lift, lift-norm, lift-batch]
           description: |
             The study profile: the world and learner every trial starts from (docs/profiles.md).
             `paper` (default) is the paper's text; `authors` the authors' released code as it ran;
@@ -798,7 +798,7 @@ components:
             required: [name]
             properties:
               name: {type: string, minLength: 1, maxLength: 64, description: 'printable; not starting with = + - @'}
-              profile: {type: string, enum: [paper, authors, lift, lift-norm]}
+              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch]}
               world: {$ref: '#/components/schemas/WorldOverrides'}
               ppo: {$ref: '#/components/schemas/PpoOverrides'}
         checkpoint_every: {type: integer, minimum: 0, description: the worker checkpoints after every this many episodes (default 10)}
@@ -896,7 +896,7 @@ components:
             type: object
             properties:
               name: {type: string}
-              profile: {type: string, enum: [paper, authors, lift, lift-norm]}
+              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch]}
               world: {type: object}
               ppo: {type: object}
         checkpoint_every: {type: integer}

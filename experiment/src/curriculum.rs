@@ -57,10 +57,7 @@ impl Curriculum {
         let half = episodes / 2;
         Some(Curriculum {
             id: id.to_ascii_uppercase(),
-            phases: vec![
-                Phase { episodes: half, c_r: first.0, c_l: first.1 },
-                Phase { episodes: episodes - half, c_r: second.0, c_l: second.1 },
-            ],
+            phases: vec![Phase { episodes: half, c_r: first.0, c_l: first.1 }, Phase { episodes: episodes - half, c_r: second.0, c_l: second.1 }],
         })
     }
 

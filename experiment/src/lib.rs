@@ -10,10 +10,10 @@ pub mod metrics;
 pub mod names;
 pub mod object;
 pub mod params;
-pub mod protocol;
-pub mod replay;
 pub mod ppo_config;
 pub mod profile;
+pub mod protocol;
+pub mod replay;
 pub mod schedule;
 pub mod stats;
 pub mod sweep;
@@ -29,4 +29,3 @@ pub use schedule::LrSchedule;
 pub use trial::{TactileMode, TrialSpec};
 // The lift task's targets (SPEC §2, §5): the world's defaults, which the balls' bands use too.
 pub use world::{SimConfig, DESIRED_CENTRE_HEIGHT_M, LIFT_BAND_HALF_WIDTH_MM, LIFT_PENALTY_SCALE_PER_M};
-

@@ -139,7 +139,10 @@ impl PpoConfig {
         if self.rollout_steps > 1_000_000 {
             errors.push(("rollout_steps", format!("must be 0 (one episode) to 1000000, got {}", self.rollout_steps)));
         }
-        if self.lr_phase_end_samples.len() > 16 || self.lr_phase_end_samples.windows(2).any(|w| w[0] >= w[1]) || self.lr_phase_end_samples.first() == Some(&0) {
+        if self.lr_phase_end_samples.len() > 16
+            || self.lr_phase_end_samples.windows(2).any(|w| w[0] >= w[1])
+            || self.lr_phase_end_samples.first() == Some(&0)
+        {
             errors.push(("lr_phase_end_samples", "must be at most 16 increasing positive sample counts".to_string()));
         }
         if let Some([lo, hi]) = self.log_std_range {

@@ -29,10 +29,15 @@ pub enum Profile {
     /// (docs/reproduction.md §1.2); not the paper's Table 3: a documented departure.
     #[serde(rename = "lift-norm")]
     LiftNorm,
+    /// `lift-norm` with four episodes (4,000 control steps) per PPO update instead of one: the
+    /// same gradient steps per sample, each update's advantages from four episodes. The hold
+    /// screen's candidate (docs/reproduction/hold/); not the paper's Table 3.
+    #[serde(rename = "lift-batch")]
+    LiftBatch,
 }
 
 impl Profile {
-    pub const ALL: [Profile; 4] = [Profile::Paper, Profile::Authors, Profile::Lift, Profile::LiftNorm];
+    pub const ALL: [Profile; 5] = [Profile::Paper, Profile::Authors, Profile::Lift, Profile::LiftNorm, Profile::LiftBatch];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -40,6 +45,7 @@ impl Profile {
             Profile::Authors => "authors",
             Profile::Lift => "lift",
             Profile::LiftNorm => "lift-norm",
+            Profile::LiftBatch => "lift-batch",
         }
     }
 
@@ -53,7 +59,7 @@ impl Profile {
         match self {
             Profile::Paper => paper,
             Profile::Authors => SimConfig::authors(),
-            Profile::Lift | Profile::LiftNorm => SimConfig { link_mass_kg: AUTHORS_LINK_MASS_KG, ..paper },
+            Profile::Lift | Profile::LiftNorm | Profile::LiftBatch => SimConfig { link_mass_kg: AUTHORS_LINK_MASS_KG, ..paper },
         }
     }
 
@@ -86,15 +92,18 @@ impl Profile {
                 ..paper
             },
             Profile::LiftNorm => PpoConfig { obs_norm: true, reward_scale: LIFT_NORM_REWARD_SCALE, ..Profile::Lift.ppo() },
+            Profile::LiftBatch => PpoConfig { rollout_steps: LIFT_BATCH_ROLLOUT_STEPS, ..Profile::LiftNorm.ppo() },
         }
     }
 }
+
+/// The `lift-batch` learner's rollout: four of the paper's 1,000-step episodes per update.
+pub const LIFT_BATCH_ROLLOUT_STEPS: u32 = 4000;
 
 /// The `lift-norm` learner's reward scale: returns at rest are ≈ −116 (1.16 per step over
 /// γ = 0.99's horizon), so its value targets are ≈ −12, of the order of its normalised
 /// observations.
 pub const LIFT_NORM_REWARD_SCALE: f64 = 0.1;
-
 
 #[cfg(test)]
 mod tests {
@@ -128,5 +137,13 @@ mod tests {
         let lift = Profile::Lift.ppo();
         assert_eq!(Profile::LiftNorm.ppo(), PpoConfig { obs_norm: true, reward_scale: 0.1, ..lift });
         assert!(!lift.obs_norm && lift.reward_scale == 1.0);
+    }
+
+    #[test]
+    fn lift_batch_is_lift_norm_with_four_episode_rollouts_only() {
+        // The hold screen ran as `lift-norm` with this one override; this keeps it reproducible
+        // under the profile's name.
+        assert_eq!(Profile::LiftBatch.ppo(), PpoConfig { rollout_steps: 4000, ..Profile::LiftNorm.ppo() });
+        assert_eq!(Profile::LiftBatch.world(), Profile::LiftNorm.world());
     }
 }

@@ -235,7 +235,12 @@ impl SweepRequest {
         let lr_schedules = resolve_lr_schedules(req.lr_schedule.as_ref(), &mut err);
         let variants = resolve_variants(&req, &mut err);
 
-        let trials = variants.len() as u64 * curricula.len() as u64 * tactile.len() as u64 * objects.len() as u64 * seeds.len() as u64 * lr_schedules.len() as u64;
+        let trials = variants.len() as u64
+            * curricula.len() as u64
+            * tactile.len() as u64
+            * objects.len() as u64
+            * seeds.len() as u64
+            * lr_schedules.len() as u64;
         if trials > MAX_TRIALS {
             err("trials", format!("the sweep expands into {trials} trials; at most {MAX_TRIALS} are allowed"));
         } else if trials * episodes as u64 > MAX_EPISODE_ROWS {
@@ -245,7 +250,19 @@ impl SweepRequest {
         if !errors.is_empty() {
             return Err(errors);
         }
-        Ok(SweepDef { name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedules, variants, checkpoint_every, lr_phase_scales })
+        Ok(SweepDef {
+            name,
+            curricula,
+            tactile,
+            objects,
+            seeds,
+            episodes,
+            steps_per_episode,
+            lr_schedules,
+            variants,
+            checkpoint_every,
+            lr_phase_scales,
+        })
     }
 
     /// The request laid over its preset, if it names one (an unknown preset is an error, and
@@ -422,7 +439,9 @@ fn resolve_seeds(given: Option<&Seeds>, err: &mut impl FnMut(&str, String)) -> V
         None => err("seeds", "is required".to_string()),
         Some(Seeds::Count(n)) if *n == 0 || *n > MAX_TRIALS => err("seeds", format!("a count must be 1 to {MAX_TRIALS}, got {n}")),
         Some(Seeds::Count(n)) => seeds.extend(1..=*n),
-        Some(Seeds::List(list)) if list.is_empty() || list.len() as u64 > MAX_TRIALS => err("seeds", format!("a list must hold 1 to {MAX_TRIALS} seeds")),
+        Some(Seeds::List(list)) if list.is_empty() || list.len() as u64 > MAX_TRIALS => {
+            err("seeds", format!("a list must hold 1 to {MAX_TRIALS} seeds"))
+        }
         Some(Seeds::List(list)) => {
             for (i, &s) in list.iter().enumerate() {
                 if s > MAX_SEED {
@@ -497,7 +516,11 @@ fn resolve_variants(req: &SweepRequest, err: &mut impl FnMut(&str, String)) -> V
         let ppo_over = params::merge(sweep_ppo, v.ppo.as_ref().unwrap_or(&empty));
         // A key given in the variant is named under it; one from the sweep, at the top.
         let field = |section: &str, key: &str, own: &Option<Overrides>| {
-            if own.as_ref().is_some_and(|o| o.contains_key(key)) { format!("{path}{section}.{key}") } else { format!("{section}.{key}") }
+            if own.as_ref().is_some_and(|o| o.contains_key(key)) {
+                format!("{path}{section}.{key}")
+            } else {
+                format!("{section}.{key}")
+            }
         };
         if world_over.contains_key("steps_per_episode") {
             err(&field("world", "steps_per_episode", &v.world), "is the trial's: set steps_per_episode at the top of the sweep".to_string());
@@ -524,7 +547,11 @@ fn resolve_section<T: Serialize + serde::de::DeserializeOwned + Clone>(
 ) -> T {
     let field = |key: &str| {
         let mine = own.as_ref().is_some_and(|o| o.contains_key(key.split('[').next().unwrap_or(key)));
-        if mine { format!("{path}{section}.{key}") } else { format!("{section}.{key}") }
+        if mine {
+            format!("{path}{section}.{key}")
+        } else {
+            format!("{section}.{key}")
+        }
     };
     match params::apply(base, overrides) {
         Ok(c) => {
@@ -704,10 +731,8 @@ mod tests {
 
     #[test]
     fn preset_curricula_need_two_episodes() {
-        let req: SweepRequest = serde_json::from_str(
-            r#"{"name": "one", "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": 1, "episodes": 1}"#,
-        )
-        .unwrap();
+        let req: SweepRequest =
+            serde_json::from_str(r#"{"name": "one", "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": 1, "episodes": 1}"#).unwrap();
         let errors = req.resolve().unwrap_err();
         assert_eq!(errors[0].field, "curricula[0]", "{errors:?}");
     }

@@ -400,7 +400,7 @@ impl SimConfig {
         if self.stabilization_iterations > 100 {
             errors.push(("stabilization_iterations", format!("must be 0 to 100, got {}", self.stabilization_iterations)));
         }
-        if self.knuckle_radius_m > 0.0 && !(self.knuckle_length_m > 0.0) {
+        if self.knuckle_radius_m > 0.0 && self.knuckle_length_m.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             errors.push(("knuckle_length_m", "must be positive when knuckle_radius_m is".to_string()));
         }
         if !(self.slide_range_m[0]..=self.slide_range_m[1]).contains(&self.slide_start_m) {
@@ -423,7 +423,11 @@ impl SimConfig {
     /// Control range of a finger joint's actuator in [`ActionMapping::Physical`] (the index's
     /// joint range, for every finger: the thumb's actuators have gear −1).
     pub fn ctrl_range_rad(&self, joint: usize) -> [f64; 2] {
-        if joint == 0 { self.q1_range_rad } else { self.q2_range_rad }
+        if joint == 0 {
+            self.q1_range_rad
+        } else {
+            self.q2_range_rad
+        }
     }
 
     /// The joint angle a physical control value commands (gear −1 on the thumb).

@@ -42,11 +42,10 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
         return Err(FigureError::NoData);
     }
     let curricula: Vec<String> = canvas::distinct(&pts, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
-    let rows: Vec<(String, String, String)> =
-        canvas::distinct(&pts, |p| (p.object.clone(), schedule_rank(&p.lr_schedule), tactile_rank(&p.tactile)))
-            .into_iter()
-            .map(|(o, (_, s), (_, t))| (o, s, t))
-            .collect();
+    let rows: Vec<(String, String, String)> = canvas::distinct(&pts, |p| (p.object.clone(), schedule_rank(&p.lr_schedule), tactile_rank(&p.tactile)))
+        .into_iter()
+        .map(|(o, (_, s), (_, t))| (o, s, t))
+        .collect();
     let several_objects = canvas::distinct(&pts, |p| p.object.clone()).len() > 1;
     let several_schedules = canvas::distinct(&pts, |p| p.lr_schedule.clone()).len() > 1;
     let episodes = canvas::distinct(&pts, |p| p.episode);
@@ -59,10 +58,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let y_range = canvas::padded(r_lo, r_hi, 1.0);
 
     let size = (PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + rows.len() as u32 * PANEL_H);
-    let legend: Vec<LegendEntry> = curricula
-        .iter()
-        .map(|c| LegendEntry { colour: curriculum_colour(c), glyph: Glyph::Box, text: curriculum_label(c) })
-        .collect();
+    let legend: Vec<LegendEntry> =
+        curricula.iter().map(|c| LegendEntry { colour: curriculum_colour(c), glyph: Glyph::Box, text: curriculum_label(c) }).collect();
     let title = canvas::title_text(data, "cumulative reward per episode at each checkpoint");
 
     canvas::render_svg("reward-boxplots", data.complete, size, |root, marks| {
@@ -70,11 +67,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
         let panels = body.margin(0, 0, 10, 10).split_evenly((rows.len(), 1));
         for (area, (object, schedule, tactile)) in panels.iter().zip(&rows) {
             let caption = canvas::panel_caption(&tactile_label(tactile), object, several_objects, schedule, several_schedules);
-            let in_panel: Vec<&TrialPoint> = pts
-                .iter()
-                .copied()
-                .filter(|p| &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile)
-                .collect();
+            let in_panel: Vec<&TrialPoint> =
+                pts.iter().copied().filter(|p| &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile).collect();
             let layout = Layout { curricula: &curricula, episodes: &episodes, box_w };
             draw_panel(area, marks, &caption, object, tactile, &in_panel, &layout, x_range.clone(), y_range.clone())?;
         }
@@ -113,11 +107,7 @@ fn draw_panel(
         let colour = curriculum_colour(curriculum);
         marks.open(area, &[("class", "curriculum-boxes"), ("data-curriculum", curriculum)])?;
         for &episode in layout.episodes {
-            let values: Vec<f64> = pts
-                .iter()
-                .filter(|p| &p.curriculum == curriculum && p.episode == episode)
-                .map(|p| p.cumulative_reward)
-                .collect();
+            let values: Vec<f64> = pts.iter().filter(|p| &p.curriculum == curriculum && p.episode == episode).map(|p| p.cumulative_reward).collect();
             let Some(b) = BoxStats::of(&values) else { continue };
             let centre = episode as f64 + (ci as f64 - (k - 1.0) / 2.0) * layout.box_w;
             let (l, r) = (centre - layout.box_w * 0.42, centre + layout.box_w * 0.42);

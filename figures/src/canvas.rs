@@ -117,9 +117,7 @@ pub(crate) fn render_svg(
         root.present().map_err(draw_error)?;
     }
     let svg = marks.apply(&buf);
-    let root_attrs = format!(
-        "<svg class=\"wadd-figure\" data-figure=\"{figure_name}\" data-complete=\"{complete}\" font-family=\"{FONT}\" "
-    );
+    let root_attrs = format!("<svg class=\"wadd-figure\" data-figure=\"{figure_name}\" data-complete=\"{complete}\" font-family=\"{FONT}\" ");
     Ok(svg.replacen("<svg ", &root_attrs, 1))
 }
 
@@ -279,7 +277,11 @@ pub(crate) fn tick(v: &f64) -> String {
     }
     let text = format!("{:.4}", v);
     let text = text.trim_end_matches('0').trim_end_matches('.');
-    if text == "-0" { "0".to_string() } else { text.to_string() }
+    if text == "-0" {
+        "0".to_string()
+    } else {
+        text.to_string()
+    }
 }
 
 /// A panel's title: what it shows, then the object and the LR schedule when the figure has
@@ -309,7 +311,8 @@ mod tests {
     fn group_placeholders_become_g_elements() {
         let mut marks = Marks::default();
         marks.tags.push("<g class=\"a\">".into());
-        let svg = "<svg>\n<text x=\"0\">\n@@wadd-open-0@@\n</text>\n<circle/>\n<text x=\"0\">\n@@wadd-close@@\n</text>\n<text>\nkept\n</text>\n</svg>\n";
+        let svg =
+            "<svg>\n<text x=\"0\">\n@@wadd-open-0@@\n</text>\n<circle/>\n<text x=\"0\">\n@@wadd-close@@\n</text>\n<text>\nkept\n</text>\n</svg>\n";
         assert_eq!(marks.apply(svg), "<svg>\n<g class=\"a\">\n<circle/>\n</g>\n<text>\nkept\n</text>\n</svg>\n");
     }
 }

@@ -15,11 +15,8 @@ const PANEL_H: u32 = 330;
 const BAR_W: u32 = 110;
 
 pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
-    let finals: Vec<&TrialPoint> = data
-        .finals
-        .iter()
-        .filter(|p| p.rotations.is_finite() && p.mean_lift_mm.is_finite() && p.cumulative_reward.is_finite())
-        .collect();
+    let finals: Vec<&TrialPoint> =
+        data.finals.iter().filter(|p| p.rotations.is_finite() && p.mean_lift_mm.is_finite() && p.cumulative_reward.is_finite()).collect();
     if finals.is_empty() {
         return Err(FigureError::NoData);
     }
@@ -58,15 +55,12 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
                 let pts: Vec<&TrialPoint> = finals
                     .iter()
                     .copied()
-                    .filter(|p| {
-                        &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile && &p.curriculum == curriculum
-                    })
+                    .filter(|p| &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile && &p.curriculum == curriculum)
                     .collect();
                 let what = format!("{} · {}", curriculum_label(curriculum), tactile_label(tactile));
                 let caption = canvas::panel_caption(&what, object, several_objects, schedule, several_schedules);
-                let desired = pts.first().map(|p| p.desired_lift_mm).or_else(|| {
-                    finals.iter().find(|p| &p.object == object).map(|p| p.desired_lift_mm)
-                });
+                let desired =
+                    pts.first().map(|p| p.desired_lift_mm).or_else(|| finals.iter().find(|p| &p.object == object).map(|p| p.desired_lift_mm));
                 let panel = Panel { caption: &caption, curriculum, tactile, object, desired };
                 draw_panel(&panels[r * cols as usize + c], marks, &panel, &pts, &reward_t, x_range.clone(), y_range.clone())?;
             }
@@ -116,9 +110,9 @@ fn draw_panel(
         chart.draw_series([Rectangle::new(band, band_colour().mix(0.15).filled())])?;
         chart.draw_series([Rectangle::new(band, band_colour().stroke_width(2))])?;
     }
-    chart.draw_series(pts.iter().map(|p| {
-        Circle::new((p.rotations.max(0.0), p.mean_lift_mm), 4, viridis(reward_t(p.cumulative_reward)).mix(0.85).filled())
-    }))?;
+    chart.draw_series(
+        pts.iter().map(|p| Circle::new((p.rotations.max(0.0), p.mean_lift_mm), 4, viridis(reward_t(p.cumulative_reward)).mix(0.85).filled())),
+    )?;
     marks.close(area)?;
     Ok(())
 }

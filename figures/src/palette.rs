@@ -6,8 +6,7 @@ use plotters::style::RGBColor;
 
 /// The paper's curricula in order, with their colours (matplotlib's "tab10" order, the
 /// default of the seaborn plots the paper's figures were made with).
-pub const CURRICULUM_COLOURS: [(&str, &str); 5] =
-    [("C1", "#1f77b4"), ("C2", "#ff7f0e"), ("C3", "#2ca02c"), ("C4", "#d62728"), ("C5", "#9467bd")];
+pub const CURRICULUM_COLOURS: [(&str, &str); 5] = [("C1", "#1f77b4"), ("C2", "#ff7f0e"), ("C3", "#2ca02c"), ("C4", "#d62728"), ("C5", "#9467bd")];
 
 /// Colours for a user's own curricula, chosen by a stable hash of the id.
 pub const EXTRA_COLOURS: [&str; 5] = ["#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"];
@@ -76,17 +75,8 @@ pub(crate) fn hex_colour(hex: &str) -> RGBColor {
 
 /// A perceptually ordered colour map (viridis, 9 stops) for values in [0, 1].
 pub(crate) fn viridis(t: f64) -> RGBColor {
-    const STOPS: [(u8, u8, u8); 9] = [
-        (68, 1, 84),
-        (71, 44, 122),
-        (59, 81, 139),
-        (44, 113, 142),
-        (33, 144, 141),
-        (39, 173, 129),
-        (92, 200, 99),
-        (170, 220, 50),
-        (253, 231, 37),
-    ];
+    const STOPS: [(u8, u8, u8); 9] =
+        [(68, 1, 84), (71, 44, 122), (59, 81, 139), (44, 113, 142), (33, 144, 141), (39, 173, 129), (92, 200, 99), (170, 220, 50), (253, 231, 37)];
     let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
     let pos = t * (STOPS.len() - 1) as f64;
     let i = (pos.floor() as usize).min(STOPS.len() - 2);

@@ -10,7 +10,9 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::canvas::{self, band_colour, Area, DrawResult, Glyph, LegendEntry, Marks, FONT};
-use crate::palette::{curriculum_colour, curriculum_label, curriculum_rank, schedule_colour, schedule_label, schedule_rank, tactile_label, tactile_rank};
+use crate::palette::{
+    curriculum_colour, curriculum_label, curriculum_rank, schedule_colour, schedule_label, schedule_rank, tactile_label, tactile_rank,
+};
 use crate::{EpisodeBand, FigureData, FigureError};
 
 const PANEL_W: u32 = 900;
@@ -22,10 +24,7 @@ const PANEL_H: u32 = 380;
 pub fn episodes_to_band_after_switch(bands: &[EpisodeBand], switch_after: u32) -> Option<u32> {
     let mut after: Vec<&EpisodeBand> = bands.iter().filter(|b| b.episode > switch_after).collect();
     after.sort_by_key(|b| b.episode);
-    after
-        .iter()
-        .find(|b| (b.mean_lift_mm - b.desired_lift_mm).abs() <= crate::BAND_HALF_WIDTH_MM)
-        .map(|b| b.episode - switch_after)
+    after.iter().find(|b| (b.mean_lift_mm - b.desired_lift_mm).abs() <= crate::BAND_HALF_WIDTH_MM).map(|b| b.episode - switch_after)
 }
 
 type GroupKey = ((usize, String), (usize, String), String);
@@ -56,10 +55,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let x_range = 1.0..episode_max as f64;
 
     let size = (PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + groups.len() as u32 * PANEL_H);
-    let mut legend: Vec<LegendEntry> = schedules
-        .iter()
-        .map(|s| LegendEntry { colour: schedule_colour(s), glyph: Glyph::Line, text: schedule_label(s) })
-        .collect();
+    let mut legend: Vec<LegendEntry> =
+        schedules.iter().map(|s| LegendEntry { colour: schedule_colour(s), glyph: Glyph::Line, text: schedule_label(s) }).collect();
     legend.push(LegendEntry { colour: band_colour(), glyph: Glyph::Box, text: "desired lift ± 4 mm".into() });
     let title = canvas::title_text(data, "mean lift ± 1 s.d. over episodes per learning-rate schedule");
 

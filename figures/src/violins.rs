@@ -74,11 +74,8 @@ impl Measure {
 }
 
 pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
-    let pts: Vec<&TrialPoint> = data
-        .finals
-        .iter()
-        .filter(|p| p.mean_lift_mm.is_finite() && p.rotations.is_finite() && p.desired_lift_mm.is_finite())
-        .collect();
+    let pts: Vec<&TrialPoint> =
+        data.finals.iter().filter(|p| p.mean_lift_mm.is_finite() && p.rotations.is_finite() && p.desired_lift_mm.is_finite()).collect();
     if pts.is_empty() {
         return Err(FigureError::NoData);
     }
@@ -146,8 +143,7 @@ fn draw_panel(root: &Area, area: &Area, marks: &mut Marks, panel: &Panel, pts: &
     let mut violins = Vec::new();
     for (ci, curriculum) in groups.curricula.iter().enumerate() {
         for (ti, tactile) in groups.tactiles.iter().enumerate() {
-            let sample: Vec<f64> =
-                pts.iter().filter(|p| &p.curriculum == curriculum && &p.tactile == tactile).map(|p| measure.value(p)).collect();
+            let sample: Vec<f64> = pts.iter().filter(|p| &p.curriculum == curriculum && &p.tactile == tactile).map(|p| measure.value(p)).collect();
             if sample.is_empty() {
                 continue;
             }

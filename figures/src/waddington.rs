@@ -61,12 +61,7 @@ pub fn waddington_paths(checkpoints: &[TrialPoint]) -> Vec<Path> {
             curriculum,
             points: by_episode
                 .into_iter()
-                .map(|(episode, (n, rot, lift))| PathPoint {
-                    episode,
-                    count: n,
-                    rotations: rot / n as f64,
-                    lift_success_pct: lift / n as f64,
-                })
+                .map(|(episode, (n, rot, lift))| PathPoint { episode, count: n, rotations: rot / n as f64, lift_success_pct: lift / n as f64 })
                 .collect(),
         })
         .collect()
@@ -82,8 +77,7 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let several_objects = canvas::distinct(&paths, |p| p.object.clone()).len() > 1;
     let several_schedules = canvas::distinct(&paths, |p| p.lr_schedule.clone()).len() > 1;
     let tactiles: Vec<String> = canvas::distinct(&paths, |p| tactile_rank(&p.tactile)).into_iter().map(|(_, t)| t).collect();
-    let curricula: Vec<String> =
-        canvas::distinct(&paths, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
+    let curricula: Vec<String> = canvas::distinct(&paths, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
 
     let all = paths.iter().flat_map(|p| &p.points);
     let max_rot = all.clone().map(|p| p.rotations).fold(0.0, f64::max);
@@ -95,10 +89,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let cols = tactiles.len() as u32;
     let row_count = rows.len() as u32;
     let size = (cols * PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + row_count * PANEL_H);
-    let mut legend: Vec<LegendEntry> = curricula
-        .iter()
-        .map(|c| LegendEntry { colour: curriculum_colour(c), glyph: Glyph::Line, text: curriculum_label(c) })
-        .collect();
+    let mut legend: Vec<LegendEntry> =
+        curricula.iter().map(|c| LegendEntry { colour: curriculum_colour(c), glyph: Glyph::Line, text: curriculum_label(c) }).collect();
     if !data.switch_after_episodes.is_empty() {
         legend.push(LegendEntry { colour: RGBColor(60, 60, 60), glyph: Glyph::Diamond, text: "curriculum switch".into() });
     }
@@ -110,10 +102,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
         for (r, (object, schedule)) in rows.iter().enumerate() {
             for (c, tactile) in tactiles.iter().enumerate() {
                 let area = &panels[r * cols as usize + c];
-                let in_panel: Vec<&Path> = paths
-                    .iter()
-                    .filter(|p| &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile)
-                    .collect();
+                let in_panel: Vec<&Path> =
+                    paths.iter().filter(|p| &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile).collect();
                 let caption = canvas::panel_caption(&tactile_label(tactile), object, several_objects, schedule, several_schedules);
                 let panel = Panel { caption: &caption, object, schedule, tactile };
                 draw_panel(root, area, marks, &panel, &in_panel, data, x_range.clone(), y_range.clone())?;
@@ -145,13 +135,7 @@ fn draw_panel(
     let count = paths.len().to_string();
     marks.open(
         area,
-        &[
-            ("class", "waddington-panel"),
-            ("data-object", object),
-            ("data-lr-schedule", schedule),
-            ("data-tactile", tactile),
-            ("data-paths", &count),
-        ],
+        &[("class", "waddington-panel"), ("data-object", object), ("data-lr-schedule", schedule), ("data-tactile", tactile), ("data-paths", &count)],
     )?;
     let mut chart = ChartBuilder::on(area)
         .caption(panel.caption, (FONT, 18))
@@ -209,7 +193,15 @@ fn draw_panel(
             // Ends and the switch are labelled first, so they win where labels would overlap.
             let last = path.points.last().map(|q| q.episode) == Some(p.episode);
             let first = path.points.first().map(|q| q.episode) == Some(p.episode);
-            let rank = if last { 0 } else if first { 1 } else if switch_marked.contains(&p.episode) { 2 } else { 3 };
+            let rank = if last {
+                0
+            } else if first {
+                1
+            } else if switch_marked.contains(&p.episode) {
+                2
+            } else {
+                3
+            };
             labels.push((rank, at, p.episode, colour));
         }
         marks.close(area)?;

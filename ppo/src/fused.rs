@@ -24,8 +24,8 @@
 //! order of every sum is fixed, so a run gives the same bits every time.
 
 use crate::gaussian::LN_2PI;
-use crate::nets::{fast_tanh, Dense, Mlp};
 use crate::loss::{ratio_stats, surrogate_mask, LossCoefs, Samples, UpdateStats};
+use crate::nets::{fast_tanh, Dense, Mlp};
 
 /// An MLP's activations on a batch: both hidden layers (kept for the backward) and the output.
 #[derive(Debug, Default)]
@@ -387,7 +387,8 @@ mod tests {
         let vf = Mlp::init(OBS, 64, 1, scheme, 1.0, &mut ChaCha8Rng::seed_from_u64(seed + 200));
         let log_std: Vec<f32> = (0..ACT).map(|_| -0.5 + normal(0.3)).collect();
         let obs: Vec<f32> = (0..ROWS * OBS).map(|_| normal(1.0)).collect();
-        let actions: Vec<f32> = obs.chunks(OBS).flat_map(|o| pi.forward(o)).zip(log_std.iter().cycle()).map(|(m, &ls)| m + ls.exp() * normal(1.0)).collect();
+        let actions: Vec<f32> =
+            obs.chunks(OBS).flat_map(|o| pi.forward(o)).zip(log_std.iter().cycle()).map(|(m, &ls)| m + ls.exp() * normal(1.0)).collect();
         let (logp, v) = log_probs_and_values(&pi, &log_std, &vf, &obs, &actions, &mut Workspace::default());
         let b = Samples {
             adv: (0..ROWS).map(|_| normal(1.0)).collect(),
@@ -430,7 +431,13 @@ mod tests {
                     }
                     let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1.0);
                     let (g, s) = (got_stats, want_stats);
-                    assert!(close(g.policy_loss, s.policy_loss) && close(g.value_loss, s.value_loss) && close(g.entropy, s.entropy) && close(g.approx_kl, s.approx_kl), "{g:?} vs {s:?}");
+                    assert!(
+                        close(g.policy_loss, s.policy_loss)
+                            && close(g.value_loss, s.value_loss)
+                            && close(g.entropy, s.entropy)
+                            && close(g.approx_kl, s.approx_kl),
+                        "{g:?} vs {s:?}"
+                    );
                     assert_eq!(g.clip_frac, s.clip_frac);
                 }
             }

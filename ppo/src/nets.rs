@@ -133,10 +133,7 @@ impl Mlp {
 
     /// The six parameter arrays in a fixed order (w1, b1, w2, b2, w3, b3) with their shapes.
     pub fn params(&self) -> Vec<(&[f32], Vec<usize>)> {
-        self.layers
-            .iter()
-            .flat_map(|l| [(&l.w[..], vec![l.n_in, l.n_out]), (&l.b[..], vec![l.n_out])])
-            .collect()
+        self.layers.iter().flat_map(|l| [(&l.w[..], vec![l.n_in, l.n_out]), (&l.b[..], vec![l.n_out])]).collect()
     }
 
     pub fn params_mut(&mut self) -> Vec<&mut Vec<f32>> {
@@ -244,10 +241,7 @@ impl ObsNorm {
     }
 
     pub fn apply(&self, obs: &[f32]) -> Vec<f32> {
-        obs.iter()
-            .zip(self.mean.iter().zip(&self.var))
-            .map(|(&o, (&m, &v))| ((o as f64 - m) / (v + 1e-8).sqrt()).clamp(-5.0, 5.0) as f32)
-            .collect()
+        obs.iter().zip(self.mean.iter().zip(&self.var)).map(|(&o, (&m, &v))| ((o as f64 - m) / (v + 1e-8).sqrt()).clamp(-5.0, 5.0) as f32).collect()
     }
 }
 

@@ -203,7 +203,16 @@ mod tests {
     #[test]
     fn fused_updates_track_the_candle_updates() {
         let base = PpoConfig { learning_rate: 1e-3, epochs: 4, ..PpoConfig::default() };
-        let lift = PpoConfig { ent_coef: 0.0, vf_coef: 0.5, max_grad_norm: Some(0.5), minibatch_adv_norm: true, init: InitScheme::Orthogonal, clip_value: true, obs_norm: true, ..base.clone() };
+        let lift = PpoConfig {
+            ent_coef: 0.0,
+            vf_coef: 0.5,
+            max_grad_norm: Some(0.5),
+            minibatch_adv_norm: true,
+            init: InitScheme::Orthogonal,
+            clip_value: true,
+            obs_norm: true,
+            ..base.clone()
+        };
         for cfg in [base, lift] {
             let mut fused = Agent::new(23, 7, cfg.clone(), 9).unwrap();
             let mut candle = Agent::new(23, 7, cfg.clone(), 9).unwrap();
@@ -211,7 +220,10 @@ mod tests {
             for k in 0..3 {
                 let r = random_rollout(k);
                 let (a, b) = (fused.update(&r, 1.0).unwrap(), candle.update(&r, 1.0).unwrap());
-                assert!((a.policy_loss - b.policy_loss).abs() < 1e-4 && (a.value_loss - b.value_loss).abs() < 1e-4 * b.value_loss.max(1.0), "{a:?} vs {b:?}");
+                assert!(
+                    (a.policy_loss - b.policy_loss).abs() < 1e-4 && (a.value_loss - b.value_loss).abs() < 1e-4 * b.value_loss.max(1.0),
+                    "{a:?} vs {b:?}"
+                );
             }
             // 3 updates of 4 epochs: 48 Adam steps of at most ~1e-3 each.
             let log_std = fused.log_std.iter().zip(&candle.log_std).map(|(p, q)| (p - q).abs()).fold(0.0, f32::max);

@@ -173,7 +173,7 @@ fn log_std_range_holds_sigma_where_the_entropy_bonus_would_push_it_out() {
     }
     assert!(free.policy().log_std().iter().all(|&x| x > 0.25), "unbounded: {:?}", free.policy().log_std());
     assert!(held.policy().log_std().iter().all(|&x| (-1.0..=0.25).contains(&x)), "held: {:?}", held.policy().log_std());
-    assert!(held.policy().log_std().iter().any(|&x| x == 0.25));
+    assert!(held.policy().log_std().contains(&0.25));
 }
 
 #[test]

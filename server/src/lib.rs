@@ -161,10 +161,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/leases", post(claim_lease))
         .route("/api/leases/{id}/heartbeat", post(heartbeat))
         .route("/api/leases/{id}/episodes", post(post_episodes))
-        .route(
-            "/api/leases/{id}/checkpoint",
-            get(get_checkpoint).put(put_checkpoint).layer(DefaultBodyLimit::max(state.config.max_checkpoint_bytes)),
-        )
+        .route("/api/leases/{id}/checkpoint", get(get_checkpoint).put(put_checkpoint).layer(DefaultBodyLimit::max(state.config.max_checkpoint_bytes)))
         .route("/api/leases/{id}/replays/{episode}", put(put_replay).layer(DefaultBodyLimit::max(state.config.max_checkpoint_bytes)))
         .route("/api/leases/{id}/replays/{episode}/policy", put(put_policy).layer(DefaultBodyLimit::max(state.config.max_checkpoint_bytes)))
         .route("/api/leases/{id}/complete", post(complete))
@@ -224,7 +221,8 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     let addr = listener.local_addr().map_err(|e| ApiError::Internal(e.to_string()))?;
     let (stop, shutdown) = watch::channel(false);
     let events = Events::new();
-    let state = AppState { store: store.clone(), config: Arc::new(config), events: events.clone(), heavy: Default::default(), shutdown: shutdown.clone() };
+    let state =
+        AppState { store: store.clone(), config: Arc::new(config), events: events.clone(), heavy: Default::default(), shutdown: shutdown.clone() };
 
     tokio::spawn(expiry_loop(state.clone()));
     tokio::spawn(events::progress_loop(state.clone()));

@@ -88,7 +88,12 @@ impl SummaryMetrics {
 
     /// An episode's summary metrics (rotations as recorded, signed).
     pub fn of(m: &EpisodeMetrics) -> Self {
-        SummaryMetrics { lift_success_pct: m.lift_success_pct, mean_lift_mm: m.mean_lift_mm, rotations: m.rotations, cumulative_reward: m.cumulative_reward }
+        SummaryMetrics {
+            lift_success_pct: m.lift_success_pct,
+            mean_lift_mm: m.mean_lift_mm,
+            rotations: m.rotations,
+            cumulative_reward: m.cumulative_reward,
+        }
     }
 
     /// The values in [`SummaryMetrics::NAMES`] order.

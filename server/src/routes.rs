@@ -312,7 +312,13 @@ pub async fn get_checkpoint(
     LeaseToken(token): LeaseToken,
 ) -> ApiResult<Response> {
     let (episode, bytes) = state.store.get_checkpoint(LeaseId(id), &token, now_s()).await?;
-    Ok(([(header::CONTENT_TYPE, "application/octet-stream".to_string()), (header::HeaderName::from_static("x-checkpoint-episode"), episode.to_string())], bytes)
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/octet-stream".to_string()),
+            (header::HeaderName::from_static("x-checkpoint-episode"), episode.to_string()),
+        ],
+        bytes,
+    )
         .into_response())
 }
 

@@ -143,7 +143,9 @@ fn resolve_every(meta: &SweepMeta, every: Option<u32>) -> StoreResult<u32> {
     match every {
         None => Ok(meta.default_every()),
         Some(0) => Err(StoreError::field("every", "must be at least 1")),
-        Some(e) if e > experiment::sweep::MAX_EPISODES => Err(StoreError::field("every", format!("must be at most {}", experiment::sweep::MAX_EPISODES))),
+        Some(e) if e > experiment::sweep::MAX_EPISODES => {
+            Err(StoreError::field("every", format!("must be at most {}", experiment::sweep::MAX_EPISODES)))
+        }
         // Longer than the trial: only the last episode, as api.yaml says.
         Some(e) if e > meta.episodes => Ok(meta.episodes),
         Some(e) => Ok(e),
@@ -368,7 +370,11 @@ impl<'a> Balanced<'a> {
         let has = |ms: &Modes, mode: &str, seed: Option<&i64>| ms.iter().any(|(m, s)| m == mode && seed.is_none_or(|seed| s.contains_key(seed)));
         let curricula: Vec<&Modes> = grid.iter().map(|(_, ms)| ms).filter(|ms| modes.iter().all(|m| has(ms, m, None))).collect();
         let first_cell = curricula.first().and_then(|ms| ms.first()).map(|(_, s)| s.keys().copied().collect::<Vec<_>>());
-        let seeds = first_cell.unwrap_or_default().into_iter().filter(|seed| curricula.iter().all(|ms| modes.iter().all(|m| has(ms, m, Some(seed))))).collect();
+        let seeds = first_cell
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|seed| curricula.iter().all(|ms| modes.iter().all(|m| has(ms, m, Some(seed)))))
+            .collect();
         Balanced { modes, curricula, seeds }
     }
 

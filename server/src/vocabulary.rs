@@ -100,7 +100,10 @@ pub fn vocabulary() -> &'static Vocabulary {
             .collect(),
         extra_colours: figures::EXTRA_COLOURS.to_vec(),
         band_colour: figures::BAND_HEX,
-        tactile: TactileMode::ALL.iter().map(|m| Named { id: m.as_str().to_string(), label: figures::tactile_label(m.as_str()), colour: None }).collect(),
+        tactile: TactileMode::ALL
+            .iter()
+            .map(|m| Named { id: m.as_str().to_string(), label: figures::tactile_label(m.as_str()), colour: None })
+            .collect(),
         objects: ObjectSpec::presets().into_iter().map(|o| Object { mass_g: o.mass_kg * 1000.0, radius_mm: o.radius_m * 1000.0, id: o.id }).collect(),
         lr_schedules: figures::palette::SCHEDULE_COLOURS
             .iter()

@@ -18,7 +18,17 @@ fn main() {
                 let frac = |j: usize| (r[j].end - r[j].start) / (r[j].target - r[j].start);
                 println!(
                     "slide {s} mcp {m} pip {p}: palm {:+.3}->{:+.3} ({:.0} %) 63 {} | MCP1 {} {} | PIP1 {} {} | MCP3 {} | PIP3 {} {}",
-                    r[0].start, r[0].end, 100.0 * frac(0), f(r[0].t63_s), f(r[1].t63_s), f(r[1].t95_s), f(r[2].t63_s), f(r[2].t95_s), f(r[5].t63_s), f(r[6].t63_s), f(r[6].t95_s)
+                    r[0].start,
+                    r[0].end,
+                    100.0 * frac(0),
+                    f(r[0].t63_s),
+                    f(r[1].t63_s),
+                    f(r[1].t95_s),
+                    f(r[2].t63_s),
+                    f(r[2].t95_s),
+                    f(r[5].t63_s),
+                    f(r[6].t63_s),
+                    f(r[6].t95_s)
                 );
             }
         }

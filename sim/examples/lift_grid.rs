@@ -16,12 +16,15 @@ fn main() {
                     let mut env = HandEnv::new(config.clone(), object.clone(), TactileMode::None);
                     let mut c = Controller::lift(&config, object);
                     if let Controller::Lift(script) = &mut c {
-                        let hold = config.slide_range_m[0] + (script.hold_action as f64 + 1.0) / 2.0 * (config.slide_range_m[1] - config.slide_range_m[0]);
+                        let hold =
+                            config.slide_range_m[0] + (script.hold_action as f64 + 1.0) / 2.0 * (config.slide_range_m[1] - config.slide_range_m[0]);
                         script.hold_action = config.slide_action(hold + delta_mm / 1000.0) as f32;
                         script.closed[0] += dq1;
                     }
                     let mut obs = env.reset(seed);
-                    for step in 0..1000 { obs = env.step(&c.act(step, &obs)).obs; }
+                    for step in 0..1000 {
+                        obs = env.step(&c.act(step, &obs)).obs;
+                    }
                     s += env.episode_stats().lift_success_pct / 3.0;
                 }
                 row.push(format!("{s:5.1}"));

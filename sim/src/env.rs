@@ -209,10 +209,7 @@ impl HandEnv {
     /// Puts the ball in a given state (call right after `reset`, before the first step).
     pub fn set_ball_state(&mut self, ball: &BallState) {
         let body = &mut self.world.physics.bodies[self.world.ball];
-        let pose = Pose::from_parts(
-            Vec3::new(ball.x_m as f32, 0.0, ball.z_m as f32),
-            Rotation::from_rotation_y(ball.theta_rad as f32),
-        );
+        let pose = Pose::from_parts(Vec3::new(ball.x_m as f32, 0.0, ball.z_m as f32), Rotation::from_rotation_y(ball.theta_rad as f32));
         body.set_position(pose, true);
         body.set_linvel(Vec3::new(ball.vx_m_s as f32, 0.0, ball.vz_m_s as f32), true);
         body.set_angvel(Vec3::new(0.0, ball.wy_rad_s as f32, 0.0), true);
@@ -231,7 +228,11 @@ impl HandEnv {
         assert_eq!(action.len(), ACTION_DIM, "HandEnv::step takes {ACTION_DIM} actions");
         let a: [f64; ACTION_DIM] = std::array::from_fn(|i| {
             let v = action[i] as f64;
-            if v.is_nan() { 0.0 } else { v }
+            if v.is_nan() {
+                0.0
+            } else {
+                v
+            }
         });
         match self.config.action_mapping {
             ActionMapping::Normalized => self.set_targets(&a.map(|v| v.clamp(-1.0, 1.0))),
@@ -269,12 +270,7 @@ impl HandEnv {
         let fingers = sensing::fingers_touching_ball(&self.world);
         self.metrics.record(lift_mm, band_lo, band_hi, pad_contact, fingers, self.theta - self.theta_start);
 
-        Step {
-            obs: self.observe(),
-            rot_term: self.rot_term,
-            lift_term: self.lift_term,
-            done: self.steps >= self.config.steps_per_episode,
-        }
+        Step { obs: self.observe(), rot_term: self.rot_term, lift_term: self.lift_term, done: self.steps >= self.config.steps_per_episode }
     }
 
     /// Metrics of the episode so far, from the simulated state (SPEC §5).
@@ -477,7 +473,11 @@ fn start_pose(config: &SimConfig) -> HandPose {
 }
 
 fn uniform(rng: &mut ChaCha8Rng, half_width: f64) -> f64 {
-    if half_width > 0.0 { rng.random_range(-half_width..=half_width) } else { 0.0 }
+    if half_width > 0.0 {
+        rng.random_range(-half_width..=half_width)
+    } else {
+        0.0
+    }
 }
 
 /// sd · N(0, 1) by Box–Muller (two uniform draws); draws nothing when sd is 0.

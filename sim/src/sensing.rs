@@ -96,14 +96,7 @@ pub fn pad_force(config: &SimConfig, world: &World, parts: &FingerParts) -> PadF
     let t1 = rot * Vec3::new(0.0, 0.0, -1.0);
     let t2 = rot * Vec3::Y;
     let n = rot * Vec3::new(inward, 0.0, 0.0);
-    PadForce {
-        t1: f.dot(t1) as f64,
-        t2: f.dot(t2) as f64,
-        n: f.dot(n) as f64,
-        world: [f.x as f64, f.y as f64, f.z as f64],
-        touching,
-        touching_ball,
-    }
+    PadForce { t1: f.dot(t1) as f64, t2: f.dot(t2) as f64, n: f.dot(n) as f64, world: [f.x as f64, f.y as f64, f.z as f64], touching, touching_ball }
 }
 
 /// Total contact force on the ball during the last sub-step (world frame, N), from everything.
@@ -170,11 +163,5 @@ pub fn ball_contacts(world: &World) -> BallContacts {
         }
     }
     let n = |v: Vec3| (v * inv_dt).length() as f64;
-    BallContacts {
-        from_palm_n: n(parts[0]),
-        from_proximal_n: n(parts[1]),
-        from_distal_n: n(parts[2]),
-        from_floor_n: n(parts[3]),
-        penetration_m,
-    }
+    BallContacts { from_palm_n: n(parts[0]), from_proximal_n: n(parts[1]), from_distal_n: n(parts[2]), from_floor_n: n(parts[3]), penetration_m }
 }

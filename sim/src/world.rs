@@ -106,7 +106,13 @@ impl World {
     }
 }
 
-fn insert_joint(physics: &mut PhysicsWorld, formulation: JointFormulation, parent: RigidBodyHandle, child: RigidBodyHandle, joint: GenericJoint) -> HandJoint {
+fn insert_joint(
+    physics: &mut PhysicsWorld,
+    formulation: JointFormulation,
+    parent: RigidBodyHandle,
+    child: RigidBodyHandle,
+    joint: GenericJoint,
+) -> HandJoint {
     match formulation {
         JointFormulation::Impulse => HandJoint::Impulse(physics.impulse_joints.insert(parent, child, joint, true)),
         JointFormulation::Multibody => {
@@ -141,7 +147,11 @@ pub fn servo_dampings(config: &SimConfig) -> [f64; 3] {
         0.0
     };
     let finger = |damping: f64, range: [f64; 2]| {
-        if folds(config.finger_frictionloss_nm, config.finger_stiffness_nm_per_rad, range) { damping } else { 0.0 }
+        if folds(config.finger_frictionloss_nm, config.finger_stiffness_nm_per_rad, range) {
+            damping
+        } else {
+            0.0
+        }
     };
     [
         config.palm_damping_ns_per_m + slide_extra,
@@ -154,9 +164,18 @@ pub fn servo_dampings(config: &SimConfig) -> [f64; 3] {
 /// rest with slope `damping` (the regularisation), its force capped at `frictionloss`, on a
 /// second, otherwise free impulse joint between the same bodies (rapier allows one motor per
 /// axis, and the servo holds the first joint's). `free` carries the joint's frames. Nothing is
-/// added when either value is 0, so the SPEC world is unchanged.
-fn insert_friction(physics: &mut PhysicsWorld, parent: RigidBodyHandle, child: RigidBodyHandle, mut free: GenericJoint, axis: JointAxis, frictionloss: f64, damping: f64, folded: bool) {
-    if folded || !(frictionloss > 0.0 && damping > 0.0) {
+/// added when either value is 0, so the SPEC world is unchanged; callers skip it where the
+/// friction folds into the servo's damping ([`servo_dampings`]).
+fn insert_friction(
+    physics: &mut PhysicsWorld,
+    parent: RigidBodyHandle,
+    child: RigidBodyHandle,
+    mut free: GenericJoint,
+    axis: JointAxis,
+    frictionloss: f64,
+    damping: f64,
+) {
+    if !(frictionloss > 0.0 && damping > 0.0) {
         return;
     }
     free.locked_axes = JointAxesMask::empty();
@@ -191,7 +210,10 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
     // and for a turn about y, a principal axis of every link, the gyroscopic torque is zero.
     let planar = config.planar_body_locks && config.joints == JointFormulation::Impulse;
     let (palm_locks, link_locks) = if planar {
-        (LockedAxes::TRANSLATION_LOCKED_X | LockedAxes::TRANSLATION_LOCKED_Y | LockedAxes::ROTATION_LOCKED, LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Z)
+        (
+            LockedAxes::TRANSLATION_LOCKED_X | LockedAxes::TRANSLATION_LOCKED_Y | LockedAxes::ROTATION_LOCKED,
+            LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Z,
+        )
     } else {
         (LockedAxes::empty(), LockedAxes::empty())
     };
@@ -240,10 +262,14 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
     }
     let slide = insert_joint(&mut physics, config.joints, anchor, palm, slide_joint);
     let slide_free: GenericJoint = PrismaticJointBuilder::new(Vec3::Z).contacts_enabled(false).build().into();
-    insert_friction(&mut physics, anchor, palm, slide_free, JointAxis::LinX, config.slide_frictionloss_n, config.slide_friction_damping_ns_per_m, slide_folded);
+    if !slide_folded {
+        let (cap, slope) = (config.slide_frictionloss_n, config.slide_friction_damping_ns_per_m);
+        insert_friction(&mut physics, anchor, palm, slide_free, JointAxis::LinX, cap, slope);
+    }
 
     let link = |physics: &mut PhysicsWorld, pose: Pose| {
-        let body = physics.bodies.insert(RigidBodyBuilder::dynamic().pose(pose).locked_axes(link_locks).gyroscopic_forces_enabled(!planar).can_sleep(false));
+        let body =
+            physics.bodies.insert(RigidBodyBuilder::dynamic().pose(pose).locked_axes(link_locks).gyroscopic_forces_enabled(!planar).can_sleep(false));
         let half = 0.5 * config.link_length_m as f32;
         let collider = physics.colliders.insert_with_parent(
             ColliderBuilder::capsule_z(half, config.link_radius_m as f32)
@@ -271,7 +297,9 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         let folded = servo_damping != config.finger_damping_nms_per_rad;
         let free: GenericJoint =
             RevoluteJointBuilder::new(Vec3::Y).local_anchor1(anchor).local_anchor2(Vec3::ZERO).contacts_enabled(false).build().into();
-        insert_friction(physics, parent, child, free, JointAxis::AngX, config.finger_frictionloss_nm, friction_damping, folded);
+        if !folded {
+            insert_friction(physics, parent, child, free, JointAxis::AngX, config.finger_frictionloss_nm, friction_damping);
+        }
         let joint = RevoluteJointBuilder::new(Vec3::Y)
             .local_anchor1(anchor)
             .local_anchor2(Vec3::ZERO)
@@ -295,9 +323,27 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
         let (proximal, _) = link(&mut physics, pose1);
         let (distal, distal_collider) = link(&mut physics, pose2);
         let base_local = Vec3::new(base[0] as f32, base[1] as f32, base[2] as f32);
-        let q1 = hinge(&mut physics, palm, proximal, base_local, config.joint_range_rad(finger, 0), pose.q_rad[i][0], config.mcp_friction_damping_nms_per_rad, mcp_damping);
+        let q1 = hinge(
+            &mut physics,
+            palm,
+            proximal,
+            base_local,
+            config.joint_range_rad(finger, 0),
+            pose.q_rad[i][0],
+            config.mcp_friction_damping_nms_per_rad,
+            mcp_damping,
+        );
         let tip = Vec3::new(0.0, 0.0, -config.link_length_m as f32);
-        let q2 = hinge(&mut physics, proximal, distal, tip, config.joint_range_rad(finger, 1), pose.q_rad[i][1], config.pip_friction_damping_nms_per_rad, pip_damping);
+        let q2 = hinge(
+            &mut physics,
+            proximal,
+            distal,
+            tip,
+            config.joint_range_rad(finger, 1),
+            pose.q_rad[i][1],
+            config.pip_friction_damping_nms_per_rad,
+            pip_damping,
+        );
         if config.pad_mass_kg > 0.0 {
             // The pad's own mass (a capsule over the pad, colliding with nothing: the link is its shape).
             let half = 0.5 * (config.link_length_m - config.pad_start_m) as f32;
@@ -321,9 +367,7 @@ pub fn build(config: &SimConfig, object: &ObjectSpec, pose: &HandPose) -> World 
     if !y_spring {
         locked |= LockedAxes::TRANSLATION_LOCKED_Y;
     }
-    let ball = physics.bodies.insert(
-        RigidBodyBuilder::dynamic().translation(Vec3::new(0.0, 0.0, radius)).locked_axes(locked).can_sleep(false),
-    );
+    let ball = physics.bodies.insert(RigidBodyBuilder::dynamic().translation(Vec3::new(0.0, 0.0, radius)).locked_axes(locked).can_sleep(false));
     let ball_collider = physics.colliders.insert_with_parent(
         ColliderBuilder::ball(radius).mass(object.mass_kg as f32).friction(friction).collision_groups(groups(BALL, HAND | FLOOR)),
         ball,

@@ -2,6 +2,7 @@
 
 use experiment::Profile;
 use sim::*;
+use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
 
 #[test]
 fn observation_length_follows_the_tactile_mode() {
@@ -124,8 +125,8 @@ fn physical_actions_are_servo_targets_clipped_to_the_control_range() {
     assert!((encoded[0] - 0.015).abs() < 1e-6, "{encoded:?}");
     // Closing index (q1 → −45°, q2 → −90°) is ctrl −0.785, −1.571; the thumb closes with the
     // same negative ctrl values (gear −1).
-    assert!((encoded[1] + 0.7854).abs() < 1e-4 && (encoded[2] + 1.5708).abs() < 1e-4, "{encoded:?}");
-    assert!((encoded[5] + 0.7854).abs() < 1e-4 && (encoded[6] + 1.5708).abs() < 1e-4, "{encoded:?}");
+    assert!((encoded[1] + FRAC_PI_4).abs() < 1e-4 && (encoded[2] + FRAC_PI_2).abs() < 1e-4, "{encoded:?}");
+    assert!((encoded[5] + FRAC_PI_4).abs() < 1e-4 && (encoded[6] + FRAC_PI_2).abs() < 1e-4, "{encoded:?}");
     // Unclipped values are clipped by the env: a raw ctrl of ±50 acts as the range's end.
     let run = |action: [f32; 7]| {
         let mut env = HandEnv::new(c.clone(), ObjectSpec::o1(), TactileMode::None);
@@ -135,7 +136,7 @@ fn physical_actions_are_servo_targets_clipped_to_the_control_range() {
         }
         env.state().joint_pos
     };
-    assert_eq!(run([50.0, -50.0, -50.0, 50.0, 50.0, -50.0, -50.0]), run([0.015, -0.7853982, -1.5707964, 0.7853982, 0.0, -0.7853982, -1.5707964]));
+    assert_eq!(run([50.0, -50.0, -50.0, 50.0, 50.0, -50.0, -50.0]), run([0.015, -FRAC_PI_4, -FRAC_PI_2, FRAC_PI_4, 0.0, -FRAC_PI_4, -FRAC_PI_2]));
 }
 
 #[test]

@@ -191,35 +191,35 @@ fn joints_stay_within_limits_and_on_their_hinges_under_random_actions() {
     // 3° of hinge-limit overshoot, 2 mm on the slide's limits and 1 mm of anchor separation,
     // over three random episodes (measured at 3 solver iterations: 1.5°, < 0.1 mm, 0.5 mm).
     for profile in PROFILES {
-    let config = profile.world();
-    let mut worst_deg: f64 = 0.0;
-    let mut worst_slide_mm: f64 = 0.0;
-    let mut worst_drift_mm: f64 = 0.0;
-    for seed in 0..3 {
-        let mut env = HandEnv::new(config.clone(), ObjectSpec::o1(), TactileMode::None);
-        let mut controller = Controller::random(seed);
-        let mut obs = env.reset(seed);
-        // The authors' reset may start a joint up to 0.1 beyond its limit's noise-free clamp:
-        // measured from the first step on, as in the paper world.
-        for step in 0..1000 {
-            obs = env.step_normalized(&controller.act(step, &obs)).obs;
-            worst_drift_mm = worst_drift_mm.max(env.joint_drift_m() * 1000.0);
-            let q = env.state().joint_pos;
-            let [lo, hi] = config.slide_range_m;
-            worst_slide_mm = worst_slide_mm.max((lo - q[0]).max(q[0] - hi) * 1000.0);
-            for finger in Finger::ALL {
-                for joint in 0..2 {
-                    let [lo, hi] = config.joint_range_rad(finger, joint);
-                    let v = q[1 + 2 * finger as usize + joint];
-                    worst_deg = worst_deg.max((lo - v).max(v - hi).to_degrees());
+        let config = profile.world();
+        let mut worst_deg: f64 = 0.0;
+        let mut worst_slide_mm: f64 = 0.0;
+        let mut worst_drift_mm: f64 = 0.0;
+        for seed in 0..3 {
+            let mut env = HandEnv::new(config.clone(), ObjectSpec::o1(), TactileMode::None);
+            let mut controller = Controller::random(seed);
+            let mut obs = env.reset(seed);
+            // The authors' reset may start a joint up to 0.1 beyond its limit's noise-free clamp:
+            // measured from the first step on, as in the paper world.
+            for step in 0..1000 {
+                obs = env.step_normalized(&controller.act(step, &obs)).obs;
+                worst_drift_mm = worst_drift_mm.max(env.joint_drift_m() * 1000.0);
+                let q = env.state().joint_pos;
+                let [lo, hi] = config.slide_range_m;
+                worst_slide_mm = worst_slide_mm.max((lo - q[0]).max(q[0] - hi) * 1000.0);
+                for finger in Finger::ALL {
+                    for joint in 0..2 {
+                        let [lo, hi] = config.joint_range_rad(finger, joint);
+                        let v = q[1 + 2 * finger as usize + joint];
+                        worst_deg = worst_deg.max((lo - v).max(v - hi).to_degrees());
+                    }
                 }
             }
         }
-    }
-    eprintln!("{profile:?}: hinge limit overshoot {worst_deg:.2}°, slide {worst_slide_mm:.3} mm, anchors {worst_drift_mm:.3} mm");
-    assert!(worst_deg < 3.0, "{profile:?}: hinge limit overshoot {worst_deg}°");
-    assert!(worst_slide_mm < 2.0, "{profile:?}: slide limit overshoot {worst_slide_mm} mm");
-    assert!(worst_drift_mm < 1.0, "{profile:?}: joint anchors {worst_drift_mm} mm apart");
+        eprintln!("{profile:?}: hinge limit overshoot {worst_deg:.2}°, slide {worst_slide_mm:.3} mm, anchors {worst_drift_mm:.3} mm");
+        assert!(worst_deg < 3.0, "{profile:?}: hinge limit overshoot {worst_deg}°");
+        assert!(worst_slide_mm < 2.0, "{profile:?}: slide limit overshoot {worst_slide_mm} mm");
+        assert!(worst_drift_mm < 1.0, "{profile:?}: joint anchors {worst_drift_mm} mm apart");
     }
 }
 
@@ -278,38 +278,38 @@ fn pads_carry_the_ball_weight_while_the_hand_holds_it_still() {
 #[test]
 fn same_seed_gives_bit_identical_trajectories() {
     for profile in PROFILES {
-    let run = |seed: u64| {
-        let mut env = env_in(profile, ObjectSpec::o1());
-        let mut controller = Controller::random(seed);
-        let mut obs = env.reset(seed);
-        let mut trace = Vec::new();
-        for step in 0..400 {
-            let s = env.step_normalized(&controller.act(step, &obs));
-            obs = s.obs.clone();
-            trace.extend(s.obs.iter().map(|v| v.to_bits() as u64));
-            trace.push(s.rot_term.to_bits());
-            trace.push(s.lift_term.to_bits());
-        }
-        trace
-    };
-    assert_eq!(run(7), run(7));
-    assert_ne!(run(7), run(8));
+        let run = |seed: u64| {
+            let mut env = env_in(profile, ObjectSpec::o1());
+            let mut controller = Controller::random(seed);
+            let mut obs = env.reset(seed);
+            let mut trace = Vec::new();
+            for step in 0..400 {
+                let s = env.step_normalized(&controller.act(step, &obs));
+                obs = s.obs.clone();
+                trace.extend(s.obs.iter().map(|v| v.to_bits() as u64));
+                trace.push(s.rot_term.to_bits());
+                trace.push(s.lift_term.to_bits());
+            }
+            trace
+        };
+        assert_eq!(run(7), run(7));
+        assert_ne!(run(7), run(8));
     }
 }
 
 #[test]
 fn reset_starts_every_episode_afresh() {
     for profile in PROFILES {
-    let mut env = env_in(profile, ObjectSpec::o1());
-    let mut controller = Controller::random(1);
-    let first = env.reset(11);
-    let mut obs = first.clone();
-    for step in 0..200 {
-        obs = env.step_normalized(&controller.act(step, &obs)).obs;
-    }
-    assert_eq!(env.reset(11), first);
-    assert_eq!(env.steps(), 0);
-    assert_eq!(env.episode_stats().steps, 0);
+        let mut env = env_in(profile, ObjectSpec::o1());
+        let mut controller = Controller::random(1);
+        let first = env.reset(11);
+        let mut obs = first.clone();
+        for step in 0..200 {
+            obs = env.step_normalized(&controller.act(step, &obs)).obs;
+        }
+        assert_eq!(env.reset(11), first);
+        assert_eq!(env.steps(), 0);
+        assert_eq!(env.episode_stats().steps, 0);
     }
 }
 
@@ -338,8 +338,24 @@ fn extreme_user_balls_within_validation_ranges_stay_finite() {
     // The corners ObjectSpec::validate accepts: the lightest, smallest ball with the largest
     // dampings (c/I ≈ 2.5e8 s⁻¹), and the heaviest, largest one with none.
     let corners = [
-        ObjectSpec { id: "tiny".into(), mass_kg: 1e-4, radius_m: 0.01, x_stiffness_n_per_m: 1e3, x_damping_ns_per_m: 1e2, z_damping_ns_per_m: 1e2, rot_damping_nms_per_rad: 1.0 },
-        ObjectSpec { id: "huge".into(), mass_kg: 1.0, radius_m: 0.055, x_stiffness_n_per_m: 0.0, x_damping_ns_per_m: 0.0, z_damping_ns_per_m: 0.0, rot_damping_nms_per_rad: 0.0 },
+        ObjectSpec {
+            id: "tiny".into(),
+            mass_kg: 1e-4,
+            radius_m: 0.01,
+            x_stiffness_n_per_m: 1e3,
+            x_damping_ns_per_m: 1e2,
+            z_damping_ns_per_m: 1e2,
+            rot_damping_nms_per_rad: 1.0,
+        },
+        ObjectSpec {
+            id: "huge".into(),
+            mass_kg: 1.0,
+            radius_m: 0.055,
+            x_stiffness_n_per_m: 0.0,
+            x_damping_ns_per_m: 0.0,
+            z_damping_ns_per_m: 0.0,
+            rot_damping_nms_per_rad: 0.0,
+        },
     ];
     for object in corners {
         assert!(object.validate().is_empty());

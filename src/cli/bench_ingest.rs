@@ -60,10 +60,7 @@ fn store_err(e: server::store::StoreError) -> anyhow::Error {
 
 pub fn run(args: BenchIngestArgs) -> anyhow::Result<()> {
     // Per-trial info lines would swamp the figures; RUST_LOG still wins.
-    if std::env::var_os("RUST_LOG").is_none() {
-        std::env::set_var("RUST_LOG", "warn");
-    }
-    super::init_tracing();
+    super::init_tracing_at("warn");
     if let (Some(sweep), Some(db)) = (args.summary_of, &args.db) {
         let mut ms = runtime()?.block_on(time_summary(db, SweepId(sweep), args.summary_runs))?;
         ms.sort_by(f64::total_cmp);

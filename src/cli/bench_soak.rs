@@ -64,10 +64,8 @@ struct Tally {
 }
 
 pub fn run(args: BenchSoakArgs) -> anyhow::Result<()> {
-    if std::env::var_os("RUST_LOG").is_none() {
-        std::env::set_var("RUST_LOG", "warn");
-    }
-    super::init_tracing();
+    // Per-trial info lines would swamp the figures; RUST_LOG still wins.
+    super::init_tracing_at("warn");
     let (db, temporary) = match &args.db {
         Some(p) => (p.clone(), false),
         None => (std::env::temp_dir().join(format!("waddington-bench-soak-{}.db", std::process::id())), true),
@@ -115,7 +113,13 @@ fn soak(args: &BenchSoakArgs, db: &std::path::Path) -> anyhow::Result<()> {
     ing.sort_by(f64::total_cmp);
     let pct = |v: &[f64], p: f64| if v.is_empty() { f64::NAN } else { v[((v.len() - 1) as f64 * p).round() as usize] };
     println!("workers={} readers={} seconds={} ttl_s={}", args.workers, args.readers, args.seconds, args.ttl_s);
-    println!("rows_ingested={} ingest_calls={} ingest_p50_ms={:.1} ingest_p99_ms={:.1}", tally.rows.load(Ordering::Relaxed), ing.len(), pct(&ing, 0.5), pct(&ing, 0.99));
+    println!(
+        "rows_ingested={} ingest_calls={} ingest_p50_ms={:.1} ingest_p99_ms={:.1}",
+        tally.rows.load(Ordering::Relaxed),
+        ing.len(),
+        pct(&ing, 0.5),
+        pct(&ing, 0.99)
+    );
     let reads = tally.reads.lock().unwrap();
     for kind in ["figure", "summary", "csv"] {
         let mut ms: Vec<f64> = reads.iter().filter(|r| r.0 == kind && r.1 == 200).map(|r| r.2).collect();
@@ -253,7 +257,6 @@ fn ingest(base: &str, w: u32, episodes: u32, rate: f64, lease: &Mutex<Option<(i6
         *lease.lock().unwrap() = None;
     }
 }
-
 
 /// Loops over the five figures, the CSV export and summaries at odd intervals.
 fn reader(base: &str, sweep: i64, r: u32, stop: &AtomicBool, tally: &Tally) {

@@ -239,9 +239,7 @@ fn get_json(http: &ureq::Agent, url: &str) -> anyhow::Result<Value> {
 fn follow(http: &ureq::Agent, base: &str, id: &str, children: &mut Children) -> anyhow::Result<Value> {
     let bar = ProgressBar::new(1);
     bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40.cyan/blue}] {pos}/{len} episodes, ETA {eta} {msg}")
-            .unwrap()
-            .progress_chars("=> "),
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40.cyan/blue}] {pos}/{len} episodes, ETA {eta} {msg}").unwrap().progress_chars("=> "),
     );
     // Without a terminal the bar is hidden, so print a line now and then instead.
     let plain = !std::io::IsTerminal::is_terminal(&std::io::stderr());
@@ -254,17 +252,19 @@ fn follow(http: &ureq::Agent, base: &str, id: &str, children: &mut Children) -> 
             let t = &s["trials"];
             eprintln!(
                 "{}/{} episodes; trials: {} done, {} running, {} queued, {} failed; ETA {:.0} s",
-                s["episodes_done"], s["episodes_total"], t["done"], t["running"], t["queued"], t["failed"],
+                s["episodes_done"],
+                s["episodes_total"],
+                t["done"],
+                t["running"],
+                t["queued"],
+                t["failed"],
                 s["eta_s"].as_f64().unwrap_or(f64::NAN)
             );
         }
         bar.set_length(s["episodes_total"].as_u64().unwrap_or(1).max(1));
         bar.set_position(s["episodes_done"].as_u64().unwrap_or(0));
         let t = &s["trials"];
-        bar.set_message(format!(
-            "| trials: {} done, {} running, {} queued, {} failed",
-            t["done"], t["running"], t["queued"], t["failed"]
-        ));
+        bar.set_message(format!("| trials: {} done, {} running, {} queued, {} failed", t["done"], t["running"], t["queued"], t["failed"]));
         match s["state"].as_str() {
             Some("done" | "failed" | "cancelled") => {
                 bar.finish();

@@ -12,8 +12,8 @@ use sim::{BallState, Controller, HandEnv, ObjectSpec, SimConfig, TactileMode, TR
 
 #[derive(clap::Args)]
 pub struct SimArgs {
-    /// Study profile whose world to simulate: paper, authors, lift or lift-norm (lift-norm's
-    /// world is lift's).
+    /// Study profile whose world to simulate: paper, authors, lift, lift-norm or lift-batch (the
+    /// last two have lift's world).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
@@ -89,7 +89,7 @@ pub struct SimArgs {
 
 #[derive(clap::Args)]
 pub struct BenchSimArgs {
-    /// Study profile whose world to measure: paper, authors, lift or lift-norm.
+    /// Study profile whose world to measure: paper, authors, lift, lift-norm or lift-batch.
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Physics sub-steps per control step (default: the profile's).
@@ -137,7 +137,7 @@ fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
 }
 
 fn world_from(profile: &str) -> anyhow::Result<SimConfig> {
-    Ok(Profile::parse(profile).with_context(|| format!("unknown profile {profile:?} (paper, authors, lift, lift-norm)"))?.world())
+    Ok(Profile::parse(profile).with_context(|| format!("unknown profile {profile:?} (paper, authors, lift, lift-norm, lift-batch)"))?.world())
 }
 
 /// Both step-response tables: the profile's world, and the same world without joint friction.
@@ -226,7 +226,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
                         tactile.obs_dim()
                     );
                 }
-                Driver::Policy(policy)
+                Driver::Policy(Box::new(policy))
             }
         },
         other => bail!("unknown controller {other:?} (idle, random, lift, policy)"),
@@ -247,9 +247,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
     }
 
     let mut out: Box<dyn Write> = match &args.out {
-        Some(path) => Box::new(std::io::BufWriter::new(
-            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
-        )),
+        Some(path) => Box::new(std::io::BufWriter::new(std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?)),
         None => Box::new(std::io::BufWriter::new(std::io::stdout().lock())),
     };
     writeln!(out, "{},{}", TRACE_COLUMNS.join(","), CONTACT_COLUMNS.join(","))?;
@@ -274,7 +272,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
 /// (deterministic replay).
 enum Driver {
     Scripted(Controller),
-    Policy(ppo::Policy),
+    Policy(Box<ppo::Policy>),
 }
 
 impl Driver {

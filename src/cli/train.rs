@@ -21,7 +21,7 @@ pub struct TrainArgs {
     /// Ball preset O1–O4.
     #[arg(long, default_value = "O1")]
     pub object: String,
-    /// Study profile: the world and learner (paper, authors, lift or lift-norm; docs/profiles.md).
+    /// Study profile: the world and learner (paper, authors, lift, lift-norm or lift-batch; docs/profiles.md).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
@@ -75,8 +75,11 @@ fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     if a.episodes < 2 {
         bail!("--episodes must be at least 2 (one per curriculum half)");
     }
-    let profile = Profile::parse(&a.profile).with_context(|| format!("unknown profile {:?}; expected one of {:?}", a.profile, Profile::ALL.map(Profile::as_str)))?;
-    let mut spec = TrialSpec::paper(&a.curriculum, tactile, object, a.seed, a.episodes).with_context(|| format!("unknown curriculum {:?}", a.curriculum))?.with_profile(profile);
+    let profile = Profile::parse(&a.profile)
+        .with_context(|| format!("unknown profile {:?}; expected one of {:?}", a.profile, Profile::ALL.map(Profile::as_str)))?;
+    let mut spec = TrialSpec::paper(&a.curriculum, tactile, object, a.seed, a.episodes)
+        .with_context(|| format!("unknown curriculum {:?}", a.curriculum))?
+        .with_profile(profile);
     spec.world = params::apply_assignments(&spec.world, &a.world, "world").map_err(anyhow::Error::msg)?;
     spec.ppo = params::apply_assignments(&spec.ppo, &a.ppo, "ppo").map_err(anyhow::Error::msg)?;
     spec.steps_per_episode = a.steps_per_episode;
@@ -151,7 +154,11 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     }
     .with_context(|| format!("opening {}", args.out.display()))?;
     let bar = ProgressBar::new(spec.episodes as u64);
-    bar.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} episodes, ETA {eta}  {msg}").expect("valid template").progress_chars("=> "));
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} episodes, ETA {eta}  {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
     bar.set_position(resume.as_ref().map_or(0, |c| c.episodes_done() as u64));
     bar.reset_eta();
     tracing::info!(
@@ -229,7 +236,7 @@ pub struct BenchTrialArgs {
     pub episodes: u32,
     #[arg(long, default_value_t = 1000)]
     pub steps_per_episode: u32,
-    /// Study profile whose world and learner to time (paper, authors, lift or lift-norm).
+    /// Study profile whose world and learner to time (paper, authors, lift, lift-norm or lift-batch).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Trials run at once, one thread each (seeds 1..=slots), as a worker's slots run them.
@@ -261,7 +268,8 @@ impl TrialSink for Discard {
 /// default: 1,000-step rollouts, 8 epochs, minibatch 64), no checkpoints.
 fn bench_spec(args: &BenchTrialArgs, seed: u64) -> anyhow::Result<TrialSpec> {
     let profile = Profile::parse(&args.profile).with_context(|| format!("unknown profile {:?}", args.profile))?;
-    let mut spec = TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), seed, args.episodes.max(2)).expect("C3 is a preset").with_profile(profile);
+    let mut spec =
+        TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), seed, args.episodes.max(2)).expect("C3 is a preset").with_profile(profile);
     spec.steps_per_episode = args.steps_per_episode;
     spec.checkpoint_every = 0;
     spec.world = experiment::params::apply_assignments(&spec.world, &args.world, "world").map_err(anyhow::Error::msg)?;
@@ -316,7 +324,12 @@ pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
     }
     let (_, wall_n) = bench_slots(&args, args.slots)?;
     let per_slot = samples / wall_n;
-    println!("slots={} wall_s={wall_n:.2} samples_per_s_all_slots={:.0} per_slot_vs_one_slot={:.2}", args.slots, per_slot * args.slots as f64, per_slot / one_slot);
+    println!(
+        "slots={} wall_s={wall_n:.2} samples_per_s_all_slots={:.0} per_slot_vs_one_slot={:.2}",
+        args.slots,
+        per_slot * args.slots as f64,
+        per_slot / one_slot
+    );
     println!("samples_per_s={per_slot:.0}");
     Ok(())
 }

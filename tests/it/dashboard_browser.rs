@@ -293,7 +293,9 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
         shots.display(),
         std::fs::read_to_string(dir.join("serve.log")).unwrap_or_default().lines().rev().take(40).collect::<Vec<_>>().join("\n")
     );
-    for shot in ["1-sweeps-queued.png", "3-sweeps-done.png", "4-sweep.png", "5-waddington.png", "6b-replay.png", "7-form-refused.png", "8-form-created.png"] {
+    for shot in
+        ["1-sweeps-queued.png", "3-sweeps-done.png", "4-sweep.png", "5-waddington.png", "6b-replay.png", "7-form-refused.png", "8-form-created.png"]
+    {
         assert!(shots.join(shot).exists(), "screenshot {shot} was not kept");
     }
     let _ = std::fs::remove_dir_all(&dir);

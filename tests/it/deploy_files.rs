@@ -77,7 +77,12 @@ fn kubernetes_coordinator_statefulset_volume_probes_and_service_agree_with_its_f
     }
 
     let db = flag_value(&args, "--db").unwrap();
-    let mount = c["volumeMounts"].as_sequence().unwrap().iter().find(|m| db.starts_with(&format!("{}/", m["mountPath"].as_str().unwrap()))).expect("--db on a mounted volume");
+    let mount = c["volumeMounts"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .find(|m| db.starts_with(&format!("{}/", m["mountPath"].as_str().unwrap())))
+        .expect("--db on a mounted volume");
     let claims = set["spec"]["volumeClaimTemplates"].as_sequence().unwrap();
     assert!(claims.iter().any(|t| t["metadata"]["name"] == mount["name"]), "the SQLite file's volume is a claim that follows the pod");
     assert!(secret_env(c, "WADDINGTON_WORKER_TOKEN") && secret_env(c, "WADDINGTON_ADMIN_TOKEN"));

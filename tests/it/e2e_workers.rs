@@ -83,8 +83,7 @@ fn two_workers_finish_a_sweep_with_exactly_one_row_per_episode() {
     }
     let trials = c.get(&format!("/api/sweeps/{id}/trials"));
     let list = trials.as_array().or_else(|| trials["trials"].as_array()).unwrap().clone();
-    let workers: BTreeSet<String> =
-        list.iter().map(|t| t["worker"].as_str().unwrap_or("").split(':').next().unwrap().to_string()).collect();
+    let workers: BTreeSet<String> = list.iter().map(|t| t["worker"].as_str().unwrap_or("").split(':').next().unwrap().to_string()).collect();
     assert_eq!(workers, BTreeSet::from(["a".to_string(), "b".to_string()]), "both workers should have run trials");
 }
 
@@ -118,7 +117,7 @@ fn worker_killed_mid_trial_is_resumed_from_its_checkpoint_with_identical_data() 
         .and_then(|rest| rest.split(')').next())
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("the rescuer should resume from a checkpoint, log:\n{log}"));
-    assert!(resumed_from > 0 && resumed_from % 3 == 0 && resumed_from <= stored_at_kill, "resumed from {resumed_from}");
+    assert!(resumed_from > 0 && resumed_from.is_multiple_of(3) && resumed_from <= stored_at_kill, "resumed from {resumed_from}");
 
     let disturbed = rows_by_key(&c.get_text(&format!("/api/sweeps/{id}/episodes.csv")));
     let calm = rows_by_key(&undisturbed_csv("kill-worker-calm", &sweep));

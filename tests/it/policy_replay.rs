@@ -22,16 +22,40 @@ fn trained_policy_replays_identically_and_checks_its_tactile_mode() {
     let policy = dir.join("policy.safetensors");
     let metrics = dir.join("metrics.csv");
     let out = run(&[
-        "train", "--curriculum", "C2", "--tactile", "3d", "--object", "O1", "--seed", "4", "--episodes", "2",
-        "--steps-per-episode", "100", "--out", metrics.to_str().unwrap(), "--save-policy", policy.to_str().unwrap(),
+        "train",
+        "--curriculum",
+        "C2",
+        "--tactile",
+        "3d",
+        "--object",
+        "O1",
+        "--seed",
+        "4",
+        "--episodes",
+        "2",
+        "--steps-per-episode",
+        "100",
+        "--out",
+        metrics.to_str().unwrap(),
+        "--save-policy",
+        policy.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 
     let trace = |name: &str| {
         let path = dir.join(name);
         let out = run(&[
-            "sim", "--controller", "policy", "--policy", policy.to_str().unwrap(), "--tactile", "3d", "--seconds", "2",
-            "--out", path.to_str().unwrap(),
+            "sim",
+            "--controller",
+            "policy",
+            "--policy",
+            policy.to_str().unwrap(),
+            "--tactile",
+            "3d",
+            "--seconds",
+            "2",
+            "--out",
+            path.to_str().unwrap(),
         ]);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         std::fs::read_to_string(path).unwrap()
@@ -81,8 +105,17 @@ fn worker_uploads_replays_and_the_final_policy_replays_in_sim_bit_identically() 
     let trace = dir.join("trace.csv");
     let seed = EVAL_SEED.to_string();
     let out = run(&[
-        "sim", "--controller", "policy", "--policy", policy.to_str().unwrap(), "--trial-spec", spec.to_str().unwrap(), "--seed", &seed,
-        "--out", trace.to_str().unwrap(),
+        "sim",
+        "--controller",
+        "policy",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--trial-spec",
+        spec.to_str().unwrap(),
+        "--seed",
+        &seed,
+        "--out",
+        trace.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&trace).unwrap();

@@ -93,7 +93,12 @@ fn expired_trial_resumes_from_checkpoint_and_survives_a_coordinator_restart() {
     let c = Coordinator::start(&db, &["--lease-ttl-s", "1"]);
     let b = c.base.clone();
 
-    let (st, v) = post(&a, format!("{b}/api/sweeps"), None, json!({"name": "e2e", "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": 2, "episodes": 4}));
+    let (st, v) = post(
+        &a,
+        format!("{b}/api/sweeps"),
+        None,
+        json!({"name": "e2e", "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": 2, "episodes": 4}),
+    );
     assert_eq!(st, 201, "{v}");
     let sweep = v["id"].as_i64().unwrap();
 

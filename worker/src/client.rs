@@ -113,11 +113,7 @@ struct Coordinator {
 
 impl Coordinator {
     fn new(config: &WorkerConfig) -> Self {
-        let http = ureq::Agent::config_builder()
-            .http_status_as_error(false)
-            .timeout_global(Some(Duration::from_secs(30)))
-            .build()
-            .into();
+        let http = ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(30))).build().into();
         Coordinator { http, base: config.server.clone(), token: config.token.clone() }
     }
 
@@ -273,10 +269,7 @@ pub fn run(config: WorkerConfig, shutdown: Arc<AtomicBool>) -> Result<(), Client
     let handles: Vec<_> = (0..config.slots.max(1))
         .map(|slot| {
             let (c, cfg, stop) = (coordinator.clone(), config.clone(), shutdown.clone());
-            thread::Builder::new()
-                .name(format!("slot-{slot}"))
-                .spawn(move || run_slot(&c, &cfg, slot, &stop))
-                .expect("spawn slot thread")
+            thread::Builder::new().name(format!("slot-{slot}")).spawn(move || run_slot(&c, &cfg, slot, &stop)).expect("spawn slot thread")
         })
         .collect();
     let mut first_error = None;
@@ -340,11 +333,7 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdow
         },
     };
 
-    let flags = Arc::new(LeaseFlags {
-        lost: AtomicBool::new(false),
-        finished: AtomicBool::new(false),
-        last_episode: Default::default(),
-    });
+    let flags = Arc::new(LeaseFlags { lost: AtomicBool::new(false), finished: AtomicBool::new(false), last_episode: Default::default() });
     let heartbeat = {
         let (c, flags) = (c.clone(), flags.clone());
         let lease_info = lease.lease.clone();
@@ -420,7 +409,7 @@ fn fetch_checkpoint(c: &Coordinator, lease: &LeaseInfo, config: &WorkerConfig, s
                         tracing::error!("unusable checkpoint, starting the trial over: {e}");
                         Ok(None)
                     }
-                }
+                };
             }
             Reply::LeaseLost => return Err(()),
             Reply::Fatal(ClientError::Refused { status: 404, .. }) => return Ok(None),
@@ -454,7 +443,14 @@ fn heartbeat_loop(c: &Coordinator, lease: &LeaseInfo, flags: &LeaseFlags) {
 }
 
 /// Ends a lease (complete, release or fail), retrying while the coordinator is unreachable.
-fn end_lease(c: &Coordinator, lease: &LeaseInfo, how: LeaseEnding, reason: Option<&str>, shutdown: &AtomicBool, config: &WorkerConfig) -> Result<(), ClientError> {
+fn end_lease(
+    c: &Coordinator,
+    lease: &LeaseInfo,
+    how: LeaseEnding,
+    reason: Option<&str>,
+    shutdown: &AtomicBool,
+    config: &WorkerConfig,
+) -> Result<(), ClientError> {
     let mut backoff = Backoff::new(config.max_backoff);
     // While shutting down, give up after a bounded time: the lease then simply expires.
     let deadline = Instant::now() + Duration::from_secs(30);
@@ -627,9 +623,7 @@ impl UploadSink<'_> {
     /// Flushes if due, without ever blocking training for long: after a failure the next
     /// attempt waits for the back-off.
     fn flush_if_due(&mut self, force: bool) {
-        let due = force
-            || self.buffer.len() >= self.config.batch_episodes
-            || self.oldest.is_some_and(|t| t.elapsed() >= self.config.batch_interval);
+        let due = force || self.buffer.len() >= self.config.batch_episodes || self.oldest.is_some_and(|t| t.elapsed() >= self.config.batch_interval);
         if !due || Instant::now() < self.next_try {
             return;
         }

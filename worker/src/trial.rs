@@ -94,7 +94,15 @@ impl Pending {
             actions: bits(&rollout.actions),
             rewards: bits(&rollout.rewards),
             terminal: rollout.ends.iter().map(|&e| e == StepEnd::Terminal).collect(),
-            last_update: [last.lr_mult, last.stats.policy_loss, last.stats.value_loss, last.stats.entropy, last.stats.approx_kl, last.stats.clip_frac].map(f64::to_bits),
+            last_update: [
+                last.lr_mult,
+                last.stats.policy_loss,
+                last.stats.value_loss,
+                last.stats.entropy,
+                last.stats.approx_kl,
+                last.stats.clip_frac,
+            ]
+            .map(f64::to_bits),
         }
     }
 
@@ -107,7 +115,13 @@ impl Pending {
         let (obs, actions, rewards) = (floats(&self.obs), floats(&self.actions), floats(&self.rewards));
         for t in 0..n {
             let end = if self.terminal[t] { StepEnd::Terminal } else { StepEnd::Continue };
-            rollout.push(&obs[t * rollout.obs_dim..(t + 1) * rollout.obs_dim], &actions[t * rollout.act_dim..(t + 1) * rollout.act_dim], rewards[t], end, &[]);
+            rollout.push(
+                &obs[t * rollout.obs_dim..(t + 1) * rollout.obs_dim],
+                &actions[t * rollout.act_dim..(t + 1) * rollout.act_dim],
+                rewards[t],
+                end,
+                &[],
+            );
         }
         let [lr_mult, policy_loss, value_loss, entropy, approx_kl, clip_frac] = self.last_update.map(f64::from_bits);
         Ok(LastUpdate { lr_mult, stats: UpdateStats { policy_loss, value_loss, entropy, approx_kl, clip_frac, minibatch_steps: 0 } })
@@ -161,7 +175,10 @@ impl Checkpoint {
         let bad = |m: &str| TrialError::BadCheckpoint(m.to_string());
         let len = b.get(..8).ok_or_else(|| bad("shorter than its length prefix"))?;
         let len = u64::from_le_bytes(len.try_into().unwrap());
-        let end = 8usize.checked_add(usize::try_from(len).map_err(|_| bad("header length"))?).filter(|&e| e <= b.len()).ok_or_else(|| bad("header longer than the blob"))?;
+        let end = 8usize
+            .checked_add(usize::try_from(len).map_err(|_| bad("header length"))?)
+            .filter(|&e| e <= b.len())
+            .ok_or_else(|| bad("header longer than the blob"))?;
         let header: Header = serde_json::from_slice(&b[8..end]).map_err(|e| TrialError::BadCheckpoint(format!("header: {e}")))?;
         if header.format != CHECKPOINT_FORMAT {
             return Err(TrialError::BadCheckpoint(format!("unknown format {:?}", header.format)));
@@ -396,7 +413,7 @@ impl Learner {
     fn report(&self, plan: &Plan, metrics: &EpisodeMetrics, sink: &mut dyn TrialSink) -> Control {
         let spec = plan.spec;
         let mut control = sink.on_episode(metrics);
-        let due = spec.checkpoint_every > 0 && self.episodes_done % spec.checkpoint_every == 0;
+        let due = spec.checkpoint_every > 0 && self.episodes_done.is_multiple_of(spec.checkpoint_every);
         if due || control == Control::CheckpointAndStop {
             let pending = plan.horizon.map(|_| Pending::capture(&self.rollout, &self.last));
             let ck = Checkpoint::new(plan.header(self.episodes_done, self.samples_done, pending), &self.agent.state_bytes());

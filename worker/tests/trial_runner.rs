@@ -1,8 +1,8 @@
 //! The trial runner on short trials: well-formed, deterministic metrics; the curriculum switch;
 //! checkpoints that resume bit for bit; the sink's control.
 
-use experiment::{Curriculum, EpisodeMetrics, ObjectSpec, TactileMode, TrialSpec};
 use experiment::replay::{Replay, EVAL_SEED, REPLAY_COLUMNS};
+use experiment::{Curriculum, EpisodeMetrics, ObjectSpec, TactileMode, TrialSpec};
 use ppo::Policy;
 use worker::trial::{evaluate, run_trial, Checkpoint, Control, TrialError, TrialSink};
 

@@ -158,8 +158,9 @@ impl Store {
         let total = lease.episodes as u32;
         let points: Vec<&EpisodeMetrics> = batch.iter().filter(|m| m.episode % every == 0 || m.episode == total).collect();
         for chunk in points.chunks(INSERT_CHUNK) {
-            let mut q: QueryBuilder<Sqlite> =
-                QueryBuilder::new("INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations) ");
+            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
+                "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations) ",
+            );
             q.push_values(chunk, |mut b, m| {
                 b.push_bind(lease.sweep_id)
                     .push_bind(lease.trial_id)
@@ -269,7 +270,8 @@ pub(super) async fn stored_prefix(tx: &mut Transaction<'static, Sqlite>, trial_i
     if done == last {
         return Ok(last);
     }
-    let episodes: Vec<i64> = sqlx::query_scalar("SELECT episode FROM episodes WHERE trial_id = ? ORDER BY episode").bind(trial_id).fetch_all(&mut **tx).await?;
+    let episodes: Vec<i64> =
+        sqlx::query_scalar("SELECT episode FROM episodes WHERE trial_id = ? ORDER BY episode").bind(trial_id).fetch_all(&mut **tx).await?;
     let mut n = 0;
     for e in episodes {
         if e != n + 1 {

@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use experiment::protocol::{CheckpointInfo, LeaseGrant, LeaseInfo, LeaseEnd, LeasedTrial};
+use experiment::protocol::{CheckpointInfo, LeaseEnd, LeaseGrant, LeaseInfo, LeasedTrial};
 use experiment::TrialSpec;
 use sqlx::{Sqlite, Transaction};
 
@@ -103,12 +103,11 @@ impl Store {
     pub async fn claim(&self, worker: &str, slot: u32, now: f64) -> StoreResult<(Option<LeaseGrant>, Vec<TrialChange>)> {
         let mut tx = self.begin_immediate().await?;
         let changes = self.expire_stale_in(&mut tx, now).await?;
-        let next: Option<QueuedTrial> = sqlx::query_as(
-            "SELECT id, sweep_id, attempts, spec FROM trials WHERE state = ? ORDER BY sweep_id, idx LIMIT 1",
-        )
-        .bind(TrialState::Queued)
-        .fetch_optional(&mut *tx)
-        .await?;
+        let next: Option<QueuedTrial> =
+            sqlx::query_as("SELECT id, sweep_id, attempts, spec FROM trials WHERE state = ? ORDER BY sweep_id, idx LIMIT 1")
+                .bind(TrialState::Queued)
+                .fetch_optional(&mut *tx)
+                .await?;
         let Some(t) = next else {
             tx.commit().await?;
             return Ok((None, changes));
@@ -162,7 +161,13 @@ impl Store {
     }
 
     /// Checks that `lease_id` is current and `token` is its token.
-    pub(super) async fn current_lease(&self, tx: &mut Transaction<'static, Sqlite>, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<CurrentLease> {
+    pub(super) async fn current_lease(
+        &self,
+        tx: &mut Transaction<'static, Sqlite>,
+        lease_id: LeaseId,
+        token: &str,
+        now: f64,
+    ) -> StoreResult<CurrentLease> {
         let row: Option<LeaseRecord> = sqlx::query_as(
             "SELECT l.trial_id, l.token, l.state, l.expires_at, t.sweep_id, t.episodes, t.lease_id AS trial_lease, s.point_every, t.cell
              FROM leases l JOIN trials t ON t.id = l.trial_id JOIN sweeps s ON s.id = t.sweep_id WHERE l.id = ?",
@@ -215,7 +220,12 @@ impl Store {
             // The worker believes it finished, yet rows are missing: this attempt is over and
             // counts, so a worker that keeps doing this cannot lease the trial forever.
             let reason = format!("completion refused with {stored} of {} episodes stored", lease.episodes);
-            sqlx::query("UPDATE leases SET state = ?, ended_at = ? WHERE id = ?").bind(LeaseState::Failed).bind(now).bind(lease.id).execute(&mut *tx).await?;
+            sqlx::query("UPDATE leases SET state = ?, ended_at = ? WHERE id = ?")
+                .bind(LeaseState::Failed)
+                .bind(now)
+                .bind(lease.id)
+                .execute(&mut *tx)
+                .await?;
             let change = self
                 .end_attempt(&mut tx, lease.id, lease.trial_id, true, &reason, now)
                 .await?

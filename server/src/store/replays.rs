@@ -116,7 +116,8 @@ impl Store {
                 .bind(trial)
                 .fetch_optional(&self.pool)
                 .await?;
-        row.map(|r| (r.episode as u32, r.policy)).ok_or_else(|| StoreError::NotFound(format!("final policy of trial {trial} (the trial has not finished)")))
+        row.map(|r| (r.episode as u32, r.policy))
+            .ok_or_else(|| StoreError::NotFound(format!("final policy of trial {trial} (the trial has not finished)")))
     }
 
     async fn trial_exists(&self, trial: TrialId) -> StoreResult<()> {

@@ -138,13 +138,12 @@ impl Store {
 
     /// Status without the in-memory throughput (the caller fills it in).
     pub async fn sweep_status(&self, id: SweepId) -> StoreResult<SweepStatus> {
-        let r: SweepRecord = sqlx::query_as(
-            "SELECT name, state, created_at, finished_at, episodes_per_trial, trial_count, definition FROM sweeps WHERE id = ?",
-        )
-        .bind(id)
-        .fetch_optional(&self.reads)
-        .await?
-        .ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
+        let r: SweepRecord =
+            sqlx::query_as("SELECT name, state, created_at, finished_at, episodes_per_trial, trial_count, definition FROM sweeps WHERE id = ?")
+                .bind(id)
+                .fetch_optional(&self.reads)
+                .await?
+                .ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
         let mut counts = TrialCounts { total: r.trial_count, ..Default::default() };
         let mut episodes_done = 0;
         let by_state: Vec<StateCount> =

@@ -46,7 +46,9 @@ fn presets_are_accepted_and_overridden_by_fields() {
     let (status, v) = s.post("/api/sweeps", &[], &json!({"preset": "paper"}));
     assert_eq!((status, v["trials"].as_i64()), (201, Some(2400)), "{v}");
     // The quick preset is tuned in experiment::sweep; the answer must follow it, with seeds overridden.
-    let quick = experiment::sweep::SweepRequest { seeds: Some(experiment::sweep::Seeds::Count(1)), ..experiment::sweep::SweepRequest::quick() }.resolve().unwrap();
+    let quick = experiment::sweep::SweepRequest { seeds: Some(experiment::sweep::Seeds::Count(1)), ..experiment::sweep::SweepRequest::quick() }
+        .resolve()
+        .unwrap();
     let (status, v) = s.post("/api/sweeps", &[], &json!({"preset": "quick", "name": "q", "seeds": 1}));
     assert_eq!((status, v["trials"].as_u64()), (201, Some(quick.trial_count())), "{v}");
     assert_eq!(v["name"], "q");
@@ -72,7 +74,9 @@ fn worker_protocol_runs_a_sweep_to_done_over_http() {
         let hb = s.post(&format!("/api/leases/{lease}/heartbeat"), &lease_hdr(&token), &json!({"episode": 0}));
         assert_eq!(hb.0, 200, "{}", hb.1);
         let eps = |range: std::ops::RangeInclusive<u32>| -> Value {
-            let rows: Vec<Value> = range.map(|e| episode(e, seed + if c1 { 0.0 } else { 10.0 } + e as f64, 10.0 * e as f64, 0.5 * e as f64, -300.0 + e as f64)).collect();
+            let rows: Vec<Value> = range
+                .map(|e| episode(e, seed + if c1 { 0.0 } else { 10.0 } + e as f64, 10.0 * e as f64, 0.5 * e as f64, -300.0 + e as f64))
+                .collect();
             json!({ "episodes": rows })
         };
         let (st, r) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &eps(1..=4));
@@ -80,7 +84,8 @@ fn worker_protocol_runs_a_sweep_to_done_over_http() {
         // The answer was "lost": the worker re-sends with more.
         let (st, r) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &eps(1..=6));
         assert_eq!((st, r["inserted"].as_i64(), r["duplicates"].as_i64(), r["episodes_stored"].as_i64()), (200, Some(2), Some(4), Some(6)));
-        let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=6"), &lease_hdr(&token), "application/octet-stream", b"\x00\x01weights");
+        let ck =
+            s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=6"), &lease_hdr(&token), "application/octet-stream", b"\x00\x01weights");
         assert_eq!(ck.0, 200, "{}", ck.1);
         let (st, bytes, ep) = s.get_bytes(&format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token));
         assert_eq!((st, bytes.as_slice(), ep.as_deref()), (200, &b"\x00\x01weights"[..], Some("6")));
@@ -195,7 +200,10 @@ fn bad_sweep_definitions_get_json_errors_naming_the_field_and_change_nothing() {
         (with("colour", json!("red")), 422, "invalid", "colour"),
         (with("preset", json!("huge")), 422, "invalid", "preset"),
         (
-            with("curricula", json!([{"id": "mine", "phases": [{"episodes": 3, "c_r": 0.51, "c_l": 0.0}, {"episodes": 2, "c_r": 0.0, "c_l": 0.49}]}])),
+            with(
+                "curricula",
+                json!([{"id": "mine", "phases": [{"episodes": 3, "c_r": 0.51, "c_l": 0.0}, {"episodes": 2, "c_r": 0.0, "c_l": 0.49}]}]),
+            ),
             422,
             "invalid",
             "curricula[0].phases",
@@ -647,8 +655,15 @@ fn replays_are_uploaded_on_the_lease_idempotently_listed_and_served_with_the_fin
         assert_eq!((st, v["frames"].as_u64()), (200, Some(13)), "{v}");
     }
     let (_, v) = s.get(&format!("/api/trials/{trial}/replays"), &[]);
-    assert_eq!(v["replays"].as_array().unwrap().iter().map(|r| r["episode"].as_u64().unwrap()).collect::<Vec<_>>(), [3, 6], "re-sent replay stored once: {v}");
-    assert_eq!((v["replays"][1]["lift_success_pct"].as_f64(), v["replays"][1]["rotations"].as_f64(), v["replays"][1]["has_policy"].as_bool()), (Some(12.5), Some(0.25), Some(false)));
+    assert_eq!(
+        v["replays"].as_array().unwrap().iter().map(|r| r["episode"].as_u64().unwrap()).collect::<Vec<_>>(),
+        [3, 6],
+        "re-sent replay stored once: {v}"
+    );
+    assert_eq!(
+        (v["replays"][1]["lift_success_pct"].as_f64(), v["replays"][1]["rotations"].as_f64(), v["replays"][1]["has_policy"].as_bool()),
+        (Some(12.5), Some(0.25), Some(false))
+    );
     let (st, got) = s.get(&format!("/api/trials/{trial}/replays/6"), &[]);
     assert_eq!(st, 200);
     assert_eq!(serde_json::from_value::<experiment::replay::Replay>(got).unwrap(), tiny_replay(6));
@@ -666,11 +681,19 @@ fn replays_are_uploaded_on_the_lease_idempotently_listed_and_served_with_the_fin
     assert_eq!((st, v["code"].as_str()), (415, Some("unsupported_media_type")));
     let (st, v) = s.send("PUT", &format!("/api/leases/{lease}/replays/4"), &[], "application/json", &serde_json::to_vec(&tiny_replay(4)).unwrap());
     assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")), "no lease token: {v}");
-    let (st, v) = s.send("PUT", &format!("/api/leases/{lease}/replays/4"), &lease_hdr("wrong"), "application/json", &serde_json::to_vec(&tiny_replay(4)).unwrap());
+    let (st, v) = s.send(
+        "PUT",
+        &format!("/api/leases/{lease}/replays/4"),
+        &lease_hdr("wrong"),
+        "application/json",
+        &serde_json::to_vec(&tiny_replay(4)).unwrap(),
+    );
     assert_eq!((st, v["code"].as_str()), (409, Some("lease_not_current")), "{v}");
 
     // The policy goes with a stored replay, and must be a safetensors file.
-    let policy = |episode: u32, bytes: &[u8]| s.send("PUT", &format!("/api/leases/{lease}/replays/{episode}/policy"), &lease_hdr(&token), "application/octet-stream", bytes);
+    let policy = |episode: u32, bytes: &[u8]| {
+        s.send("PUT", &format!("/api/leases/{lease}/replays/{episode}/policy"), &lease_hdr(&token), "application/octet-stream", bytes)
+    };
     let (st, v) = policy(5, &tiny_safetensors());
     assert_eq!((st, v["code"].as_str()), (404, Some("not_found")), "no replay of episode 5: {v}");
     let (st, v) = policy(6, b"\x00\x01weights");
@@ -724,13 +747,14 @@ fn without_tokens_foreign_hosts_origins_and_cross_site_posts_are_refused() {
     let s = TestServer::start();
     let id = create_tiny(&s);
     let addr = s.base.trim_start_matches("http://").to_string();
-    let get = |host: &str, extra: &str| status_of(&raw(&addr, &format!("GET /api/sweeps HTTP/1.1\r\nHost: {host}\r\n{extra}Connection: close\r\n\r\n")));
+    let get =
+        |host: &str, extra: &str| status_of(&raw(&addr, &format!("GET /api/sweeps HTTP/1.1\r\nHost: {host}\r\n{extra}Connection: close\r\n\r\n")));
     assert_eq!(get(&addr, ""), 200);
     assert_eq!(get("localhost:8080", ""), 200);
     assert_eq!(get("evil.example:8080", ""), 403);
     assert_eq!(get(&addr, "Origin: http://evil.example\r\n"), 403);
     assert_eq!(get(&addr, "Origin: http://localhost:5173\r\n"), 200);
-    let r = raw(&addr, &format!("GET /api/sweeps HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n"));
+    let r = raw(&addr, "GET /api/sweeps HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n");
     assert!(r.contains("\"forbidden\""), "{r}");
 
     let cancel = format!("/api/sweeps/{id}/cancel");

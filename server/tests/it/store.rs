@@ -27,7 +27,14 @@ async fn sweep(store: &Store, seeds: u64, episodes: u32) -> SweepId {
 }
 
 fn metrics(episode: u32, lift: f64) -> EpisodeMetrics {
-    EpisodeMetrics { episode, mean_lift_mm: lift, lift_success_pct: (lift * 2.0).min(100.0), rotations: lift - 5.0, cumulative_reward: -lift, ..Default::default() }
+    EpisodeMetrics {
+        episode,
+        mean_lift_mm: lift,
+        lift_success_pct: (lift * 2.0).min(100.0),
+        rotations: lift - 5.0,
+        cumulative_reward: -lift,
+        ..Default::default()
+    }
 }
 
 fn not_current(r: Result<impl std::fmt::Debug, StoreError>) -> String {
@@ -323,7 +330,12 @@ fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
             // C5 lifts 10 mm more than C1; seeds spread by 1 mm; rotations are negative for C1.
             let base = if row.factors.curriculum == "C5" { 10.0 } else { 0.0 } + row.factors.seed as f64;
             let batch: Vec<_> = (1..=4)
-                .map(|e| EpisodeMetrics { episode: e, mean_lift_mm: base + e as f64, rotations: if row.factors.curriculum == "C1" { -1.0 } else { 2.0 }, ..Default::default() })
+                .map(|e| EpisodeMetrics {
+                    episode: e,
+                    mean_lift_mm: base + e as f64,
+                    rotations: if row.factors.curriculum == "C1" { -1.0 } else { 2.0 },
+                    ..Default::default()
+                })
                 .collect();
             s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
             s.complete(g.lease.id, &g.lease.token, 1002.0).await.unwrap();
@@ -372,12 +384,15 @@ fn summary_has_the_two_way_anova_of_curriculum_and_touch_matching_statsmodels() 
         while let Some(g) = s.claim("a", 0, 1000.0).await.unwrap().0 {
             let (row, _) = s.trial(g.trial.id).await.unwrap();
             let f = &row.factors;
-            let batch: Vec<_> = (1..=2).map(|e| EpisodeMetrics { episode: e, mean_lift_mm: lift(&f.curriculum, &f.tactile, f.seed), ..Default::default() }).collect();
+            let batch: Vec<_> =
+                (1..=2).map(|e| EpisodeMetrics { episode: e, mean_lift_mm: lift(&f.curriculum, &f.tactile, f.seed), ..Default::default() }).collect();
             s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
             s.complete(g.lease.id, &g.lease.token, 1002.0).await.unwrap();
         }
         let sum = summary::summarise(&summary::load(&s, sw, None).await.unwrap());
-        let effect = |name: &str| sum.anova2.iter().find(|a| a.metric == "mean_lift_mm" && a.effect == name).unwrap_or_else(|| panic!("{name}: {:?}", sum.anova2));
+        let effect = |name: &str| {
+            sum.anova2.iter().find(|a| a.metric == "mean_lift_mm" && a.effect == name).unwrap_or_else(|| panic!("{name}: {:?}", sum.anova2))
+        };
         // Reference: statsmodels `anova_lm(ols("y ~ C(c) * C(t)"), typ=2)` on the same 12 values:
         // curriculum SS 208.333 F(1, 8) = 62.5 p = 4.75547e-5; tactile and interaction SS 0.3333
         // F = 0.1 p = 0.759923; residual SS 26.667; partial η² 0.886525 and 0.0123457.
