@@ -4,8 +4,7 @@
 //! locks); `OFF=1` for the joint rows (`planar_body_locks: false`).
 use sim::*;
 fn main() {
-    let mut config = SimConfig::default();
-    config.planar_body_locks = std::env::var("OFF").is_err();
+    let config = SimConfig { planar_body_locks: std::env::var("OFF").is_err(), ..SimConfig::default() };
     let objects = [ObjectSpec::o1(), ObjectSpec::o2(), ObjectSpec::o3(), ObjectSpec::o4()];
     for delta_mm in [-2.0f64, -1.0, 0.0, 1.0, 2.0, 3.0] {
         for dq1 in [-0.1f32, 0.0, 0.1] {
