@@ -2,8 +2,9 @@
 """The study core's claims, from the trials of several sweeps (docs/reproduction.md, §4).
 
 The service's own summary tests one sweep at a time; the core was run as several sweeps (seed 1
-and part of seed 2 in session 2, the rest later, on builds that give bit-identical trials — the
-first 100 episodes of a re-run trial matched session 2's rows exactly). This script joins them:
+and part of seed 2 first, on a build of commits 7958f3e–7ee44ea, the rest later, on builds that
+give bit-identical trials — the first 100 episodes of a re-run trial matched the first run's
+rows exactly). This script joins them:
 
     pip install scipy statsmodels pandas
     python3 docs/reproduction/analyse.py --server http://127.0.0.1:8080 --sweeps 4,5,6 \
@@ -141,7 +142,7 @@ def ablation_seed(blocks, variant_of):
 
 
 def ablation(server, sweep, earlier_dir):
-    """The ablation table, both seeds: session 2's seed 1 (its export) and `sweep`'s trials."""
+    """The ablation table, both seeds: the first run's seed 1 (its export) and `sweep`'s trials."""
     summary = json.load(open(os.path.join(earlier_dir, "summary.json")))
     rows = ablation_seed(pd.read_csv(os.path.join(earlier_dir, "blocks50.csv")), {f["trial_id"]: f["variant"] for f in summary["finals"]})
     trials = get(server, f"/api/sweeps/{sweep}/trials")
