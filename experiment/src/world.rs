@@ -162,7 +162,7 @@ pub struct SimConfig {
     /// second. The links' translations stay on the joints' rows: rapier's 3D Coulomb friction
     /// leaves out the coupling of the two tangent directions through an anisotropic inverse
     /// mass (a translation lock), and with locked pads the scripted grasp loses the ball.
-    /// No effect with multibody joints. On in every profile since session 5: the `lift-norm`
+    /// No effect with multibody joints. On in every profile since commit 12c3b54: the `lift-norm`
     /// screen (C1's lift-only half, 30 seeds per world, docs/reproduction.md §3.1) learned the
     /// hold as often with it as with the joint rows. A stored world that predates this field
     /// (a trial spec in the coordinator's database or a `--trial-spec` file) reads as `false`,

@@ -16,7 +16,7 @@
 //! averaged over the control step's sub-steps.
 //!
 //! Joint formulation: rapier *impulse* joints by default ([`JointFormulation`]), the hand held
-//! in its plane by per-body axis locks (`SimConfig::planar_body_locks`, on since session 5):
+//! in its plane by per-body axis locks (`SimConfig::planar_body_locks`, on since commit 12c3b54):
 //! with the random controller on O1 (one thread, 2 ms sub-steps, 3 solver iterations) ≈ 15 µs
 //! per sub-step, 0.3 mm of hinge-anchor drift, no limit overshoot; with joint rows alone
 //! ≈ 20 µs and 0.36 mm. Multibody joints keep hinges and limits exact but cost ≈ 35 µs per

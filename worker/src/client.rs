@@ -539,7 +539,7 @@ impl UploadSink<'_> {
                 Upload::Later
             }
             Reply::Unreachable(e) => {
-                tracing::warn!(lease = self.lease.id.0, "could not upload {what} ({e}); will retry");
+                tracing::warn!(lease = self.lease.id.0, "could not send {what} ({e}); will retry");
                 Upload::Later
             }
             Reply::Fatal(e) => Upload::Refused(e),

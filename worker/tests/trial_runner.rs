@@ -223,7 +223,7 @@ fn replays_come_at_each_checkpoint_and_the_end_and_leave_the_metrics_unchanged()
     assert!((replays[0].0.frames[0][1] as f64 - spec.object.radius_m).abs() < 0.01);
 }
 
-/// The study's trials before the fused update (docs/reproduction.md: session 2's core, and every
+/// The study's trials before the fused update (docs/reproduction.md: the first `lift` core, and every
 /// trial run by commit 7ee44ea) stay reproducible: with `backprop = candle` this build gives
 /// their numbers bit for bit. The figures are that build's `waddington train --profile lift
 /// --curriculum C1 --tactile 3d --episodes 3 --steps-per-episode 200 --seed 5`, in the world of
