@@ -1012,7 +1012,7 @@ components:
         rot_damping_nms_per_rad: {type: number}
     EpisodeMetrics:
       type: object
-      description: experiment::EpisodeMetrics; every number finite and |v| ≤ 1e9; lift_success_pct, contact_pct and grasp_pct in [0, 100] (grasp_pct: % of steps with the ball in the band and at least two fingers touching it, any of their links; null or absent when the worker's build does not measure it), clip_frac in [0, 1], lr_mult ≥ 0, reward_lift ≤ 0; `episode` 1-based in 1..=episodes and unique within a batch
+      description: experiment::EpisodeMetrics; every number finite and |v| ≤ 1e9; lift_success_pct, contact_pct and grasp_pct in [0, 100] (grasp_pct is the % of steps with the ball in the band and at least two fingers touching it, any of their links; null or absent when the worker's build does not measure it), clip_frac in [0, 1], lr_mult ≥ 0, reward_lift ≤ 0; `episode` 1-based in 1..=episodes and unique within a batch
       required: [episode, c_r, c_l, lr_mult, cumulative_reward, reward_rot, reward_lift, mean_lift_mm, max_lift_mm, lift_success_pct, rotations, contact_pct, policy_loss, value_loss, entropy, approx_kl, clip_frac]
       properties:
         episode: {type: integer, minimum: 1, maximum: 100000}
