@@ -3,6 +3,7 @@
 
 mod common;
 
+mod api_contract;
 mod compose_file;
 mod dashboard_browser;
 mod dashboard_palette;
