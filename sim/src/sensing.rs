@@ -126,31 +126,52 @@ pub struct BallContacts {
 /// How many fingers touch the ball (any of their links, pads included) in the last sub-step:
 /// with two or more the hand holds the ball; a ball batted or juggled meets one at a time.
 pub fn fingers_touching_ball(world: &World) -> usize {
-    let body_of = |c: ColliderHandle| world.physics.colliders.get(c).and_then(|c| c.parent());
     let mut touching = [false; 3];
     for (other, _, _) in contacts_on(world, world.ball_collider) {
-        let body = body_of(other);
-        for (t, f) in touching.iter_mut().zip(&world.fingers) {
-            *t |= body == Some(f.proximal) || body == Some(f.distal);
+        if let HandPart::Proximal(i) | HandPart::Distal(i) = hand_part(world, other) {
+            touching[i] = true;
         }
     }
     touching.iter().filter(|t| **t).count()
 }
 
+/// Which part of the hand a collider belongs to (by its body); `Other` is the floor or anything
+/// that is not the hand. Finger parts carry the finger's index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum HandPart {
+    Palm,
+    Proximal(usize),
+    Distal(usize),
+    Other,
+}
+
+fn hand_part(world: &World, collider: ColliderHandle) -> HandPart {
+    let Some(body) = world.physics.colliders.get(collider).and_then(|c| c.parent()) else {
+        return HandPart::Other;
+    };
+    if body == world.palm {
+        return HandPart::Palm;
+    }
+    for (i, f) in world.fingers.iter().enumerate() {
+        if body == f.proximal {
+            return HandPart::Proximal(i);
+        }
+        if body == f.distal {
+            return HandPart::Distal(i);
+        }
+    }
+    HandPart::Other
+}
+
 pub fn ball_contacts(world: &World) -> BallContacts {
     let inv_dt = 1.0 / world.physics.integration_parameters.dt;
-    let body_of = |c: ColliderHandle| world.physics.colliders.get(c).and_then(|c| c.parent());
     let mut parts = [Vec3::ZERO; 4]; // palm, proximal, distal, floor (anything else)
     for (other, _, on_ball) in contacts_on(world, world.ball_collider) {
-        let body = body_of(other);
-        let part = if body == Some(world.palm) {
-            0
-        } else if world.fingers.iter().any(|f| body == Some(f.proximal)) {
-            1
-        } else if world.fingers.iter().any(|f| body == Some(f.distal)) {
-            2
-        } else {
-            3
+        let part = match hand_part(world, other) {
+            HandPart::Palm => 0,
+            HandPart::Proximal(_) => 1,
+            HandPart::Distal(_) => 2,
+            HandPart::Other => 3,
         };
         parts[part] += on_ball;
     }
