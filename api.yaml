@@ -47,9 +47,12 @@ paths:
             application/json:
               schema:
                 type: object
+                required: [ok, version, protocol, oldest_worker_protocol]
                 properties:
                   ok: {type: boolean}
-                  version: {type: string}
+                  version: {type: string, description: the coordinator's build (crate version)}
+                  protocol: {type: integer, description: the lease protocol this build speaks (experiment::protocol::PROTOCOL_VERSION)}
+                  oldest_worker_protocol: {type: integer, description: the oldest worker protocol it still leases to}
         '500': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
@@ -149,6 +152,34 @@ paths:
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/prune:
+    post:
+      summary: Delete the checkpoints of the sweep's finished trials (done, failed, cancelled).
+      description: |
+        A finished trial is never resumed, and its final policy is kept with its last replay, so
+        its checkpoint (≈ 133 kB at 1,000 steps per episode) is storage the study no longer
+        needs. Queued and running trials keep theirs. Idempotent. SQLite reuses the freed pages;
+        `VACUUM` with the coordinator stopped shrinks the file.
+      security: [{admin: []}]
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      responses:
+        '200':
+          description: What was deleted.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [sweep_id, checkpoints_deleted, bytes_freed]
+                properties:
+                  sweep_id: {type: integer}
+                  checkpoints_deleted: {type: integer, minimum: 0}
+                  bytes_freed: {type: integer, minimum: 0}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
         '400': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
@@ -383,7 +414,18 @@ paths:
   /api/leases:
     post:
       summary: Claim the next queued trial (atomically) for one worker slot.
+      description: |
+        The worker sends its lease-protocol version in `X-Waddington-Protocol` (no header means
+        protocol 1, every build before versions). A version outside `/healthz`'s
+        `oldest_worker_protocol`..`protocol` is refused with 409 `protocol_mismatch`, naming both.
+        Trials this worker (by name) has refused are skipped.
       security: [{worker: []}]
+      parameters:
+        - name: X-Waddington-Protocol
+          in: header
+          required: false
+          description: the worker's lease-protocol version; the worker of this build sends 2
+          schema: {type: integer, minimum: 0, maximum: 4294967295}
       requestBody:
         required: true
         content:
@@ -405,6 +447,7 @@ paths:
           description: No trial is queued. Header `Retry-After` (seconds).
         '400': {$ref: '#/components/responses/Error'}
         '401': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
         '413': {$ref: '#/components/responses/Error'}
@@ -668,6 +711,35 @@ paths:
         '422': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /api/leases/{id}/refuse:
+    post:
+      summary: This worker cannot run the trial (its build cannot read the spec). Counts an attempt; requeued for other workers and never leased to this worker again; failed after max attempts, naming every attempt's reason.
+      security: [{worker: []}]
+      parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
+      requestBody:
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                reason: {type: string, description: kept to its first 2000 characters}
+      responses:
+        '200':
+          description: Recorded
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/LeaseEnd'}
+        '401': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '400': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
 components:
   securitySchemes:
     worker: {type: http, scheme: bearer, description: the worker token}
@@ -699,7 +771,8 @@ components:
           description: |
             Stable: `malformed_json` (400), `bad_request` (400), `unauthorized` (401),
             `not_found` (404), `method_not_allowed` (405), `lease_not_current` (409),
-            `conflict` (409), `no_data` (409), `payload_too_large` (413),
+            `conflict` (409), `no_data` (409), `protocol_mismatch` (409: a claim from a worker
+            protocol this coordinator does not lease to), `payload_too_large` (413),
             `unsupported_media_type` (415), `invalid` (422), `incomplete_trial` (422), `internal` (500),
             `timeout` (503: the request took over 30 s; retry), `busy` (503: too many event
             streams open; retry after `Retry-After`), `forbidden` (403: only without both
@@ -719,6 +792,9 @@ components:
         episodes_total: {type: integer, description: with `incomplete_trial`}
         trial_state: {type: string, description: with `incomplete_trial`, the trial after the refused completion (queued or failed)}
         attempts: {type: integer, description: with `incomplete_trial`, the attempts counted, this one included}
+        worker_protocol: {type: integer, description: with `protocol_mismatch`, the worker's version (1 when it sent none)}
+        coordinator_protocol: {type: integer, description: with `protocol_mismatch`, the coordinator's version}
+        oldest_worker_protocol: {type: integer, description: with `protocol_mismatch`, the oldest worker version the coordinator leases to}
     SweepDefinition:
       type: object
       additionalProperties: false
@@ -802,6 +878,7 @@ components:
               world: {$ref: '#/components/schemas/WorldOverrides'}
               ppo: {$ref: '#/components/schemas/PpoOverrides'}
         checkpoint_every: {type: integer, minimum: 0, description: the worker checkpoints after every this many episodes (default 10)}
+        replay_every: {type: integer, minimum: 0, maximum: 100000, description: 'the worker records an evaluation replay (≈ 65 kB at 1,000 steps) after every this many episodes and always at the end; 0 — at the end only (default: episodes / 5, rounded up)'}
         lr_phase_scales:
           type: array
           maxItems: 16
@@ -900,6 +977,7 @@ components:
               world: {type: object}
               ppo: {type: object}
         checkpoint_every: {type: integer}
+        replay_every: {type: integer, description: absent only in definitions stored before the field existed (their trials replay at every checkpoint)}
     SweepStatus:
       type: object
       required: [id, name, state, trials, episodes_done, episodes_total]
@@ -999,6 +1077,7 @@ components:
         ppo: {type: object}
         lr_schedule: {type: string}
         checkpoint_every: {type: integer}
+        replay_every: {type: integer}
     ObjectSpec:
       type: object
       required: [id, mass_kg, radius_m, x_stiffness_n_per_m, x_damping_ns_per_m, z_damping_ns_per_m, rot_damping_nms_per_rad]

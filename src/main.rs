@@ -42,6 +42,10 @@ enum BenchCommand {
     /// Coordinator under readers: workers' heartbeat latency while figures, CSV and summaries
     /// are read; prints `heartbeat_p99_ms=<v> heartbeat_max_ms=<v> expired=<n>` last.
     Soak(cli::bench_soak::BenchSoakArgs),
+    /// Coordinator under a cluster: N simulated worker slots (no physics) against one real
+    /// coordinator process; prints `slots=N rows_per_s=… heartbeat_p99_ms=… heartbeat_max_ms=…
+    /// expired=… lost=…` last.
+    Fleet(cli::bench_fleet::BenchFleetArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -57,5 +61,6 @@ fn main() -> anyhow::Result<()> {
         Command::Bench(BenchCommand::Trial(args)) => cli::train::bench_trial(args),
         Command::Bench(BenchCommand::Ingest(args)) => cli::bench_ingest::run(args),
         Command::Bench(BenchCommand::Soak(args)) => cli::bench_soak::run(args),
+        Command::Bench(BenchCommand::Fleet(args)) => cli::bench_fleet::run(args),
     }
 }

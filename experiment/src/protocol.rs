@@ -12,6 +12,26 @@ use serde::{Deserialize, Serialize};
 
 use crate::{EpisodeMetrics, TrialSpec};
 
+/// The lease protocol's version: what this build's worker speaks and its coordinator answers.
+/// It changes when a message of `/api/leases…` changes in a way the other side's build cannot
+/// read (a new required field, a renamed one, a new meaning). A new optional field of a trial's
+/// spec does not change it: a worker that cannot read a spec refuses that lease and goes on.
+/// 1 is every build before versions were sent (no header).
+pub const PROTOCOL_VERSION: u32 = 2;
+
+/// The oldest worker protocol this build's coordinator still leases to (a rolling upgrade
+/// upgrades the coordinator first, then the workers).
+pub const OLDEST_WORKER_PROTOCOL: u32 = 2;
+
+/// The request header that carries the worker's [`PROTOCOL_VERSION`] on every lease call.
+pub const PROTOCOL_HEADER: &str = "x-waddington-protocol";
+
+/// Whether a coordinator of this build leases to a worker speaking `worker` (None: a worker
+/// from before versions, which sends no header: protocol 1).
+pub fn accepts_worker_protocol(worker: Option<u32>) -> bool {
+    (OLDEST_WORKER_PROTOCOL..=PROTOCOL_VERSION).contains(&worker.unwrap_or(1))
+}
+
 macro_rules! id {
     ($(#[$doc:meta])* $name:ident) => {
         $(#[$doc])*
@@ -80,6 +100,14 @@ impl fmt::Display for TrialState {
 pub struct ClaimRequest {
     pub worker: String,
     pub slot: u32,
+}
+
+/// The part of a claim's answer every build can read, whatever its spec holds: enough to hand
+/// an unreadable lease back ([`LeaseEnding::Refuse`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LeaseHead {
+    pub lease: LeaseInfo,
+    pub trial: LeasedTrial,
 }
 
 /// The answer to a claim (201): the lease, the trial and where to resume from.
@@ -193,6 +221,9 @@ pub enum LeaseEnding {
     Release,
     /// Failed on the worker: one more attempt counted.
     Fail,
+    /// This worker cannot run the trial (its build cannot read the spec): one more attempt
+    /// counted, requeued for other workers, never leased to this worker again.
+    Refuse,
 }
 
 impl LeaseEnding {
@@ -202,6 +233,7 @@ impl LeaseEnding {
             LeaseEnding::Complete => "complete",
             LeaseEnding::Release => "release",
             LeaseEnding::Fail => "fail",
+            LeaseEnding::Refuse => "refuse",
         }
     }
 }
@@ -212,7 +244,7 @@ impl fmt::Display for LeaseEnding {
     }
 }
 
-/// `POST /api/leases/{id}/fail`.
+/// `POST /api/leases/{id}/fail` and `…/refuse`.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FailRequest {
@@ -231,6 +263,26 @@ pub struct LeaseEnd {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn this_build_accepts_its_own_protocol_and_not_the_unversioned_one() {
+        assert!(accepts_worker_protocol(Some(PROTOCOL_VERSION)));
+        assert!(!accepts_worker_protocol(None));
+        assert!(!accepts_worker_protocol(Some(PROTOCOL_VERSION + 1)));
+    }
+
+    #[test]
+    fn a_grant_with_a_spec_this_build_cannot_read_still_yields_its_head() {
+        let grant = serde_json::json!({
+            "lease": {"id": 7, "token": "t", "ttl_s": 30.0, "expires_at": 1.0},
+            "trial": {"id": 3, "sweep_id": 1, "attempt": 1},
+            "spec": {"world": {"a_field_from_a_newer_build": 1}},
+            "checkpoint": null, "episodes_stored": 0, "something_newer": true
+        });
+        assert!(serde_json::from_value::<LeaseGrant>(grant.clone()).is_err());
+        let head: LeaseHead = serde_json::from_value(grant).unwrap();
+        assert_eq!((head.lease.id, head.trial.id), (LeaseId(7), TrialId(3)));
+    }
 
     #[test]
     fn trial_state_reads_the_same_in_json_as_in_its_text() {

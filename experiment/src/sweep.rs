@@ -110,9 +110,16 @@ pub struct SweepRequest {
     pub variants: Option<Vec<VariantRequest>>,
     /// The worker checkpoints after every this many episodes.
     pub checkpoint_every: Option<u32>,
+    /// The worker records an evaluation replay after every this many episodes, and always at
+    /// the trial's end (0: at the end only). Default: five per trial.
+    pub replay_every: Option<u32>,
     /// Per-phase scales of the piecewise LR scheduler (the paper's φ, η, …; default all 1).
     pub lr_phase_scales: Option<Vec<f64>>,
 }
+
+/// Replays a trial records by default (`replay_every` = episodes / this, rounded up), the last
+/// at its end: enough to watch the policy change, ≈ 65 kB each at 1,000 steps.
+pub const DEFAULT_REPLAYS_PER_TRIAL: u32 = 5;
 
 /// The presets' names.
 pub const PRESETS: [&str; 4] = ["paper", "paper-lift", "paper-lift-norm", "quick"];
@@ -135,6 +142,7 @@ impl SweepRequest {
             ppo: None,
             variants: None,
             checkpoint_every: Some(10),
+            replay_every: None,
             lr_phase_scales: None,
         }
     }
@@ -148,6 +156,7 @@ impl SweepRequest {
             profile: Some("lift".to_string()),
             lr_schedule: Some(OneOrMany::One("constant".to_string())),
             checkpoint_every: Some(50),
+            replay_every: None,
             ..Self::paper()
         }
     }
@@ -183,6 +192,7 @@ impl SweepRequest {
             ppo: None,
             variants: None,
             checkpoint_every: Some(50),
+            replay_every: None,
             lr_phase_scales: None,
         }
     }
@@ -214,6 +224,7 @@ impl SweepRequest {
             ppo: merged(base.ppo, self.ppo),
             variants: self.variants.or(base.variants),
             checkpoint_every: self.checkpoint_every.or(base.checkpoint_every),
+            replay_every: self.replay_every.or(base.replay_every),
             lr_phase_scales: self.lr_phase_scales.or(base.lr_phase_scales),
         }
     }
@@ -227,6 +238,10 @@ impl SweepRequest {
         let req = self.with_preset(&mut err);
         let name = resolve_name(req.name.as_deref(), &mut err);
         let (episodes, steps_per_episode, checkpoint_every) = resolve_lengths(&req, &mut err);
+        let replay_every = req.replay_every.unwrap_or(episodes.div_ceil(DEFAULT_REPLAYS_PER_TRIAL));
+        if replay_every > MAX_EPISODES {
+            err("replay_every", format!("must be 0 to {MAX_EPISODES}, got {replay_every}"));
+        }
         let lr_phase_scales = resolve_lr_phase_scales(req.lr_phase_scales.clone().unwrap_or_default(), &mut err);
         let curricula = resolve_curricula(req.curricula.as_deref(), episodes, &mut err);
         let tactile = resolve_tactile(req.tactile.as_deref(), &mut err);
@@ -261,6 +276,7 @@ impl SweepRequest {
             lr_schedules,
             variants,
             checkpoint_every,
+            replay_every: Some(replay_every),
             lr_phase_scales,
         })
     }
@@ -599,6 +615,10 @@ pub struct SweepDef {
     /// One or more; a sweep without variants has one named "".
     pub variants: Vec<Variant>,
     pub checkpoint_every: u32,
+    /// Episodes between evaluation replays (0: at the end only); None only in definitions
+    /// stored before the field existed, whose trials replay at every checkpoint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay_every: Option<u32>,
     /// Per-phase scales of the piecewise scheduler; empty means 1 for every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lr_phase_scales: Vec<f64>,
@@ -638,6 +658,7 @@ impl SweepDef {
                                     ppo: variant.ppo.clone(),
                                     lr_schedule,
                                     checkpoint_every: self.checkpoint_every,
+                                    replay_every: self.replay_every,
                                     lr_phase_scales: self.lr_phase_scales.clone(),
                                     profile: variant.profile,
                                     variant: variant.name.clone(),
@@ -672,6 +693,24 @@ mod tests {
         assert!(trials[..4].iter().all(|t| t.seed == 1) && trials[4..].iter().all(|t| t.seed == 2));
         assert_eq!(trials[0].curriculum.phases[0].episodes + trials[0].curriculum.phases[1].episodes, 6);
         assert_eq!(trials[0].steps_per_episode, 50);
+    }
+
+    #[test]
+    fn replays_default_to_five_per_trial_and_the_end_always_has_one() {
+        let def = tiny().resolve().unwrap();
+        assert_eq!(def.replay_every, Some(2));
+        let due: Vec<u32> = (1..=6).filter(|&k| def.expand()[0].replay_due(k)).collect();
+        assert_eq!(due, [2, 4, 6]);
+        let paper = SweepRequest { preset: Some("paper".into()), ..Default::default() }.resolve().unwrap();
+        assert_eq!(paper.replay_every, Some(400));
+        let end_only = SweepRequest { replay_every: Some(0), ..tiny() }.resolve().unwrap().expand();
+        assert_eq!((1..=6).filter(|&k| end_only[0].replay_due(k)).collect::<Vec<_>>(), [6]);
+        let errors = SweepRequest { replay_every: Some(MAX_EPISODES + 1), ..tiny() }.resolve().unwrap_err();
+        assert_eq!(errors[0].field, "replay_every");
+        // A spec stored before the field existed replays at every checkpoint, as it did.
+        let mut old = end_only[0].clone();
+        (old.replay_every, old.checkpoint_every) = (None, 3);
+        assert_eq!((1..=6).filter(|&k| old.replay_due(k)).collect::<Vec<_>>(), [3, 6]);
     }
 
     #[test]

@@ -68,6 +68,10 @@ pub struct TrialSpec {
     pub lr_schedule: LrSchedule,
     /// A checkpoint is taken after every this many episodes (0: never).
     pub checkpoint_every: u32,
+    /// An evaluation replay is recorded after every this many episodes and at the end (0: at
+    /// the end only; None: at every checkpoint, as specs stored before the field had it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay_every: Option<u32>,
     /// Scale of the piecewise LR scheduler in each curriculum phase (the paper's φ, η, …);
     /// missing entries, and an empty list, mean 1.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -97,6 +101,7 @@ impl TrialSpec {
             ppo: PpoConfig::default(),
             lr_schedule: LrSchedule::Piecewise,
             checkpoint_every: 10,
+            replay_every: None,
             lr_phase_scales: Vec::new(),
             profile: Profile::Paper,
             variant: String::new(),
@@ -110,6 +115,12 @@ impl TrialSpec {
         self.world = profile.world();
         self.ppo = profile.ppo();
         self
+    }
+
+    /// Whether a replay is due after `episodes_done` episodes (the last one always is).
+    pub fn replay_due(&self, episodes_done: u32) -> bool {
+        let every = self.replay_every.unwrap_or(self.checkpoint_every);
+        episodes_done == self.episodes || (every > 0 && episodes_done.is_multiple_of(every))
     }
 
     /// The world the simulator builds: `world` with this trial's episode length.

@@ -39,6 +39,9 @@ pub enum ApiError {
     LeaseNotCurrent { lease_id: i64, state: NotCurrent },
     #[error("{0}")]
     Conflict(String),
+    /// A claim from a worker whose lease protocol this coordinator does not speak.
+    #[error("worker speaks lease protocol {}, this coordinator leases to protocols {oldest} to {current}; run a worker of a matching build", worker.map_or("1 (no X-Waddington-Protocol header)".to_string(), |v| v.to_string()))]
+    ProtocolMismatch { worker: Option<u32>, oldest: u32, current: u32 },
     #[error("{0}")]
     NoData(String),
     #[error("request body too large: {0}")]
@@ -91,7 +94,9 @@ impl ApiError {
             ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
             ApiError::NotFound(_) | ApiError::NoRoute(_) => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            ApiError::LeaseNotCurrent { .. } | ApiError::Conflict(_) | ApiError::NoData(_) => StatusCode::CONFLICT,
+            ApiError::LeaseNotCurrent { .. } | ApiError::Conflict(_) | ApiError::NoData(_) | ApiError::ProtocolMismatch { .. } => {
+                StatusCode::CONFLICT
+            }
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid(_) | ApiError::IncompleteTrial { .. } => StatusCode::UNPROCESSABLE_ENTITY,
@@ -112,6 +117,7 @@ impl ApiError {
             ApiError::MethodNotAllowed => "method_not_allowed",
             ApiError::LeaseNotCurrent { .. } => "lease_not_current",
             ApiError::Conflict(_) => "conflict",
+            ApiError::ProtocolMismatch { .. } => "protocol_mismatch",
             ApiError::NoData(_) => "no_data",
             ApiError::PayloadTooLarge(_) => "payload_too_large",
             ApiError::UnsupportedMediaType(_) => "unsupported_media_type",
@@ -133,6 +139,11 @@ impl IntoResponse for ApiError {
         match &self {
             ApiError::Invalid(fields) => body["fields"] = json!(fields),
             ApiError::LeaseNotCurrent { state, .. } => body["lease_state"] = json!(state.as_str()),
+            ApiError::ProtocolMismatch { worker, oldest, current } => {
+                body["worker_protocol"] = json!(worker.unwrap_or(1));
+                body["coordinator_protocol"] = json!(current);
+                body["oldest_worker_protocol"] = json!(oldest);
+            }
             ApiError::IncompleteTrial { stored, total, trial_state, attempts } => {
                 body["episodes_stored"] = json!(stored);
                 body["episodes_total"] = json!(total);

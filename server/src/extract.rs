@@ -241,3 +241,19 @@ impl<S: Send + Sync> FromRequestParts<S> for LeaseToken {
         }
     }
 }
+
+/// The worker's lease-protocol version, from `X-Waddington-Protocol` (None: a worker from
+/// before versions, which sends none). A value that is not a number is a 400.
+pub struct WorkerProtocol(pub Option<u32>);
+
+impl<S: Send + Sync> FromRequestParts<S> for WorkerProtocol {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, ApiError> {
+        let Some(value) = parts.headers.get(experiment::protocol::PROTOCOL_HEADER) else { return Ok(WorkerProtocol(None)) };
+        match value.to_str().ok().and_then(|v| v.trim().parse::<u32>().ok()) {
+            Some(v) => Ok(WorkerProtocol(Some(v))),
+            None => Err(ApiError::BadRequest(format!("{} must be a protocol version (an integer)", experiment::protocol::PROTOCOL_HEADER))),
+        }
+    }
+}

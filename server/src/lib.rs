@@ -48,6 +48,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/api/sweeps"),
     ("get", "/api/sweeps/{id}"),
     ("post", "/api/sweeps/{id}/cancel"),
+    ("post", "/api/sweeps/{id}/prune"),
     ("get", "/api/sweeps/{id}/trials"),
     ("get", "/api/sweeps/{id}/episodes.csv"),
     ("get", "/api/sweeps/{id}/summary"),
@@ -68,6 +69,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/api/leases/{id}/complete"),
     ("post", "/api/leases/{id}/release"),
     ("post", "/api/leases/{id}/fail"),
+    ("post", "/api/leases/{id}/refuse"),
 ];
 
 /// How the coordinator runs.
@@ -148,6 +150,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/sweeps", get(list_sweeps).post(create_sweep))
         .route("/api/sweeps/{id}", get(sweep_status))
         .route("/api/sweeps/{id}/cancel", post(cancel_sweep))
+        .route("/api/sweeps/{id}/prune", post(prune_sweep))
         .route("/api/sweeps/{id}/trials", get(sweep_trials))
         .route("/api/sweeps/{id}/episodes.csv", get(episodes_csv))
         .route("/api/sweeps/{id}/summary", get(summary))
@@ -167,6 +170,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/leases/{id}/complete", post(complete))
         .route("/api/leases/{id}/release", post(release))
         .route("/api/leases/{id}/fail", post(fail))
+        .route("/api/leases/{id}/refuse", post(refuse))
         .route("/api", any(no_route))
         .route("/api/{*rest}", any(no_route))
         .method_not_allowed_fallback(method_not_allowed)

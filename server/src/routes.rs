@@ -17,7 +17,7 @@ use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
-use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth};
+use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth, WorkerProtocol};
 use crate::model::{LeaseId, SweepId, TrialChange, TrialId, TrialState};
 use crate::store::{now_s, LeaseEnded, StoreError};
 use crate::{summary, AppState};
@@ -26,7 +26,13 @@ type ApiResult<T> = Result<T, ApiError>;
 
 pub async fn healthz(State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
     state.store.ping().await?;
-    Ok(Json(json!({"ok": true, "version": env!("CARGO_PKG_VERSION")})))
+    use experiment::protocol::{OLDEST_WORKER_PROTOCOL, PROTOCOL_VERSION};
+    Ok(Json(json!({
+        "ok": true,
+        "version": env!("CARGO_PKG_VERSION"),
+        "protocol": PROTOCOL_VERSION,
+        "oldest_worker_protocol": OLDEST_WORKER_PROTOCOL,
+    })))
 }
 
 /// The study's names, colours and presets for the dashboard ([`crate::vocabulary`]).
@@ -84,6 +90,18 @@ pub async fn cancel_sweep(_: AdminAuth, _: NotCrossSite, State(state): State<App
     tracing::info!(sweep = id, "sweep cancelled");
     let status = state.events.with_rates(state.store.sweep_status(SweepId(id)).await?);
     Ok(Json(status).into_response())
+}
+
+/// Deletes the checkpoints of the sweep's finished trials (the storage a study no longer needs).
+pub async fn prune_sweep(
+    _: AdminAuth,
+    _: NotCrossSite,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Json<serde_json::Value>> {
+    let (checkpoints, bytes) = state.store.prune_checkpoints(SweepId(id)).await?;
+    tracing::info!(sweep = id, checkpoints, bytes, "finished trials' checkpoints pruned");
+    Ok(Json(json!({ "sweep_id": id, "checkpoints_deleted": checkpoints, "bytes_freed": bytes })))
 }
 
 pub async fn sweep_trials(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
@@ -240,7 +258,16 @@ pub async fn events_stream(State(state): State<AppState>) -> ApiResult<Sse<impl 
 
 // ----- leases -----
 
-pub async fn claim_lease(_: WorkerAuth, State(state): State<AppState>, ApiJson(req): ApiJson<ClaimRequest>) -> ApiResult<Response> {
+pub async fn claim_lease(
+    _: WorkerAuth,
+    WorkerProtocol(protocol): WorkerProtocol,
+    State(state): State<AppState>,
+    ApiJson(req): ApiJson<ClaimRequest>,
+) -> ApiResult<Response> {
+    use experiment::protocol::{accepts_worker_protocol, OLDEST_WORKER_PROTOCOL, PROTOCOL_VERSION};
+    if !accepts_worker_protocol(protocol) {
+        return Err(ApiError::ProtocolMismatch { worker: protocol, oldest: OLDEST_WORKER_PROTOCOL, current: PROTOCOL_VERSION });
+    }
     if req.worker.trim().is_empty() || req.worker.chars().count() > 128 || req.worker.chars().any(char::is_control) {
         return Err(ApiError::field("worker", "must be 1 to 128 printable characters"));
     }
@@ -394,5 +421,19 @@ pub async fn fail(
     let reason: String = req.reason.chars().take(2000).collect();
     let end = state.store.fail(LeaseId(id), &token, &reason, now_s()).await?;
     tracing::warn!(trial = end.reply.trial_id.0, lease = id, reason = %reason, state = %end.reply.trial_state, "trial attempt failed");
+    Ok(ended(&state, end))
+}
+
+/// The worker cannot run the trial (its build cannot read the spec): requeued for the others.
+pub async fn refuse(
+    _: WorkerAuth,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    LeaseToken(token): LeaseToken,
+    OptionalJson(req): OptionalJson<FailRequest>,
+) -> ApiResult<Json<LeaseEnd>> {
+    let reason: String = req.reason.chars().take(2000).collect();
+    let end = state.store.refuse(LeaseId(id), &token, &reason, now_s()).await?;
+    tracing::warn!(trial = end.reply.trial_id.0, lease = id, reason = %reason, state = %end.reply.trial_state, "trial refused by a worker");
     Ok(ended(&state, end))
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context};
-use experiment::protocol::{ClaimRequest, EpisodeBatch, IngestReply, LeaseGrant};
+use experiment::protocol::{ClaimRequest, EpisodeBatch, IngestReply, LeaseGrant, PROTOCOL_HEADER, PROTOCOL_VERSION};
 use experiment::sweep::{CurriculumRef, ObjectRef, Seeds, SweepRequest};
 use experiment::EpisodeMetrics;
 use server::store::{now_s, LeasePolicy, Store, SweepId};
@@ -237,7 +237,10 @@ fn http_worker(base: &str, w: u32, total: u32, batch: u32) -> anyhow::Result<u64
     let http: ureq::Agent = ureq::Agent::config_builder().http_status_as_error(false).build().into();
     let mut rows = 0u64;
     loop {
-        let mut resp = http.post(&format!("{base}/api/leases")).send_json(ClaimRequest { worker: format!("bench-{w}"), slot: 0 })?;
+        let mut resp = http
+            .post(&format!("{base}/api/leases"))
+            .header(PROTOCOL_HEADER, PROTOCOL_VERSION.to_string())
+            .send_json(ClaimRequest { worker: format!("bench-{w}"), slot: 0 })?;
         if resp.status() == 204 {
             return Ok(rows);
         }

@@ -13,7 +13,7 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context};
-use experiment::protocol::{ClaimRequest, EpisodeBatch, LeaseGrant};
+use experiment::protocol::{ClaimRequest, EpisodeBatch, LeaseGrant, PROTOCOL_HEADER, PROTOCOL_VERSION};
 use experiment::sweep::{CurriculumRef, ObjectRef, Seeds, SweepRequest};
 use server::store::{now_s, LeasePolicy, Store};
 
@@ -209,7 +209,8 @@ fn heartbeats(base: &str, lease: &Mutex<Option<(i64, String)>>, stop: &AtomicBoo
 fn ingest(base: &str, w: u32, episodes: u32, rate: f64, lease: &Mutex<Option<(i64, String)>>, stop: &AtomicBool, tally: &Tally) {
     let http = agent();
     'trials: while !stop.load(Ordering::Relaxed) {
-        let g: LeaseGrant = match http.post(&format!("{base}/api/leases")).send_json(ClaimRequest { worker: format!("soak-{w}"), slot: 0 }) {
+        let claim = http.post(&format!("{base}/api/leases")).header(PROTOCOL_HEADER, PROTOCOL_VERSION.to_string());
+        let g: LeaseGrant = match claim.send_json(ClaimRequest { worker: format!("soak-{w}"), slot: 0 }) {
             Ok(mut r) if r.status() == 201 => match r.body_mut().read_json() {
                 Ok(g) => g,
                 Err(_) => continue,

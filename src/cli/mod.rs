@@ -1,5 +1,6 @@
 //! One file per subcommand family, each owning its flags.
 
+pub mod bench_fleet;
 pub mod bench_ingest;
 pub mod bench_soak;
 pub mod demo;

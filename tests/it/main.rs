@@ -14,3 +14,4 @@ mod e2e_workers;
 mod policy_replay;
 mod server_e2e;
 mod train_profiles;
+mod worker_skew;

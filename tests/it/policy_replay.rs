@@ -80,7 +80,7 @@ fn worker_uploads_replays_and_the_final_policy_replays_in_sim_bit_identically() 
     let c = common::Coordinator::start(&dir, common::free_port(), &[]);
     let id = c.post_sweep(&json!({
         "name": "replays", "curricula": ["C3"], "tactile": ["3d"], "objects": ["O1"], "seeds": 1,
-        "episodes": 5, "steps_per_episode": 200, "lr_schedule": "constant", "checkpoint_every": 2
+        "episodes": 5, "steps_per_episode": 200, "lr_schedule": "constant", "checkpoint_every": 2, "replay_every": 3
     }));
     let mut w = c.worker("replayer", &["--exit-when-idle"]);
     let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
@@ -89,8 +89,8 @@ fn worker_uploads_replays_and_the_final_policy_replays_in_sim_bit_identically() 
     let trial = c.get(&format!("/api/sweeps/{id}/trials"))["trials"][0]["id"].as_i64().unwrap();
     let list = c.get(&format!("/api/trials/{trial}/replays"));
     let episodes: Vec<u64> = list["replays"].as_array().unwrap().iter().map(|r| r["episode"].as_u64().unwrap()).collect();
-    assert_eq!(episodes, [2, 4, 5], "{list}");
-    assert_eq!(list["replays"][2]["has_policy"], true);
+    assert_eq!(episodes, [3, 5], "{list}");
+    assert_eq!(list["replays"][1]["has_policy"], true);
     let replay: Replay = serde_json::from_value(c.get(&format!("/api/trials/{trial}/replays/5"))).unwrap();
     assert_eq!((replay.eval_seed, replay.steps, replay.frames.len()), (EVAL_SEED, 200, 40));
 

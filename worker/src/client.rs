@@ -12,6 +12,12 @@
 //! Each checkpoint's evaluation replay is uploaded after the checkpoint, and with the trial's
 //! last one the policy's safetensors, so the coordinator can offer the final policy.
 //!
+//! Every call carries the build's lease-protocol version (`X-Waddington-Protocol`); a coordinator
+//! that does not lease to it answers the claim with 409 `protocol_mismatch`, and the worker exits
+//! naming both versions. A lease whose spec this build cannot read (a newer coordinator's field)
+//! is refused with the reason and the slot goes on claiming: the coordinator requeues it for the
+//! other workers.
+//!
 //! Protocol: `api.yaml`, `/api/leases…`.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,7 +27,7 @@ use std::time::{Duration, Instant};
 
 use experiment::protocol::{
     CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd, LeaseEnding, LeaseGrant,
-    LeaseInfo, PolicyReply, ReplayReply,
+    LeaseHead, LeaseInfo, PolicyReply, ReplayReply, PROTOCOL_HEADER, PROTOCOL_VERSION,
 };
 use experiment::replay::Replay;
 use experiment::EpisodeMetrics;
@@ -87,6 +93,8 @@ pub enum ClientError {
     Unauthorized(String),
     #[error("the coordinator answered {status} to {what}: {body}")]
     Refused { what: String, status: u16, body: String },
+    #[error("the coordinator does not lease to this worker's protocol (worker speaks {PROTOCOL_VERSION}): {0}")]
+    ProtocolMismatch(String),
     #[error("slot thread panicked")]
     Panicked,
 }
@@ -129,11 +137,15 @@ impl Coordinator {
         if let Some(l) = lease {
             r = r.header("X-Lease-Token", &l.token);
         }
-        r
+        r.header(PROTOCOL_HEADER, &PROTOCOL_VERSION.to_string())
     }
 
     fn get_bytes(&self, path: &str, lease: &LeaseInfo) -> Reply<Vec<u8>> {
-        let mut r = self.http.get(&format!("{}{path}", self.base)).header("X-Lease-Token", &lease.token);
+        let mut r = self
+            .http
+            .get(&format!("{}{path}", self.base))
+            .header("X-Lease-Token", &lease.token)
+            .header(PROTOCOL_HEADER, &PROTOCOL_VERSION.to_string());
         if let Some(t) = &self.token {
             r = r.header("Authorization", &format!("Bearer {t}"));
         }
@@ -166,7 +178,15 @@ impl Coordinator {
                 }
                 Err(e) => Reply::Unreachable(format!("{what}: {e}")),
             },
-            409 => Reply::LeaseLost,
+            409 => {
+                let body = resp.body_mut().read_to_string().unwrap_or_default();
+                let code = serde_json::from_str::<serde_json::Value>(&body).ok().and_then(|v| v["code"].as_str().map(str::to_string));
+                if code.as_deref() == Some("protocol_mismatch") {
+                    Reply::Fatal(ClientError::ProtocolMismatch(body))
+                } else {
+                    Reply::LeaseLost
+                }
+            }
             500..=599 | 429 | 408 => Reply::Unreachable(format!("{what}: HTTP {status}")),
             _ => {
                 let body = resp.body_mut().read_to_string().unwrap_or_default();
@@ -183,9 +203,35 @@ impl Coordinator {
         Self::classify_json(path, self.request("POST", path, lease).send_json(body))
     }
 
+    /// Reads `/healthz` once at start: a coordinator that does not lease to this build's protocol
+    /// is an error now, not at the first claim; one that cannot be reached yet is left to the
+    /// slots' retries.
+    fn check_protocol(&self) -> Result<(), ClientError> {
+        let Ok(mut resp) = self.http.get(&format!("{}/healthz", self.base)).call() else { return Ok(()) };
+        let Ok(health) = resp.body_mut().read_json::<serde_json::Value>() else { return Ok(()) };
+        let (Some(current), oldest) = (health["protocol"].as_u64(), health["oldest_worker_protocol"].as_u64()) else {
+            return Err(ClientError::ProtocolMismatch(format!("the coordinator reports no lease protocol (a build before versions): {health}")));
+        };
+        let oldest = oldest.unwrap_or(current);
+        if !(oldest..=current).contains(&(PROTOCOL_VERSION as u64)) {
+            return Err(ClientError::ProtocolMismatch(format!("the coordinator leases to protocols {oldest} to {current}: {health}")));
+        }
+        tracing::info!(coordinator = %health["version"], protocol = current, "coordinator speaks this worker's protocol");
+        Ok(())
+    }
+
     /// A lease (201), or `NoContent` when nothing is queued.
-    fn lease(&self, name: &str, slot: usize) -> Reply<LeaseGrant> {
-        self.post_json("/api/leases", None, &ClaimRequest { worker: name.to_string(), slot: slot as u32 })
+    fn lease(&self, name: &str, slot: usize) -> Reply<Offer> {
+        match self.post_json::<serde_json::Value>("/api/leases", None, &ClaimRequest { worker: name.to_string(), slot: slot as u32 }) {
+            Reply::Ok(v) => match Offer::read(v) {
+                Ok(offer) => Reply::Ok(offer),
+                Err(e) => Reply::Fatal(ClientError::Refused { what: "/api/leases".into(), status: 201, body: format!("unreadable lease: {e}") }),
+            },
+            Reply::NoContent => Reply::NoContent,
+            Reply::LeaseLost => Reply::LeaseLost,
+            Reply::Unreachable(e) => Reply::Unreachable(e),
+            Reply::Fatal(e) => Reply::Fatal(e),
+        }
     }
 
     fn heartbeat(&self, lease: &LeaseInfo, episode: u32) -> Reply<HeartbeatReply> {
@@ -220,9 +266,39 @@ impl Coordinator {
     fn end(&self, lease: &LeaseInfo, how: LeaseEnding, reason: Option<&str>) -> Reply<LeaseEnd> {
         let path = format!("/api/leases/{}/{how}", lease.id);
         match reason {
-            Some(r) => self.post_json(&path, Some(lease), &FailRequest { reason: r.to_string() }),
+            Some(r) => self.post_json(&path, Some(lease), &FailRequest { reason: r.chars().take(2000).collect() }),
             None => self.post_json(&path, Some(lease), &serde_json::json!({})),
         }
+    }
+}
+
+/// A claim's answer as this build reads it.
+enum Offer {
+    Readable(LeaseGrant),
+    /// The lease and trial are readable, the spec is not (a newer coordinator's field, a value
+    /// this build's validation refuses): the lease is refused with `reason`.
+    Unreadable {
+        head: LeaseHead,
+        reason: String,
+    },
+}
+
+impl Offer {
+    /// Reads a grant; Err only when not even the lease and trial can be read.
+    fn read(v: serde_json::Value) -> Result<Offer, serde_json::Error> {
+        let why = match serde_json::from_value::<LeaseGrant>(v.clone()) {
+            Ok(grant) => {
+                let errors = grant.spec.validate();
+                if errors.is_empty() {
+                    return Ok(Offer::Readable(grant));
+                }
+                format!("invalid spec: {}", errors.join("; "))
+            }
+            Err(e) => format!("unreadable lease: {e}"),
+        };
+        let head: LeaseHead = serde_json::from_value(v)?;
+        let reason = format!("worker build {} (lease protocol {PROTOCOL_VERSION}) cannot run this trial: {why}", env!("CARGO_PKG_VERSION"));
+        Ok(Offer::Unreadable { head, reason })
     }
 }
 
@@ -266,6 +342,7 @@ fn sleep_unless(d: Duration, stop: &AtomicBool) {
 /// queue is empty). Returns the first fatal error (e.g. a refused token).
 pub fn run(config: WorkerConfig, shutdown: Arc<AtomicBool>) -> Result<(), ClientError> {
     let coordinator = Coordinator::new(&config);
+    coordinator.check_protocol()?;
     let handles: Vec<_> = (0..config.slots.max(1))
         .map(|slot| {
             let (c, cfg, stop) = (coordinator.clone(), config.clone(), shutdown.clone());
@@ -291,9 +368,13 @@ fn run_slot(c: &Coordinator, config: &WorkerConfig, slot: usize, shutdown: &Atom
     let mut backoff = Backoff::new(config.max_backoff);
     while !shutdown.load(Ordering::Relaxed) {
         match c.lease(&config.name, slot) {
-            Reply::Ok(lease) => {
+            Reply::Ok(Offer::Readable(lease)) => {
                 backoff.reset();
                 run_leased(c, config, lease, shutdown)?;
+            }
+            Reply::Ok(Offer::Unreadable { head, reason }) => {
+                tracing::error!(slot, trial_id = head.trial.id.0, lease = head.lease.id.0, "refusing the lease: {reason}");
+                end_lease(c, &head.lease, LeaseEnding::Refuse, Some(&reason), shutdown, config)?;
             }
             Reply::NoContent => {
                 if config.exit_when_idle {
@@ -442,7 +523,7 @@ fn heartbeat_loop(c: &Coordinator, lease: &LeaseInfo, flags: &LeaseFlags) {
     }
 }
 
-/// Ends a lease (complete, release or fail), retrying while the coordinator is unreachable.
+/// Ends a lease (complete, release, fail or refuse), retrying while the coordinator is unreachable.
 fn end_lease(
     c: &Coordinator,
     lease: &LeaseInfo,

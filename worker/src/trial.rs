@@ -9,7 +9,7 @@
 //! [`TrialSink`]; after every `spec.checkpoint_every` episodes (and when the sink asks) a
 //! [`Checkpoint`] does.
 //!
-//! When the sink [`TrialSink::wants_replays`], each checkpoint (and the trial's end) also
+//! When the sink [`TrialSink::wants_replays`], every `spec.replay_every` episodes (and the trial's end) also
 //! runs one evaluation episode of the current policy ([`evaluate`]) in a world of its own, and
 //! hands the [`Replay`] to the sink: it touches neither the learner's RNG nor the training
 //! environment, so the metrics are the same with or without replays.
@@ -422,8 +422,7 @@ impl Learner {
                 control = after;
             }
         }
-        let last_episode = self.episodes_done == spec.episodes;
-        if sink.wants_replays() && (due || control == Control::CheckpointAndStop || last_episode) && control != Control::Stop {
+        if sink.wants_replays() && (spec.replay_due(self.episodes_done) || control == Control::CheckpointAndStop) && control != Control::Stop {
             let policy = self.agent.policy();
             let after = sink.on_replay(&evaluate(spec, &policy, self.episodes_done), &policy);
             if control == Control::Continue {

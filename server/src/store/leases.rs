@@ -1,6 +1,7 @@
 //! Leases: a worker's slot claims the next queued trial, keeps it by heartbeats and ends it
-//! (complete, release, fail); a lease not renewed expires and its trial is requeued with one
-//! more attempt, or failed after the maximum.
+//! (complete, release, fail, refuse); a lease not renewed expires and its trial is requeued
+//! with one more attempt, or failed after the maximum. A trial a worker refused (its build
+//! cannot read the spec) is never leased to that worker again.
 
 use std::fmt;
 
@@ -75,6 +76,17 @@ struct LeaseRecord {
     cell: i64,
 }
 
+/// How a worker ends a lease other than by completing it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Ending {
+    Release,
+    Fail,
+    Refuse,
+}
+
+/// An expired lease's reason, as its row and the trial's failure record it.
+const EXPIRED_REASON: &str = "lease expired without heartbeat";
+
 #[derive(sqlx::FromRow)]
 struct QueuedTrial {
     id: TrialId,
@@ -98,16 +110,21 @@ struct AttemptEnd {
 }
 
 impl Store {
-    /// Claims the next queued trial for `worker`'s `slot`, or None when nothing is queued.
-    /// Leases that expired meanwhile are requeued first; their changes come back too.
+    /// Claims the next queued trial for `worker`'s `slot` (skipping trials this worker refused),
+    /// or None when nothing is queued. Leases that expired meanwhile are requeued first; their
+    /// changes come back too.
     pub async fn claim(&self, worker: &str, slot: u32, now: f64) -> StoreResult<(Option<LeaseGrant>, Vec<TrialChange>)> {
         let mut tx = self.begin_immediate().await?;
         let changes = self.expire_stale_in(&mut tx, now).await?;
-        let next: Option<QueuedTrial> =
-            sqlx::query_as("SELECT id, sweep_id, attempts, spec FROM trials WHERE state = ? ORDER BY sweep_id, idx LIMIT 1")
-                .bind(TrialState::Queued)
-                .fetch_optional(&mut *tx)
-                .await?;
+        let next: Option<QueuedTrial> = sqlx::query_as(
+            "SELECT id, sweep_id, attempts, spec FROM trials t WHERE state = ?
+               AND NOT EXISTS (SELECT 1 FROM leases l WHERE l.refused = 1 AND l.worker = ? AND l.trial_id = t.id)
+             ORDER BY sweep_id, idx LIMIT 1",
+        )
+        .bind(TrialState::Queued)
+        .bind(worker)
+        .fetch_optional(&mut *tx)
+        .await?;
         let Some(t) = next else {
             tx.commit().await?;
             return Ok((None, changes));
@@ -220,9 +237,10 @@ impl Store {
             // The worker believes it finished, yet rows are missing: this attempt is over and
             // counts, so a worker that keeps doing this cannot lease the trial forever.
             let reason = format!("completion refused with {stored} of {} episodes stored", lease.episodes);
-            sqlx::query("UPDATE leases SET state = ?, ended_at = ? WHERE id = ?")
+            sqlx::query("UPDATE leases SET state = ?, ended_at = ?, end_reason = ? WHERE id = ?")
                 .bind(LeaseState::Failed)
                 .bind(now)
+                .bind(&reason)
                 .bind(lease.id)
                 .execute(&mut *tx)
                 .await?;
@@ -252,21 +270,40 @@ impl Store {
 
     /// The worker gives the trial back (shutting down): requeued, no attempt counted.
     pub async fn release(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<LeaseEnded> {
-        self.end_lease(lease_id, token, LeaseState::Released, "", now).await
+        self.end_lease(lease_id, token, Ending::Release, "", now).await
     }
 
     /// The trial failed on the worker: one more attempt; failed after the maximum.
     pub async fn fail(&self, lease_id: LeaseId, token: &str, reason: &str, now: f64) -> StoreResult<LeaseEnded> {
-        let reason = if reason.is_empty() { "the worker reported a failure".to_string() } else { format!("worker: {reason}") };
-        self.end_lease(lease_id, token, LeaseState::Failed, &reason, now).await
+        let reason = if reason.is_empty() { "the worker reported a failure" } else { reason };
+        self.end_lease(lease_id, token, Ending::Fail, reason, now).await
     }
 
-    /// Ends a current lease as `ending` (released or failed; only a failure counts an attempt).
-    async fn end_lease(&self, lease_id: LeaseId, token: &str, ending: LeaseState, reason: &str, now: f64) -> StoreResult<LeaseEnded> {
+    /// The worker cannot run the trial (its build cannot read the spec): one more attempt,
+    /// requeued for other workers and never leased to this one again; failed after the maximum.
+    pub async fn refuse(&self, lease_id: LeaseId, token: &str, reason: &str, now: f64) -> StoreResult<LeaseEnded> {
+        let reason = format!("refused: {}", if reason.is_empty() { "the worker cannot run this trial" } else { reason });
+        self.end_lease(lease_id, token, Ending::Refuse, &reason, now).await
+    }
+
+    /// Ends a current lease (a failure or refusal counts an attempt, a release does not).
+    async fn end_lease(&self, lease_id: LeaseId, token: &str, ending: Ending, reason: &str, now: f64) -> StoreResult<LeaseEnded> {
         let mut tx = self.begin_immediate().await?;
         let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
-        sqlx::query("UPDATE leases SET state = ?, ended_at = ? WHERE id = ?").bind(ending).bind(now).bind(lease.id).execute(&mut *tx).await?;
-        let counts = ending == LeaseState::Failed;
+        let (state, refused) = match ending {
+            Ending::Release => (LeaseState::Released, false),
+            Ending::Fail => (LeaseState::Failed, false),
+            Ending::Refuse => (LeaseState::Failed, true),
+        };
+        sqlx::query("UPDATE leases SET state = ?, ended_at = ?, end_reason = NULLIF(?, ''), refused = ? WHERE id = ?")
+            .bind(state)
+            .bind(now)
+            .bind(reason)
+            .bind(refused)
+            .bind(lease.id)
+            .execute(&mut *tx)
+            .await?;
+        let counts = ending != Ending::Release;
         let change = self
             .end_attempt(&mut tx, lease.id, lease.trial_id, counts, reason, now)
             .await?
@@ -288,17 +325,19 @@ impl Store {
     }
 
     async fn expire_stale_in(&self, tx: &mut Transaction<'static, Sqlite>, now: f64) -> StoreResult<Vec<TrialChange>> {
-        let expired: Vec<ExpiredLease> =
-            sqlx::query_as("UPDATE leases SET state = ?, ended_at = ? WHERE state = ? AND expires_at < ? RETURNING id, trial_id, worker")
-                .bind(LeaseState::Expired)
-                .bind(now)
-                .bind(LeaseState::Active)
-                .bind(now)
-                .fetch_all(&mut **tx)
-                .await?;
+        let expired: Vec<ExpiredLease> = sqlx::query_as(
+            "UPDATE leases SET state = ?, ended_at = ?, end_reason = ? WHERE state = ? AND expires_at < ? RETURNING id, trial_id, worker",
+        )
+        .bind(LeaseState::Expired)
+        .bind(now)
+        .bind(EXPIRED_REASON)
+        .bind(LeaseState::Active)
+        .bind(now)
+        .fetch_all(&mut **tx)
+        .await?;
         let mut changes = Vec::new();
         for lease in expired {
-            let reason = format!("lease expired without heartbeat (worker {})", lease.worker);
+            let reason = format!("{EXPIRED_REASON} (worker {})", lease.worker);
             if let Some(c) = self.end_attempt(tx, lease.id, lease.trial_id, true, &reason, now).await? {
                 changes.push(c);
             }
@@ -307,7 +346,7 @@ impl Store {
     }
 
     /// Ends the trial's current attempt on `lease_id`: requeued (one more attempt if
-    /// `counts`), or failed once attempts reach the maximum.
+    /// `counts`), or failed once attempts reach the maximum, with every ended lease's reason.
     async fn end_attempt(
         &self,
         tx: &mut Transaction<'static, Sqlite>,
@@ -317,18 +356,30 @@ impl Store {
         reason: &str,
         now: f64,
     ) -> StoreResult<Option<TrialChange>> {
+        // Every attempt's reason, oldest first, as "worker: reason" (the one ending now included).
+        let reasons: Option<String> = sqlx::query_scalar(
+            "SELECT group_concat(worker || ': ' || end_reason, '; ') FROM
+               (SELECT worker, end_reason FROM leases WHERE trial_id = ? AND end_reason IS NOT NULL ORDER BY id)",
+        )
+        .bind(trial_id)
+        .fetch_one(&mut **tx)
+        .await?;
+        let reason = match reasons {
+            Some(all) if !all.is_empty() => all.chars().take(4000).collect::<String>(),
+            _ => reason.to_string(),
+        };
         let row: Option<AttemptEnd> = sqlx::query_as(
             "UPDATE trials SET
                  attempts = attempts + ?1,
                  state = CASE WHEN attempts + ?1 >= ?2 THEN ?7 ELSE ?8 END,
-                 fail_reason = CASE WHEN attempts + ?1 >= ?2 THEN ?3 || ' (' || (attempts + ?1) || ' attempts)' ELSE fail_reason END,
+                 fail_reason = CASE WHEN attempts + ?1 >= ?2 THEN 'failed after ' || (attempts + ?1) || ' attempts: ' || ?3 ELSE fail_reason END,
                  lease_id = NULL, worker = NULL, slot = NULL, updated_at = ?4
              WHERE id = ?5 AND lease_id = ?6
              RETURNING sweep_id, state, attempts",
         )
         .bind(counts as i64)
         .bind(self.policy.max_attempts)
-        .bind(reason)
+        .bind(&reason)
         .bind(now)
         .bind(trial_id)
         .bind(lease_id)

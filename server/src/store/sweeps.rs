@@ -225,6 +225,28 @@ impl Store {
         Ok(())
     }
 
+    /// Deletes the checkpoints of the sweep's finished trials (done, failed, cancelled), which
+    /// no lease will resume from; returns (checkpoints, bytes) deleted. Queued and running
+    /// trials keep theirs. The file's freed pages are reused by later rows.
+    pub async fn prune_checkpoints(&self, id: SweepId) -> StoreResult<(u64, u64)> {
+        let mut tx = self.begin_immediate().await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
+        if exists.is_none() {
+            return Err(StoreError::NotFound(format!("sweep {id}")));
+        }
+        let sizes: Vec<i64> = sqlx::query_scalar(
+            "DELETE FROM checkpoints WHERE trial_id IN (SELECT id FROM trials WHERE sweep_id = ? AND state IN (?, ?, ?)) RETURNING length(bytes)",
+        )
+        .bind(id)
+        .bind(TrialState::Done)
+        .bind(TrialState::Failed)
+        .bind(TrialState::Cancelled)
+        .fetch_all(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok((sizes.len() as u64, sizes.iter().map(|&b| b as u64).sum()))
+    }
+
     /// Marks the sweep done (or failed, when no trial succeeded) once no trial is left to run.
     pub(super) async fn finish_sweep_if_done(&self, tx: &mut Transaction<'static, Sqlite>, sweep_id: SweepId, now: f64) -> StoreResult<()> {
         sqlx::query(

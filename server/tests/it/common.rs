@@ -70,7 +70,9 @@ impl TestServer {
         (resp.status().as_u16(), resp.body_mut().read_to_vec().unwrap(), episode)
     }
 
-    /// Sends `body` as-is with the given content type (for malformed bodies too).
+    /// Sends `body` as-is with the given content type (for malformed bodies too). Calls under
+    /// `/api/leases` carry this build's protocol version, as the worker's do, unless `headers`
+    /// give one.
     pub fn send(&self, method: &str, path: &str, headers: &[(&str, &str)], content_type: &str, body: &[u8]) -> (u16, Value) {
         let url = format!("{}{path}", self.base);
         let mut req = match method {
@@ -79,6 +81,10 @@ impl TestServer {
             "PATCH" => self.agent.patch(url),
             other => panic!("method {other}"),
         };
+        let protocol = experiment::protocol::PROTOCOL_HEADER;
+        if path.starts_with("/api/leases") && !headers.iter().any(|(k, _)| k.eq_ignore_ascii_case(protocol)) {
+            req = req.header(protocol, experiment::protocol::PROTOCOL_VERSION.to_string());
+        }
         for (k, v) in headers {
             req = req.header(*k, *v);
         }

@@ -849,3 +849,95 @@ fn a_panicking_handler_is_answered_with_a_json_500_and_the_server_keeps_serving(
     let mut fine = agent.get(&format!("http://{addr}/fine")).call().unwrap();
     assert_eq!(fine.body_mut().read_to_string().unwrap(), "fine");
 }
+
+#[test]
+fn a_claim_from_another_protocol_version_is_refused_naming_both_versions() {
+    use experiment::protocol::{PROTOCOL_HEADER, PROTOCOL_VERSION};
+    let s = TestServer::start();
+    create_tiny(&s);
+    let (st, health) = s.get("/healthz", &[]);
+    assert_eq!((st, health["protocol"].as_u64()), (200, Some(PROTOCOL_VERSION as u64)), "{health}");
+    let claim = json!({"worker": "w", "slot": 0});
+    let newer = (PROTOCOL_VERSION + 1).to_string();
+    for (header, worker) in [(Some(newer.as_str()), PROTOCOL_VERSION + 1), (Some("1"), 1), (None, 1)] {
+        let (st, v) = match header {
+            Some(h) => s.post("/api/leases", &[(PROTOCOL_HEADER, h)], &claim),
+            // A worker from before versions sends no header at all.
+            None => {
+                let mut resp =
+                    s.agent.post(format!("{}/api/leases", s.base)).header("content-type", "application/json").send(claim.to_string()).unwrap();
+                (resp.status().as_u16(), serde_json::from_str(&resp.body_mut().read_to_string().unwrap()).unwrap())
+            }
+        };
+        assert_eq!((st, v["code"].as_str()), (409, Some("protocol_mismatch")), "{header:?}: {v}");
+        assert_eq!((v["worker_protocol"].as_u64(), v["coordinator_protocol"].as_u64()), (Some(worker as u64), Some(PROTOCOL_VERSION as u64)), "{v}");
+        assert!(v["message"].as_str().unwrap().contains(&PROTOCOL_VERSION.to_string()), "{v}");
+    }
+    assert_eq!(s.post("/api/leases", &[(PROTOCOL_HEADER, "two")], &claim).1["code"], "bad_request");
+    let (_, trials) = s.get("/api/sweeps/1/trials", &[]);
+    assert!(trials["trials"].as_array().unwrap().iter().all(|t| t["state"] == "queued"), "a refused claim leased something: {trials}");
+    assert!(s.claim(&[], "w", 0).is_some(), "this build's version is leased to");
+}
+
+#[test]
+fn a_trial_every_worker_refuses_goes_to_the_others_then_fails_with_every_reason() {
+    let s = TestServer::start();
+    create_tiny(&s);
+    let refuse = |lease: i64, token: &str, reason: &str| {
+        let (st, v) = s.post(&format!("/api/leases/{lease}/refuse"), &lease_hdr(token), &json!({"reason": reason}));
+        assert_eq!(st, 200, "{v}");
+        v
+    };
+    let (lease, token, first) = s.claim(&[], "old-a", 0).unwrap();
+    let trial = first["trial"]["id"].as_i64().unwrap();
+    let v = refuse(lease, &token, "unknown field `future` in world");
+    assert_eq!((v["trial_state"].as_str(), v["attempts"].as_i64()), (Some("queued"), Some(1)), "{v}");
+    // The refusing worker is handed the next trial, never this one again; the others get it.
+    let (lease_a2, token_a2, again) = s.claim(&[], "old-a", 0).unwrap();
+    assert_ne!(again["trial"]["id"].as_i64(), Some(trial), "a refused trial went back to the worker that refused it");
+    assert_eq!(s.post(&format!("/api/leases/{lease_a2}/release"), &lease_hdr(&token_a2), &json!({})).0, 200);
+    let (lease, token, to_b) = s.claim(&[], "old-b", 0).unwrap();
+    assert_eq!(to_b["trial"]["id"].as_i64(), Some(trial));
+    refuse(lease, &token, "unknown field `future` in world");
+    let (lease, token, to_c) = s.claim(&[], "old-c", 0).unwrap();
+    assert_eq!(to_c["trial"]["id"].as_i64(), Some(trial));
+    let v = refuse(lease, &token, "invalid spec: steps_per_episode");
+    assert_eq!((v["trial_state"].as_str(), v["attempts"].as_i64()), (Some("failed"), Some(3)), "{v}");
+    let (_, t) = s.get(&format!("/api/trials/{trial}"), &[]);
+    let reason = t["fail_reason"].as_str().unwrap_or_default();
+    for part in ["failed after 3 attempts", "old-a: refused: unknown field", "old-b: refused", "old-c: refused: invalid spec"] {
+        assert!(reason.contains(part), "{part:?} not in {reason:?}");
+    }
+}
+
+#[test]
+fn pruning_deletes_only_finished_trials_checkpoints() {
+    let s = TestServer::start();
+    let id = create_tiny(&s);
+    let checkpoint = |lease: i64, token: &str, episode: u32| {
+        let path = format!("/api/leases/{lease}/checkpoint?episode={episode}");
+        let (st, v) = s.send("PUT", &path, &lease_hdr(token), "application/octet-stream", &[7u8; 1000]);
+        assert_eq!((st, v["stored"].as_bool()), (200, Some(true)), "{v}");
+    };
+    // One trial runs to the end with a checkpoint; another is running with one.
+    let (done, done_token, grant) = s.claim(&[], "w", 0).unwrap();
+    let rows: Vec<Value> = (1..=6).map(|e| episode(e, 1.0, 1.0, 1.0, 1.0)).collect();
+    assert_eq!(s.post(&format!("/api/leases/{done}/episodes"), &lease_hdr(&done_token), &json!({"episodes": rows})).0, 200);
+    checkpoint(done, &done_token, 6);
+    assert_eq!(s.post(&format!("/api/leases/{done}/complete"), &lease_hdr(&done_token), &json!({})).0, 200);
+    let (running, running_token, _) = s.claim(&[], "w", 1).unwrap();
+    assert_eq!(
+        s.post(&format!("/api/leases/{running}/episodes"), &lease_hdr(&running_token), &json!({"episodes": [episode(1, 1.0, 1.0, 1.0, 1.0)]})).0,
+        200
+    );
+    checkpoint(running, &running_token, 1);
+
+    let (st, v) = s.post(&format!("/api/sweeps/{id}/prune"), &[], &json!({}));
+    assert_eq!((st, v["checkpoints_deleted"].as_u64(), v["bytes_freed"].as_u64()), (200, Some(1), Some(1000)), "{v}");
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/prune"), &[], &json!({})).1["checkpoints_deleted"], 0, "pruning twice deletes nothing more");
+    let (_, trial) = s.get(&format!("/api/trials/{}", grant["trial"]["id"]), &[]);
+    assert_eq!(trial["checkpoint_episode"], Value::Null, "{trial}");
+    let (st, ck, _) = s.get_bytes(&format!("/api/leases/{running}/checkpoint"), &lease_hdr(&running_token));
+    assert_eq!((st, ck.len()), (200, 1000), "the running trial's checkpoint is kept");
+    assert_eq!(s.post("/api/sweeps/999/prune", &[], &json!({})).0, 404);
+}
