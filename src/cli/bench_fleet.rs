@@ -45,9 +45,12 @@ pub struct BenchFleetArgs {
     /// A slot uploads a checkpoint after every this many episodes (a sweep's `checkpoint_every`).
     #[arg(long, default_value_t = 10)]
     pub checkpoint_every: u32,
-    /// …of this many bytes (a 1,000-step learner's checkpoint is ≈ 133 kB).
+    /// …of this many bytes (a 1,000-step learner's checkpoint is ≈ 133 kB)…
     #[arg(long, default_value_t = 133_000)]
     pub checkpoint_bytes: usize,
+    /// …at most once per this many seconds (the worker's `--checkpoint-interval-s`).
+    #[arg(long, default_value_t = worker::client::DEFAULT_CHECKPOINT_INTERVAL.as_secs_f64())]
+    pub checkpoint_interval_s: f64,
     /// Lease TTL the coordinator gives (the slots heartbeat every TTL / 3, as workers do).
     #[arg(long, default_value_t = 60.0)]
     pub ttl_s: f64,
@@ -69,6 +72,8 @@ struct Slot {
     /// Episodes the coordinator acknowledged.
     acked: u32,
     checkpointed: u32,
+    /// When the slot last uploaded a checkpoint (the first goes at once, as a worker's does).
+    last_checkpoint: Option<Instant>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -205,6 +210,14 @@ fn fleet(args: &BenchFleetArgs, db: &std::path::Path) -> anyhow::Result<()> {
         .collect();
     thread::sleep(Duration::from_secs(args.seconds));
     stop.store(true, Ordering::Relaxed);
+    let stopped = Instant::now();
+    // The rows the slots produced by then: what a coordinator that keeps up acknowledges, less
+    // each slot's last unsent batch.
+    let due: u64 = slots
+        .iter()
+        .filter_map(|s| s.lock().unwrap().started)
+        .map(|start| (stopped.saturating_duration_since(start).as_secs_f64() * args.episodes_per_s) as u64)
+        .sum();
     schedule.wake.notify_all();
     for h in pool {
         let _ = h.join();
@@ -213,7 +226,7 @@ fn fleet(args: &BenchFleetArgs, db: &std::path::Path) -> anyhow::Result<()> {
     let stored = http.get(&format!("{base}/api/sweeps/{sweep_id}")).call()?.body_mut().read_json::<serde_json::Value>()?["episodes_done"]
         .as_u64()
         .unwrap_or(0);
-    report(args, &tally, stored);
+    report(args, &tally, stored, due);
     Ok(())
 }
 
@@ -269,6 +282,7 @@ struct Timing {
     rate: f64,
     checkpoint_every: u32,
     checkpoint_bytes: usize,
+    checkpoint_interval: Duration,
 }
 
 impl Timing {
@@ -280,6 +294,7 @@ impl Timing {
             rate: args.episodes_per_s,
             checkpoint_every: args.checkpoint_every,
             checkpoint_bytes: args.checkpoint_bytes,
+            checkpoint_interval: Duration::from_secs_f64(args.checkpoint_interval_s.max(0.0)),
         }
     }
 }
@@ -289,9 +304,9 @@ fn serve_calls(base: &str, slots: &[Mutex<Slot>], schedule: &Schedule, stop: &At
     let checkpoint = vec![0x5Au8; timing.checkpoint_bytes];
     while let Some((due, i, call)) = schedule.next(stop) {
         tally.lag_ms.lock().unwrap().push(due.elapsed().as_secs_f64() * 1e3);
-        let (lease, trial, started, acked, checkpointed) = {
+        let (lease, trial, started, acked, checkpointed, last_checkpoint) = {
             let s = slots[i as usize].lock().unwrap();
-            (s.lease.clone(), s.trial, s.started, s.acked, s.checkpointed)
+            (s.lease.clone(), s.trial, s.started, s.acked, s.checkpointed, s.last_checkpoint)
         };
         let (Some((id, token)), Some(started)) = (lease, started) else { continue };
         let t = Instant::now();
@@ -317,9 +332,12 @@ fn serve_calls(base: &str, slots: &[Mutex<Slot>], schedule: &Schedule, stop: &At
                     if status == 200 {
                         tally.rows_acked.fetch_add((produced - acked) as u64, Ordering::Relaxed);
                         slots[i as usize].lock().unwrap().acked = produced;
-                        // The worker uploads a checkpoint once the rows it covers are acknowledged.
+                        // The worker uploads a checkpoint once the rows it covers are acknowledged,
+                        // at most once per interval.
                         let every = timing.checkpoint_every;
-                        if every > 0 && produced / every > checkpointed / every {
+                        let interval_over = last_checkpoint.is_none_or(|t| t.elapsed() >= timing.checkpoint_interval);
+                        if every > 0 && produced / every > checkpointed / every && interval_over {
+                            slots[i as usize].lock().unwrap().last_checkpoint = Some(Instant::now());
                             schedule.push(Instant::now(), i, Call::Checkpoint);
                         }
                     }
@@ -355,7 +373,7 @@ fn serve_calls(base: &str, slots: &[Mutex<Slot>], schedule: &Schedule, stop: &At
     }
 }
 
-fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64) {
+fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64) {
     let sorted = |m: &Mutex<Vec<f64>>| {
         let mut v = m.lock().unwrap().clone();
         v.sort_by(f64::total_cmp);
@@ -365,7 +383,10 @@ fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64) {
     let (hb, batch, ck, lag) = (sorted(&tally.heartbeat_ms), sorted(&tally.batch_ms), sorted(&tally.checkpoint_ms), sorted(&tally.lag_ms));
     let acked = tally.rows_acked.load(Ordering::Relaxed);
     let wanted = args.slots as f64 * args.episodes_per_s;
-    println!("rows: acknowledged={acked} stored={stored} wanted_per_s={wanted:.0}");
+    println!(
+        "rows: produced={due} acknowledged={acked} stored={stored}; produced_per_s={:.0} (the slots' rate: {wanted:.0})",
+        due as f64 / args.seconds as f64
+    );
     println!(
         "batches={} batch_p50_ms={:.1} batch_p99_ms={:.1} batch_max_ms={:.1}",
         batch.len(),

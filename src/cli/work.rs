@@ -26,6 +26,10 @@ pub struct WorkArgs {
     /// Exit when no trial is queued instead of waiting for more.
     #[arg(long)]
     pub exit_when_idle: bool,
+    /// Upload a trial's checkpoint at most once per this many seconds (the one taken at
+    /// shutdown always goes; 0: every checkpoint the sweep's `checkpoint_every` asks for).
+    #[arg(long, default_value_t = worker::client::DEFAULT_CHECKPOINT_INTERVAL.as_secs_f64())]
+    pub checkpoint_interval_s: f64,
 }
 
 pub fn run(args: WorkArgs) -> anyhow::Result<()> {
@@ -45,6 +49,11 @@ pub fn run(args: WorkArgs) -> anyhow::Result<()> {
     }
     config.batch_episodes = args.batch_episodes.max(1);
     config.exit_when_idle = args.exit_when_idle;
+    anyhow::ensure!(
+        args.checkpoint_interval_s.is_finite() && args.checkpoint_interval_s >= 0.0,
+        "--checkpoint-interval-s must be a number of seconds, 0 or more"
+    );
+    config.checkpoint_interval = Duration::from_secs_f64(args.checkpoint_interval_s);
     config.idle_poll = Duration::from_secs(2);
     tracing::info!(server = %config.server, slots = config.slots, name = %config.name, "worker starting");
     client::run(config, shutdown)?;

@@ -99,7 +99,7 @@ fn worker_killed_mid_trial_is_resumed_from_its_checkpoint_with_identical_data() 
     let trial = trial_of(&c, id)["id"].as_i64().unwrap();
 
     // Metrics sent after every episode, so the kill lands mid-trial however fast the machine.
-    let mut first = c.worker("doomed", &["--batch-episodes", "1"]);
+    let mut first = c.worker("doomed", &["--batch-episodes", "1", "--checkpoint-interval-s", "0"]);
     wait_for_episodes(&c, trial, 7, Duration::from_secs(120));
     first.sigkill();
     let stored_at_kill = c.get(&format!("/api/trials/{trial}"))["episodes_stored"].as_u64().unwrap();
@@ -135,7 +135,7 @@ fn coordinator_restarted_mid_sweep_loses_nothing() {
     let port = free_port();
     let mut c = Coordinator::start(&dir, port, &[]);
     let id = c.post_sweep(&sweep);
-    let mut w = c.worker("steady", &["--batch-episodes", "1"]);
+    let mut w = c.worker("steady", &["--batch-episodes", "1", "--checkpoint-interval-s", "0"]);
     // Let some episodes land, then take the coordinator away for a while, mid-trial.
     let end = Instant::now() + Duration::from_secs(120);
     let mut done_at_kill;

@@ -37,6 +37,11 @@ use serde::Serialize;
 use crate::trial::{run_trial, Checkpoint, Control, TrialError, TrialSink};
 use ppo::Policy;
 
+/// The worker's default [`WorkerConfig::checkpoint_interval`]: with a checkpoint every 10
+/// episodes a slot would otherwise upload ≈ 130 kB every 1–3 s, which 2,000 slots turn into a
+/// write load no single SQLite file sustains (docs/benchmarks.md, `bench fleet`).
+pub const DEFAULT_CHECKPOINT_INTERVAL: Duration = Duration::from_secs(30);
+
 /// How a worker behaves; the defaults suit a coordinator on a LAN.
 #[derive(Debug, Clone)]
 pub struct WorkerConfig {
@@ -58,6 +63,9 @@ pub struct WorkerConfig {
     pub idle_poll: Duration,
     /// Stop when no trial is queued, instead of waiting for more (used by tests and the demo).
     pub exit_when_idle: bool,
+    /// Upload a trial's checkpoint at most this often (the runner's others are dropped; the
+    /// one taken at shutdown always goes). A lost worker costs at most this much training.
+    pub checkpoint_interval: Duration,
 }
 
 impl WorkerConfig {
@@ -72,6 +80,7 @@ impl WorkerConfig {
             max_backoff: Duration::from_secs(10),
             idle_poll: Duration::from_secs(5),
             exit_when_idle: false,
+            checkpoint_interval: DEFAULT_CHECKPOINT_INTERVAL,
         }
     }
 }
@@ -431,6 +440,7 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdow
         buffer: Vec::new(),
         oldest: None,
         pending_checkpoint: None,
+        last_checkpoint: None,
         pending_replays: Vec::new(),
         episodes_total: lease.spec.episodes,
         backoff: Backoff::new(config.max_backoff),
@@ -523,6 +533,12 @@ fn heartbeat_loop(c: &Coordinator, lease: &LeaseInfo, flags: &LeaseFlags) {
     }
 }
 
+/// Whether a checkpoint taken `now` is uploaded: the lease's first, one at least `interval`
+/// after the last, and the one taken when the worker stops.
+fn checkpoint_due(last: Option<Instant>, now: Instant, interval: Duration, stopping: bool) -> bool {
+    stopping || last.is_none_or(|t| now.saturating_duration_since(t) >= interval)
+}
+
 /// Ends a lease (complete, release, fail or refuse), retrying while the coordinator is unreachable.
 fn end_lease(
     c: &Coordinator,
@@ -596,6 +612,8 @@ struct UploadSink<'a> {
     oldest: Option<Instant>,
     /// The newest checkpoint not yet uploaded; sent after the rows it covers.
     pending_checkpoint: Option<Checkpoint>,
+    /// When this lease last queued a checkpoint for upload.
+    last_checkpoint: Option<Instant>,
     /// Replays not yet uploaded, oldest first, each with the policy's bytes when it is the
     /// trial's last; sent after the checkpoint.
     pending_replays: Vec<(Replay, Option<Vec<u8>>)>,
@@ -761,9 +779,28 @@ impl TrialSink for UploadSink<'_> {
     }
 
     fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control {
-        self.pending_checkpoint = Some(checkpoint.clone());
+        let stopping = self.shutdown.load(Ordering::Relaxed);
+        if checkpoint_due(self.last_checkpoint, Instant::now(), self.config.checkpoint_interval, stopping) {
+            self.pending_checkpoint = Some(checkpoint.clone());
+            self.last_checkpoint = Some(Instant::now());
+        }
         self.flush_if_due(true);
         // On shutdown the runner stops after this checkpoint; the caller drains and releases.
         self.next(Control::Stop)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checkpoints_go_at_most_once_per_interval_except_the_first_and_the_last() {
+        let (t0, every) = (Instant::now(), Duration::from_secs(30));
+        assert!(checkpoint_due(None, t0, every, false), "a lease's first checkpoint goes");
+        assert!(!checkpoint_due(Some(t0), t0 + Duration::from_secs(29), every, false));
+        assert!(checkpoint_due(Some(t0), t0 + every, every, false));
+        assert!(checkpoint_due(Some(t0), t0 + Duration::from_secs(1), every, true), "the one taken at shutdown always goes");
+        assert!(checkpoint_due(Some(t0), t0, Duration::ZERO, false), "0 uploads every checkpoint");
     }
 }

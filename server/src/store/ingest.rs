@@ -15,11 +15,11 @@ use std::collections::HashSet;
 use experiment::protocol::{CheckpointIgnored, CheckpointReply, IngestReply};
 use experiment::sweep::FieldError;
 use experiment::EpisodeMetrics;
-use sqlx::{QueryBuilder, Sqlite, Transaction};
+use sqlx::{QueryBuilder, Sqlite};
 use tokio::sync::{mpsc, oneshot};
 
 use super::trials::episode_columns;
-use super::{Store, StoreError, StoreResult};
+use super::{Store, StoreError, StoreResult, WriteTx};
 use crate::model::{LeaseId, SweepId, TrialId};
 
 /// Most episode rows in one ingestion batch.
@@ -134,7 +134,7 @@ impl Store {
     }
 
     /// One batch's writes inside `tx` (the caller commits).
-    async fn ingest_in(&self, tx: &mut Transaction<'static, Sqlite>, job: &IngestJob) -> StoreResult<Ingested> {
+    async fn ingest_in(&self, tx: &mut WriteTx, job: &IngestJob) -> StoreResult<Ingested> {
         let (batch, now) = (&job.batch[..], job.now);
         let lease = self.current_lease(tx, job.lease_id, &job.token, now).await?;
         validate_batch(batch, lease.episodes as u32)?;
@@ -264,7 +264,7 @@ impl Store {
 
 /// Highest n such that episodes 1..=n of the trial are all stored (without a scan when the
 /// stored episodes are exactly 1..=last).
-pub(super) async fn stored_prefix(tx: &mut Transaction<'static, Sqlite>, trial_id: TrialId) -> StoreResult<i64> {
+pub(super) async fn stored_prefix(tx: &mut WriteTx, trial_id: TrialId) -> StoreResult<i64> {
     let (done, last): (i64, i64) =
         sqlx::query_as("SELECT episodes_done, last_episode FROM trials WHERE id = ?").bind(trial_id).fetch_one(&mut **tx).await?;
     if done == last {

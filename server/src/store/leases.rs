@@ -7,11 +7,11 @@ use std::fmt;
 
 use experiment::protocol::{CheckpointInfo, LeaseEnd, LeaseGrant, LeaseInfo, LeasedTrial};
 use experiment::TrialSpec;
-use sqlx::{Sqlite, Transaction};
+use sqlx::SqliteConnection;
 
 use super::ingest::stored_prefix;
 use super::tokens::{new_token, same_token};
-use super::{Store, StoreError, StoreResult};
+use super::{Store, StoreError, StoreResult, WriteTx};
 use crate::model::{LeaseId, LeaseState, SweepId, SweepState, TrialChange, TrialId, TrialState};
 
 /// A lease call's answer, and the sweep it touched (for the events, not sent to the worker).
@@ -60,6 +60,8 @@ pub(super) struct CurrentLease {
     pub episodes: i64,
     pub point_every: i64,
     pub cell: i64,
+    /// Unix seconds.
+    pub expires_at: f64,
 }
 
 #[derive(sqlx::FromRow)]
@@ -83,6 +85,9 @@ enum Ending {
     Fail,
     Refuse,
 }
+
+/// A heartbeat writes only when less than this share of the TTL is left on the lease.
+const RENEWED_RECENTLY: f64 = 2.0 / 3.0;
 
 /// An expired lease's reason, as its row and the trial's failure record it.
 const EXPIRED_REASON: &str = "lease expired without heartbeat";
@@ -177,20 +182,15 @@ impl Store {
         Ok((Some(grant), changes))
     }
 
-    /// Checks that `lease_id` is current and `token` is its token.
-    pub(super) async fn current_lease(
-        &self,
-        tx: &mut Transaction<'static, Sqlite>,
-        lease_id: LeaseId,
-        token: &str,
-        now: f64,
-    ) -> StoreResult<CurrentLease> {
+    /// Checks that `lease_id` is current and `token` is its token (inside a write transaction,
+    /// or on a read connection).
+    pub(super) async fn current_lease(&self, conn: &mut SqliteConnection, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<CurrentLease> {
         let row: Option<LeaseRecord> = sqlx::query_as(
             "SELECT l.trial_id, l.token, l.state, l.expires_at, t.sweep_id, t.episodes, t.lease_id AS trial_lease, s.point_every, t.cell
              FROM leases l JOIN trials t ON t.id = l.trial_id JOIN sweeps s ON s.id = t.sweep_id WHERE l.id = ?",
         )
         .bind(lease_id)
-        .fetch_optional(&mut **tx)
+        .fetch_optional(&mut *conn)
         .await?;
         let Some(l) = row else {
             return Err(StoreError::NotFound(format!("lease {lease_id}")));
@@ -208,18 +208,35 @@ impl Store {
         if l.trial_lease != Some(lease_id) {
             return not_current(NotCurrent::Superseded);
         }
-        Ok(CurrentLease { id: lease_id, trial_id: l.trial_id, sweep_id: l.sweep_id, episodes: l.episodes, point_every: l.point_every, cell: l.cell })
+        Ok(CurrentLease {
+            id: lease_id,
+            trial_id: l.trial_id,
+            sweep_id: l.sweep_id,
+            episodes: l.episodes,
+            point_every: l.point_every,
+            cell: l.cell,
+            expires_at: l.expires_at,
+        })
     }
 
     /// Gives the lease a full TTL from `now`; returns its new expiry.
-    pub(super) async fn renew(&self, tx: &mut Transaction<'static, Sqlite>, lease: &CurrentLease, now: f64) -> StoreResult<f64> {
+    pub(super) async fn renew(&self, tx: &mut WriteTx, lease: &CurrentLease, now: f64) -> StoreResult<f64> {
         let expires_at = now + self.policy.ttl_s;
         sqlx::query("UPDATE leases SET expires_at = ? WHERE id = ?").bind(expires_at).bind(lease.id).execute(&mut **tx).await?;
         Ok(expires_at)
     }
 
-    /// Renews the lease; returns its new expiry.
+    /// Renews the lease; returns its new expiry. A lease that a batch or checkpoint renewed in
+    /// the last third of the TTL is answered from a read, without a write transaction: with
+    /// batches flowing, heartbeats cost the writer nothing (`bench fleet`).
     pub async fn heartbeat(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<f64> {
+        {
+            let mut conn = self.lease_reads.acquire().await?;
+            let lease = self.current_lease(&mut conn, lease_id, token, now).await?;
+            if lease.expires_at - now >= self.policy.ttl_s * RENEWED_RECENTLY {
+                return Ok(lease.expires_at);
+            }
+        }
         let mut tx = self.begin_immediate().await?;
         let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
         let expires_at = self.renew(&mut tx, &lease, now).await?;
@@ -324,7 +341,7 @@ impl Store {
         Ok(changes)
     }
 
-    async fn expire_stale_in(&self, tx: &mut Transaction<'static, Sqlite>, now: f64) -> StoreResult<Vec<TrialChange>> {
+    async fn expire_stale_in(&self, tx: &mut WriteTx, now: f64) -> StoreResult<Vec<TrialChange>> {
         let expired: Vec<ExpiredLease> = sqlx::query_as(
             "UPDATE leases SET state = ?, ended_at = ?, end_reason = ? WHERE state = ? AND expires_at < ? RETURNING id, trial_id, worker",
         )
@@ -349,7 +366,7 @@ impl Store {
     /// `counts`), or failed once attempts reach the maximum, with every ended lease's reason.
     async fn end_attempt(
         &self,
-        tx: &mut Transaction<'static, Sqlite>,
+        tx: &mut WriteTx,
         lease_id: LeaseId,
         trial_id: TrialId,
         counts: bool,

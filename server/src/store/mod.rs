@@ -15,6 +15,7 @@
 
 use std::path::Path;
 use std::str::FromStr;
+use std::sync::Arc;
 use std::time::Duration;
 
 use experiment::sweep::FieldError;
@@ -56,9 +57,14 @@ pub struct Store {
     pool: SqlitePool,
     /// Public reads only (read-only connections).
     reads: SqlitePool,
+    /// Heartbeats' lease checks (read-only connections of their own): a lease a recent batch
+    /// renewed is answered without a write, and never queues behind writers or public reads.
+    lease_reads: SqlitePool,
     pub policy: LeasePolicy,
     /// The group writer's queue (see [`ingest`]); None in the writer's own handle.
     ingests: Option<ingest::IngestQueue>,
+    /// The writer's turn, shared by every handle (see [`Store::begin_immediate`]).
+    turn: Arc<tokio::sync::Mutex<()>>,
 }
 
 /// Why the store refused or failed a call.
@@ -125,20 +131,38 @@ impl Store {
         let reads = SqlitePoolOptions::new()
             .max_connections(READ_CONNECTIONS)
             .acquire_timeout(Duration::from_secs(30))
-            .connect_with(options.read_only(true))
+            .connect_with(options.clone().read_only(true))
             .await?;
+        let lease_reads = SqlitePoolOptions::new().max_connections(2).connect_with(options.read_only(true)).await?;
         let (queue, inbox) = tokio::sync::mpsc::channel(ingest::QUEUE_DEPTH);
-        let writer = Store { pool: pool.clone(), reads: reads.clone(), policy, ingests: None };
-        tokio::spawn(ingest::group_writer(writer, inbox));
-        Ok(Store { pool, reads, policy, ingests: Some(queue) })
+        let turn = Arc::new(tokio::sync::Mutex::new(()));
+        let writer = Store { pool: pool.clone(), reads: reads.clone(), lease_reads: lease_reads.clone(), policy, ingests: None, turn: turn.clone() };
+        // The group writer runs on a thread and runtime of its own: it awaits each of its
+        // statements in turn, and on the server's runtime every await queued behind hundreds of
+        // request tasks (`bench fleet` at 2,000 slots: a group of 64 batches took 0.6 s, with
+        // the disk and the CPUs mostly idle).
+        std::thread::Builder::new()
+            .name("ingest-writer".into())
+            .spawn(move || match tokio::runtime::Builder::new_current_thread().enable_all().build() {
+                Ok(rt) => rt.block_on(ingest::group_writer(writer, inbox)),
+                Err(e) => tracing::error!("the ingestion writer's runtime did not start ({e}); batches are stored one by one"),
+            })
+            .map_err(|e| StoreError::Corrupt(format!("starting the ingestion writer: {e}")))?;
+        Ok(Store { pool, reads, lease_reads, policy, ingests: Some(queue), turn })
     }
 
     pub fn pool(&self) -> &SqlitePool {
         &self.pool
     }
 
-    async fn begin_immediate(&self) -> StoreResult<Transaction<'static, Sqlite>> {
-        Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
+    /// A write transaction, begun once this handle's turn at the writer comes: writers queue
+    /// first come first served on one async lock instead of polling SQLite's busy handler, so
+    /// a heartbeat or checkpoint never loses the lock to the group writer time after time
+    /// (which `bench fleet` showed as seconds of waiting with the coordinator half idle).
+    async fn begin_immediate(&self) -> StoreResult<WriteTx> {
+        let turn = self.turn.clone().lock_owned().await;
+        let tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        Ok(WriteTx { tx, _turn: turn })
     }
 
     /// At start-up, gives every active lease a full TTL from `now`: while the coordinator was
@@ -156,6 +180,31 @@ impl Store {
     pub async fn ping(&self) -> StoreResult<()> {
         sqlx::query("SELECT 1").execute(&self.pool).await?;
         Ok(())
+    }
+}
+
+/// A write transaction holding the store's writer turn until it is committed or dropped.
+pub(super) struct WriteTx {
+    tx: Transaction<'static, Sqlite>,
+    _turn: tokio::sync::OwnedMutexGuard<()>,
+}
+
+impl WriteTx {
+    pub(super) async fn commit(self) -> Result<(), sqlx::Error> {
+        self.tx.commit().await
+    }
+}
+
+impl std::ops::Deref for WriteTx {
+    type Target = sqlx::SqliteConnection;
+    fn deref(&self) -> &sqlx::SqliteConnection {
+        &self.tx
+    }
+}
+
+impl std::ops::DerefMut for WriteTx {
+    fn deref_mut(&mut self) -> &mut sqlx::SqliteConnection {
+        &mut self.tx
     }
 }
 

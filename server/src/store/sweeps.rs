@@ -5,9 +5,8 @@ use std::collections::HashMap;
 
 use experiment::sweep::SweepDef;
 use serde::Serialize;
-use sqlx::{Sqlite, Transaction};
 
-use super::{json_text, Store, StoreError, StoreResult};
+use super::{json_text, Store, StoreError, StoreResult, WriteTx};
 use crate::model::{LeaseState, SweepId, SweepMeta, SweepState, TrialState};
 
 /// Counts of a sweep's trials by state.
@@ -248,7 +247,7 @@ impl Store {
     }
 
     /// Marks the sweep done (or failed, when no trial succeeded) once no trial is left to run.
-    pub(super) async fn finish_sweep_if_done(&self, tx: &mut Transaction<'static, Sqlite>, sweep_id: SweepId, now: f64) -> StoreResult<()> {
+    pub(super) async fn finish_sweep_if_done(&self, tx: &mut WriteTx, sweep_id: SweepId, now: f64) -> StoreResult<()> {
         sqlx::query(
             "UPDATE sweeps SET
                  state = CASE WHEN EXISTS (SELECT 1 FROM trials WHERE sweep_id = ?1 AND state = ?3) THEN ?4 ELSE ?5 END,
