@@ -11,6 +11,7 @@
 //! protocol's messages are `experiment::protocol`'s, shared with the worker.
 
 pub mod csv;
+pub mod dblock;
 pub mod error;
 pub mod events;
 pub mod extract;
@@ -177,12 +178,27 @@ pub fn router(state: AppState) -> Router {
         .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
         .layer(axum::middleware::from_fn(request_timeout));
     let app = match &state.config.web_dir {
-        Some(dir) => api.fallback_service(ServeDir::new(dir).append_index_html_on_directories(true)),
+        Some(dir) => {
+            let files = ServeDir::new(dir).append_index_html_on_directories(true);
+            api.fallback(move |req: axum::extract::Request| static_file(files.clone(), req))
+        }
         None => api.fallback(no_route),
     };
     catch_panics(app.layer(axum::middleware::from_fn_with_state(state.clone(), guard::check_host_and_origin)))
         .layer(TraceLayer::new_for_http())
         .with_state(state)
+}
+
+/// A file of the dashboard's directory; any path it cannot open (missing, a name too long for
+/// the file system, not a file) is a JSON 404, never a 500.
+async fn static_file(mut files: ServeDir, req: axum::extract::Request) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    use tower_service::Service;
+    let path = req.uri().path().to_string();
+    match files.call(req).await {
+        Ok(resp) if !resp.status().is_server_error() && resp.status() != axum::http::StatusCode::NOT_FOUND => resp.map(axum::body::Body::new),
+        _ => ApiError::NoRoute(path).into_response(),
+    }
 }
 
 /// Answers a handler's panic with a JSON 500 instead of closing the connection. A panic inside
@@ -196,6 +212,8 @@ pub struct Running {
     pub addr: SocketAddr,
     stop: watch::Sender<bool>,
     task: tokio::task::JoinHandle<std::io::Result<()>>,
+    /// This coordinator's hold on its database ([`dblock`]).
+    _lock: dblock::DbLock,
 }
 
 impl Running {
@@ -215,6 +233,7 @@ impl Running {
 /// SIGINT/SIGTERM.
 pub async fn start(config: Config) -> Result<Running, ApiError> {
     config.check_exposure()?;
+    let lock = dblock::DbLock::acquire(&config.db, config.listen)?;
     let policy = LeasePolicy { ttl_s: config.lease_ttl.as_secs_f64(), max_attempts: config.max_attempts.max(1) as i64 };
     let store = Store::open(&config.db, policy).await?;
     let extended = store.extend_active_leases(store::now_s()).await?;
@@ -243,7 +262,7 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     });
     let task = tokio::spawn(serve_http1(listener, app, header_read_timeout, shutdown));
     tracing::info!(%addr, "coordinator listening");
-    Ok(Running { addr, stop, task })
+    Ok(Running { addr, stop, task, _lock: lock })
 }
 
 /// The accept loop: axum's `serve`, plus the header-read timeout, which needs hyper's timer

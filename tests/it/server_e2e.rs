@@ -56,8 +56,9 @@ fn agent() -> ureq::Agent {
     ureq::Agent::new_with_config(ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(30))).build())
 }
 
+/// POSTs `body`; lease calls carry this build's protocol version, as a worker's do.
 fn post(a: &ureq::Agent, url: String, token: Option<&str>, body: Value) -> (u16, Value) {
-    let mut req = a.post(url);
+    let mut req = a.post(url).header(experiment::protocol::PROTOCOL_HEADER, experiment::protocol::PROTOCOL_VERSION.to_string());
     if let Some(t) = token {
         req = req.header("x-lease-token", t);
     }
@@ -167,4 +168,21 @@ fn coordinator_refuses_a_public_address_without_tokens() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("non-loopback"), "{}", String::from_utf8_lossy(&out.stderr));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_second_coordinator_on_the_same_database_exits_naming_the_first() {
+    let dir = crate::common::temp_dir("two-coordinators");
+    let db = dir.join("coordinator.db");
+    let first = Coordinator::start(&db, &[]);
+    let port = crate::common::free_port().to_string();
+    let listen = format!("127.0.0.1:{port}");
+    let mut second = crate::common::Proc::spawn(&["serve", "--db", db.to_str().unwrap(), "--listen", &listen], dir.join("second.log"));
+    let status = second.wait_exit(Duration::from_secs(30)).expect("the second coordinator exits");
+    let log = second.log_text();
+    assert!(!status.success(), "{log}");
+    assert!(log.contains("in use by another coordinator") && log.contains(&format!("pid {}", first.child.id())), "{log}");
+    // The first is unharmed.
+    let a = agent();
+    assert!(a.get(format!("{}/healthz", first.base)).call().unwrap().status().is_success());
 }

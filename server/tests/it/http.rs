@@ -941,3 +941,31 @@ fn pruning_deletes_only_finished_trials_checkpoints() {
     assert_eq!((st, ck.len()), (200, 1000), "the running trial's checkpoint is kept");
     assert_eq!(s.post("/api/sweeps/999/prune", &[], &json!({})).0, 404);
 }
+
+#[test]
+fn hostile_bodies_paths_and_auth_spellings_get_the_right_answers() {
+    let web = tempfile::tempdir().unwrap();
+    std::fs::write(web.path().join("index.html"), "<html></html>").unwrap();
+    let dir = web.path().to_path_buf();
+    let s = TestServer::start_with(|c| {
+        c.web_dir = Some(dir);
+        c.admin_token = Some("a-secret".into());
+    });
+    // A body with data after its JSON value, and an object with a key twice: 400, nothing stored.
+    let body = format!("{}GARBAGE", TINY);
+    let (st, v) = s.send("POST", "/api/sweeps", &[("authorization", "Bearer a-secret")], "application/json", body.as_bytes());
+    assert_eq!((st, v["code"].as_str()), (400, Some("malformed_json")), "{v}");
+    let twice = r#"{"name": "dup", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 2, "ppo": {"ent_coef": 0.1, "ent_coef": 0.0}}"#;
+    let (st, v) = s.send("POST", "/api/sweeps", &[("authorization", "Bearer a-secret")], "application/json", twice.as_bytes());
+    assert_eq!((st, v["code"].as_str()), (400, Some("malformed_json")), "{v}");
+    assert!(v["message"].as_str().unwrap().contains("duplicate key"), "{v}");
+    assert_eq!(s.get("/api/sweeps", &[]).1["sweeps"], json!([]), "a refused body stored something");
+    // The auth scheme's name in any case.
+    let (st, v) = s.send("POST", "/api/sweeps", &[("authorization", "bearer a-secret")], "application/json", TINY.as_bytes());
+    assert_eq!(st, 201, "{v}");
+    // A path segment too long for the file system is a JSON 404, not a 500.
+    let long = format!("/{}", "a".repeat(300));
+    let (st, v) = s.get(&long, &[]);
+    assert_eq!((st, v["code"].as_str()), (404, Some("no_route")), "{v}");
+    assert_eq!(s.get_text("/", &[]).0, 200, "the dashboard is still served");
+}
