@@ -109,16 +109,12 @@ pub async fn sweep_trials(State(state): State<AppState>, ApiPath(id): ApiPath<i6
     Ok(Json(json!({ "trials": trials })))
 }
 
-/// Streams the CSV trial by trial ([`crate::csv`]), holding a heavy-read permit while it does.
+/// Streams the CSV trial by trial ([`crate::csv`]), each trial read under a heavy-read permit
+/// that is not held while the client reads.
 pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let trials = state.store.trials_of(SweepId(id)).await?;
-    let permit = state.heavy.permit().await?;
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<String, std::io::Error>>(4);
-    let store = state.store.clone();
-    tokio::spawn(async move {
-        crate::csv::stream(store, trials, tx).await;
-        drop(permit);
-    });
+    tokio::spawn(crate::csv::stream(state.store.clone(), state.heavy.clone(), trials, tx));
     let stream = futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) });
     Ok((
         [

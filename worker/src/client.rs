@@ -283,7 +283,7 @@ impl Coordinator {
 
 /// A claim's answer as this build reads it.
 enum Offer {
-    Readable(LeaseGrant),
+    Readable(Box<LeaseGrant>),
     /// The lease and trial are readable, the spec is not (a newer coordinator's field, a value
     /// this build's validation refuses): the lease is refused with `reason`.
     Unreadable {
@@ -299,7 +299,7 @@ impl Offer {
             Ok(grant) => {
                 let errors = grant.spec.validate();
                 if errors.is_empty() {
-                    return Ok(Offer::Readable(grant));
+                    return Ok(Offer::Readable(Box::new(grant)));
                 }
                 format!("invalid spec: {}", errors.join("; "))
             }
@@ -379,7 +379,7 @@ fn run_slot(c: &Coordinator, config: &WorkerConfig, slot: usize, shutdown: &Atom
         match c.lease(&config.name, slot) {
             Reply::Ok(Offer::Readable(lease)) => {
                 backoff.reset();
-                run_leased(c, config, lease, shutdown)?;
+                run_leased(c, config, *lease, shutdown)?;
             }
             Reply::Ok(Offer::Unreadable { head, reason }) => {
                 tracing::error!(slot, trial_id = head.trial.id.0, lease = head.lease.id.0, "refusing the lease: {reason}");

@@ -969,3 +969,36 @@ fn hostile_bodies_paths_and_auth_spellings_get_the_right_answers() {
     assert_eq!((st, v["code"].as_str()), (404, Some("no_route")), "{v}");
     assert_eq!(s.get_text("/", &[]).0, 200, "the dashboard is still served");
 }
+
+#[test]
+fn two_stalled_csv_downloads_leave_summaries_answering() {
+    use std::io::Write;
+    let s = TestServer::start();
+    let sweep = r#"{"name": "big", "curricula": ["C1", "C2", "C3", "C4"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 2, "episodes": 5000, "steps_per_episode": 10}"#;
+    let (st, v) = s.send("POST", "/api/sweeps", &[], "application/json", sweep.as_bytes());
+    assert_eq!(st, 201, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    // 16 trials × 5,000 rows ≈ 16 MB of CSV: more than loopback's socket buffers hold.
+    while let Some((lease, token, _)) = s.claim(&[], "w", 0) {
+        let rows: Vec<Value> = (1..=5000).map(|e| episode(e, 1.0, 1.0, 1.0, 1.0)).collect();
+        assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({"episodes": rows})).0, 200);
+        assert_eq!(s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({})).0, 200);
+    }
+    let addr = s.base.trim_start_matches("http://").to_string();
+    // Two clients ask for the CSV and never read a byte of it.
+    let stalled: Vec<std::net::TcpStream> = (0..2)
+        .map(|_| {
+            let mut c = std::net::TcpStream::connect(&addr).unwrap();
+            write!(c, "GET /api/sweeps/{id}/episodes.csv HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+            c
+        })
+        .collect();
+    std::thread::sleep(Duration::from_secs(2));
+    for path in [format!("/api/sweeps/{id}/summary"), format!("/api/sweeps/{id}/figures/waddington.svg")] {
+        let t = std::time::Instant::now();
+        let (st, _) = s.get_text(&path, &[]);
+        assert_eq!(st, 200, "{path}");
+        assert!(t.elapsed() < Duration::from_secs(2), "{path} took {:?} behind two stalled CSV downloads", t.elapsed());
+    }
+    drop(stalled);
+}
