@@ -90,12 +90,14 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     // The fast path; tracking the path of every value costs ~2x on large episode batches, so
     // it is paid only to name the field of a body that failed.
     if let Ok(v) = serde_json::from_slice(bytes) {
-        refuse_duplicate_keys(bytes)?;
         return Ok(v);
     }
     // JSON (and api.yaml's JSON Schema) makes `3.0` an integer; serde's integers do not, so
     // a body that failed is read again with such numbers as integers, and its error named.
     if let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(bytes) {
+        // A struct refuses a repeated field on the fast path; read as a tree it would keep the
+        // last, so the slow path checks for repeats first.
+        refuse_duplicate_keys(bytes)?;
         integral_floats_to_integers(&mut value);
         return match serde_path_to_error::deserialize::<_, T>(value) {
             Ok(v) => Ok(v),
@@ -125,8 +127,10 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
 }
 
 /// 400 when an object of the body repeats a key: JSON leaves the meaning open, and serde's maps
-/// would keep the last silently (a sweep's `world` or `ppo` overrides, say).
-fn refuse_duplicate_keys(bytes: &[u8]) -> Result<(), ApiError> {
+/// would keep the last silently (a sweep's `world` or `ppo` overrides). Run on bodies with maps
+/// and on the slow path of [`parse_json`]; a struct refuses a repeated field itself, so the fast
+/// path (every ingestion batch) does not pay for it.
+pub fn refuse_duplicate_keys(bytes: &[u8]) -> Result<(), ApiError> {
     use serde::de::{Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
     struct Unique;
     impl<'de> Deserialize<'de> for Unique {

@@ -9,7 +9,9 @@ use axum::http::{header, StatusCode, Uri};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use experiment::protocol::{CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd};
+use experiment::protocol::{
+    CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd, LeaseEnding,
+};
 use experiment::replay::Replay;
 use experiment::sweep::SweepRequest;
 use futures_util::stream::Stream;
@@ -53,8 +55,9 @@ pub async fn method_not_allowed() -> ApiError {
 pub async fn create_sweep(
     _: AdminAuth,
     State(state): State<AppState>,
-    ApiJson(req): ApiJson<SweepRequest>,
+    RawJson(text, req): RawJson<SweepRequest>,
 ) -> ApiResult<(StatusCode, Json<serde_json::Value>)> {
+    crate::extract::refuse_duplicate_keys(text.as_bytes())?;
     let def = req.resolve().map_err(ApiError::Invalid)?;
     let id = state.store.create_sweep(&def, now_s()).await?;
     state.events.touch(id);
@@ -414,10 +417,7 @@ pub async fn fail(
     LeaseToken(token): LeaseToken,
     OptionalJson(req): OptionalJson<FailRequest>,
 ) -> ApiResult<Json<LeaseEnd>> {
-    let reason: String = req.reason.chars().take(2000).collect();
-    let end = state.store.fail(LeaseId(id), &token, &reason, now_s()).await?;
-    tracing::warn!(trial = end.reply.trial_id.0, lease = id, reason = %reason, state = %end.reply.trial_state, "trial attempt failed");
-    Ok(ended(&state, end))
+    end_with_reason(&state, id, &token, &req, LeaseEnding::Fail).await
 }
 
 /// The worker cannot run the trial (its build cannot read the spec): requeued for the others.
@@ -428,8 +428,16 @@ pub async fn refuse(
     LeaseToken(token): LeaseToken,
     OptionalJson(req): OptionalJson<FailRequest>,
 ) -> ApiResult<Json<LeaseEnd>> {
+    end_with_reason(&state, id, &token, &req, LeaseEnding::Refuse).await
+}
+
+/// A failure or refusal with the worker's reason (its first 2,000 characters).
+async fn end_with_reason(state: &AppState, id: i64, token: &str, req: &FailRequest, how: LeaseEnding) -> ApiResult<Json<LeaseEnd>> {
     let reason: String = req.reason.chars().take(2000).collect();
-    let end = state.store.refuse(LeaseId(id), &token, &reason, now_s()).await?;
-    tracing::warn!(trial = end.reply.trial_id.0, lease = id, reason = %reason, state = %end.reply.trial_state, "trial refused by a worker");
-    Ok(ended(&state, end))
+    let end = match how {
+        LeaseEnding::Refuse => state.store.refuse(LeaseId(id), token, &reason, now_s()).await?,
+        _ => state.store.fail(LeaseId(id), token, &reason, now_s()).await?,
+    };
+    tracing::warn!(trial = end.reply.trial_id.0, lease = id, reason = %reason, state = %end.reply.trial_state, "trial attempt ended: {how}");
+    Ok(ended(state, end))
 }

@@ -1002,3 +1002,11 @@ fn two_stalled_csv_downloads_leave_summaries_answering() {
     }
     drop(stalled);
 }
+
+#[test]
+fn a_repeated_field_in_a_worker_call_is_refused() {
+    let s = TestServer::start();
+    create_tiny(&s);
+    let (st, v) = s.send("POST", "/api/leases", &[], "application/json", br#"{"worker": "a", "worker": "b", "slot": 0}"#);
+    assert_eq!((st, v["code"].as_str()), (400, Some("malformed_json")), "{v}");
+}
