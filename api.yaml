@@ -114,6 +114,7 @@ paths:
                   name: {type: string}
                   trials: {type: integer, description: number of trials created}
                   episodes_total: {type: integer}
+                  episodes_simulated: {type: integer, description: 'episodes the trials simulate: episodes_total less the first phases that forked trials share'}
                   definition: {$ref: '#/components/schemas/ResolvedSweep'}
         '400': {$ref: '#/components/responses/Error'}
         '401': {$ref: '#/components/responses/Error'}
@@ -884,6 +885,15 @@ components:
           maxItems: 16
           items: {type: number, minimum: 0, maximum: 10}
           description: per-phase scales of the piecewise LR scheduler (the paper's φ, η, …); missing entries are 1
+        fork:
+          type: boolean
+          description: |
+            Default true: trials whose first phases are the same computation (same seed, ball, tactile mode,
+            world, learner, phases so far and learning-rate multipliers up to the boundary — C3, C4 and C5
+            share their first halves) run them once; each later one (a branch) waits for the first (its
+            fork parent) to reach the boundary and starts from its checkpoint there, with the parent's rows
+            up to there as its own. Rows, CSV, summaries and figures are the same as with false, which runs
+            every trial from its first episode.
     WorldOverrides:
       type: object
       description: |
@@ -978,6 +988,7 @@ components:
               ppo: {type: object}
         checkpoint_every: {type: integer}
         replay_every: {type: integer, description: absent only in definitions stored before the field existed (their trials replay at every checkpoint)}
+        fork: {type: boolean, description: whether shared first phases run once (false in definitions stored before forks existed)}
     SweepStatus:
       type: object
       required: [id, name, state, trials, episodes_done, episodes_total]
@@ -997,7 +1008,8 @@ components:
             failed: {type: integer}
             cancelled: {type: integer}
         episodes_done: {type: integer}
-        episodes_total: {type: integer}
+        episodes_total: {type: integer, description: rows the sweep produces (trials × episodes)}
+        episodes_simulated: {type: integer, description: 'episodes its trials simulate: episodes_total less the prefixes forked trials take from their parents'}
         episodes_per_trial: {type: integer}
         throughput_episodes_per_s: {type: number, description: over the last minute}
         eta_s: {type: [number, 'null']}
@@ -1026,6 +1038,9 @@ components:
         last_episode: {type: integer, description: highest episode stored (0 if none)}
         episodes_stored: {type: integer}
         latest: {oneOf: [{$ref: '#/components/schemas/EpisodeMetrics'}, {type: 'null'}]}
+        fork_parent: {type: integer, description: 'present on a branch: the trial whose first fork_episode episodes it shares'}
+        fork_episode: {type: integer, description: present on a branch; the boundary it starts from}
+        fork_state: {type: string, enum: [waiting, forked, fallback], description: 'present on a branch: waiting for the parent''s checkpoint at the boundary (not leased meanwhile), forked (started from it), or fallback (the parent ended or passed the boundary without it; runs from its first episode)'}
     Lease:
       type: object
       required: [lease, trial, spec, checkpoint, episodes_stored]
@@ -1052,7 +1067,17 @@ components:
                 episode: {type: integer}
                 bytes: {type: integer}
                 url: {type: string, description: '/api/leases/{id}/checkpoint'}
+                forked_from:
+                  type: object
+                  description: present when the checkpoint is the fork parent's, taken at the boundary; its header names that trial's curriculum
+                  properties:
+                    trial_id: {type: integer}
+                    curriculum: {type: string}
         episodes_stored: {type: integer, description: highest episode n such that 1..=n are all stored}
+        checkpoint_at:
+          type: array
+          items: {type: integer}
+          description: episodes after which the coordinator needs this trial's checkpoint (branches fork there); the worker uploads those whatever its checkpoint interval. Absent when none
     LeaseRenewal:
       type: object
       properties:

@@ -6,6 +6,7 @@
 //! rapier or candle. It holds plain data with the paper's defaults as named constructors.
 
 pub mod curriculum;
+pub mod fork;
 pub mod metrics;
 pub mod names;
 pub mod object;

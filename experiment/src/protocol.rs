@@ -119,6 +119,11 @@ pub struct LeaseGrant {
     pub checkpoint: Option<CheckpointInfo>,
     /// Episodes 1..=this are already stored; the worker need not send them again.
     pub episodes_stored: u32,
+    /// Episodes after which the coordinator needs this trial's checkpoint (other trials fork
+    /// from it there): the worker takes one and uploads it whatever its interval. A worker that
+    /// ignores this loses nothing; the branches then run from their first episode.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub checkpoint_at: Vec<u32>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -145,6 +150,18 @@ pub struct CheckpointInfo {
     pub episode: u32,
     pub bytes: i64,
     pub url: String,
+    /// Set when the checkpoint is another trial's, taken at the boundary where this trial forks
+    /// from it: that trial's id and curriculum (the checkpoint's header names it, not this
+    /// trial's). A worker that ignores this finds the checkpoint foreign and starts over.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub forked_from: Option<ForkedFrom>,
+}
+
+/// The trial a fork's checkpoint was taken by.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ForkedFrom {
+    pub trial_id: TrialId,
+    pub curriculum: String,
 }
 
 /// `PUT /api/leases/{id}/checkpoint?episode=N`'s answer: whether the checkpoint is now the

@@ -115,6 +115,10 @@ pub struct SweepRequest {
     pub replay_every: Option<u32>,
     /// Per-phase scales of the piecewise LR scheduler (the paper's φ, η, …; default all 1).
     pub lr_phase_scales: Option<Vec<f64>>,
+    /// Trials whose first phases are the same computation run them once, the others starting
+    /// from its checkpoint at the boundary (`experiment::fork`). Default true; false runs every
+    /// trial from its first episode.
+    pub fork: Option<bool>,
 }
 
 /// Replays a trial records by default (`replay_every` = episodes / this, rounded up), the last
@@ -144,6 +148,7 @@ impl SweepRequest {
             checkpoint_every: Some(10),
             replay_every: None,
             lr_phase_scales: None,
+            fork: None,
         }
     }
 
@@ -194,6 +199,7 @@ impl SweepRequest {
             checkpoint_every: Some(50),
             replay_every: None,
             lr_phase_scales: None,
+            fork: None,
         }
     }
 
@@ -226,6 +232,7 @@ impl SweepRequest {
             checkpoint_every: self.checkpoint_every.or(base.checkpoint_every),
             replay_every: self.replay_every.or(base.replay_every),
             lr_phase_scales: self.lr_phase_scales.or(base.lr_phase_scales),
+            fork: self.fork.or(base.fork),
         }
     }
 
@@ -278,6 +285,7 @@ impl SweepRequest {
             checkpoint_every,
             replay_every: Some(replay_every),
             lr_phase_scales,
+            fork: req.fork.unwrap_or(true),
         })
     }
 
@@ -622,6 +630,10 @@ pub struct SweepDef {
     /// Per-phase scales of the piecewise scheduler; empty means 1 for every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lr_phase_scales: Vec<f64>,
+    /// Whether shared prefixes run once (`experiment::fork`); false in definitions stored
+    /// before forks existed, which ran every trial whole.
+    #[serde(default)]
+    pub fork: bool,
 }
 
 impl SweepDef {
@@ -636,6 +648,16 @@ impl SweepDef {
         out.sort_unstable();
         out.dedup();
         out
+    }
+
+    /// For each of `trials` (this sweep's, expanded), the earlier trial it forks from
+    /// (`experiment::fork`); none when the sweep has `fork` off.
+    pub fn forks(&self, trials: &[TrialSpec]) -> Vec<Option<crate::fork::Fork>> {
+        if self.fork {
+            crate::fork::plan_forks(trials)
+        } else {
+            vec![None; trials.len()]
+        }
     }
 
     /// One trial per combination. Seeds vary slowest, so the queue hands out one trial of

@@ -61,6 +61,8 @@ pub async fn create_sweep(
     let def = req.resolve().map_err(ApiError::Invalid)?;
     let id = state.store.create_sweep(&def, now_s()).await?;
     state.events.touch(id);
+    let trials = def.expand();
+    let simulated = experiment::fork::episodes_simulated(&trials, &def.forks(&trials));
     tracing::info!(sweep = id.0, name = %def.name, trials = def.trial_count(), "sweep created");
     Ok((
         StatusCode::CREATED,
@@ -69,6 +71,7 @@ pub async fn create_sweep(
             "name": def.name,
             "trials": def.trial_count(),
             "episodes_total": def.trial_count() * def.episodes as u64,
+            "episodes_simulated": simulated,
             "definition": def,
         })),
     ))

@@ -135,6 +135,8 @@ async fn bench(args: &BenchIngestArgs, db: &Path) -> anyhow::Result<BenchReport>
         objects: Some(["O1", "O2", "O3", "O4"].iter().map(|o| ObjectRef::Preset(o.to_string())).collect()),
         seeds: Some(Seeds::Count(seeds)),
         episodes: Some(args.episodes),
+        // Every trial claimable from the start, as the bench has always measured.
+        fork: Some(false),
         ..Default::default()
     };
     let def = req.resolve().map_err(|e| anyhow!("{e:?}"))?;

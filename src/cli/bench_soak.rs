@@ -142,6 +142,8 @@ async fn prefill(args: &BenchSoakArgs, db: &std::path::Path) -> anyhow::Result<i
         objects: Some(["O1", "O2", "O3", "O4"].iter().map(|o| ObjectRef::Preset(o.to_string())).collect()),
         seeds: Some(Seeds::Count(args.trials.div_ceil(40).max(1) as u64)),
         episodes: Some(args.episodes),
+        // Every trial claimable from the start, as the bench has always measured.
+        fork: Some(false),
         ..Default::default()
     };
     let def = req.resolve().map_err(|e| anyhow!("{e:?}"))?;

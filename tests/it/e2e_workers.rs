@@ -191,3 +191,45 @@ fn sigterm_checkpoints_and_releases_so_the_next_worker_resumes_without_an_attemp
     assert!(second.log_text().contains("resume from Some("), "{}", second.log_text());
     assert_eq!(c.get(&format!("/api/trials/{trial}"))["episodes_stored"], 40);
 }
+
+#[test]
+fn c3_c4_c5_simulate_one_shared_first_half_and_give_the_rows_of_an_unforked_sweep() {
+    let sweep = |fork: bool| {
+        json!({
+            "name": "forks", "curricula": ["C3", "C4", "C5"], "tactile": ["3d"], "objects": ["O1"], "seeds": [5],
+            "episodes": 8, "steps_per_episode": 300, "lr_schedule": "piecewise", "checkpoint_every": 3, "fork": fork
+        })
+    };
+    let dir = temp_dir("forks");
+    let c = Coordinator::start(&dir, free_port(), &[]);
+    let id = c.post_sweep(&sweep(true));
+    let mut w = c.worker("forker", &[]);
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
+    assert_eq!(s["state"], "done", "{s}");
+    assert_eq!((s["episodes_total"].as_i64(), s["episodes_simulated"].as_i64()), (Some(24), Some(16)), "4 half-trials instead of 6: {s}");
+
+    let trials = c.get(&format!("/api/sweeps/{id}/trials"));
+    let list = trials.as_array().or_else(|| trials["trials"].as_array()).unwrap().clone();
+    let parent = list.iter().find(|t| t["curriculum"] == "C3").unwrap()["id"].clone();
+    for branch in list.iter().filter(|t| t["curriculum"] != "C3") {
+        assert_eq!(
+            (&branch["fork_parent"], branch["fork_episode"].as_i64(), branch["fork_state"].as_str()),
+            (&parent, Some(4), Some("forked")),
+            "{branch}"
+        );
+        // Replays every 2 episodes: 2 and 4 are the parent's, 6 and 8 the branch's own.
+        let replays = c.get(&format!("/api/trials/{}/replays", branch["id"]));
+        let list = replays.as_array().or_else(|| replays["replays"].as_array()).expect("replay list").clone();
+        let episodes: Vec<i64> = list.iter().map(|r| r["episode"].as_i64().unwrap()).collect();
+        assert_eq!(episodes, [2, 4, 6, 8], "{replays}");
+    }
+    // The worker started both branches from the copy (it did not find it foreign and start over).
+    let log = w.log_text();
+    assert_eq!(log.matches("forking from the parent's checkpoint").count(), 2, "{log}");
+    assert!(!log.contains("unusable"), "{log}");
+
+    let forked = rows_by_key(&c.get_text(&format!("/api/sweeps/{id}/episodes.csv")));
+    let whole = rows_by_key(&undisturbed_csv("forks-off", &sweep(false)));
+    assert_eq!(forked.len(), 24);
+    assert_eq!(forked, whole, "a branch's rows must be those of the same trial run whole, bit for bit");
+}

@@ -422,6 +422,21 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdow
             Err(()) => return Ok(()),
         },
     };
+    // A fork starts from its parent's checkpoint at the boundary, which names the parent's
+    // curriculum; one that does not is unusable, and the trial starts over.
+    let resume = match (resume, lease.checkpoint.as_ref().and_then(|c| c.forked_from.as_ref())) {
+        (Some(mut ck), Some(from)) => match ck.adopt_fork(&from.curriculum, &lease.spec.curriculum.id) {
+            Ok(()) => {
+                tracing::info!(trial_id = trial_id.0, parent = from.trial_id.0, episode = ck.episodes_done(), "forking from the parent's checkpoint");
+                Some(ck)
+            }
+            Err(e) => {
+                tracing::error!(trial_id = trial_id.0, "unusable fork checkpoint, starting the trial over: {e}");
+                None
+            }
+        },
+        (resume, _) => resume,
+    };
 
     let flags = Arc::new(LeaseFlags { lost: AtomicBool::new(false), finished: AtomicBool::new(false), last_episode: Default::default() });
     let heartbeat = {
@@ -443,6 +458,7 @@ fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdow
         last_checkpoint: None,
         pending_replays: Vec::new(),
         episodes_total: lease.spec.episodes,
+        checkpoint_at: lease.checkpoint_at.clone(),
         backoff: Backoff::new(config.max_backoff),
         next_try: Instant::now(),
         refused: None,
@@ -618,6 +634,8 @@ struct UploadSink<'a> {
     /// trial's last; sent after the checkpoint.
     pending_replays: Vec<(Replay, Option<Vec<u8>>)>,
     episodes_total: u32,
+    /// Episodes whose checkpoint the coordinator needs (forks start there).
+    checkpoint_at: Vec<u32>,
     backoff: Backoff,
     /// Earliest time of the next attempt after a failure.
     next_try: Instant,
@@ -778,8 +796,13 @@ impl TrialSink for UploadSink<'_> {
         self.next(Control::CheckpointAndStop)
     }
 
+    fn checkpoint_wanted(&self, episodes_done: u32) -> bool {
+        self.checkpoint_at.contains(&episodes_done)
+    }
+
     fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control {
-        let stopping = self.shutdown.load(Ordering::Relaxed);
+        // The one a fork starts from always goes, whatever the interval.
+        let stopping = self.shutdown.load(Ordering::Relaxed) || self.checkpoint_wanted(checkpoint.episodes_done());
         if checkpoint_due(self.last_checkpoint, Instant::now(), self.config.checkpoint_interval, stopping) {
             self.pending_checkpoint = Some(checkpoint.clone());
             self.last_checkpoint = Some(Instant::now());

@@ -53,6 +53,11 @@ pub trait TrialSink {
     fn on_replay(&mut self, _replay: &Replay, _policy: &Policy) -> Control {
         Control::Continue
     }
+    /// Whether a checkpoint is wanted after `episodes_done` episodes besides those every
+    /// `spec.checkpoint_every` (a fork's boundary, where other trials start from this one's).
+    fn checkpoint_wanted(&self, _episodes_done: u32) -> bool {
+        false
+    }
 }
 
 const CHECKPOINT_FORMAT: &str = "waddington-trial-checkpoint/1";
@@ -187,6 +192,22 @@ impl Checkpoint {
         // Check the learner's part now, so a corrupt blob is refused on arrival.
         ck.policy()?;
         Ok(ck)
+    }
+
+    /// Makes another trial's checkpoint, taken at the boundary where `curriculum` forks from
+    /// `parent_curriculum`, this trial's: the two computed the same episodes up to here, so
+    /// only the header's curriculum differs. Refused when the header names another parent.
+    pub fn adopt_fork(&mut self, parent_curriculum: &str, curriculum: &str) -> Result<(), TrialError> {
+        if self.header.curriculum != parent_curriculum {
+            return Err(TrialError::CheckpointMismatch(format!(
+                "a fork of curriculum {parent_curriculum:?}, but the checkpoint is of {:?}",
+                self.header.curriculum
+            )));
+        }
+        let mut header = self.header.clone();
+        header.curriculum = curriculum.to_string();
+        *self = Checkpoint::new(header, self.agent_state());
+        Ok(())
     }
 
     fn agent_state(&self) -> &[u8] {
@@ -413,7 +434,8 @@ impl Learner {
     fn report(&self, plan: &Plan, metrics: &EpisodeMetrics, sink: &mut dyn TrialSink) -> Control {
         let spec = plan.spec;
         let mut control = sink.on_episode(metrics);
-        let due = spec.checkpoint_every > 0 && self.episodes_done.is_multiple_of(spec.checkpoint_every);
+        let due =
+            (spec.checkpoint_every > 0 && self.episodes_done.is_multiple_of(spec.checkpoint_every)) || sink.checkpoint_wanted(self.episodes_done);
         if due || control == Control::CheckpointAndStop {
             let pending = plan.horizon.map(|_| Pending::capture(&self.rollout, &self.last));
             let ck = Checkpoint::new(plan.header(self.episodes_done, self.samples_done, pending), &self.agent.state_bytes());

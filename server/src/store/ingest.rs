@@ -201,7 +201,7 @@ impl Store {
         .bind(latest.rotations)
         .fetch_one(&mut **tx)
         .await?;
-        self.renew(tx, &lease, now).await?;
+        self.renew_if_due(tx, &lease, now).await?;
         Ok(Ingested {
             sweep_id: lease.sweep_id,
             trial_id: lease.trial_id,
@@ -235,7 +235,7 @@ impl Store {
             sqlx::query(
                 "INSERT INTO checkpoints (trial_id, lease_id, episode, bytes, stored_at) VALUES (?, ?, ?, ?, ?)
                  ON CONFLICT (trial_id) DO UPDATE SET lease_id = excluded.lease_id, episode = excluded.episode,
-                     bytes = excluded.bytes, stored_at = excluded.stored_at",
+                     bytes = excluded.bytes, stored_at = excluded.stored_at, from_trial = NULL",
             )
             .bind(lease.trial_id)
             .bind(lease.id)
@@ -245,6 +245,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
             reply.stored = true;
+            self.fork_branches(&mut tx, lease.trial_id, episode, bytes, now).await?;
         }
         self.renew(&mut tx, &lease, now).await?;
         tx.commit().await?;

@@ -5,11 +5,12 @@
 
 use std::fmt;
 
-use experiment::protocol::{CheckpointInfo, LeaseEnd, LeaseGrant, LeaseInfo, LeasedTrial};
+use experiment::protocol::{CheckpointInfo, ForkedFrom, LeaseEnd, LeaseGrant, LeaseInfo, LeasedTrial};
 use experiment::TrialSpec;
 use sqlx::SqliteConnection;
 
 use super::ingest::stored_prefix;
+use super::sweeps::FORK_WAITING;
 use super::tokens::{new_token, same_token};
 use super::{Store, StoreError, StoreResult, WriteTx};
 use crate::model::{LeaseId, LeaseState, SweepId, SweepState, TrialChange, TrialId, TrialState};
@@ -101,6 +102,15 @@ struct QueuedTrial {
 }
 
 #[derive(sqlx::FromRow)]
+struct HeldCheckpoint {
+    episode: u32,
+    bytes: i64,
+    /// Set when the checkpoint is a fork's copy of its parent's.
+    from_trial: Option<TrialId>,
+    from_curriculum: Option<String>,
+}
+
+#[derive(sqlx::FromRow)]
 struct ExpiredLease {
     id: LeaseId,
     trial_id: TrialId,
@@ -123,10 +133,12 @@ impl Store {
         let changes = self.expire_stale_in(&mut tx, now).await?;
         let next: Option<QueuedTrial> = sqlx::query_as(
             "SELECT id, sweep_id, attempts, spec FROM trials t WHERE state = ?
+               AND (fork_state IS NULL OR fork_state <> ?)
                AND NOT EXISTS (SELECT 1 FROM leases l WHERE l.refused = 1 AND l.worker = ? AND l.trial_id = t.id)
              ORDER BY sweep_id, idx LIMIT 1",
         )
         .bind(TrialState::Queued)
+        .bind(FORK_WAITING)
         .bind(worker)
         .fetch_optional(&mut *tx)
         .await?;
@@ -167,10 +179,27 @@ impl Store {
         // the missing ones, and its completion be refused: it is dropped, never offered.
         let episodes_stored = stored_prefix(&mut tx, t.id).await?;
         sqlx::query("DELETE FROM checkpoints WHERE trial_id = ? AND episode > ?").bind(t.id).bind(episodes_stored).execute(&mut *tx).await?;
-        let held: Option<(u32, i64)> =
-            sqlx::query_as("SELECT episode, length(bytes) FROM checkpoints WHERE trial_id = ?").bind(t.id).fetch_optional(&mut *tx).await?;
+        let held: Option<HeldCheckpoint> = sqlx::query_as(
+            "SELECT c.episode, length(c.bytes) AS bytes, c.from_trial, p.curriculum AS from_curriculum
+             FROM checkpoints c LEFT JOIN trials p ON p.id = c.from_trial WHERE c.trial_id = ?",
+        )
+        .bind(t.id)
+        .fetch_optional(&mut *tx)
+        .await?;
+        // Branches waiting for this trial's checkpoint at their boundary.
+        let checkpoint_at: Vec<i64> =
+            sqlx::query_scalar("SELECT DISTINCT fork_episode FROM trials WHERE fork_parent = ? AND fork_state = ? ORDER BY fork_episode")
+                .bind(t.id)
+                .bind(FORK_WAITING)
+                .fetch_all(&mut *tx)
+                .await?;
         tx.commit().await?;
-        let checkpoint = held.map(|(episode, bytes)| CheckpointInfo { episode, bytes, url: format!("/api/leases/{lease_id}/checkpoint") });
+        let checkpoint = held.map(|h| CheckpointInfo {
+            episode: h.episode,
+            bytes: h.bytes,
+            url: format!("/api/leases/{lease_id}/checkpoint"),
+            forked_from: h.from_trial.zip(h.from_curriculum).map(|(trial_id, curriculum)| ForkedFrom { trial_id, curriculum }),
+        });
         let spec: TrialSpec = serde_json::from_str(&t.spec).map_err(|e| StoreError::Corrupt(format!("stored spec: {e}")))?;
         let grant = LeaseGrant {
             lease: LeaseInfo { id: lease_id, token, ttl_s: self.policy.ttl_s, expires_at },
@@ -178,6 +207,7 @@ impl Store {
             spec,
             checkpoint,
             episodes_stored: episodes_stored as u32,
+            checkpoint_at: checkpoint_at.into_iter().map(|e| e as u32).collect(),
         };
         Ok((Some(grant), changes))
     }
@@ -224,6 +254,15 @@ impl Store {
         let expires_at = now + self.policy.ttl_s;
         sqlx::query("UPDATE leases SET expires_at = ? WHERE id = ?").bind(expires_at).bind(lease.id).execute(&mut **tx).await?;
         Ok(expires_at)
+    }
+
+    /// Renews the lease unless it has more than [`RENEWED_RECENTLY`] of its TTL left (a batch
+    /// every second need not write the lease row every second); returns its expiry.
+    pub(super) async fn renew_if_due(&self, tx: &mut WriteTx, lease: &CurrentLease, now: f64) -> StoreResult<f64> {
+        if lease.expires_at - now >= self.policy.ttl_s * RENEWED_RECENTLY {
+            return Ok(lease.expires_at);
+        }
+        self.renew(tx, lease, now).await
     }
 
     /// Renews the lease; returns its new expiry. A lease that a batch or checkpoint renewed in
@@ -280,6 +319,8 @@ impl Store {
             .bind(lease.trial_id)
             .fetch_one(&mut *tx)
             .await?;
+        // A branch still waiting missed the boundary's checkpoint (an older worker): it runs whole.
+        self.fork_fallback(&mut tx, lease.trial_id, None).await?;
         self.finish_sweep_if_done(&mut tx, lease.sweep_id, now).await?;
         tx.commit().await?;
         Ok(LeaseEnded { sweep_id: lease.sweep_id, reply: LeaseEnd { trial_id: lease.trial_id, trial_state: TrialState::Done, attempts } })
@@ -406,6 +447,7 @@ impl Store {
         .await?;
         let Some(end) = row else { return Ok(None) };
         if end.state == TrialState::Failed {
+            self.fork_fallback(tx, trial_id, None).await?;
             self.finish_sweep_if_done(tx, end.sweep_id, now).await?;
         }
         Ok(Some(TrialChange { sweep_id: end.sweep_id, trial_id, state: end.state, attempts: end.attempts }))

@@ -3,7 +3,8 @@
 //!
 //! Split by concern: [`sweeps`] (create, status, cancel), [`trials`] (reads of trials and
 //! episodes), [`points`] (the summary's aggregates), [`leases`] (claim, heartbeat, the three
-//! endings, expiry) and [`ingest`] (episode rows and checkpoints) and [`replays`] (evaluation replays and the final policy). Rows are read into
+//! endings, expiry), [`ingest`] (episode rows and checkpoints), [`forks`] (branches that start
+//! from another trial's checkpoint) and [`replays`] (evaluation replays and the final policy). Rows are read into
 //! `sqlx::FromRow` structs by column name.
 //!
 //! Writes that must be atomic (claims, lease calls, ingestion) run inside `BEGIN IMMEDIATE`,
@@ -25,6 +26,7 @@ use thiserror::Error;
 
 use crate::model::LeaseState;
 
+mod forks;
 mod ingest;
 mod leases;
 mod points;

@@ -50,6 +50,7 @@ impl Store {
         .bind(now)
         .execute(&mut *tx)
         .await?;
+        self.fork_replay(&mut tx, lease.trial_id, replay.episode, now).await?;
         self.renew(&mut tx, &lease, now).await?;
         tx.commit().await?;
         Ok(())

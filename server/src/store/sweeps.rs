@@ -7,7 +7,13 @@ use experiment::sweep::SweepDef;
 use serde::Serialize;
 
 use super::{json_text, Store, StoreError, StoreResult, WriteTx};
-use crate::model::{LeaseState, SweepId, SweepMeta, SweepState, TrialState};
+use crate::model::{LeaseState, SweepId, SweepMeta, SweepState, TrialId, TrialState};
+
+/// `trials.fork_state` (migration 0008): a branch waiting for its parent's checkpoint at the
+/// boundary, one started from its copy, and one that runs from its first episode after all.
+pub(super) const FORK_WAITING: &str = "waiting";
+pub(super) const FORK_FORKED: &str = "forked";
+pub(super) const FORK_FALLBACK: &str = "fallback";
 
 /// Counts of a sweep's trials by state.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -30,6 +36,8 @@ pub struct SweepStatus {
     pub trials: TrialCounts,
     pub episodes_done: i64,
     pub episodes_total: i64,
+    /// Episodes the sweep's trials simulate: `episodes_total` less the prefixes forks share.
+    pub episodes_simulated: i64,
     pub episodes_per_trial: i64,
     pub throughput_episodes_per_s: f64,
     pub eta_s: Option<f64>,
@@ -68,6 +76,7 @@ impl Store {
     /// Stores a validated sweep and its trials; returns its id.
     pub async fn create_sweep(&self, def: &SweepDef, now: f64) -> StoreResult<SweepId> {
         let trials = def.expand();
+        let forks = def.forks(&trials);
         let point_every = (def.episodes / 40).max(1);
         let definition = json_text(def)?;
         let switch_after = serde_json::to_string(&def.switch_after_episodes()).unwrap_or_else(|_| "[]".into());
@@ -86,14 +95,18 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         let mut cells: HashMap<(&str, String, &str, String, &str), usize> = HashMap::new();
-        for (idx, spec) in trials.iter().enumerate() {
+        let mut ids: Vec<TrialId> = Vec::with_capacity(trials.len());
+        for ((idx, spec), fork) in trials.iter().enumerate().zip(&forks) {
             let spec_json = json_text(spec)?;
             let key = (spec.variant.as_str(), spec.object.id.clone(), spec.tactile.as_str(), spec.curriculum.id.clone(), spec.lr_schedule.as_str());
             let next = cells.len();
             let cell = *cells.entry(key).or_insert(next);
-            sqlx::query(
-                "INSERT INTO trials (sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            // A parent precedes its branches in the queue, so its id is known here.
+            let parent = fork.map(|f| ids[f.parent]);
+            let trial_id: TrialId = sqlx::query_scalar(
+                "INSERT INTO trials (sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at,
+                     fork_parent, fork_episode, fork_state)
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
             )
             .bind(id)
             .bind(idx as i64)
@@ -108,8 +121,12 @@ impl Store {
             .bind(&spec_json)
             .bind(spec.episodes as i64)
             .bind(now)
-            .execute(&mut *tx)
+            .bind(parent)
+            .bind(fork.map(|f| f.episode as i64))
+            .bind(fork.map(|_| FORK_WAITING))
+            .fetch_one(&mut *tx)
             .await?;
+            ids.push(trial_id);
         }
         tx.commit().await?;
         Ok(id)
@@ -161,6 +178,13 @@ impl Store {
             };
             *slot = c.n;
         }
+        let shared: Option<i64> = sqlx::query_scalar("SELECT sum(fork_episode) FROM trials WHERE sweep_id = ? AND fork_state IN (?, ?)")
+            .bind(id)
+            .bind(FORK_WAITING)
+            .bind(FORK_FORKED)
+            .fetch_one(&self.reads)
+            .await?;
+        let episodes_total = r.episodes_per_trial * r.trial_count;
         let workers_connected: i64 = sqlx::query_scalar("SELECT count(DISTINCT worker) FROM trials WHERE sweep_id = ? AND state = ?")
             .bind(id)
             .bind(TrialState::Running)
@@ -174,7 +198,8 @@ impl Store {
             finished_at: r.finished_at,
             trials: counts,
             episodes_done,
-            episodes_total: r.episodes_per_trial * r.trial_count,
+            episodes_total,
+            episodes_simulated: episodes_total - shared.unwrap_or(0),
             episodes_per_trial: r.episodes_per_trial,
             throughput_episodes_per_s: 0.0,
             eta_s: None,

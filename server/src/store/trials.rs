@@ -29,10 +29,18 @@ pub struct TrialRow {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fail_reason: Option<String>,
     pub checkpoint_episode: Option<i64>,
+    /// The trial this one forks from (its first `fork_episode` episodes are that trial's), and
+    /// where the fork stands: waiting, forked, or fallback (runs whole after all).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fork_parent: Option<TrialId>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fork_episode: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fork_state: Option<String>,
 }
 
 const TRIAL_COLUMNS: &str = "id, sweep_id, idx, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, state, attempts, worker,
-     last_episode, episodes_done, episodes, latest, fail_reason, cell,
+     last_episode, episodes_done, episodes, latest, fail_reason, cell, fork_parent, fork_episode, fork_state,
      (SELECT c.episode FROM checkpoints c WHERE c.trial_id = trials.id) AS checkpoint_episode";
 
 /// `COLUMNS` of [`EpisodeMetrics`], as a SQL column list.

@@ -631,3 +631,106 @@ fn a_group_commit_refuses_a_bad_batch_alone_and_stores_the_others_once() {
         assert_eq!(done, [3, 0, 0], "only the first lease's rows are stored");
     });
 }
+
+/// A sweep of C3, C4 and C5 × 3d × O1 × one seed with `episodes` episodes (forks on unless `fork` is false).
+async fn c345(store: &Store, episodes: u32, fork: bool) -> SweepId {
+    let req: SweepRequest = serde_json::from_value(serde_json::json!({
+        "name": "c345", "curricula": ["C3", "C4", "C5"], "tactile": ["3d"], "objects": ["O1"], "seeds": 1, "episodes": episodes,
+        "fork": fork
+    }))
+    .unwrap();
+    store.create_sweep(&req.resolve().unwrap(), 1000.0).await.unwrap()
+}
+
+#[test]
+fn branches_wait_for_the_parents_checkpoint_at_the_boundary_then_start_from_a_copy() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = c345(&s, 10, true).await;
+        let st = s.sweep_status(sw).await.unwrap();
+        assert_eq!((st.episodes_total, st.episodes_simulated), (30, 20), "C4's and C5's first halves are C3's");
+        let parent = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        assert_eq!(parent.checkpoint_at, vec![5], "the parent is asked for its checkpoint at the switch");
+        assert!(s.claim("b", 0, 1000.0).await.unwrap().0.is_none(), "the branches wait");
+        let rows: Vec<_> = (1..=6).map(|e| metrics(e, e as f64)).collect();
+        s.ingest(parent.lease.id, &parent.lease.token, &rows, 1001.0).await.unwrap();
+        assert!(s.put_checkpoint(parent.lease.id, &parent.lease.token, 4, b"after-4", 1001.5).await.unwrap().stored);
+        assert!(s.claim("b", 0, 1001.6).await.unwrap().0.is_none(), "a checkpoint before the boundary forks nothing");
+        assert!(s.put_checkpoint(parent.lease.id, &parent.lease.token, 5, b"after-5", 1002.0).await.unwrap().stored);
+
+        let trials = s.trials_of(sw).await.unwrap();
+        for branch in &trials[1..] {
+            assert_eq!((branch.fork_parent, branch.fork_episode, branch.fork_state.as_deref()), (Some(trials[0].id), Some(5), Some("forked")));
+            assert_eq!((branch.episodes_stored, branch.last_episode), (5, 5), "the parent's rows up to the boundary, not its sixth");
+            assert_eq!(branch.latest.map(|m| m.mean_lift_mm), Some(5.0));
+            assert_eq!(s.trial_episodes(branch.id).await.unwrap(), s.trial_episodes(trials[0].id).await.unwrap()[..5].to_vec());
+        }
+        let g = s.claim("b", 0, 1003.0).await.unwrap().0.unwrap();
+        assert_eq!(g.trial.id, trials[1].id);
+        let ck = g.checkpoint.clone().unwrap();
+        assert_eq!((ck.episode, g.episodes_stored), (5, 5));
+        let from = ck.forked_from.expect("the checkpoint names the parent");
+        assert_eq!((from.trial_id, from.curriculum.as_str()), (trials[0].id, "C3"));
+        assert!(g.checkpoint_at.is_empty());
+        let (episode, bytes) = s.get_checkpoint(g.lease.id, &g.lease.token, 1003.5).await.unwrap();
+        assert_eq!((episode, bytes.as_slice()), (5, &b"after-5"[..]));
+        // Its own checkpoint replaces the copy and no longer names the parent.
+        let own: Vec<_> = (6..=8).map(|e| metrics(e, 0.5)).collect();
+        s.ingest(g.lease.id, &g.lease.token, &own, 1004.0).await.unwrap();
+        assert!(s.put_checkpoint(g.lease.id, &g.lease.token, 8, b"c4-after-8", 1004.5).await.unwrap().stored);
+        s.release(g.lease.id, &g.lease.token, 1005.0).await.unwrap();
+        let mut again = None;
+        for slot in 1..4 {
+            let next = s.claim("c", slot, 1006.0).await.unwrap().0.unwrap();
+            if next.trial.id == trials[1].id {
+                again = Some(next);
+                break;
+            }
+        }
+        let again = again.expect("C4 is leased again");
+        let ck = again.checkpoint.unwrap();
+        assert_eq!((ck.episode, ck.forked_from), (8, None));
+    });
+}
+
+#[test]
+fn branches_whose_parent_passes_or_ends_without_the_boundarys_checkpoint_run_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let sw = c345(&s, 10, true).await;
+        let parent = s.claim("a", 0, 1000.0).await.unwrap().0.unwrap();
+        let rows: Vec<_> = (1..=10).map(|e| metrics(e, 1.0)).collect();
+        s.ingest(parent.lease.id, &parent.lease.token, &rows, 1001.0).await.unwrap();
+        // A worker that ignores checkpoint_at uploads one past the boundary only.
+        assert!(s.put_checkpoint(parent.lease.id, &parent.lease.token, 7, b"after-7", 1002.0).await.unwrap().stored);
+        let trials = s.trials_of(sw).await.unwrap();
+        assert!(trials[1..].iter().all(|t| t.fork_state.as_deref() == Some("fallback") && t.episodes_stored == 0), "{trials:?}");
+        assert_eq!(s.sweep_status(sw).await.unwrap().episodes_simulated, 30);
+        let g = s.claim("b", 0, 1003.0).await.unwrap().0.unwrap();
+        assert_eq!((g.trial.id, g.episodes_stored), (trials[1].id, 0));
+        assert!(g.checkpoint.is_none(), "it starts from its first episode");
+
+        // Completing without a checkpoint at the boundary releases the waiting ones too.
+        let sw2 = c345(&s, 10, true).await;
+        let mut parent2 = None;
+        for slot in 1..4 {
+            let next = s.claim("a", slot, 1004.0).await.unwrap().0.unwrap();
+            if next.trial.sweep_id == sw2 {
+                parent2 = Some(next);
+                break;
+            }
+        }
+        let parent2 = parent2.expect("the second sweep's C3");
+        s.ingest(parent2.lease.id, &parent2.lease.token, &rows, 1005.0).await.unwrap();
+        s.complete(parent2.lease.id, &parent2.lease.token, 1006.0).await.unwrap();
+        let t2 = s.trials_of(sw2).await.unwrap();
+        assert!(t2[1..].iter().all(|t| t.fork_state.as_deref() == Some("fallback")), "{t2:?}");
+
+        // With "fork": false nothing waits.
+        let sw3 = c345(&s, 10, false).await;
+        assert!(s.trials_of(sw3).await.unwrap().iter().all(|t| t.fork_parent.is_none()));
+        assert_eq!(s.sweep_status(sw3).await.unwrap().episodes_simulated, 30);
+    });
+}
