@@ -13,7 +13,12 @@ info:
 
     Auth: when the coordinator has a worker token, every `/api/leases…` call needs
     `Authorization: Bearer <worker token>`; when it has an admin token, `POST /api/sweeps` and
-    `POST /api/sweeps/{id}/cancel` need `Authorization: Bearer <admin token>`. Reads are open.
+    `POST /api/sweeps/{id}/cancel` need `Authorization: Bearer <admin token>`. Reads are open
+    unless the coordinator has a read token (`--read-token`, `WADDINGTON_READ_TOKEN`): then every
+    GET under `/api/` but the workers' needs the read (or admin) token as a bearer token or as the
+    cookie `waddington_read=<token>` (what the dashboard sets), and answers 401 without it;
+    `/healthz` and the dashboard's files stay open. A coordinator listening on loopback answers
+    GETs only for a loopback `Host` (and `Origin`), whatever its tokens (DNS rebinding).
     The coordinator refuses to listen on a non-loopback address unless both tokens are set.
 
     Lease protocol (worker side):
@@ -65,6 +70,7 @@ paths:
         own curricula, and each preset's values as the new-sweep form shows them. Constants of
         the coordinator's build: the dashboard defines none of these itself.
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: The vocabulary
           content:
@@ -77,6 +83,7 @@ paths:
     get:
       summary: Every sweep, newest first, with its status.
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Sweeps
           content:
@@ -129,6 +136,7 @@ paths:
       summary: One sweep's status.
       parameters: [{$ref: '#/components/parameters/SweepId'}]
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Status
           content:
@@ -190,6 +198,7 @@ paths:
       summary: The sweep's trials with factors, state, attempts, worker, last episode, latest metrics.
       parameters: [{$ref: '#/components/parameters/SweepId'}]
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Trials
           content:
@@ -214,6 +223,7 @@ paths:
         Rows ordered by trial id, then episode.
       parameters: [{$ref: '#/components/parameters/SweepId'}]
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: CSV
           content:
@@ -245,6 +255,7 @@ paths:
           required: false
           schema: {type: integer, minimum: 1, maximum: 100000}
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Summary
           content:
@@ -271,6 +282,7 @@ paths:
           description: which variant of a sweep with variants to draw (default the first in queue order)
           schema: {type: string}
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: SVG
           content:
@@ -288,6 +300,7 @@ paths:
       summary: One trial, with its full spec.
       parameters: [{$ref: '#/components/parameters/TrialId'}]
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Trial
           content:
@@ -310,6 +323,7 @@ paths:
       summary: Every stored episode of one trial, in order.
       parameters: [{$ref: '#/components/parameters/TrialId'}]
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Episodes
           content:
@@ -332,6 +346,7 @@ paths:
       summary: The trial's evaluation replays (one per checkpoint and one at the end), by episode.
       parameters: [{$ref: '#/components/parameters/TrialId'}]
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Replays
           content:
@@ -351,6 +366,7 @@ paths:
       summary: One replay, the evaluation episode of the policy after `episode` training episodes.
       parameters: [{$ref: '#/components/parameters/TrialId'}, {$ref: '#/components/parameters/ReplayEpisode'}]
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: The replay
           content:
@@ -366,6 +382,7 @@ paths:
         404 until the worker has uploaded it at the trial's end.
       parameters: [{$ref: '#/components/parameters/TrialId'}]
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Bytes
           content:
@@ -381,6 +398,8 @@ paths:
         `event: trial` with `{"sweep_id", "trial_id", "state", "attempts", "worker"}` when a trial
         changes state. A keep-alive comment every 15 s.
       responses:
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
+        '429': {$ref: '#/components/responses/Error', description: 'too_many_streams: this client address holds --max-event-streams-per-client streams already'}
         '200':
           description: Event stream
           content:

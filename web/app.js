@@ -52,8 +52,27 @@ class ApiError extends Error {
   }
 }
 
-async function api(path, options) {
+// A coordinator started with a read token (WADDINGTON_READ_TOKEN) answers reads 401 without
+// it: the page asks once, keeps it in the `waddington_read` cookie (sent with every request,
+// images, downloads and the event stream included), and tries again.
+let askingForToken = null;
+function askReadToken() {
+  if (!askingForToken) {
+    askingForToken = Promise.resolve().then(() => {
+      const token = window.prompt("This coordinator needs its read token (WADDINGTON_READ_TOKEN) to show sweeps:");
+      if (!token || !token.trim()) return false;
+      document.cookie = `waddington_read=${token.trim()}; path=/; max-age=31536000; SameSite=Strict`;
+      if (live.source && live.source.readyState === EventSource.CLOSED) connectEvents();
+      return true;
+    }).finally(() => { setTimeout(() => { askingForToken = null; }, 0); });
+  }
+  return askingForToken;
+}
+
+async function api(path, options, retried) {
   const res = await fetch(path, options);
+  const reading = !options || !options.method || options.method === "GET";
+  if (res.status === 401 && reading && !retried && await askReadToken()) return api(path, options, true);
   const text = await res.text();
   let body = null;
   try { body = text ? JSON.parse(text) : null; } catch (_) { body = { message: text }; }

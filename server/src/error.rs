@@ -27,6 +27,9 @@ pub enum ApiError {
     /// Too many of something already (event-stream subscribers); try again later.
     #[error("{0}")]
     Busy(String),
+    /// This client holds its share of something already (event streams).
+    #[error("{0}")]
+    TooManyStreams(String),
     #[error("{0} not found")]
     NotFound(String),
     /// No route at this path.
@@ -101,6 +104,7 @@ impl ApiError {
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Invalid(_) | ApiError::IncompleteTrial { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::Timeout(_) | ApiError::Busy(_) => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::TooManyStreams(_) => StatusCode::TOO_MANY_REQUESTS,
             ApiError::Database(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -112,6 +116,7 @@ impl ApiError {
             ApiError::Unauthorized => "unauthorized",
             ApiError::Forbidden(_) => "forbidden",
             ApiError::Busy(_) => "busy",
+            ApiError::TooManyStreams(_) => "too_many_streams",
             ApiError::NotFound(_) => "not_found",
             ApiError::NoRoute(_) => "no_route",
             ApiError::MethodNotAllowed => "method_not_allowed",

@@ -37,6 +37,27 @@ struct Inner {
     versions: HashMap<SweepId, u64>,
     /// Per sweep, (when, episodes newly stored) samples within the window.
     rates: HashMap<SweepId, VecDeque<(Instant, u64)>>,
+    /// Open event streams per client address.
+    streams: HashMap<std::net::IpAddr, usize>,
+}
+
+/// One client's hold on an event stream; let go when dropped.
+pub struct ClientStream {
+    events: Events,
+    client: Option<std::net::IpAddr>,
+}
+
+impl Drop for ClientStream {
+    fn drop(&mut self) {
+        let Some(ip) = self.client else { return };
+        let mut inner = self.events.lock();
+        if let Some(n) = inner.streams.get_mut(&ip) {
+            *n -= 1;
+            if *n == 0 {
+                inner.streams.remove(&ip);
+            }
+        }
+    }
 }
 
 impl Default for Events {
@@ -58,6 +79,19 @@ impl Events {
     /// Open event streams.
     pub fn subscribers(&self) -> usize {
         self.tx.receiver_count()
+    }
+
+    /// A stream for `client` unless it holds `cap` already (an unknown client is not counted).
+    pub fn client_stream(&self, client: Option<std::net::IpAddr>, cap: usize) -> Option<ClientStream> {
+        if let Some(ip) = client {
+            let mut inner = self.lock();
+            let n = inner.streams.entry(ip).or_insert(0);
+            if *n >= cap {
+                return None;
+            }
+            *n += 1;
+        }
+        Some(ClientStream { events: self.clone(), client })
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {

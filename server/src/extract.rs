@@ -86,6 +86,49 @@ async fn body_bytes<S: Send + Sync>(req: Request, state: &S) -> Result<Bytes, Ap
     })
 }
 
+/// A large JSON body (a replay) read into one buffer sized by its `Content-Length` (axum's
+/// collector holds the chunks and a copy at once), refused past `limit` bytes, then parsed as
+/// [`parse_json`] parses, its text kept: the upload costs little more than its size.
+pub async fn large_json<T: DeserializeOwned>(req: Request, limit: usize) -> Result<(String, T), ApiError> {
+    use futures_util::StreamExt;
+    require_json(&req)?;
+    let too_large = || ApiError::PayloadTooLarge(format!("the body is larger than {limit} bytes"));
+    let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<usize>().ok());
+    if declared.is_some_and(|n| n > limit) {
+        return Err(too_large());
+    }
+    let mut buf = Vec::with_capacity(declared.unwrap_or(0));
+    let mut stream = req.into_body().into_data_stream();
+    while let Some(chunk) = stream.next().await {
+        let chunk = chunk.map_err(|e| ApiError::BadRequest(format!("reading the body: {e}")))?;
+        if buf.len() + chunk.len() > limit {
+            return Err(too_large());
+        }
+        buf.extend_from_slice(&chunk);
+    }
+    let value = parse_json(&buf)?;
+    let text = String::from_utf8(buf).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
+    Ok((text, value))
+}
+
+/// Reads and drops up to `limit` bytes of the body, a chunk at a time.
+pub async fn discard_body(req: Request, limit: usize) {
+    use futures_util::StreamExt;
+    let mut stream = req.into_body().into_data_stream();
+    let mut seen = 0usize;
+    while let Some(Ok(chunk)) = stream.next().await {
+        seen += chunk.len();
+        if seen > limit {
+            return;
+        }
+    }
+}
+
+/// Bodies larger than this that fail the fast path are not read again as a tree of
+/// `serde_json::Value` (≈ 18 times their size for arrays of numbers): their error is named by
+/// the direct path, and a float where an integer belongs is refused rather than read as one.
+const TREE_REREAD_MAX_BYTES: usize = 1 << 20;
+
 pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     // The fast path; tracking the path of every value costs ~2x on large episode batches, so
     // it is paid only to name the field of a body that failed.
@@ -94,7 +137,10 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     }
     // JSON (and api.yaml's JSON Schema) makes `3.0` an integer; serde's integers do not, so
     // a body that failed is read again with such numbers as integers, and its error named.
-    if let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(bytes) {
+    if bytes.len() > TREE_REREAD_MAX_BYTES {
+        // Large bodies with maps (a sweep's overrides) never come this big; a replay's
+        // repeated field is refused by its struct on the direct path.
+    } else if let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(bytes) {
         // A struct refuses a repeated field on the fast path; read as a tree it would keep the
         // last, so the slow path checks for repeats first.
         refuse_duplicate_keys(bytes)?;
@@ -228,7 +274,12 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for ApiQuery<T> {
 /// The token of an `Authorization: Bearer …` header; the scheme's name is case-insensitive
 /// (RFC 9110 §11.1).
 fn bearer(parts: &Parts) -> Option<&str> {
-    let value = parts.headers.get(header::AUTHORIZATION)?.to_str().ok()?.trim_start();
+    bearer_token(&parts.headers)
+}
+
+/// The token of an `Authorization: Bearer …` header, if any.
+pub(crate) fn bearer_token(headers: &axum::http::HeaderMap) -> Option<&str> {
+    let value = headers.get(header::AUTHORIZATION)?.to_str().ok()?.trim_start();
     let (scheme, token) = value.split_once(' ')?;
     scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
 }

@@ -4,8 +4,14 @@
 //! DNS rebinding: a page on `evil.example` whose name then resolves to 127.0.0.1 reaches this
 //! port as a same-origin request, Host `evil.example:8080`. So without both tokens, every
 //! request must name a loopback host in `Host`, and an `Origin`, when a browser sends one,
-//! must be a loopback origin too. With both tokens set the bearer tokens do this job (a
-//! rebinding page does not know them) and any Host is accepted, e.g. behind a proxy.
+//! must be a loopback origin too. With both tokens set the bearer tokens do this job for
+//! writes (a rebinding page does not know them) and any Host is accepted, e.g. behind a proxy;
+//! reads need no token unless a read token is set, so a coordinator listening on loopback keeps
+//! the check for GETs whatever its tokens (a local proxy must pass a loopback Host).
+//!
+//! The read token ([`check_read_token`]): when set, every GET under `/api/` but the workers'
+//! needs it, or the admin token, as a bearer token or as the `waddington_read` cookie (which
+//! the dashboard sets once, and which images, downloads and the event stream carry).
 
 use axum::extract::{Request, State};
 use axum::http::header;
@@ -33,12 +39,13 @@ fn origin_authority(origin: &str) -> Option<&str> {
 
 pub async fn check_host_and_origin(State(state): State<AppState>, req: Request, next: Next) -> Response {
     let open = state.config.admin_token.is_none() || state.config.worker_token.is_none();
-    if open {
+    let read_on_loopback = state.config.listen.ip().is_loopback() && is_read(req.method());
+    if open || read_on_loopback {
         let headers = req.headers();
         let host = headers.get(header::HOST).and_then(|v| v.to_str().ok()).or_else(|| req.uri().authority().map(|a| a.as_str()));
         if !host.is_some_and(is_loopback_authority) {
             return ApiError::Forbidden(format!(
-                "Host {:?} is not this machine; without tokens the coordinator answers only requests for localhost",
+                "Host {:?} is not this machine; this coordinator answers reads (and, without tokens, everything) only for localhost",
                 host.unwrap_or("")
             ))
             .into_response();
@@ -46,9 +53,41 @@ pub async fn check_host_and_origin(State(state): State<AppState>, req: Request, 
         if let Some(origin) = headers.get(header::ORIGIN) {
             let origin = origin.to_str().unwrap_or("");
             if !origin_authority(origin).is_some_and(is_loopback_authority) {
-                return ApiError::Forbidden(format!("Origin {origin:?} is not this machine; without tokens only local pages may call the API"))
+                return ApiError::Forbidden(format!("Origin {origin:?} is not this machine; only local pages may call this coordinator"))
                     .into_response();
             }
+        }
+    }
+    next.run(req).await
+}
+
+fn is_read(method: &axum::http::Method) -> bool {
+    method == axum::http::Method::GET || method == axum::http::Method::HEAD
+}
+
+/// The cookie the dashboard keeps the read token in.
+pub const READ_COOKIE: &str = "waddington_read";
+
+/// The value of cookie `name` in a `Cookie` header.
+fn cookie<'a>(headers: &'a axum::http::HeaderMap, name: &str) -> Option<&'a str> {
+    headers.get_all(header::COOKIE).iter().filter_map(|v| v.to_str().ok()).flat_map(|v| v.split(';')).find_map(|pair| {
+        let (k, v) = pair.trim().split_once('=')?;
+        (k == name).then_some(v)
+    })
+}
+
+/// 401 for a read of `/api/…` (not a worker's) without the read token, when one is set.
+pub async fn check_read_token(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    let Some(read) = state.config.read_token.as_deref() else { return next.run(req).await };
+    let path = req.uri().path();
+    let guarded = is_read(req.method()) && path.starts_with("/api/") && !path.starts_with("/api/leases");
+    if guarded {
+        let headers = req.headers();
+        let bearer = crate::extract::bearer_token(headers);
+        let admin = state.config.admin_token.as_deref();
+        let ok = |t: &str| crate::store::same_secret(t, read) || admin.is_some_and(|a| crate::store::same_secret(t, a));
+        if !bearer.is_some_and(ok) && !cookie(headers, READ_COOKIE).is_some_and(ok) {
+            return ApiError::Unauthorized.into_response();
         }
     }
     next.run(req).await

@@ -80,6 +80,10 @@ pub struct Config {
     pub listen: SocketAddr,
     pub worker_token: Option<String>,
     pub admin_token: Option<String>,
+    /// When set, every GET under `/api/` but the workers' (`/api/leases…`) needs it (or the
+    /// admin token) as a bearer token or the `waddington_read` cookie; `/healthz` and the
+    /// dashboard's files stay open.
+    pub read_token: Option<String>,
     pub lease_ttl: Duration,
     pub max_attempts: u32,
     /// The dashboard's static files, served at `/` when given.
@@ -90,6 +94,8 @@ pub struct Config {
     pub max_checkpoint_bytes: usize,
     /// Most open event streams (`GET /api/events`); more are answered 503 `busy`.
     pub max_event_subscribers: usize,
+    /// Most open event streams from one client address; more are answered 429.
+    pub max_event_streams_per_client: usize,
     /// An event stream ends after this long (the browser's EventSource reconnects), so no
     /// connection holds a subscriber slot forever.
     pub event_stream_max: Duration,
@@ -105,12 +111,14 @@ impl Config {
             listen,
             worker_token: None,
             admin_token: None,
+            read_token: None,
             lease_ttl: Duration::from_secs(60),
             max_attempts: 3,
             web_dir: None,
             max_body_bytes: 4 << 20,
             max_checkpoint_bytes: 64 << 20,
             max_event_subscribers: 64,
+            max_event_streams_per_client: 8,
             event_stream_max: Duration::from_secs(600),
             header_read_timeout: Duration::from_secs(10),
         }
@@ -184,6 +192,7 @@ pub fn router(state: AppState) -> Router {
         }
         None => api.fallback(no_route),
     };
+    let app = app.layer(axum::middleware::from_fn_with_state(state.clone(), guard::check_read_token));
     catch_panics(app.layer(axum::middleware::from_fn_with_state(state.clone(), guard::check_host_and_origin)))
         .layer(TraceLayer::new_for_http())
         .with_state(state)
@@ -272,7 +281,7 @@ async fn serve_http1(listener: TcpListener, app: Router, header_read_timeout: Du
     use hyper_util::rt::{TokioIo, TokioTimer};
     let (open_tx, mut open_rx) = tokio::sync::mpsc::channel::<()>(1);
     loop {
-        let (stream, _peer) = tokio::select! {
+        let (stream, peer) = tokio::select! {
             r = listener.accept() => match r {
                 Ok(conn) => conn,
                 Err(e) => {
@@ -288,7 +297,10 @@ async fn serve_http1(listener: TcpListener, app: Router, header_read_timeout: Du
         let app = app.clone();
         let service = hyper::service::service_fn(move |req: hyper::Request<hyper::body::Incoming>| {
             let mut app = app.clone();
-            tower_service::Service::call(&mut app, req.map(axum::body::Body::new))
+            let mut req = req.map(axum::body::Body::new);
+            // The client's address, for the per-client cap on event streams.
+            req.extensions_mut().insert(axum::extract::ConnectInfo(peer));
+            tower_service::Service::call(&mut app, req)
         });
         let (mut stop, open) = (stop.clone(), open_tx.clone());
         tokio::spawn(async move {

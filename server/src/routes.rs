@@ -226,32 +226,47 @@ pub async fn trial_policy(State(state): State<AppState>, ApiPath(id): ApiPath<i6
         .into_response())
 }
 
-pub async fn events_stream(State(state): State<AppState>) -> ApiResult<Sse<impl Stream<Item = Result<SseEvent, Infallible>>>> {
+pub async fn events_stream(
+    State(state): State<AppState>,
+    peer: Option<axum::Extension<axum::extract::ConnectInfo<std::net::SocketAddr>>>,
+) -> ApiResult<Sse<impl Stream<Item = Result<SseEvent, Infallible>>>> {
     let open = state.events.subscribers();
     if open >= state.config.max_event_subscribers {
         return Err(ApiError::Busy(format!("{open} event streams are open already; try again later")));
     }
+    let client = peer.map(|axum::Extension(axum::extract::ConnectInfo(addr))| addr.ip());
+    let slot = state.events.client_stream(client, state.config.max_event_streams_per_client).ok_or_else(|| {
+        ApiError::TooManyStreams(format!(
+            "this client has {} event streams open already (at most {} per client); close one",
+            state.config.max_event_streams_per_client, state.config.max_event_streams_per_client
+        ))
+    })?;
     let rx = state.events.subscribe();
     let shutdown = state.shutdown.clone();
     let ends = tokio::time::Instant::now() + state.config.event_stream_max;
-    let stream = futures_util::stream::unfold((rx, shutdown, true), move |(mut rx, mut shutdown, first)| async move {
-        if first {
-            // Something at once, so clients see the stream open before the first change.
-            return Some((Ok(SseEvent::default().comment("waddington events")), (rx, shutdown, false)));
-        }
-        loop {
-            let next = tokio::select! {
-                r = rx.recv() => r,
-                _ = shutdown.wait_for(|s| *s) => return None,
-                _ = tokio::time::sleep_until(ends) => return None,
-            };
-            match next {
-                Ok(ev) => {
-                    let sse = SseEvent::default().event(ev.kind).data(ev.data.to_string());
-                    return Some((Ok(sse), (rx, shutdown, false)));
+    // The client's slot is let go when the stream is dropped (it ended or the client left).
+    let slot = std::sync::Arc::new(slot);
+    let stream = futures_util::stream::unfold((rx, shutdown, true), move |(mut rx, mut shutdown, first)| {
+        let _slot = slot.clone();
+        async move {
+            if first {
+                // Something at once, so clients see the stream open before the first change.
+                return Some((Ok(SseEvent::default().comment("waddington events")), (rx, shutdown, false)));
+            }
+            loop {
+                let next = tokio::select! {
+                    r = rx.recv() => r,
+                    _ = shutdown.wait_for(|s| *s) => return None,
+                    _ = tokio::time::sleep_until(ends) => return None,
+                };
+                match next {
+                    Ok(ev) => {
+                        let sse = SseEvent::default().event(ev.kind).data(ev.data.to_string());
+                        return Some((Ok(sse), (rx, shutdown, false)));
+                    }
+                    Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => continue,
+                    Err(tokio::sync::broadcast::error::RecvError::Closed) => return None,
                 }
-                Err(tokio::sync::broadcast::error::RecvError::Lagged(_)) => continue,
-                Err(tokio::sync::broadcast::error::RecvError::Closed) => return None,
             }
         }
     });
@@ -351,13 +366,20 @@ pub async fn get_checkpoint(
         .into_response())
 }
 
+/// The lease is checked before the body is read: a replay for a lease that is not current is
+/// read and dropped chunk by chunk (so the client hears the 409 instead of a reset), never held.
 pub async fn put_replay(
     _: WorkerAuth,
     State(state): State<AppState>,
     ApiPath((id, episode)): ApiPath<(i64, u32)>,
     LeaseToken(token): LeaseToken,
-    RawJson(text, replay): RawJson<Replay>,
+    req: axum::extract::Request,
 ) -> ApiResult<Json<serde_json::Value>> {
+    if let Err(e) = state.store.check_lease(LeaseId(id), &token, now_s()).await {
+        crate::extract::discard_body(req, state.config.max_checkpoint_bytes).await;
+        return Err(e.into());
+    }
+    let (text, replay): (String, Replay) = crate::extract::large_json(req, state.config.max_checkpoint_bytes).await?;
     if replay.episode != episode {
         return Err(ApiError::field("episode", format!("the body's episode {} is not the path's {episode}", replay.episode)));
     }

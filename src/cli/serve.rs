@@ -21,6 +21,13 @@ pub struct ServeArgs {
     /// Bearer token needed to create and cancel sweeps.
     #[arg(long, env = "WADDINGTON_ADMIN_TOKEN", hide_env_values = true)]
     pub admin_token: Option<String>,
+    /// Bearer token (or `waddington_read` cookie) every read of `/api/…` needs, when set;
+    /// `/healthz`, the dashboard's files and the workers' calls stay as they are.
+    #[arg(long, env = "WADDINGTON_READ_TOKEN", hide_env_values = true)]
+    pub read_token: Option<String>,
+    /// Most event streams one client address may hold open.
+    #[arg(long, default_value_t = 8)]
+    pub max_event_streams_per_client: usize,
     /// Seconds a lease lives without a heartbeat.
     #[arg(long, default_value_t = 60.0)]
     pub lease_ttl_s: f64,
@@ -50,6 +57,8 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     let mut config = server::Config::new(args.db, args.listen);
     config.worker_token = args.worker_token.filter(|t| !t.is_empty());
     config.admin_token = args.admin_token.filter(|t| !t.is_empty());
+    config.read_token = args.read_token.filter(|t| !t.is_empty());
+    config.max_event_streams_per_client = args.max_event_streams_per_client.max(1);
     anyhow::ensure!(args.lease_ttl_s.is_finite() && args.lease_ttl_s > 0.0, "--lease-ttl-s must be a positive number of seconds");
     config.lease_ttl = Duration::from_secs_f64(args.lease_ttl_s);
     config.max_attempts = args.max_attempts.max(1);

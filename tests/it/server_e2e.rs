@@ -186,3 +186,52 @@ fn a_second_coordinator_on_the_same_database_exits_naming_the_first() {
     let a = agent();
     assert!(a.get(format!("{}/healthz", first.base)).call().unwrap().status().is_success());
 }
+
+/// The coordinator's peak resident memory so far (VmHWM), in bytes.
+fn peak_rss_bytes(c: &Coordinator) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{}/status", c.child.id())).unwrap();
+    let line = status.lines().find(|l| l.starts_with("VmHWM:")).expect("VmHWM in /proc/PID/status");
+    line.split_whitespace().nth(1).unwrap().parse::<u64>().unwrap() * 1024
+}
+
+#[test]
+fn a_large_wrong_shaped_replay_costs_less_than_twice_its_size_and_a_stale_lease_none() {
+    let dir = std::env::temp_dir().join(format!("waddington-replay-mem-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("coordinator.db");
+    let _ = std::fs::remove_file(&db);
+    let a = agent();
+    let c = Coordinator::start(&db, &[]);
+    let b = c.base.clone();
+    let (st, v) = post(
+        &a,
+        format!("{b}/api/sweeps"),
+        None,
+        json!({"name": "mem", "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": 1, "episodes": 4}),
+    );
+    assert_eq!(st, 201, "{v}");
+    let (st, lease) = post(&a, format!("{b}/api/leases"), None, json!({"worker": "w", "slot": 0}));
+    assert_eq!(st, 201, "{lease}");
+    let (id, token) = (lease["lease"]["id"].as_i64().unwrap(), lease["lease"]["token"].as_str().unwrap().to_string());
+
+    // ≈ 15 MB of frames, then a field of the wrong type: it fails only at its very end.
+    let row = "[0.123456,0.234567,0.345678,0.456789,0.567891,0.678912,0.789123,0.891234]";
+    let frames = vec![row; 15_000_000 / (row.len() + 1)].join(",");
+    let body = format!(r#"{{"episode": 1, "frames": [{frames}], "columns": 7}}"#);
+    let put = |token: &str| {
+        let mut resp = a
+            .put(format!("{b}/api/leases/{id}/replays/1"))
+            .header("x-lease-token", token)
+            .header("content-type", "application/json")
+            .send(body.as_bytes())
+            .unwrap();
+        (resp.status().as_u16(), resp.body_mut().read_to_string().unwrap())
+    };
+    let before = peak_rss_bytes(&c);
+    let (st, text) = put("not-the-lease-token");
+    assert_eq!(st, 409, "a stale or wrong lease is refused before its body is read: {text}");
+    let (st, text) = put(&token);
+    assert!(st == 400 || st == 422, "{st} {text}");
+    let raised = peak_rss_bytes(&c).saturating_sub(before);
+    assert!(raised < 2 * body.len() as u64, "the upload of {} bytes raised the peak by {raised} bytes", body.len());
+}

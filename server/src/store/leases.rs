@@ -256,6 +256,13 @@ impl Store {
         Ok(expires_at)
     }
 
+    /// Whether the lease is current and `token` is its, from a read (before an upload's body
+    /// is read).
+    pub async fn check_lease(&self, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<()> {
+        let mut conn = self.lease_reads.acquire().await?;
+        self.current_lease(&mut conn, lease_id, token, now).await.map(|_| ())
+    }
+
     /// Renews the lease unless it has more than [`RENEWED_RECENTLY`] of its TTL left (a batch
     /// every second need not write the lease row every second); returns its expiry.
     pub(super) async fn renew_if_due(&self, tx: &mut WriteTx, lease: &CurrentLease, now: f64) -> StoreResult<f64> {

@@ -763,17 +763,50 @@ fn without_tokens_foreign_hosts_origins_and_cross_site_posts_are_refused() {
     assert_eq!(s.send("POST", &cancel, &[("X-Requested-With", "waddington")], "text/plain", b"").0, 200);
 }
 
+/// With both tokens, writes from any Host reach the bearer check (a proxy in front); reads
+/// need no token, so on loopback they keep the Host check (DNS rebinding).
 #[test]
-fn with_both_tokens_any_host_is_served_and_the_bearer_decides() {
+fn with_both_tokens_the_bearer_decides_writes_and_loopback_reads_keep_the_host_check() {
     let s = TestServer::start_with(|c| {
         c.worker_token = Some("w-secret".into());
         c.admin_token = Some("a-secret".into());
     });
     let addr = s.base.trim_start_matches("http://").to_string();
     let r = raw(&addr, "GET /api/sweeps HTTP/1.1\r\nHost: coordinator.lab.example\r\nConnection: close\r\n\r\n");
+    assert_eq!(status_of(&r), 403, "a rebinding page on a loopback coordinator reads nothing: {r}");
+    let r = raw(&addr, &format!("GET /api/sweeps HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"));
     assert_eq!(status_of(&r), 200, "{r}");
     let r = raw(&addr, "POST /api/leases HTTP/1.1\r\nHost: coordinator.lab.example\r\nContent-Type: application/json\r\nContent-Length: 2\r\nConnection: close\r\n\r\n{}");
     assert_eq!(status_of(&r), 401, "{r}");
+}
+
+#[test]
+fn with_a_read_token_every_api_read_but_the_workers_needs_it_as_bearer_or_cookie() {
+    let s = TestServer::start_with(|c| {
+        c.worker_token = Some("w-secret".into());
+        c.admin_token = Some("a-secret".into());
+        c.read_token = Some("r-secret".into());
+    });
+    let admin = [("Authorization", "Bearer a-secret")];
+    let (st, v) =
+        s.post("/api/sweeps", &admin, &json!({"name": "r", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 2}));
+    assert_eq!(st, 201, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    let sweep = format!("/api/sweeps/{id}");
+    let (st, v) = s.get(&sweep, &[]);
+    assert_eq!((st, v["code"].as_str()), (401, Some("unauthorized")), "{v}");
+    for path in ["/api/sweeps", "/api/vocabulary", "/api/events", &format!("{sweep}/episodes.csv"), &format!("{sweep}/figures/joint.svg")] {
+        assert_eq!(s.get_text(path, &[]).0, 401, "{path}");
+    }
+    assert_eq!(s.get(&sweep, &[("Authorization", "Bearer r-secret")]).0, 200);
+    assert_eq!(s.get(&sweep, &[("Authorization", "bearer a-secret")]).0, 200, "the admin token reads too");
+    assert_eq!(s.get(&sweep, &[("Cookie", "theme=dark; waddington_read=r-secret")]).0, 200, "the dashboard's cookie");
+    assert_eq!(s.get(&sweep, &[("Authorization", "Bearer w-secret")]).0, 401, "the worker token is not a read token");
+    assert_eq!(s.get(&sweep, &[("Cookie", "waddington_read=wrong")]).0, 401);
+    assert_eq!(s.get("/healthz", &[]).0, 200);
+    // The workers' calls are the worker token's business, not the read token's.
+    let (st, v) = s.get("/api/leases/1/checkpoint", &[("Authorization", "Bearer w-secret"), ("X-Lease-Token", "x")]);
+    assert_ne!(st, 401, "{v}");
 }
 
 #[test]
@@ -802,6 +835,35 @@ fn event_streams_beyond_the_cap_are_answered_busy() {
         std::thread::sleep(Duration::from_millis(100));
     }
     assert!(freed, "the closed stream's slot was never freed");
+}
+
+#[test]
+fn one_client_cannot_hold_every_event_stream() {
+    let s = TestServer::start_with(|c| c.max_event_streams_per_client = 2);
+    let addr = s.base.trim_start_matches("http://").to_string();
+    use std::io::{Read, Write};
+    let open = || {
+        let mut c = std::net::TcpStream::connect(&addr).unwrap();
+        c.write_all(format!("GET /api/events HTTP/1.1\r\nHost: {addr}\r\n\r\n").as_bytes()).unwrap();
+        let mut head = [0u8; 12];
+        c.read_exact(&mut head).unwrap();
+        (c, head)
+    };
+    let (first, h1) = open();
+    let (_second, h2) = open();
+    assert_eq!((&h1, &h2), (b"HTTP/1.1 200", b"HTTP/1.1 200"));
+    let (st, v) = s.get("/api/events", &[]);
+    assert_eq!((st, v["code"].as_str()), (429, Some("too_many_streams")), "{v}");
+    drop(first);
+    let mut freed = false;
+    for _ in 0..50 {
+        if open().1 == *b"HTTP/1.1 200" {
+            freed = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(freed, "the closed stream's slot was never given back to its client");
 }
 
 #[test]
