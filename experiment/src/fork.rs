@@ -50,11 +50,6 @@ struct PrefixKey<'a> {
 }
 
 impl TrialSpec {
-    /// Episodes done at the end of each phase but the last: where a branch may start.
-    pub fn phase_boundaries(&self) -> Vec<u32> {
-        self.curriculum.switch_episodes()
-    }
-
     /// A text equal for two trials exactly when their first `phases` phases are the same
     /// computation (module docs). `phases` is 1 to the number of phases − 1.
     pub fn prefix_key(&self, phases: usize) -> String {
@@ -86,7 +81,8 @@ pub fn plan_forks(trials: &[TrialSpec]) -> Vec<Option<Fork>> {
     let mut first_with: HashMap<String, usize> = HashMap::new();
     let mut out = Vec::with_capacity(trials.len());
     for (i, spec) in trials.iter().enumerate() {
-        let boundaries = spec.phase_boundaries();
+        // Episodes done at the end of each phase but the last: where a branch may start.
+        let boundaries = spec.curriculum.switch_episodes();
         let keys: Vec<String> = (1..=boundaries.len()).map(|m| spec.prefix_key(m)).collect();
         let fork = keys.iter().zip(&boundaries).rev().find_map(|(key, &episode)| first_with.get(key).map(|&parent| Fork { parent, episode }));
         out.push(fork);
@@ -97,16 +93,15 @@ pub fn plan_forks(trials: &[TrialSpec]) -> Vec<Option<Fork>> {
     out
 }
 
-/// Episodes a sweep's trials simulate once forks are planned: every trial's episodes, less the
-/// prefix each branch takes from its parent.
-pub fn episodes_simulated(trials: &[TrialSpec], forks: &[Option<Fork>]) -> u64 {
-    trials.iter().zip(forks).map(|(t, f)| (t.episodes - f.map_or(0, |f| f.episode)) as u64).sum()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sweep::SweepRequest;
+
+    /// Every trial's episodes, less the prefix each branch takes from its parent.
+    fn episodes_simulated(trials: &[TrialSpec], forks: &[Option<Fork>]) -> u64 {
+        trials.iter().zip(forks).map(|(t, f)| (t.episodes - f.map_or(0, |f| f.episode)) as u64).sum()
+    }
 
     fn trials(json: &str) -> Vec<TrialSpec> {
         serde_json::from_str::<SweepRequest>(json).unwrap().resolve().unwrap().expand()

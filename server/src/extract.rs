@@ -137,10 +137,10 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
     }
     // JSON (and api.yaml's JSON Schema) makes `3.0` an integer; serde's integers do not, so
     // a body that failed is read again with such numbers as integers, and its error named.
-    if bytes.len() > TREE_REREAD_MAX_BYTES {
-        // Large bodies with maps (a sweep's overrides) never come this big; a replay's
-        // repeated field is refused by its struct on the direct path.
-    } else if let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(bytes) {
+    // Bodies with maps (a sweep's overrides) never come larger; a replay's repeated field is
+    // refused by its struct on the direct path below.
+    let tree = if bytes.len() <= TREE_REREAD_MAX_BYTES { serde_json::from_slice::<serde_json::Value>(bytes).ok() } else { None };
+    if let Some(mut value) = tree {
         // A struct refuses a repeated field on the fast path; read as a tree it would keep the
         // last, so the slow path checks for repeats first.
         refuse_duplicate_keys(bytes)?;
@@ -273,11 +273,6 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for ApiQuery<T> {
 
 /// The token of an `Authorization: Bearer …` header; the scheme's name is case-insensitive
 /// (RFC 9110 §11.1).
-fn bearer(parts: &Parts) -> Option<&str> {
-    bearer_token(&parts.headers)
-}
-
-/// The token of an `Authorization: Bearer …` header, if any.
 pub(crate) fn bearer_token(headers: &axum::http::HeaderMap) -> Option<&str> {
     let value = headers.get(header::AUTHORIZATION)?.to_str().ok()?.trim_start();
     let (scheme, token) = value.split_once(' ')?;
@@ -287,7 +282,7 @@ pub(crate) fn bearer_token(headers: &axum::http::HeaderMap) -> Option<&str> {
 fn check(parts: &Parts, token: &Option<String>) -> Result<(), ApiError> {
     match token {
         None => Ok(()),
-        Some(t) if bearer(parts).is_some_and(|b| same_secret(b, t)) => Ok(()),
+        Some(t) if bearer_token(&parts.headers).is_some_and(|b| same_secret(b, t)) => Ok(()),
         Some(_) => Err(ApiError::Unauthorized),
     }
 }

@@ -61,8 +61,8 @@ pub async fn create_sweep(
     let def = req.resolve().map_err(ApiError::Invalid)?;
     let id = state.store.create_sweep(&def, now_s()).await?;
     state.events.touch(id);
-    let trials = def.expand();
-    let simulated = experiment::fork::episodes_simulated(&trials, &def.forks(&trials));
+    // As the store planned the forks: the status reads them back.
+    let simulated = state.store.sweep_status(id).await?.episodes_simulated;
     tracing::info!(sweep = id.0, name = %def.name, trials = def.trial_count(), "sweep created");
     Ok((
         StatusCode::CREATED,
@@ -237,8 +237,8 @@ pub async fn events_stream(
     let client = peer.map(|axum::Extension(axum::extract::ConnectInfo(addr))| addr.ip());
     let slot = state.events.client_stream(client, state.config.max_event_streams_per_client).ok_or_else(|| {
         ApiError::TooManyStreams(format!(
-            "this client has {} event streams open already (at most {} per client); close one",
-            state.config.max_event_streams_per_client, state.config.max_event_streams_per_client
+            "this client has {} event streams open already, the most per client; close one",
+            state.config.max_event_streams_per_client
         ))
     })?;
     let rx = state.events.subscribe();

@@ -86,10 +86,8 @@ fn rows(range: std::ops::RangeInclusive<u32>) -> Value {
 
 #[test]
 fn expired_trial_resumes_from_checkpoint_and_survives_a_coordinator_restart() {
-    let dir = std::env::temp_dir().join(format!("waddington-server-e2e-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = crate::common::temp_dir("server-e2e");
     let db = dir.join("coordinator.db");
-    let _ = std::fs::remove_file(&db);
     let a = agent();
     let c = Coordinator::start(&db, &["--lease-ttl-s", "1"]);
     let b = c.base.clone();
@@ -196,10 +194,7 @@ fn peak_rss_bytes(c: &Coordinator) -> u64 {
 
 #[test]
 fn a_large_wrong_shaped_replay_costs_less_than_twice_its_size_and_a_stale_lease_none() {
-    let dir = std::env::temp_dir().join(format!("waddington-replay-mem-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let db = dir.join("coordinator.db");
-    let _ = std::fs::remove_file(&db);
+    let db = crate::common::temp_dir("replay-mem").join("coordinator.db");
     let a = agent();
     let c = Coordinator::start(&db, &[]);
     let b = c.base.clone();

@@ -550,9 +550,9 @@ fn heartbeat_loop(c: &Coordinator, lease: &LeaseInfo, flags: &LeaseFlags) {
 }
 
 /// Whether a checkpoint taken `now` is uploaded: the lease's first, one at least `interval`
-/// after the last, and the one taken when the worker stops.
-fn checkpoint_due(last: Option<Instant>, now: Instant, interval: Duration, stopping: bool) -> bool {
-    stopping || last.is_none_or(|t| now.saturating_duration_since(t) >= interval)
+/// after the last, and one that must go (`always`: taken when the worker stops, or at a fork).
+fn checkpoint_due(last: Option<Instant>, now: Instant, interval: Duration, always: bool) -> bool {
+    always || last.is_none_or(|t| now.saturating_duration_since(t) >= interval)
 }
 
 /// Ends a lease (complete, release, fail or refuse), retrying while the coordinator is unreachable.
@@ -801,9 +801,9 @@ impl TrialSink for UploadSink<'_> {
     }
 
     fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control {
-        // The one a fork starts from always goes, whatever the interval.
-        let stopping = self.shutdown.load(Ordering::Relaxed) || self.checkpoint_wanted(checkpoint.episodes_done());
-        if checkpoint_due(self.last_checkpoint, Instant::now(), self.config.checkpoint_interval, stopping) {
+        // The one taken at shutdown and the one a fork starts from always go.
+        let always = self.shutdown.load(Ordering::Relaxed) || self.checkpoint_wanted(checkpoint.episodes_done());
+        if checkpoint_due(self.last_checkpoint, Instant::now(), self.config.checkpoint_interval, always) {
             self.pending_checkpoint = Some(checkpoint.clone());
             self.last_checkpoint = Some(Instant::now());
         }

@@ -16,20 +16,23 @@ impl Store {
     /// The parent stored its checkpoint after `episode` episodes: branches waiting at exactly
     /// that boundary start from copies; those waiting at an earlier one can no longer and fall back.
     pub(super) async fn fork_branches(&self, tx: &mut WriteTx, parent: TrialId, episode: u32, bytes: &[u8], now: f64) -> StoreResult<()> {
-        self.fork_fallback(tx, parent, Some(episode)).await?;
-        let branches: Vec<TrialId> =
-            sqlx::query_scalar("SELECT id FROM trials WHERE fork_parent = ? AND fork_state = ? AND fork_episode = ? AND state = ?")
+        // One lookup on the partial index: a trial nobody forks from (most) costs only this.
+        let waiting: Vec<(TrialId, i64, TrialState)> =
+            sqlx::query_as("SELECT id, fork_episode, state FROM trials WHERE fork_parent = ? AND fork_state = ?")
                 .bind(parent)
                 .bind(FORK_WAITING)
-                .bind(episode as i64)
-                .bind(TrialState::Queued)
                 .fetch_all(&mut **tx)
                 .await?;
+        if waiting.iter().any(|&(_, at, _)| at < episode as i64) {
+            self.fork_fallback(tx, parent, Some(episode)).await?;
+        }
+        let branches = waiting.into_iter().filter(|&(_, at, state)| at == episode as i64 && state == TrialState::Queued).map(|(id, ..)| id);
         let columns = episode_columns();
+        let copy_rows = format!(
+            "INSERT INTO episodes (trial_id, {columns}) SELECT ?1, {columns} FROM episodes WHERE trial_id = ?2 AND episode <= ?3 ON CONFLICT DO NOTHING"
+        );
+        let last_row = format!("SELECT {columns} FROM episodes WHERE trial_id = ? AND episode = ?");
         for branch in branches {
-            let copy_rows = format!(
-                "INSERT INTO episodes (trial_id, {columns}) SELECT ?1, {columns} FROM episodes WHERE trial_id = ?2 AND episode <= ?3 ON CONFLICT DO NOTHING"
-            );
             sqlx::query(&copy_rows).bind(branch).bind(parent).bind(episode as i64).execute(&mut **tx).await?;
             sqlx::query(
                 "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations)
@@ -52,7 +55,6 @@ impl Store {
             .bind(now)
             .execute(&mut **tx)
             .await?;
-            let last_row = format!("SELECT {columns} FROM episodes WHERE trial_id = ? AND episode = ?");
             let latest: Option<EpisodeMetrics> = sqlx::query_as(&last_row).bind(branch).bind(episode as i64).fetch_optional(&mut **tx).await?;
             let latest_json = latest.as_ref().and_then(|m| serde_json::to_string(m).ok());
             sqlx::query(

@@ -642,6 +642,22 @@ async fn c345(store: &Store, episodes: u32, fork: bool) -> SweepId {
     store.create_sweep(&req.resolve().unwrap(), 1000.0).await.unwrap()
 }
 
+/// Claims on `worker`'s slots 1–3 until a lease that `want` accepts comes back.
+async fn claim_until(
+    s: &Store,
+    worker: &str,
+    now: f64,
+    want: impl Fn(&experiment::protocol::LeaseGrant) -> bool,
+) -> Option<experiment::protocol::LeaseGrant> {
+    for slot in 1..4 {
+        let next = s.claim(worker, slot, now).await.unwrap().0?;
+        if want(&next) {
+            return Some(next);
+        }
+    }
+    None
+}
+
 #[test]
 fn branches_wait_for_the_parents_checkpoint_at_the_boundary_then_start_from_a_copy() {
     let dir = tempfile::tempdir().unwrap();
@@ -680,15 +696,7 @@ fn branches_wait_for_the_parents_checkpoint_at_the_boundary_then_start_from_a_co
         s.ingest(g.lease.id, &g.lease.token, &own, 1004.0).await.unwrap();
         assert!(s.put_checkpoint(g.lease.id, &g.lease.token, 8, b"c4-after-8", 1004.5).await.unwrap().stored);
         s.release(g.lease.id, &g.lease.token, 1005.0).await.unwrap();
-        let mut again = None;
-        for slot in 1..4 {
-            let next = s.claim("c", slot, 1006.0).await.unwrap().0.unwrap();
-            if next.trial.id == trials[1].id {
-                again = Some(next);
-                break;
-            }
-        }
-        let again = again.expect("C4 is leased again");
+        let again = claim_until(&s, "c", 1006.0, |g| g.trial.id == trials[1].id).await.expect("C4 is leased again");
         let ck = again.checkpoint.unwrap();
         assert_eq!((ck.episode, ck.forked_from), (8, None));
     });
@@ -714,15 +722,7 @@ fn branches_whose_parent_passes_or_ends_without_the_boundarys_checkpoint_run_who
 
         // Completing without a checkpoint at the boundary releases the waiting ones too.
         let sw2 = c345(&s, 10, true).await;
-        let mut parent2 = None;
-        for slot in 1..4 {
-            let next = s.claim("a", slot, 1004.0).await.unwrap().0.unwrap();
-            if next.trial.sweep_id == sw2 {
-                parent2 = Some(next);
-                break;
-            }
-        }
-        let parent2 = parent2.expect("the second sweep's C3");
+        let parent2 = claim_until(&s, "a", 1004.0, |g| g.trial.sweep_id == sw2).await.expect("the second sweep's C3");
         s.ingest(parent2.lease.id, &parent2.lease.token, &rows, 1005.0).await.unwrap();
         s.complete(parent2.lease.id, &parent2.lease.token, 1006.0).await.unwrap();
         let t2 = s.trials_of(sw2).await.unwrap();
