@@ -981,6 +981,7 @@ components:
         rollout_steps: {type: integer, description: 'steps per rollout; 0 = one episode (SPEC), otherwise PPO1 segments across episode ends'}
         lr_phase_end_samples: {type: array, items: {type: integer}, description: 'LR phase ends fixed in samples (the authors: [1000000, 2000000]); empty = the curriculum''s'}
         log_std_range: {type: [array, 'null'], items: {type: number}, description: '[low, high] bounds on log σ; null = unbounded'}
+        target_kl: {type: [number, 'null'], description: 'stop the update''s epochs at the first minibatch whose approximate KL exceeds 1.5 × this (SB3''s target_kl); null = never'}
         reward_scale: {type: number, minimum: 0.000001, maximum: 1000000, description: 'The learner sees each reward times this (value targets and value loss in these units; episode metrics are not scaled). 1 in SPEC §4.'}
         backprop: {type: string, enum: [fused, candle], description: 'the update''s gradient code: the hand-written fused path (default) or candle''s autograd (reproduces trials run before the fused path)'}
     ResolvedSweep:

@@ -73,6 +73,10 @@ pub struct PpoConfig {
     /// Keep the policy's log σ within [low, high] (a remedy for σ growing without bound); none
     /// by default, as in PPO1.
     pub log_std_range: Option<[f64; 2]>,
+    /// Stop an update's epochs early when a minibatch's approximate KL to the rollout's policy
+    /// exceeds 1.5 × this (SB3's `target_kl`; the minibatch that crosses it takes no step);
+    /// none by default, as in PPO1.
+    pub target_kl: Option<f64>,
     /// The learner sees each reward times this (the value targets and the value loss are in
     /// these units; episode metrics are not). 1 in SPEC §4; a fixed stand-in for SB3's
     /// `VecNormalize(norm_reward=True)`, which divides by the running s.d. of the discounted return.
@@ -103,6 +107,7 @@ impl Default for PpoConfig {
             rollout_steps: 0,
             lr_phase_end_samples: Vec::new(),
             log_std_range: None,
+            target_kl: None,
             reward_scale: 1.0,
             backprop: Backprop::Fused,
         }
@@ -129,6 +134,9 @@ impl PpoConfig {
         range("reward_scale", self.reward_scale, 1e-6, 1e6);
         if let Some(g) = self.max_grad_norm {
             range("max_grad_norm", g, 1e-9, 1e6);
+        }
+        if let Some(kl) = self.target_kl {
+            range("target_kl", kl, 1e-9, 10.0);
         }
         if !(1..=1024).contains(&self.hidden) {
             errors.push(("hidden", format!("must be 1 to 1024, got {}", self.hidden)));

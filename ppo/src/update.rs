@@ -96,14 +96,19 @@ impl Agent {
         let mut order: Vec<usize> = (0..n).collect();
         let mut batch = Samples::default();
         let mut sums = UpdateStats::default();
-        for _epoch in 0..cfg.epochs {
+        // Option: SB3's target_kl. The minibatch's KL is of the parameters before its step, so
+        // the one that crosses the limit takes no step and the epochs end there.
+        let kl_limit = cfg.target_kl.map(|kl| 1.5 * kl);
+        'epochs: for _epoch in 0..cfg.epochs {
             shuffle(&mut order, &mut self.rng);
             for chunk in order.chunks_exact(mb) {
                 batch.gather(&all, chunk);
                 if cfg.minibatch_adv_norm {
                     normalise(&mut batch.adv);
                 }
-                let s = self.minibatch_step(&batch, eps, alpha)?;
+                let Some(s) = self.minibatch_step(&batch, eps, alpha, kl_limit)? else {
+                    break 'epochs;
+                };
                 sums.policy_loss += s.policy_loss;
                 sums.value_loss += s.value_loss;
                 sums.entropy += s.entropy;
@@ -124,8 +129,9 @@ impl Agent {
         })
     }
 
-    /// The loss on one minibatch, its gradient, and one Adam step of size α.
-    fn minibatch_step(&mut self, b: &Samples, eps: f64, alpha: f64) -> Result<UpdateStats, PpoError> {
+    /// The loss on one minibatch, its gradient, and one Adam step of size α; no step (None)
+    /// when the minibatch's approximate KL exceeds `kl_limit`.
+    fn minibatch_step(&mut self, b: &Samples, eps: f64, alpha: f64, kl_limit: Option<f64>) -> Result<Option<UpdateStats>, PpoError> {
         let c = LossCoefs { eps, ent_coef: self.cfg.ent_coef, vf_coef: self.cfg.vf_coef, clip_value: self.cfg.clip_value };
         let stats = match self.backprop {
             Backprop::Fused => fused::loss_gradient(&self.pi, &self.log_std, &self.vf, b, c, &mut self.work),
@@ -135,6 +141,9 @@ impl Agent {
                 stats
             }
         };
+        if kl_limit.is_some_and(|limit| stats.approx_kl > limit) {
+            return Ok(None);
+        }
         let mut g = std::mem::take(&mut self.work.grads);
         if let Some(max_norm) = self.cfg.max_grad_norm {
             let norm = g.iter().flatten().map(|&x| (x as f64).powi(2)).sum::<f64>().sqrt();
@@ -152,7 +161,7 @@ impl Agent {
         if let Some([lo, hi]) = self.cfg.log_std_range {
             self.log_std.iter_mut().for_each(|x| *x = x.clamp(lo as f32, hi as f32));
         }
-        Ok(stats)
+        Ok(Some(stats))
     }
 }
 
@@ -198,6 +207,24 @@ mod tests {
 
     fn max_diff(a: &Mlp, b: &Mlp) -> f32 {
         a.params().iter().zip(b.params()).flat_map(|((x, _), (y, _))| x.iter().zip(y).map(|(p, q)| (p - q).abs())).fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn target_kl_ends_the_epochs_at_the_first_minibatch_past_the_limit() {
+        // 300 samples: 4 minibatches of 64 per epoch, 8 epochs; a step of 1e-2 moves the policy
+        // far within one update.
+        let cfg = |target_kl| PpoConfig { learning_rate: 1e-2, target_kl, ..PpoConfig::default() };
+        let r = random_rollout(3);
+        let full = Agent::new(23, 7, cfg(None), 5).unwrap().update(&r, 1.0).unwrap();
+        assert_eq!(full.minibatch_steps, 32);
+        let mut capped = Agent::new(23, 7, cfg(Some(1e-4)), 5).unwrap();
+        let before = capped.pi.clone();
+        let stats = capped.update(&r, 1.0).unwrap();
+        assert!((1..32).contains(&stats.minibatch_steps), "{stats:?}");
+        assert!(stats.approx_kl <= 1.5e-4, "every step taken was under the limit: {stats:?}");
+        assert!(max_diff(&before, &capped.pi) > 0.0, "the first minibatch (KL 0) takes its step");
+        let loose = Agent::new(23, 7, cfg(Some(10.0)), 5).unwrap().update(&r, 1.0).unwrap();
+        assert_eq!(loose, full, "a limit never reached changes nothing");
     }
 
     #[test]
