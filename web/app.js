@@ -62,7 +62,7 @@ function askReadToken() {
       const token = window.prompt("This coordinator needs its read token (WADDINGTON_READ_TOKEN) to show sweeps:");
       if (!token || !token.trim()) return false;
       document.cookie = `waddington_read=${token.trim()}; path=/; max-age=31536000; SameSite=Strict`;
-      if (live.source && live.source.readyState === EventSource.CLOSED) connectEvents();
+      if (live.source && live.source.readyState !== EventSource.OPEN) { live.source.close(); connectEvents(); }
       return true;
     }).finally(() => { setTimeout(() => { askingForToken = null; }, 0); });
   }
@@ -131,14 +131,22 @@ function swatch(id) {
 // ---------------------------------------------------------------------------------------------
 // Live updates: one EventSource for the whole page; views subscribe while they are shown.
 
-const live = { sweeps: new Map(), listeners: new Set(), source: null };
+const live = { sweeps: new Map(), listeners: new Set(), source: null, retryMs: 1000 };
 
 function connectEvents() {
   const badge = document.getElementById("live");
   const source = new EventSource("/api/events");
   live.source = source;
-  source.addEventListener("open", () => { badge.textContent = "live"; badge.className = "live on"; });
-  source.addEventListener("error", () => { badge.textContent = "reconnecting…"; badge.className = "live off"; });
+  source.addEventListener("open", () => { live.retryMs = 1000; badge.textContent = "live"; badge.className = "live on"; });
+  source.addEventListener("error", () => {
+    badge.textContent = "reconnecting…"; badge.className = "live off";
+    // The browser retries a dropped stream itself; one the coordinator refused (401 before the
+    // read token was given, 429 or 503 when streams are capped) stays closed: retry it later.
+    if (source.readyState === EventSource.CLOSED && live.source === source) {
+      setTimeout(() => { if (live.source === source) connectEvents(); }, live.retryMs);
+      live.retryMs = Math.min(2 * live.retryMs, 30000);
+    }
+  });
   source.addEventListener("sweep", (ev) => {
     let status;
     try { status = JSON.parse(ev.data); } catch (_) { return; }

@@ -63,10 +63,11 @@ pub struct ReplayGeometry {
     pub lift_band_z_m: [f64; 2],
 }
 
-/// One evaluation episode, downsampled.
+/// One evaluation episode, downsampled. `F` is how its frames are held: as values (the worker,
+/// the readers) or, for an upload the coordinator stores as received, as [`CheckedFrames`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Replay {
+pub struct Replay<F = Vec<Vec<f32>>> {
     /// Training episodes done when the policy was taken (1-based, as the checkpoint's).
     pub episode: u32,
     pub eval_seed: u64,
@@ -82,7 +83,91 @@ pub struct Replay {
     pub geometry: ReplayGeometry,
     /// Equal to [`REPLAY_COLUMNS`].
     pub columns: Vec<String>,
-    pub frames: Vec<Vec<f32>>,
+    pub frames: F,
+}
+
+/// What [`Replay::validate`] needs of the frames.
+pub trait Frames {
+    fn count(&self) -> usize;
+    /// The first frame that does not hold [`REPLAY_COLUMNS`]`.len()` finite values.
+    fn first_bad(&self) -> Option<usize>;
+}
+
+impl Frames for Vec<Vec<f32>> {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn first_bad(&self) -> Option<usize> {
+        self.iter().position(|f| f.len() != REPLAY_COLUMNS.len() || f.iter().any(|v| !v.is_finite()))
+    }
+}
+
+/// A replay's frames checked as they are parsed and counted, never held: a frame that is not
+/// [`REPLAY_COLUMNS`]`.len()` finite numbers ends the parse there, so an upload of the wrong
+/// shape costs its text and nothing more, whatever its size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(into = "usize")]
+pub struct CheckedFrames(pub usize);
+
+impl From<CheckedFrames> for usize {
+    fn from(f: CheckedFrames) -> usize {
+        f.0
+    }
+}
+
+impl Frames for CheckedFrames {
+    fn count(&self) -> usize {
+        self.0
+    }
+    fn first_bad(&self) -> Option<usize> {
+        None
+    }
+}
+
+impl<'de> Deserialize<'de> for CheckedFrames {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::{Error, SeqAccess, Visitor};
+        struct Frame;
+        impl<'de> Deserialize<'de> for Frame {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                d.deserialize_seq(Frame)
+            }
+        }
+        impl<'de> Visitor<'de> for Frame {
+            type Value = Frame;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "an array of {} finite numbers", REPLAY_COLUMNS.len())
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Frame, A::Error> {
+                let mut n = 0;
+                while let Some(v) = seq.next_element::<f32>()? {
+                    n += 1;
+                    if n > REPLAY_COLUMNS.len() || !v.is_finite() {
+                        return Err(A::Error::invalid_value(serde::de::Unexpected::Float(v as f64), &self));
+                    }
+                }
+                if n != REPLAY_COLUMNS.len() {
+                    return Err(A::Error::invalid_length(n, &self));
+                }
+                Ok(Frame)
+            }
+        }
+        struct All;
+        impl<'de> Visitor<'de> for All {
+            type Value = CheckedFrames;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an array of frames")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<CheckedFrames, A::Error> {
+                let mut n = 0;
+                while seq.next_element::<Frame>()?.is_some() {
+                    n += 1;
+                }
+                Ok(CheckedFrames(n))
+            }
+        }
+        d.deserialize_seq(All)
+    }
 }
 
 /// Frames of an episode of `steps` control steps: every `every`-th step and the last.
@@ -91,7 +176,7 @@ pub fn frame_steps(steps: u32, every: u32) -> impl Iterator<Item = u32> {
     (1..=steps).filter(move |s| s % every == 0 || *s == steps)
 }
 
-impl Replay {
+impl<F: Frames> Replay<F> {
     /// Checks the replay against the trial it claims to belong to (`episodes` training
     /// episodes); one entry per bad field, named by JSON path.
     pub fn validate(&self, episodes: u32) -> Vec<FieldError> {
@@ -127,10 +212,10 @@ impl Replay {
             bad("columns", format!("must be {REPLAY_COLUMNS:?}"));
         }
         let want = if self.every > 0 { frame_steps(self.steps, self.every).count() } else { 0 };
-        if self.frames.len() != want {
-            bad("frames", format!("{} steps every {} make {want} frames, got {}", self.steps, self.every, self.frames.len()));
+        if self.frames.count() != want {
+            bad("frames", format!("{} steps every {} make {want} frames, got {}", self.steps, self.every, self.frames.count()));
         }
-        if let Some((i, _)) = self.frames.iter().enumerate().find(|(_, f)| f.len() != REPLAY_COLUMNS.len() || f.iter().any(|v| !v.is_finite())) {
+        if let Some(i) = self.frames.first_bad() {
             bad(&format!("frames[{i}]"), format!("must hold {} finite values", REPLAY_COLUMNS.len()));
         }
         errors

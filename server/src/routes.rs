@@ -12,7 +12,7 @@ use axum::Json;
 use experiment::protocol::{
     CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd, LeaseEnding,
 };
-use experiment::replay::Replay;
+use experiment::replay::{CheckedFrames, Replay};
 use experiment::sweep::SweepRequest;
 use futures_util::stream::Stream;
 use serde::Deserialize;
@@ -379,12 +379,13 @@ pub async fn put_replay(
         crate::extract::discard_body(req, state.config.max_checkpoint_bytes).await;
         return Err(e.into());
     }
-    let (text, replay): (String, Replay) = crate::extract::large_json(req, state.config.max_checkpoint_bytes).await?;
+    // Frames are checked as they are parsed and not kept: what is stored is the text.
+    let (text, replay): (String, Replay<CheckedFrames>) = crate::extract::large_json(req, state.config.max_checkpoint_bytes).await?;
     if replay.episode != episode {
         return Err(ApiError::field("episode", format!("the body's episode {} is not the path's {episode}", replay.episode)));
     }
     state.store.put_replay(LeaseId(id), &token, &replay, &text, now_s()).await?;
-    Ok(Json(json!({"episode": episode, "frames": replay.frames.len(), "bytes": text.len()})))
+    Ok(Json(json!({"episode": episode, "frames": replay.frames.0, "bytes": text.len()})))
 }
 
 pub async fn put_policy(

@@ -135,7 +135,8 @@ fn expected_vocabulary() -> Value {
     json!({"colours": colours, "labels": labels, "tactile_labels": tactile_labels, "band_colour": figures::BAND_HEX, "presets": presets})
 }
 
-fn start_coordinator(dir: &Path) -> (Running, String) {
+/// `waddington serve` on a free loopback port with `extra` flags, once it answers /healthz.
+fn start_coordinator(dir: &Path, extra: &[&str]) -> (Running, String) {
     let port = free_port();
     let listen = format!("127.0.0.1:{port}");
     let log = std::fs::File::create(dir.join("serve.log")).unwrap();
@@ -144,8 +145,10 @@ fn start_coordinator(dir: &Path) -> (Running, String) {
         .arg(dir.join("waddington.db"))
         .args(["--listen", &listen, "--web-dir"])
         .arg(repo().join("web"))
+        .args(extra)
         .env_remove("WADDINGTON_WORKER_TOKEN")
         .env_remove("WADDINGTON_ADMIN_TOKEN")
+        .env_remove("WADDINGTON_READ_TOKEN")
         .stdout(log.try_clone().unwrap())
         .stderr(log)
         .spawn()
@@ -184,7 +187,7 @@ fn start_worker(base: &str, dir: &Path) -> Running {
 fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors() {
     let (chromium, browser_dir) = browser_tools();
     let dir = scratch_dir();
-    let (_server, base) = start_coordinator(&dir);
+    let (_server, base) = start_coordinator(&dir, &[]);
     let http = Http::new(&base);
 
     // A sweep small enough to train in seconds: 2 curricula × 2 tactile modes × 2 seeds,
@@ -298,5 +301,41 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
     {
         assert!(shots.join(shot).exists(), "screenshot {shot} was not kept");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn dashboard_asks_once_for_the_read_token_and_keeps_it() {
+    let (chromium, browser_dir) = browser_tools();
+    let dir = scratch_dir();
+    let (read, admin) = ("browser-read-token", "browser-admin-token");
+    let (_server, base) = start_coordinator(&dir, &["--read-token", read, "--admin-token", admin]);
+    let http = Http::new(&base);
+    assert_eq!(http.get("/api/sweeps").0, 401, "reads need the token");
+    let mut created = http
+        .agent
+        .post(&format!("{base}/api/sweeps"))
+        .header("Authorization", &format!("Bearer {admin}"))
+        .send_json(json!({"name": "read-token-check", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 4}))
+        .unwrap();
+    assert_eq!(created.status().as_u16(), 201);
+    let sweep_id = created.body_mut().read_json::<Value>().unwrap()["id"].as_i64().unwrap();
+
+    let out = Command::new("node")
+        .arg(browser_dir.join("read_token.js"))
+        .arg(&base)
+        .arg(sweep_id.to_string())
+        .arg(read)
+        .env("CHROMIUM", &chromium)
+        .current_dir(&browser_dir)
+        .output()
+        .expect("start node");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.lines().last() == Some("PASS"),
+        "{stdout}\nbrowser stderr:\n{}\ncoordinator log:\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        std::fs::read_to_string(dir.join("serve.log")).unwrap_or_default()
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -209,9 +209,10 @@ fn a_large_wrong_shaped_replay_costs_less_than_twice_its_size_and_a_stale_lease_
     assert_eq!(st, 201, "{lease}");
     let (id, token) = (lease["lease"]["id"].as_i64().unwrap(), lease["lease"]["token"].as_str().unwrap().to_string());
 
-    // ≈ 15 MB of frames, then a field of the wrong type: it fails only at its very end.
-    let row = "[0.123456,0.234567,0.345678,0.456789,0.567891,0.678912,0.789123,0.891234]";
-    let frames = vec![row; 15_000_000 / (row.len() + 1)].join(",");
+    // ≈ 15 MB of frames of the right shape, then a field of the wrong type: it fails only at
+    // its very end.
+    let row = format!("[{}]", vec!["0.123456"; experiment::replay::REPLAY_COLUMNS.len()].join(","));
+    let frames = vec![row.as_str(); 15_000_000 / (row.len() + 1)].join(",");
     let body = format!(r#"{{"episode": 1, "frames": [{frames}], "columns": 7}}"#);
     let put = |token: &str| {
         let mut resp = a
@@ -228,7 +229,10 @@ fn a_large_wrong_shaped_replay_costs_less_than_twice_its_size_and_a_stale_lease_
     let (st, text) = put(&token);
     assert!(st == 400 || st == 422, "{st} {text}");
     let raised = peak_rss_bytes(&c).saturating_sub(before);
-    // Target < 2x; measured 1.3x to 2.003x (the buffer plus the partial parse of the frames):
-    // the bound is 3x so the test does not flake at the edge, and fails on the tree re-read (18x).
-    assert!(raised < 3 * body.len() as u64, "the upload of {} bytes raised the peak by {raised} bytes", body.len());
+    // The body's buffer and nothing that grows with the frames: the frames are checked as they
+    // are parsed and not kept (a frame of the wrong length ends the parse at once). Measured
+    // 1.01-1.03x (commit of this test); keeping the frames cost 1.3-2.0x, the tree re-read 18x.
+    // The issue's bound is 2x; 1.5x also fails if the frames are kept again.
+    assert!(raised < 3 * body.len() as u64 / 2, "the upload of {} bytes raised the peak by {raised} bytes", body.len());
+    eprintln!("a {} byte wrong-shaped replay raised the coordinator's peak by {raised} bytes", body.len());
 }

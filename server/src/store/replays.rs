@@ -1,7 +1,7 @@
 //! Replays: each checkpoint's evaluation episode of a trial (as JSON text, validated on the
 //! way in), and the final policy stored with the trial's last replay.
 
-use experiment::replay::{Replay, ReplayListing};
+use experiment::replay::{CheckedFrames, Replay, ReplayListing};
 
 use super::{Store, StoreError, StoreResult};
 use crate::model::{LeaseId, TrialId};
@@ -26,7 +26,7 @@ impl Store {
     /// Stores (or replaces with the same, since replays are deterministic) the lease's trial's
     /// replay of `replay.episode`; `json` is the replay as received. A policy already stored
     /// with it is kept.
-    pub async fn put_replay(&self, lease_id: LeaseId, token: &str, replay: &Replay, json: &str, now: f64) -> StoreResult<()> {
+    pub async fn put_replay(&self, lease_id: LeaseId, token: &str, replay: &Replay<CheckedFrames>, json: &str, now: f64) -> StoreResult<()> {
         let mut tx = self.begin_immediate().await?;
         let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
         let errors = replay.validate(lease.episodes as u32);
@@ -45,7 +45,7 @@ impl Store {
         .bind(replay.lift_success_pct)
         .bind(replay.rotations)
         .bind(replay.mean_lift_mm)
-        .bind(replay.frames.len() as i64)
+        .bind(replay.frames.0 as i64)
         .bind(json)
         .bind(now)
         .execute(&mut *tx)
