@@ -131,6 +131,67 @@ paths:
         '403': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /api/sweeps/validate:
+    post:
+      summary: Check a sweep definition and report what it would cost, storing nothing.
+      description: |
+        The same checks and errors as creating it (400 for malformed JSON or repeated keys, 422
+        naming every bad field). The answer lists its trials in queue order with the trial each
+        forks from, the episodes and samples it would simulate, and the core-hours at
+        `samples_per_core_s`, the rate measured for real trials (docs/benchmarks.md).
+      security: [{admin: []}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/SweepDefinition'}
+      responses:
+        '200':
+          description: The definition is valid.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [valid, name, trials, episodes_total, episodes_simulated, samples_total, samples_simulated, samples_per_core_s, core_hours, trial_list, trial_list_truncated, definition]
+                properties:
+                  valid: {const: true}
+                  name: {type: string}
+                  trials: {type: integer, minimum: 0}
+                  episodes_total: {type: integer, minimum: 0}
+                  episodes_simulated: {type: integer, minimum: 0}
+                  samples_total: {type: integer, minimum: 0}
+                  samples_simulated: {type: integer, minimum: 0}
+                  samples_per_core_s: {type: number}
+                  core_hours: {type: number, minimum: 0}
+                  trial_list:
+                    type: array
+                    description: at most 10,000, in queue order
+                    items:
+                      type: object
+                      required: [idx, variant, curriculum, tactile, object, seed, lr_schedule, fork]
+                      properties:
+                        idx: {type: integer}
+                        variant: {type: string}
+                        curriculum: {type: string}
+                        tactile: {type: string}
+                        object: {type: string}
+                        seed: {type: integer}
+                        lr_schedule: {type: string}
+                        fork:
+                          type: [object, 'null']
+                          properties:
+                            parent_idx: {type: integer}
+                            episode: {type: integer}
+                  trial_list_truncated: {type: boolean}
+                  definition: {$ref: '#/components/schemas/ResolvedSweep'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '415': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}:
     get:
       summary: One sweep's status.
@@ -145,6 +206,54 @@ paths:
         '400': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+    delete:
+      summary: Delete a sweep that is done, failed or cancelled, with its trials, rows, checkpoints and replays.
+      description: An open sweep (queued or running) answers 409; cancel it first. Without an admin token set, the call needs an `X-Requested-With` header (403 otherwise), as cancel does. SQLite reuses the freed pages.
+      security: [{admin: []}]
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      responses:
+        '200':
+          description: What was deleted.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [deleted, trials, episodes]
+                properties:
+                  deleted: {type: integer, description: the sweep's id}
+                  trials: {type: integer, minimum: 0}
+                  episodes: {type: integer, minimum: 0, description: episode rows deleted}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/resume:
+    post:
+      summary: Requeue a sweep's cancelled and failed trials (attempts reset; each resumes from its latest checkpoint).
+      description: The sweep is open again. 409 when it has no cancelled or failed trial. A trial a worker refused stays refused by that worker.
+      security: [{admin: []}]
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      responses:
+        '200':
+          description: How many trials were requeued, and the sweep's status.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [requeued, sweep]
+                properties:
+                  requeued: {type: integer, minimum: 1}
+                  sweep: {$ref: '#/components/schemas/SweepStatus'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/cancel:
@@ -428,6 +537,53 @@ paths:
                             state: {type: string, enum: [queued, running, done, failed, cancelled]}
                             attempts: {type: integer}
                             worker: {type: [string, 'null']}
+        '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /api/workers:
+    get:
+      summary: The workers the coordinator has heard from since it started, and the trials they hold.
+      description: |
+        A claim (an idle worker claims every few seconds) or a successful lease call naming its
+        worker (`X-Waddington-Worker`) is a contact; a worker is `connected` while its latest
+        contact (or its lease's latest renewal) is within `window_s`, the lease TTL.
+      responses:
+        '200':
+          description: Most recent contact first.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [workers, connected, window_s]
+                properties:
+                  connected: {type: integer, minimum: 0}
+                  window_s: {type: number}
+                  workers:
+                    type: array
+                    items:
+                      type: object
+                      required: [name, slots, trials, state, connected, last_contact_at, last_contact_s_ago]
+                      properties:
+                        name: {type: string}
+                        slots: {type: array, items: {type: integer}}
+                        protocol: {type: [integer, 'null'], description: its lease-protocol version (X-Waddington-Protocol)}
+                        build: {type: [string, 'null'], description: its build's version (X-Waddington-Build)}
+                        trials:
+                          type: array
+                          items:
+                            type: object
+                            required: [trial_id, sweep_id]
+                            properties:
+                              trial_id: {type: integer}
+                              sweep_id: {type: integer}
+                              slot: {type: [integer, 'null']}
+                        state: {type: string, enum: [idle, busy]}
+                        connected: {type: boolean}
+                        first_contact_at: {type: [number, 'null']}
+                        last_contact_at: {type: number}
+                        last_contact_s_ago: {type: number, minimum: 0}
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
+        '400': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
@@ -1033,7 +1189,8 @@ components:
         episodes_per_trial: {type: integer}
         throughput_episodes_per_s: {type: number, description: over the last minute}
         eta_s: {type: [number, 'null']}
-        workers_connected: {type: integer, description: distinct workers holding a lease on this sweep}
+        workers_connected: {type: integer, description: 'workers the coordinator heard from within the lease TTL, idle ones included (GET /api/workers), and at least workers_running'}
+        workers_running: {type: integer, description: distinct workers holding a lease on this sweep}
         definition: {$ref: '#/components/schemas/ResolvedSweep'}
     Trial:
       type: object

@@ -26,6 +26,11 @@ pub const OLDEST_WORKER_PROTOCOL: u32 = 2;
 /// The request header that carries the worker's [`PROTOCOL_VERSION`] on every lease call.
 pub const PROTOCOL_HEADER: &str = "x-waddington-protocol";
 
+/// Request headers a worker also sends on every lease call: its name (as in its claims) and
+/// its build's version, so the coordinator can list its workers (`GET /api/workers`).
+pub const WORKER_HEADER: &str = "x-waddington-worker";
+pub const BUILD_HEADER: &str = "x-waddington-build";
+
 /// Whether a coordinator of this build leases to a worker speaking `worker` (None: a worker
 /// from before versions, which sends no header: protocol 1).
 pub fn accepts_worker_protocol(worker: Option<u32>) -> bool {

@@ -636,6 +636,11 @@ pub struct SweepDef {
     pub fork: bool,
 }
 
+/// Samples per second one core simulates and learns from in a real trial, for cost estimates:
+/// the `lift-norm` trials of docs/benchmarks.md's "study's cost" ran at 7,900–9,600 per slot
+/// (commit 9448924, 2-core VM), so ≈ 150 core-hours for the paper's 4.8 × 10⁹ samples.
+pub const ESTIMATED_SAMPLES_PER_CORE_S: f64 = 8_900.0;
+
 impl SweepDef {
     pub fn trial_count(&self) -> u64 {
         (self.variants.len() * self.curricula.len() * self.tactile.len() * self.objects.len() * self.seeds.len() * self.lr_schedules.len()) as u64

@@ -27,6 +27,8 @@ pub struct Event {
 pub struct Events {
     tx: broadcast::Sender<Event>,
     inner: Arc<Mutex<Inner>>,
+    /// The workers heard from (what `workers_connected` counts).
+    pub workers: crate::workers::Workers,
 }
 
 #[derive(Default)]
@@ -69,7 +71,12 @@ impl Default for Events {
 impl Events {
     pub fn new() -> Self {
         let (tx, _) = broadcast::channel(1024);
-        Events { tx, inner: Arc::new(Mutex::new(Inner::default())) }
+        Events { tx, inner: Arc::new(Mutex::new(Inner::default())), workers: crate::workers::Workers::new(60.0) }
+    }
+
+    /// With this registry of workers (its window is the lease TTL).
+    pub fn with_workers(self, workers: crate::workers::Workers) -> Self {
+        Events { workers, ..self }
     }
 
     pub fn subscribe(&self) -> broadcast::Receiver<Event> {
@@ -137,8 +144,11 @@ impl Events {
         total as f64 / span
     }
 
-    /// Fills in throughput and ETA.
+    /// Fills in throughput, ETA and the workers connected to the coordinator (at least those
+    /// running this sweep's trials).
     pub fn with_rates(&self, mut status: SweepStatus) -> SweepStatus {
+        let heard = self.workers.connected(crate::store::now_s()) as i64;
+        status.workers_connected = status.workers_running.max(heard);
         let rate = self.throughput(status.id);
         status.throughput_episodes_per_s = rate;
         let remaining = (status.episodes_total - status.episodes_done).max(0) as f64;

@@ -22,6 +22,7 @@ pub mod routes;
 pub mod store;
 pub mod summary;
 pub mod vocabulary;
+pub mod workers;
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -47,8 +48,11 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/vocabulary"),
     ("get", "/api/sweeps"),
     ("post", "/api/sweeps"),
+    ("post", "/api/sweeps/validate"),
     ("get", "/api/sweeps/{id}"),
+    ("delete", "/api/sweeps/{id}"),
     ("post", "/api/sweeps/{id}/cancel"),
+    ("post", "/api/sweeps/{id}/resume"),
     ("post", "/api/sweeps/{id}/prune"),
     ("get", "/api/sweeps/{id}/trials"),
     ("get", "/api/sweeps/{id}/episodes.csv"),
@@ -60,6 +64,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/trials/{id}/replays/{episode}"),
     ("get", "/api/trials/{id}/policy.safetensors"),
     ("get", "/api/events"),
+    ("get", "/api/workers"),
     ("post", "/api/leases"),
     ("post", "/api/leases/{id}/heartbeat"),
     ("post", "/api/leases/{id}/episodes"),
@@ -157,7 +162,9 @@ pub fn router(state: AppState) -> Router {
         .route("/healthz", get(healthz))
         .route("/api/vocabulary", get(vocabulary))
         .route("/api/sweeps", get(list_sweeps).post(create_sweep))
-        .route("/api/sweeps/{id}", get(sweep_status))
+        .route("/api/sweeps/validate", post(validate_sweep))
+        .route("/api/sweeps/{id}", get(sweep_status).delete(delete_sweep))
+        .route("/api/sweeps/{id}/resume", post(resume_sweep))
         .route("/api/sweeps/{id}/cancel", post(cancel_sweep))
         .route("/api/sweeps/{id}/prune", post(prune_sweep))
         .route("/api/sweeps/{id}/trials", get(sweep_trials))
@@ -170,6 +177,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/trials/{id}/replays/{episode}", get(trial_replay))
         .route("/api/trials/{id}/policy.safetensors", get(trial_policy))
         .route("/api/events", get(events_stream))
+        .route("/api/workers", get(list_workers))
         .route("/api/leases", post(claim_lease))
         .route("/api/leases/{id}/heartbeat", post(heartbeat))
         .route("/api/leases/{id}/episodes", post(post_episodes))
@@ -184,6 +192,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/{*rest}", any(no_route))
         .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(state.config.max_body_bytes))
+        .layer(axum::middleware::from_fn_with_state(state.clone(), routes::note_worker))
         .layer(axum::middleware::from_fn(request_timeout));
     let app = match &state.config.web_dir {
         Some(dir) => {
@@ -252,7 +261,7 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     let listener = TcpListener::bind(config.listen).await.map_err(|e| ApiError::Internal(format!("bind {}: {e}", config.listen)))?;
     let addr = listener.local_addr().map_err(|e| ApiError::Internal(e.to_string()))?;
     let (stop, shutdown) = watch::channel(false);
-    let events = Events::new();
+    let events = Events::new().with_workers(workers::Workers::new(config.lease_ttl.as_secs_f64()));
     let state =
         AppState { store: store.clone(), config: Arc::new(config), events: events.clone(), heavy: Default::default(), shutdown: shutdown.clone() };
 

@@ -77,6 +77,79 @@ pub async fn create_sweep(
     ))
 }
 
+/// What a sweep would be, stored nowhere: its trials, episodes and samples, what forks save,
+/// and the core-hours at the measured rate. The same checks and errors as creating it.
+pub async fn validate_sweep(_: AdminAuth, RawJson(text, req): RawJson<SweepRequest>) -> ApiResult<Json<serde_json::Value>> {
+    use experiment::sweep::ESTIMATED_SAMPLES_PER_CORE_S;
+    crate::extract::refuse_duplicate_keys(text.as_bytes())?;
+    let def = req.resolve().map_err(ApiError::Invalid)?;
+    let trials = def.expand();
+    let forks = def.forks(&trials);
+    let episodes_total = trials.len() as u64 * def.episodes as u64;
+    let shared: u64 = forks.iter().flatten().map(|f| f.episode as u64).sum();
+    let steps = def.steps_per_episode as u64;
+    let samples_simulated = (episodes_total - shared) * steps;
+    let listed: Vec<serde_json::Value> = trials
+        .iter()
+        .zip(&forks)
+        .enumerate()
+        .take(MAX_VALIDATED_TRIALS)
+        .map(|(idx, (t, fork))| {
+            json!({
+                "idx": idx, "variant": t.variant, "curriculum": t.curriculum.id, "tactile": t.tactile, "object": t.object.id,
+                "seed": t.seed, "lr_schedule": t.lr_schedule,
+                "fork": fork.map(|f| json!({"parent_idx": f.parent, "episode": f.episode})),
+            })
+        })
+        .collect();
+    Ok(Json(json!({
+        "valid": true,
+        "name": def.name,
+        "trials": trials.len(),
+        "episodes_total": episodes_total,
+        "episodes_simulated": episodes_total - shared,
+        "samples_total": episodes_total * steps,
+        "samples_simulated": samples_simulated,
+        "samples_per_core_s": ESTIMATED_SAMPLES_PER_CORE_S,
+        "core_hours": samples_simulated as f64 / ESTIMATED_SAMPLES_PER_CORE_S / 3600.0,
+        "trial_list": listed,
+        "trial_list_truncated": trials.len() > MAX_VALIDATED_TRIALS,
+        "definition": def,
+    })))
+}
+
+/// At most this many trials are listed by `validate`.
+const MAX_VALIDATED_TRIALS: usize = 10_000;
+
+/// Requeues a sweep's cancelled and failed trials (attempts reset; each resumes from its
+/// latest checkpoint, when one is kept).
+pub async fn resume_sweep(
+    _: AdminAuth,
+    _: NotCrossSite,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Json<serde_json::Value>> {
+    let requeued = state.store.resume_sweep(SweepId(id), now_s()).await?;
+    state.events.touch(SweepId(id));
+    tracing::info!(sweep = id, requeued, "sweep resumed");
+    let status = state.events.with_rates(state.store.sweep_status(SweepId(id)).await?);
+    Ok(Json(json!({ "requeued": requeued, "sweep": status })))
+}
+
+/// Deletes a finished (done, failed or cancelled) sweep with its trials, rows, checkpoints and
+/// replays.
+pub async fn delete_sweep(
+    _: AdminAuth,
+    _: NotCrossSite,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Json<serde_json::Value>> {
+    let (trials, episodes) = state.store.delete_sweep(SweepId(id)).await?;
+    state.events.touch(SweepId(id));
+    tracing::info!(sweep = id, trials, episodes, "sweep deleted");
+    Ok(Json(json!({ "deleted": id, "trials": trials, "episodes": episodes })))
+}
+
 pub async fn list_sweeps(State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
     let mut sweeps = Vec::new();
     for id in state.store.sweep_ids().await? {
@@ -275,10 +348,76 @@ pub async fn events_stream(
 
 // ----- leases -----
 
+/// A worker's name and build from its headers (`X-Waddington-Worker`, `X-Waddington-Build`),
+/// when they are printable and short.
+fn worker_headers(headers: &axum::http::HeaderMap) -> (Option<String>, Option<String>) {
+    use experiment::protocol::{BUILD_HEADER, WORKER_HEADER};
+    let text = |name: &str| {
+        headers.get(name).and_then(|v| v.to_str().ok()).map(str::trim).filter(|v| !v.is_empty() && v.chars().count() <= 128).map(str::to_string)
+    };
+    (text(WORKER_HEADER), text(BUILD_HEADER))
+}
+
+/// Notes a contact from the worker that made a successful lease call and named itself.
+pub async fn note_worker(State(state): State<AppState>, req: axum::extract::Request, next: axum::middleware::Next) -> Response {
+    let lease_call = req.uri().path().starts_with("/api/leases/");
+    let (name, build) = if lease_call { worker_headers(req.headers()) } else { (None, None) };
+    let protocol = req.headers().get(experiment::protocol::PROTOCOL_HEADER).and_then(|v| v.to_str().ok()).and_then(|v| v.trim().parse().ok());
+    let resp = next.run(req).await;
+    if let Some(name) = name.filter(|_| resp.status().is_success()) {
+        state.events.workers.contact(&name, None, protocol, build.as_deref(), now_s());
+    }
+    resp
+}
+
+/// The workers heard from (claims and lease calls) and the trials they hold.
+pub async fn list_workers(State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+    let now = now_s();
+    let ttl = state.store.policy.ttl_s;
+    let held = state.store.running_trials_by_worker().await?;
+    let mut names: Vec<String> = Vec::new();
+    let seen = state.events.workers.snapshot();
+    for w in &seen {
+        names.push(w.name.clone());
+    }
+    for h in &held {
+        if !names.contains(&h.worker) {
+            names.push(h.worker.clone());
+        }
+    }
+    let workers: Vec<serde_json::Value> = names
+        .iter()
+        .map(|name| {
+            let w = seen.iter().find(|w| &w.name == name);
+            let trials: Vec<&crate::store::HeldTrial> = held.iter().filter(|h| &h.worker == name).collect();
+            // A lease's last renewal is its expiry less the TTL.
+            let lease_contact = trials.iter().map(|h| h.expires_at - ttl).fold(f64::NEG_INFINITY, f64::max);
+            let last = w.map_or(f64::NEG_INFINITY, |w| w.last_contact_at).max(lease_contact);
+            let mut slots: std::collections::BTreeSet<u32> = w.map(|w| w.slots.clone()).unwrap_or_default();
+            slots.extend(trials.iter().filter_map(|h| h.slot));
+            json!({
+                "name": name,
+                "slots": slots,
+                "protocol": w.and_then(|w| w.protocol),
+                "build": w.and_then(|w| w.build.clone()),
+                "trials": trials.iter().map(|h| json!({"trial_id": h.trial_id, "sweep_id": h.sweep_id, "slot": h.slot})).collect::<Vec<_>>(),
+                "state": if trials.is_empty() { "idle" } else { "busy" },
+                "connected": now - last <= ttl,
+                "first_contact_at": w.map(|w| w.first_contact_at),
+                "last_contact_at": last,
+                "last_contact_s_ago": (now - last).max(0.0),
+            })
+        })
+        .collect();
+    let connected = workers.iter().filter(|w| w["connected"] == true).count();
+    Ok(Json(json!({ "workers": workers, "connected": connected, "window_s": ttl })))
+}
+
 pub async fn claim_lease(
     _: WorkerAuth,
     WorkerProtocol(protocol): WorkerProtocol,
     State(state): State<AppState>,
+    headers: axum::http::HeaderMap,
     ApiJson(req): ApiJson<ClaimRequest>,
 ) -> ApiResult<Response> {
     use experiment::protocol::{accepts_worker_protocol, OLDEST_WORKER_PROTOCOL, PROTOCOL_VERSION};
@@ -292,6 +431,7 @@ pub async fn claim_lease(
         return Err(ApiError::field("slot", format!("must be 0 to 1023, got {}", req.slot)));
     }
     let (grant, expired) = state.store.claim(&req.worker, req.slot, now_s()).await?;
+    state.events.workers.contact(&req.worker, Some(req.slot), protocol, worker_headers(&headers).1.as_deref(), now_s());
     for c in &expired {
         state.events.trial_changed(c, None);
     }

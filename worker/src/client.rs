@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 
 use experiment::protocol::{
     CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd, LeaseEnding, LeaseGrant,
-    LeaseHead, LeaseInfo, PolicyReply, ReplayReply, PROTOCOL_HEADER, PROTOCOL_VERSION,
+    LeaseHead, LeaseInfo, PolicyReply, ReplayReply, BUILD_HEADER, PROTOCOL_HEADER, PROTOCOL_VERSION, WORKER_HEADER,
 };
 use experiment::replay::Replay;
 use experiment::EpisodeMetrics;
@@ -126,12 +126,20 @@ struct Coordinator {
     http: ureq::Agent,
     base: String,
     token: Option<String>,
+    /// The name for the worker header: only a printable-ASCII name can travel in a header (the
+    /// claim's body carries any name).
+    name: Option<String>,
 }
 
 impl Coordinator {
     fn new(config: &WorkerConfig) -> Self {
         let http = ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(30))).build().into();
-        Coordinator { http, base: config.server.clone(), token: config.token.clone() }
+        Coordinator {
+            http,
+            base: config.server.clone(),
+            token: config.token.clone(),
+            name: Some(config.name.clone()).filter(|n| n.chars().all(|c| c == ' ' || c.is_ascii_graphic())),
+        }
     }
 
     fn request(&self, method: &str, path: &str, lease: Option<&LeaseInfo>) -> ureq::RequestBuilder<ureq::typestate::WithBody> {
@@ -146,15 +154,25 @@ impl Coordinator {
         if let Some(l) = lease {
             r = r.header("X-Lease-Token", &l.token);
         }
-        r.header(PROTOCOL_HEADER, &PROTOCOL_VERSION.to_string())
+        self.identify(r.header(PROTOCOL_HEADER, &PROTOCOL_VERSION.to_string()))
+    }
+
+    /// Adds the worker's name and build (what the coordinator lists in `GET /api/workers`).
+    fn identify<B>(&self, r: ureq::RequestBuilder<B>) -> ureq::RequestBuilder<B> {
+        let r = r.header(BUILD_HEADER, env!("CARGO_PKG_VERSION"));
+        match &self.name {
+            Some(name) => r.header(WORKER_HEADER, name),
+            None => r,
+        }
     }
 
     fn get_bytes(&self, path: &str, lease: &LeaseInfo) -> Reply<Vec<u8>> {
-        let mut r = self
-            .http
-            .get(&format!("{}{path}", self.base))
-            .header("X-Lease-Token", &lease.token)
-            .header(PROTOCOL_HEADER, &PROTOCOL_VERSION.to_string());
+        let mut r = self.identify(
+            self.http
+                .get(&format!("{}{path}", self.base))
+                .header("X-Lease-Token", &lease.token)
+                .header(PROTOCOL_HEADER, &PROTOCOL_VERSION.to_string()),
+        );
         if let Some(t) = &self.token {
             r = r.header("Authorization", &format!("Bearer {t}"));
         }

@@ -40,7 +40,7 @@ pub use ingest::{IngestJob, Ingested, MAX_BATCH, MAX_GROUP};
 pub use leases::{LeaseEnded, NotCurrent};
 pub use sweeps::{SweepStatus, TrialCounts};
 pub use tokens::same_secret;
-pub use trials::TrialRow;
+pub use trials::{HeldTrial, TrialRow};
 
 /// Connections for the public reads.
 const READ_CONNECTIONS: u32 = 3;

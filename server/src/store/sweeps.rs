@@ -41,7 +41,10 @@ pub struct SweepStatus {
     pub episodes_per_trial: i64,
     pub throughput_episodes_per_s: f64,
     pub eta_s: Option<f64>,
+    /// Workers the coordinator heard from within the lease TTL (idle ones included; filled in
+    /// by `Events::with_rates`), and the distinct workers running this sweep's trials.
     pub workers_connected: i64,
+    pub workers_running: i64,
     pub definition: serde_json::Value,
 }
 
@@ -185,7 +188,7 @@ impl Store {
             .fetch_one(&self.reads)
             .await?;
         let episodes_total = r.episodes_per_trial * r.trial_count;
-        let workers_connected: i64 = sqlx::query_scalar("SELECT count(DISTINCT worker) FROM trials WHERE sweep_id = ? AND state = ?")
+        let workers_running: i64 = sqlx::query_scalar("SELECT count(DISTINCT worker) FROM trials WHERE sweep_id = ? AND state = ?")
             .bind(id)
             .bind(TrialState::Running)
             .fetch_one(&self.reads)
@@ -203,7 +206,8 @@ impl Store {
             episodes_per_trial: r.episodes_per_trial,
             throughput_episodes_per_s: 0.0,
             eta_s: None,
-            workers_connected,
+            workers_connected: workers_running,
+            workers_running,
             definition: serde_json::from_str(&r.definition).unwrap_or(serde_json::Value::Null),
         })
     }
@@ -252,6 +256,70 @@ impl Store {
     /// Deletes the checkpoints of the sweep's finished trials (done, failed, cancelled), which
     /// no lease will resume from; returns (checkpoints, bytes) deleted. Queued and running
     /// trials keep theirs. The file's freed pages are reused by later rows.
+    /// Requeues the sweep's cancelled and failed trials with their attempts reset; the sweep is
+    /// open again. 409 when it has none.
+    pub async fn resume_sweep(&self, id: SweepId, now: f64) -> StoreResult<u64> {
+        let mut tx = self.begin_immediate().await?;
+        let exists: Option<SweepState> = sqlx::query_scalar("SELECT state FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
+        if exists.is_none() {
+            return Err(StoreError::NotFound(format!("sweep {id}")));
+        }
+        let requeued = sqlx::query(
+            "UPDATE trials SET state = ?, attempts = 0, fail_reason = NULL, lease_id = NULL, updated_at = ?
+             WHERE sweep_id = ? AND state IN (?, ?)",
+        )
+        .bind(TrialState::Queued)
+        .bind(now)
+        .bind(id)
+        .bind(TrialState::Cancelled)
+        .bind(TrialState::Failed)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        if requeued == 0 {
+            return Err(StoreError::Conflict(format!("sweep {id} has no cancelled or failed trial to resume")));
+        }
+        sqlx::query(
+            "UPDATE sweeps SET finished_at = NULL,
+                 state = CASE WHEN EXISTS (SELECT 1 FROM trials WHERE sweep_id = ?1 AND (state = ?2 OR episodes_done > 0)) THEN ?3 ELSE ?4 END
+             WHERE id = ?1",
+        )
+        .bind(id)
+        .bind(TrialState::Done)
+        .bind(SweepState::Running)
+        .bind(SweepState::Queued)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(requeued)
+    }
+
+    /// Deletes a sweep that is not open, with everything stored for it; (trials, episode rows).
+    pub async fn delete_sweep(&self, id: SweepId) -> StoreResult<(u64, u64)> {
+        let mut tx = self.begin_immediate().await?;
+        let state: Option<SweepState> = sqlx::query_scalar("SELECT state FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
+        match state {
+            None => return Err(StoreError::NotFound(format!("sweep {id}"))),
+            Some(s) if s.is_open() => return Err(StoreError::Conflict(format!("sweep {id} is {s}: cancel it before deleting it"))),
+            Some(_) => {}
+        }
+        let mut episodes = 0;
+        for (table, column) in [("episodes", "trial_id"), ("replays", "trial_id"), ("checkpoints", "trial_id"), ("leases", "trial_id")] {
+            let r = sqlx::query(&format!("DELETE FROM {table} WHERE {column} IN (SELECT id FROM trials WHERE sweep_id = ?)"))
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            if table == "episodes" {
+                episodes = r.rows_affected();
+            }
+        }
+        sqlx::query("DELETE FROM trial_points WHERE sweep_id = ?").bind(id).execute(&mut *tx).await?;
+        let trials = sqlx::query("DELETE FROM trials WHERE sweep_id = ?").bind(id).execute(&mut *tx).await?.rows_affected();
+        sqlx::query("DELETE FROM sweeps WHERE id = ?").bind(id).execute(&mut *tx).await?;
+        tx.commit().await?;
+        Ok((trials, episodes))
+    }
+
     pub async fn prune_checkpoints(&self, id: SweepId) -> StoreResult<(u64, u64)> {
         let mut tx = self.begin_immediate().await?;
         let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;

@@ -4,7 +4,7 @@ use experiment::EpisodeMetrics;
 use serde::Serialize;
 
 use super::{Store, StoreError, StoreResult};
-use crate::model::{SweepId, TrialFactors, TrialId, TrialState};
+use crate::model::{LeaseState, SweepId, TrialFactors, TrialId, TrialState};
 
 /// One trial as listed.
 #[derive(Debug, Clone, Serialize, sqlx::FromRow)]
@@ -87,5 +87,31 @@ impl Store {
     pub async fn episodes_between(&self, id: TrialId, from: u32, to: u32) -> StoreResult<Vec<EpisodeMetrics>> {
         let sql = format!("SELECT {} FROM episodes WHERE trial_id = ? AND episode BETWEEN ? AND ? ORDER BY episode", episode_columns());
         Ok(sqlx::query_as(&sql).bind(id).bind(from as i64).bind(to as i64).fetch_all(&self.reads).await?)
+    }
+}
+
+/// A running trial and the worker holding it (`GET /api/workers`).
+#[derive(Debug, Clone, sqlx::FromRow)]
+pub struct HeldTrial {
+    pub worker: String,
+    pub slot: Option<u32>,
+    pub trial_id: i64,
+    pub sweep_id: i64,
+    /// The lease's expiry (Unix s): its last renewal plus the TTL.
+    pub expires_at: f64,
+}
+
+impl Store {
+    /// Every running trial with its worker, slot and lease expiry.
+    pub async fn running_trials_by_worker(&self) -> StoreResult<Vec<HeldTrial>> {
+        Ok(sqlx::query_as(
+            "SELECT t.worker AS worker, t.slot AS slot, t.id AS trial_id, t.sweep_id AS sweep_id, l.expires_at AS expires_at
+             FROM trials t JOIN leases l ON l.id = t.lease_id
+             WHERE t.state = ? AND l.state = ? AND t.worker IS NOT NULL ORDER BY t.worker, t.slot",
+        )
+        .bind(TrialState::Running)
+        .bind(LeaseState::Active)
+        .fetch_all(&self.reads)
+        .await?)
     }
 }

@@ -97,6 +97,17 @@ impl TestServer {
         (status, serde_json::from_str(&text).unwrap_or(Value::String(text)))
     }
 
+    pub fn delete(&self, path: &str, headers: &[(&str, &str)]) -> (u16, Value) {
+        let mut req = self.agent.delete(format!("{}{path}", self.base));
+        for (k, v) in headers {
+            req = req.header(*k, *v);
+        }
+        let mut resp = req.call().unwrap();
+        let status = resp.status().as_u16();
+        let text = resp.body_mut().read_to_string().unwrap();
+        (status, serde_json::from_str(&text).unwrap_or(Value::String(text)))
+    }
+
     pub fn post(&self, path: &str, headers: &[(&str, &str)], body: &Value) -> (u16, Value) {
         self.send("POST", path, headers, "application/json", body.to_string().as_bytes())
     }

@@ -433,6 +433,7 @@ fn api_yaml_and_router_agree_route_by_route() {
             "get" => s.get(&concrete, &[]),
             "post" => s.send("POST", &concrete, &[], "application/json", b"{}"),
             "put" => s.send("PUT", &concrete, &[], "application/octet-stream", b"x"),
+            "delete" => s.delete(&concrete, &[("x-requested-with", "test")]),
             m => panic!("{m}"),
         };
         assert_ne!(v["code"], "no_route", "{method} {path} is not routed");

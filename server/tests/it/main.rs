@@ -3,5 +3,6 @@
 
 mod common;
 
+mod console;
 mod http;
 mod store;

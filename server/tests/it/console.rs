@@ -1,0 +1,116 @@
+//! The researcher's console over real HTTP: validating a definition without storing it,
+//! resuming a cancelled sweep, deleting a finished one with everything stored for it, and the
+//! workers the coordinator has heard from.
+
+use serde_json::{json, Value};
+
+use crate::common::{episode, TestServer, TINY};
+
+/// Without an admin token a DELETE needs this header (no cross-site form can send it).
+const XRW: [(&str, &str); 1] = [("x-requested-with", "test")];
+
+fn lease_hdr(token: &str) -> [(&str, &str); 1] {
+    [("x-lease-token", token)]
+}
+
+#[test]
+fn validate_reports_trials_forks_and_cost_and_stores_nothing() {
+    let s = TestServer::start();
+    let def = json!({"name": "v", "curricula": ["C3", "C4", "C5"], "tactile": ["none"], "objects": ["O1"], "seeds": 2,
+                     "episodes": 8, "steps_per_episode": 100});
+    let (st, v) = s.post("/api/sweeps/validate", &[], &def);
+    assert_eq!(st, 200, "{v}");
+    assert_eq!((v["valid"].as_bool(), v["trials"].as_u64(), v["episodes_total"].as_u64()), (Some(true), Some(6), Some(48)));
+    // C4 and C5 fork from C3 at the switch (episode 4) on each seed: 4 of 12 halves shared.
+    assert_eq!((v["episodes_simulated"].as_u64(), v["samples_simulated"].as_u64()), (Some(32), Some(3200)), "{v}");
+    let rate = v["samples_per_core_s"].as_f64().unwrap();
+    assert!((v["core_hours"].as_f64().unwrap() - 3200.0 / rate / 3600.0).abs() < 1e-12);
+    let list = v["trial_list"].as_array().unwrap();
+    assert_eq!(list.len(), 6);
+    assert_eq!(list[1]["fork"], json!({"parent_idx": 0, "episode": 4}), "{}", list[1]);
+    assert!(list[0]["fork"].is_null());
+    assert_eq!(s.get("/api/sweeps", &[]).1["sweeps"], json!([]), "validating stores nothing");
+
+    // The same checks as creation: every bad field named, nothing stored.
+    let (st, v) = s.post("/api/sweeps/validate", &[], &json!({"curricula": ["C9"], "episodes": 0}));
+    assert_eq!(st, 422, "{v}");
+    let fields: Vec<&str> = v["fields"].as_array().unwrap().iter().filter_map(|f| f["field"].as_str()).collect();
+    assert!(fields.iter().any(|f| f.starts_with("curricula")) && fields.contains(&"episodes"), "{v}");
+    let (st, v) = s.send("POST", "/api/sweeps/validate", &[], "application/json", br#"{"episodes": 4, "episodes": 5}"#);
+    assert_eq!(st, 400, "duplicate keys: {v}");
+    assert_eq!(s.get("/api/sweeps", &[]).1["sweeps"], json!([]));
+}
+
+#[test]
+fn a_cancelled_sweep_resumes_and_a_finished_one_is_deleted_with_its_rows() {
+    let s = TestServer::start();
+    let (_, created) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    let id = created["id"].as_i64().unwrap();
+    let (_, other) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    let other = other["id"].as_i64().unwrap();
+
+    // One trial gets two rows, then the sweep is cancelled.
+    let (lease, token, grant) = s.claim(&[], "w", 0).unwrap();
+    let trial = grant["trial"]["id"].as_i64().unwrap();
+    let rows = json!({"episodes": [episode(1, 1.0, 0.0, 0.0, -1.0), episode(2, 2.0, 0.0, 0.0, -1.0)]});
+    assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &rows).0, 200);
+    let (st, v) = s.post(&format!("/api/sweeps/{id}/resume"), &[], &json!({}));
+    assert_eq!(st, 409, "an open sweep with nothing cancelled has nothing to resume: {v}");
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/cancel"), &[], &json!({})).0, 200);
+    let (st, v) = s.delete(&format!("/api/sweeps/{other}"), &XRW);
+    assert_eq!(st, 409, "an open sweep is not deleted: {v}");
+
+    // Resumed: every trial queued again with no attempts, the rows kept, the sweep open.
+    let (st, v) = s.post(&format!("/api/sweeps/{id}/resume"), &[], &json!({}));
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["requeued"], 8);
+    assert_eq!(v["sweep"]["state"], "running", "it has rows already");
+    assert_eq!(v["sweep"]["trials"]["queued"], 8);
+    assert_eq!(v["sweep"]["episodes_done"], 2);
+    let (_, t) = s.get(&format!("/api/trials/{trial}"), &[]);
+    assert_eq!((t["state"].as_str(), t["attempts"].as_i64()), (Some("queued"), Some(0)), "{t}");
+    assert_eq!(s.claim(&[], "w", 0).map(|(_, _, g)| g["trial"]["id"].as_i64()), Some(Some(trial)), "the trial with rows comes first again");
+
+    // Deleted once cancelled again: the sweep, its trials and rows are gone; the other stays.
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/cancel"), &[], &json!({})).0, 200);
+    let (st, v) = s.delete(&format!("/api/sweeps/{id}"), &XRW);
+    assert_eq!(st, 200, "{v}");
+    assert_eq!((v["deleted"].as_i64(), v["trials"].as_u64(), v["episodes"].as_u64()), (Some(id), Some(8), Some(2)));
+    assert_eq!(s.get(&format!("/api/sweeps/{id}"), &[]).0, 404);
+    assert_eq!(s.get(&format!("/api/trials/{trial}"), &[]).0, 404);
+    assert_eq!(s.get(&format!("/api/trials/{trial}/episodes"), &[]).0, 404);
+    let (_, list) = s.get("/api/sweeps", &[]);
+    assert_eq!(list["sweeps"].as_array().unwrap().iter().map(|x| x["id"].as_i64().unwrap()).collect::<Vec<_>>(), [other]);
+    assert_eq!(s.delete(&format!("/api/sweeps/{id}"), &XRW).0, 404);
+}
+
+#[test]
+fn workers_lists_idle_and_busy_workers_and_status_counts_them() {
+    let s = TestServer::start();
+    assert_eq!(s.get("/api/workers", &[]).1["workers"], json!([]));
+    // An idle worker: its claim finds nothing (no sweep yet).
+    assert!(s.claim(&[("x-waddington-build", "9.9.9")], "idle-a", 3).is_none());
+    let (_, created) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    let id = created["id"].as_i64().unwrap();
+    let (lease, token, grant) = s.claim(&[("x-waddington-protocol", "2")], "busy-b", 1).unwrap();
+    let hb = [("x-lease-token", token.as_str()), ("x-waddington-worker", "busy-b"), ("x-waddington-build", "1.2.3")];
+    assert_eq!(s.post(&format!("/api/leases/{lease}/heartbeat"), &hb, &json!({})).0, 200);
+
+    let (st, v) = s.get("/api/workers", &[]);
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["connected"], 2);
+    let find = |name: &str| -> Value { v["workers"].as_array().unwrap().iter().find(|w| w["name"] == name).cloned().unwrap_or(Value::Null) };
+    let (idle, busy) = (find("idle-a"), find("busy-b"));
+    assert_eq!((idle["state"].as_str(), idle["slots"].clone(), idle["build"].as_str()), (Some("idle"), json!([3]), Some("9.9.9")), "{idle}");
+    assert_eq!(idle["trials"], json!([]));
+    assert_eq!((busy["state"].as_str(), busy["protocol"].as_u64(), busy["build"].as_str()), (Some("busy"), Some(2), Some("1.2.3")), "{busy}");
+    assert_eq!(busy["trials"], json!([{"trial_id": grant["trial"]["id"], "sweep_id": id, "slot": 1}]));
+    assert!(busy["connected"].as_bool().unwrap() && busy["last_contact_s_ago"].as_f64().unwrap() < 30.0);
+
+    let (_, st) = s.get(&format!("/api/sweeps/{id}"), &[]);
+    assert_eq!((st["workers_connected"].as_i64(), st["workers_running"].as_i64()), (Some(2), Some(1)), "{st}");
+    // A failed call does not count as a contact.
+    let bad = [("x-lease-token", "wrong"), ("x-waddington-worker", "stranger")];
+    assert_eq!(s.post(&format!("/api/leases/{lease}/heartbeat"), &bad, &json!({})).0, 409);
+    assert!(s.get("/api/workers", &[]).1["workers"].as_array().unwrap().iter().all(|w| w["name"] != "stranger"));
+}
