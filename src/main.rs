@@ -24,6 +24,12 @@ enum Command {
     Serve(cli::serve::ServeArgs),
     /// Run a worker that leases trials from a coordinator.
     Work(cli::work::WorkArgs),
+    /// A client of a coordinator: submit, validate, list, watch, cancel, resume, delete and
+    /// download sweeps over HTTP.
+    #[command(subcommand)]
+    Sweep(cli::client::SweepCommand),
+    /// The workers a coordinator has heard from, idle and busy.
+    Workers(cli::client::ServerArgs),
     /// Benchmarks that print measured figures.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -56,6 +62,8 @@ fn main() -> anyhow::Result<()> {
         Command::Train(args) => cli::train::run(args),
         Command::Serve(args) => cli::serve::run(args),
         Command::Work(args) => cli::work::run(args),
+        Command::Sweep(cmd) => cli::client::run(cmd),
+        Command::Workers(args) => cli::client::workers(args),
         Command::Bench(BenchCommand::Sim(args)) => cli::sim::bench(args),
         Command::Bench(BenchCommand::PpoPendulum(args)) => cli::train::bench_pendulum(args),
         Command::Bench(BenchCommand::Trial(args)) => cli::train::bench_trial(args),

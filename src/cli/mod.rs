@@ -3,6 +3,7 @@
 pub mod bench_fleet;
 pub mod bench_ingest;
 pub mod bench_soak;
+pub mod client;
 pub mod demo;
 pub mod serve;
 pub mod sim;

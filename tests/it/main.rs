@@ -4,6 +4,7 @@
 mod common;
 
 mod api_contract;
+mod cli_client;
 mod compose_file;
 mod dashboard_browser;
 mod dashboard_palette;

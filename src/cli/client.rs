@@ -1,0 +1,384 @@
+//! `waddington sweep …` and `waddington workers`: a command-line client of a coordinator over
+//! HTTP, for what the dashboard does — submit, validate, watch, cancel, resume, delete and
+//! download sweeps, and list the workers. Output is for people; `--json` prints the
+//! coordinator's answer as it came.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use serde_json::Value;
+
+/// Where the coordinator is and the tokens to present.
+#[derive(Args, Clone)]
+pub struct ServerArgs {
+    /// The coordinator's URL.
+    #[arg(long, env = "WADDINGTON_SERVER", default_value = "http://127.0.0.1:8080")]
+    pub server: String,
+    /// Admin token: needed to submit, validate, cancel, resume and delete when the coordinator
+    /// sets one; it also reads.
+    #[arg(long, env = "WADDINGTON_ADMIN_TOKEN", hide_env_values = true)]
+    pub admin_token: Option<String>,
+    /// Read token, when the coordinator sets one (`WADDINGTON_READ_TOKEN`).
+    #[arg(long, env = "WADDINGTON_READ_TOKEN", hide_env_values = true)]
+    pub read_token: Option<String>,
+    /// Print the coordinator's JSON answer instead of a summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Subcommand)]
+pub enum SweepCommand {
+    /// Create a sweep from a JSON definition (a file, or `-` for stdin); prints its id.
+    Submit {
+        file: PathBuf,
+        /// Then watch it to its end (as `sweep watch`).
+        #[arg(long)]
+        watch: bool,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Check a definition and print its trials, samples and estimated core-hours; stores nothing.
+    Validate {
+        file: PathBuf,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Every sweep, one line each.
+    List {
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// One sweep's state, trials and episodes.
+    Status {
+        id: i64,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Follow a sweep with a progress bar; exits 0 when it is done, 1 when it failed or was
+    /// cancelled.
+    Watch {
+        id: i64,
+        /// Seconds between polls.
+        #[arg(long, default_value_t = 2.0)]
+        interval_s: f64,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Cancel a sweep: its queued and running trials stop.
+    Cancel {
+        id: i64,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Requeue a sweep's cancelled and failed trials.
+    Resume {
+        id: i64,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Delete a finished sweep with everything stored for it.
+    Delete {
+        id: i64,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Write a sweep's episodes.csv, summary.json, trials.json, status.json and its figures
+    /// (SVG) into a directory.
+    Download {
+        id: i64,
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+}
+
+/// The coordinator, as this client calls it.
+struct Coordinator {
+    agent: ureq::Agent,
+    args: ServerArgs,
+}
+
+impl Coordinator {
+    fn new(args: &ServerArgs) -> Self {
+        let agent = ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(600))).build().into();
+        Coordinator { agent, args: ServerArgs { server: args.server.trim_end_matches('/').to_string(), ..args.clone() } }
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.args.server)
+    }
+
+    fn bearer(&self) -> Option<String> {
+        self.args.admin_token.as_ref().or(self.args.read_token.as_ref()).map(|t| format!("Bearer {t}"))
+    }
+
+    /// The JSON answer of a call, or an error naming the coordinator's reason.
+    fn call(&self, method: &str, path: &str, body: Option<&[u8]>) -> Result<Value> {
+        let url = self.url(path);
+        let auth = self.bearer();
+        let result = match (method, body) {
+            ("GET", _) => with_auth(self.agent.get(&url), auth).call(),
+            ("DELETE", _) => with_auth(self.agent.delete(&url), auth).header("X-Requested-With", "waddington-cli").call(),
+            (_, body) => with_auth(self.agent.post(&url), auth).header("Content-Type", "application/json").send(body.unwrap_or(b"{}")),
+        };
+        let mut resp = result.with_context(|| format!("cannot reach the coordinator at {}", self.args.server))?;
+        let status = resp.status().as_u16();
+        let text = resp.body_mut().read_to_string().unwrap_or_default();
+        let value: Value = serde_json::from_str(&text).unwrap_or(Value::String(text));
+        if (200..300).contains(&status) {
+            return Ok(value);
+        }
+        bail!("{method} {path}: {status} {}", explain(status, &value))
+    }
+
+    /// Streams a GET's body into `file`; false when the coordinator has nothing there (404,
+    /// or a sweep with no rows yet).
+    fn download(&self, path: &str, file: &Path) -> Result<bool> {
+        let mut resp = with_auth(self.agent.get(&self.url(path)), self.bearer()).call().with_context(|| format!("GET {path}"))?;
+        let status = resp.status().as_u16();
+        if status == 404 || status == 422 {
+            return Ok(false);
+        }
+        if !(200..300).contains(&status) {
+            let text = resp.body_mut().read_to_string().unwrap_or_default();
+            bail!("GET {path}: {status} {}", explain(status, &serde_json::from_str(&text).unwrap_or(Value::String(text))));
+        }
+        let mut out = std::fs::File::create(file).with_context(|| format!("create {}", file.display()))?;
+        std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), &mut out).with_context(|| format!("write {}", file.display()))?;
+        Ok(true)
+    }
+}
+
+fn with_auth<B>(r: ureq::RequestBuilder<B>, auth: Option<String>) -> ureq::RequestBuilder<B> {
+    match auth {
+        Some(a) => r.header("Authorization", &a),
+        None => r,
+    }
+}
+
+/// The coordinator's error body in words: its message and every field it names.
+fn explain(status: u16, v: &Value) -> String {
+    let mut out = v["message"].as_str().map(str::to_string).unwrap_or_else(|| v.to_string());
+    if let Some(fields) = v["fields"].as_array() {
+        for f in fields {
+            out.push_str(&format!("\n  {}: {}", f["field"].as_str().unwrap_or("?"), f["message"].as_str().unwrap_or("?")));
+        }
+    }
+    if status == 401 {
+        out.push_str(" (give --admin-token or --read-token, or set WADDINGTON_ADMIN_TOKEN / WADDINGTON_READ_TOKEN)");
+    }
+    out
+}
+
+fn read_definition(file: &Path) -> Result<Vec<u8>> {
+    if file == Path::new("-") {
+        let mut buf = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin(), &mut buf).context("read the definition from stdin")?;
+        return Ok(buf);
+    }
+    std::fs::read(file).with_context(|| format!("read {}", file.display()))
+}
+
+fn print_json(v: &Value) -> Result<()> {
+    println!("{}", serde_json::to_string_pretty(v)?);
+    Ok(())
+}
+
+/// One line of a sweep's status.
+fn status_line(s: &Value) -> String {
+    let t = &s["trials"];
+    let total = s["episodes_total"].as_f64().unwrap_or(0.0);
+    let done = s["episodes_done"].as_f64().unwrap_or(0.0);
+    format!(
+        "sweep {} {:?}: {}; trials {} done, {} running, {} queued, {} failed, {} cancelled of {}; episodes {} of {} ({:.1} %){}",
+        s["id"],
+        s["name"].as_str().unwrap_or(""),
+        s["state"].as_str().unwrap_or("?"),
+        t["done"],
+        t["running"],
+        t["queued"],
+        t["failed"],
+        t["cancelled"],
+        t["total"],
+        done,
+        total,
+        if total > 0.0 { 100.0 * done / total } else { 0.0 },
+        s["eta_s"].as_f64().filter(|e| *e > 0.0).map(|e| format!(", ETA {:.0} s", e)).unwrap_or_default(),
+    )
+}
+
+pub fn run(cmd: SweepCommand) -> Result<()> {
+    match cmd {
+        SweepCommand::Submit { file, watch, server } => {
+            let c = Coordinator::new(&server);
+            let v = c.call("POST", "/api/sweeps", Some(&read_definition(&file)?))?;
+            let id = v["id"].as_i64().context("the coordinator's answer has no sweep id")?;
+            if server.json {
+                print_json(&v)?;
+            } else {
+                eprintln!(
+                    "sweep {id} {:?} created: {} trials, {} episodes ({} simulated)",
+                    v["name"].as_str().unwrap_or(""),
+                    v["trials"],
+                    v["episodes_total"],
+                    v["episodes_simulated"]
+                );
+                println!("{id}");
+            }
+            if watch {
+                return watch_sweep(&c, id, 2.0);
+            }
+        }
+        SweepCommand::Validate { file, server } => {
+            let c = Coordinator::new(&server);
+            let v = c.call("POST", "/api/sweeps/validate", Some(&read_definition(&file)?))?;
+            if server.json {
+                print_json(&v)?;
+            } else {
+                println!(
+                    "valid: {} trials, {} episodes ({} simulated), {} samples simulated, ≈ {:.2} core-hours at {} samples/s per core",
+                    v["trials"],
+                    v["episodes_total"],
+                    v["episodes_simulated"],
+                    v["samples_simulated"],
+                    v["core_hours"].as_f64().unwrap_or(0.0),
+                    v["samples_per_core_s"]
+                );
+            }
+        }
+        SweepCommand::List { server } => {
+            let v = Coordinator::new(&server).call("GET", "/api/sweeps", None)?;
+            if server.json {
+                return print_json(&v);
+            }
+            for s in v["sweeps"].as_array().into_iter().flatten() {
+                println!("{}", status_line(s));
+            }
+        }
+        SweepCommand::Status { id, server } => {
+            let v = Coordinator::new(&server).call("GET", &format!("/api/sweeps/{id}"), None)?;
+            if server.json {
+                return print_json(&v);
+            }
+            println!("{}", status_line(&v));
+        }
+        SweepCommand::Watch { id, interval_s, server } => return watch_sweep(&Coordinator::new(&server), id, interval_s),
+        SweepCommand::Cancel { id, server } => lifecycle(&server, "POST", &format!("/api/sweeps/{id}/cancel"), |v| status_line(v))?,
+        SweepCommand::Resume { id, server } => lifecycle(&server, "POST", &format!("/api/sweeps/{id}/resume"), |v| {
+            format!("requeued {} trials; {}", v["requeued"], status_line(&v["sweep"]))
+        })?,
+        SweepCommand::Delete { id, server } => lifecycle(&server, "DELETE", &format!("/api/sweeps/{id}"), |v| {
+            format!("deleted sweep {}: {} trials, {} episode rows", v["deleted"], v["trials"], v["episodes"])
+        })?,
+        SweepCommand::Download { id, out, server } => download(&Coordinator::new(&server), id, &out)?,
+    }
+    Ok(())
+}
+
+fn lifecycle(server: &ServerArgs, method: &str, path: &str, say: impl Fn(&Value) -> String) -> Result<()> {
+    let v = Coordinator::new(server).call(method, path, Some(b"{}"))?;
+    if server.json {
+        return print_json(&v);
+    }
+    println!("{}", say(&v));
+    Ok(())
+}
+
+/// Polls the sweep with a progress bar of its episodes until it ends.
+fn watch_sweep(c: &Coordinator, id: i64, interval_s: f64) -> Result<()> {
+    use indicatif::{ProgressBar, ProgressStyle};
+    let bar = ProgressBar::new(0);
+    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let interval = Duration::from_secs_f64(interval_s.clamp(0.1, 3600.0));
+    let mut misses = 0;
+    loop {
+        let s = match c.call("GET", &format!("/api/sweeps/{id}"), None) {
+            Ok(s) => {
+                misses = 0;
+                s
+            }
+            // A coordinator restarting is not the end of the sweep: keep trying for a while.
+            Err(e) if misses < 30 && format!("{e:#}").contains("cannot reach") => {
+                misses += 1;
+                bar.set_message(format!("(coordinator unreachable, retrying: {e:#})"));
+                std::thread::sleep(interval);
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        bar.set_length(s["episodes_total"].as_u64().unwrap_or(0));
+        bar.set_position(s["episodes_done"].as_u64().unwrap_or(0));
+        let t = &s["trials"];
+        bar.set_message(format!(
+            "{}; trials {} done, {} running, {} queued, {} failed",
+            s["state"].as_str().unwrap_or("?"),
+            t["done"],
+            t["running"],
+            t["queued"],
+            t["failed"]
+        ));
+        match s["state"].as_str() {
+            Some("done") => {
+                bar.finish();
+                println!("{}", status_line(&s));
+                return Ok(());
+            }
+            Some(end @ ("failed" | "cancelled")) => {
+                bar.abandon();
+                println!("{}", status_line(&s));
+                bail!("sweep {id} ended {end}");
+            }
+            _ => std::thread::sleep(interval),
+        }
+    }
+}
+
+fn download(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
+    let status = c.call("GET", &format!("/api/sweeps/{id}"), None)?;
+    let trials = c.call("GET", &format!("/api/sweeps/{id}/trials"), None)?;
+    std::fs::write(out.join("status.json"), serde_json::to_string_pretty(&status)?)?;
+    std::fs::write(out.join("trials.json"), serde_json::to_string_pretty(&trials)?)?;
+    let mut written = vec!["status.json".to_string(), "trials.json".to_string()];
+    let mut files: Vec<(String, String)> =
+        vec![("episodes.csv".into(), format!("/api/sweeps/{id}/episodes.csv")), ("summary.json".into(), format!("/api/sweeps/{id}/summary"))];
+    for f in figures::Figure::ALL {
+        files.push((format!("{}.svg", f.name()), format!("/api/sweeps/{id}/figures/{}.svg", f.name())));
+    }
+    for (name, path) in files {
+        if c.download(&path, &out.join(&name))? {
+            written.push(name);
+        }
+    }
+    let mut stdout = std::io::stdout();
+    writeln!(stdout, "wrote {} files to {}: {}", written.len(), out.display(), written.join(", "))?;
+    Ok(())
+}
+
+/// `waddington workers`: the workers the coordinator has heard from.
+pub fn workers(server: ServerArgs) -> Result<()> {
+    let v = Coordinator::new(&server).call("GET", "/api/workers", None)?;
+    if server.json {
+        return print_json(&v);
+    }
+    println!("{} connected (heard from within {} s)", v["connected"], v["window_s"]);
+    for w in v["workers"].as_array().into_iter().flatten() {
+        let trials: Vec<String> =
+            w["trials"].as_array().into_iter().flatten().map(|t| format!("trial {} (sweep {})", t["trial_id"], t["sweep_id"])).collect();
+        println!(
+            "{} {}: slots {}, protocol {}, build {}, last contact {:.0} s ago{}",
+            w["name"].as_str().unwrap_or("?"),
+            w["state"].as_str().unwrap_or("?"),
+            w["slots"],
+            w["protocol"],
+            w["build"].as_str().unwrap_or("?"),
+            w["last_contact_s_ago"].as_f64().unwrap_or(f64::NAN),
+            if trials.is_empty() { String::new() } else { format!("; holds {}", trials.join(", ")) }
+        );
+    }
+    Ok(())
+}

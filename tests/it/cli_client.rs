@@ -1,0 +1,108 @@
+//! The command-line client against real processes: a coordinator with an admin token, two
+//! idle workers that `waddington workers` lists, and a sweep validated, submitted, watched to
+//! its end, downloaded, then another cancelled (watch fails), resumed (watch succeeds) and
+//! deleted — all through `waddington sweep …`.
+
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+
+use crate::common::{free_port, temp_dir, Coordinator, BIN};
+
+const ADMIN: &str = "cli-admin-token";
+
+fn cli(base: &str, token: Option<&str>, args: &[&str]) -> Output {
+    let mut cmd = Command::new(BIN);
+    cmd.args(args).env("WADDINGTON_SERVER", base).env_remove("WADDINGTON_READ_TOKEN").env_remove("WADDINGTON_ADMIN_TOKEN");
+    if let Some(t) = token {
+        cmd.env("WADDINGTON_ADMIN_TOKEN", t);
+    }
+    cmd.output().unwrap()
+}
+
+fn ok(out: &Output) -> String {
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "exit {}: {text}\nstderr: {}", out.status, String::from_utf8_lossy(&out.stderr));
+    text
+}
+
+#[test]
+fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_lists_workers() {
+    let dir = temp_dir("cli");
+    let c = Coordinator::start(&dir, free_port(), &["--admin-token", ADMIN]);
+    let b = c.base.clone();
+
+    // Two idle workers: both listed, idle, within the window.
+    let _w1 = c.worker("cli-a", &[]);
+    let _w2 = c.worker("cli-b", &[]);
+    let end = Instant::now() + Duration::from_secs(30);
+    let listed = loop {
+        let v: Value = serde_json::from_str(&ok(&cli(&b, None, &["workers", "--json"]))).unwrap();
+        if v["connected"] == 2 || Instant::now() > end {
+            break v;
+        }
+        std::thread::sleep(Duration::from_millis(300));
+    };
+    let names: Vec<&str> = listed["workers"].as_array().unwrap().iter().filter_map(|w| w["name"].as_str()).collect();
+    // A worker's name is its --name and its pid.
+    assert!(names.iter().any(|n| n.starts_with("cli-a:")) && names.iter().any(|n| n.starts_with("cli-b:")), "{listed}");
+    assert!(
+        listed["workers"].as_array().unwrap().iter().all(|w| w["state"] == "idle" && w["protocol"] == experiment::protocol::PROTOCOL_VERSION),
+        "{listed}"
+    );
+    assert!(ok(&cli(&b, None, &["workers"])).starts_with("2 connected"));
+
+    let def = dir.join("sweep.json");
+    std::fs::write(
+        &def,
+        json!({"name": "cli", "curricula": ["C1"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 50})
+            .to_string(),
+    )
+    .unwrap();
+    let def = def.to_str().unwrap();
+
+    // Validate: the count and cost, nothing stored; without the admin token a clear refusal.
+    let said = ok(&cli(&b, Some(ADMIN), &["sweep", "validate", def]));
+    assert!(said.starts_with("valid: 2 trials, 8 episodes (8 simulated), 400 samples simulated"), "{said}");
+    let refused = cli(&b, None, &["sweep", "submit", def]);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--admin-token"), "{}", String::from_utf8_lossy(&refused.stderr));
+    assert_eq!(ok(&cli(&b, None, &["sweep", "list"])), "", "nothing was stored");
+
+    // Submit, watch to the end (exit 0), download.
+    let id = ok(&cli(&b, Some(ADMIN), &["sweep", "submit", def])).trim().to_string();
+    let watched = ok(&cli(&b, None, &["sweep", "watch", &id, "--interval-s", "0.3"]));
+    assert!(watched.contains(": done;"), "{watched}");
+    let out = dir.join("download");
+    let said = ok(&cli(&b, None, &["sweep", "download", &id, "--out", out.to_str().unwrap()]));
+    assert!(said.contains("episodes.csv") && said.contains("waddington.svg"), "{said}");
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 8, "a header and 8 rows");
+    assert!(std::fs::read_to_string(out.join("waddington.svg")).unwrap().starts_with("<svg"));
+    let status: Value = serde_json::from_str(&std::fs::read_to_string(out.join("status.json")).unwrap()).unwrap();
+    assert_eq!(status["state"], "done");
+
+    // Another, cancelled at once: watch fails; resumed: watch succeeds; then deleted.
+    let long = dir.join("long.json");
+    std::fs::write(
+        &long,
+        json!({"name": "cli-2", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 2, "episodes": 4, "steps_per_episode": 50})
+            .to_string(),
+    )
+    .unwrap();
+    let id2 = ok(&cli(&b, Some(ADMIN), &["sweep", "submit", long.to_str().unwrap()])).trim().to_string();
+    ok(&cli(&b, Some(ADMIN), &["sweep", "cancel", &id2]));
+    let failed = cli(&b, None, &["sweep", "watch", &id2]);
+    assert!(!failed.status.success() && String::from_utf8_lossy(&failed.stderr).contains("ended cancelled"));
+    let said = ok(&cli(&b, Some(ADMIN), &["sweep", "resume", &id2]));
+    assert!(said.starts_with("requeued"), "{said}");
+    ok(&cli(&b, None, &["sweep", "watch", &id2, "--interval-s", "0.3"]));
+    let gone = cli(&b, Some(ADMIN), &["sweep", "delete", &id]);
+    assert!(ok(&gone).starts_with(&format!("deleted sweep {id}: 2 trials, 8 episode rows")));
+    let missing = cli(&b, None, &["sweep", "status", &id]);
+    assert!(!missing.status.success() && String::from_utf8_lossy(&missing.stderr).contains("404"));
+    let listed = ok(&cli(&b, None, &["sweep", "list"]));
+    assert_eq!(listed.lines().count(), 1, "{listed}");
+    assert!(listed.starts_with(&format!("sweep {id2} \"cli-2\": done")), "{listed}");
+}
