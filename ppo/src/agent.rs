@@ -129,7 +129,7 @@ impl Agent {
 
     /// The deterministic policy alone, for saving and replay.
     pub fn policy(&self) -> Policy {
-        Policy { pi: self.pi.clone(), log_std: self.log_std.clone(), obs_norm: self.obs_norm.clone() }
+        Policy { pi: self.pi.clone(), log_std: self.log_std.clone(), obs_norm: self.obs_norm.clone(), trial_spec: None }
     }
 
     /// Sizes of the 13 parameter arrays: policy (w1 b1 w2 b2 w3 b3), log-std, value (6).

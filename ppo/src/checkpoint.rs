@@ -63,6 +63,8 @@ impl Writer {
 /// Named tensors being read.
 pub(crate) struct Reader<'a> {
     st: SafeTensors<'a>,
+    /// The file's metadata (its `format` and any other entries).
+    pub meta: HashMap<String, String>,
 }
 
 impl<'a> Reader<'a> {
@@ -73,7 +75,7 @@ impl<'a> Reader<'a> {
         if meta.get("format").map(String::as_str) != Some(format) {
             return Err(PpoError::Format(format!("not a {format} file (format {:?})", meta.get("format"))));
         }
-        Ok(Reader { st: SafeTensors::deserialize(bytes).map_err(bad)? })
+        Ok(Reader { st: SafeTensors::deserialize(bytes).map_err(bad)?, meta })
     }
     fn raw(&self, name: &str, dtype: Dtype) -> Result<(Vec<usize>, &'a [u8]), PpoError> {
         let t = self.st.tensor(name).map_err(|e| PpoError::Format(format!("{name}: {e}")))?;

@@ -12,10 +12,10 @@ use sim::{BallState, Controller, HandEnv, ObjectSpec, SimConfig, TactileMode, TR
 
 #[derive(clap::Args)]
 pub struct SimArgs {
-    /// Study profile whose world to simulate: paper, authors, lift, lift-norm or lift-batch (the
-    /// last two have lift's world).
-    #[arg(long, default_value = "paper")]
-    pub profile: String,
+    /// Study profile whose world to simulate: paper (the default), authors, lift, lift-norm or
+    /// lift-batch (the last two have lift's world). A policy that names its trial brings its own.
+    #[arg(long)]
+    pub profile: Option<String>,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
     /// repeatable.
     #[arg(long = "world", value_name = "KEY=VALUE")]
@@ -29,12 +29,14 @@ pub struct SimArgs {
     /// lower, close, raise) or policy (a trained policy file, with --policy).
     #[arg(long, default_value = "lift")]
     pub controller: String,
-    /// Policy file (safetensors) for `--controller policy`.
+    /// Policy file (safetensors) for `--controller policy`. A policy saved by `train
+    /// --save-policy` or by a worker names its trial: its world, ball, tactile mode and episode
+    /// length are then used, and a flag that contradicts them is an error.
     #[arg(long)]
     pub policy: Option<PathBuf>,
-    /// Ball preset O1–O4; the --mass … --rot-damping flags override its values.
-    #[arg(long, default_value = "O1")]
-    pub object: String,
+    /// Ball preset O1–O4 (default O1); the --mass … --rot-damping flags override its values.
+    #[arg(long)]
+    pub object: Option<String>,
     #[arg(long)]
     pub mass: Option<f64>,
     #[arg(long)]
@@ -49,10 +51,10 @@ pub struct SimArgs {
     pub z_damping: Option<f64>,
     #[arg(long)]
     pub rot_damping: Option<f64>,
-    /// Tactile mode of the observation: none, 3d, normal or binary (the trace's pad columns
-    /// are the 3D force in every mode).
-    #[arg(long, default_value = "3d")]
-    pub tactile: String,
+    /// Tactile mode of the observation: none, 3d (the default), normal or binary (the trace's
+    /// pad columns are the 3D force in every mode).
+    #[arg(long)]
+    pub tactile: Option<String>,
     /// Seeds the reset noise and the random controller.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -72,9 +74,9 @@ pub struct SimArgs {
     pub ball_vz: f64,
     #[arg(long, default_value_t = 0.0)]
     pub ball_wy: f64,
-    /// Simulated time (s); 10 s = one episode of the paper's 1,000 steps of 10 ms.
-    #[arg(long, default_value_t = 10.0)]
-    pub seconds: f64,
+    /// Simulated time (s; default 10 s = one episode of the paper's 1,000 steps of 10 ms).
+    #[arg(long)]
+    pub seconds: Option<f64>,
     /// A trial's spec (JSON: experiment::TrialSpec, or `GET /api/trials/{id}`'s answer): the
     /// world, ball, tactile mode and episode length come from it, as in the trial's replays
     /// (which also use `--seed` 24301, experiment::replay::EVAL_SEED).
@@ -113,7 +115,8 @@ pub struct BenchSimArgs {
 }
 
 fn object_from(a: &SimArgs) -> anyhow::Result<ObjectSpec> {
-    let mut o = ObjectSpec::preset(&a.object).with_context(|| format!("unknown object {:?} (O1–O4)", a.object))?;
+    let id = a.object.as_deref().unwrap_or("O1");
+    let mut o = ObjectSpec::preset(id).with_context(|| format!("unknown object {id:?} (O1–O4)"))?;
     let overrides = [a.mass, a.radius, a.x_stiffness, a.x_damping, a.z_damping, a.rot_damping];
     if overrides.iter().any(Option::is_some) {
         o.id = format!("{}*", o.id);
@@ -184,9 +187,59 @@ fn trial_spec_from(path: &PathBuf) -> anyhow::Result<(SimConfig, ObjectSpec, Tac
     Ok((spec.sim_config(), spec.object.clone(), spec.tactile))
 }
 
+/// The trial a policy file names, if it names one.
+fn policy_trial(policy: &ppo::Policy, path: &std::path::Path) -> anyhow::Result<Option<experiment::TrialSpec>> {
+    let Some(json) = &policy.trial_spec else { return Ok(None) };
+    let spec: experiment::TrialSpec =
+        serde_json::from_str(json).with_context(|| format!("the trial named in {} is not a trial spec", path.display()))?;
+    Ok(Some(spec))
+}
+
+/// The world, ball, tactile mode and episode length of the policy's own trial; every flag
+/// given must agree with it (an error names both values).
+fn from_policy_trial(args: &SimArgs, spec: &experiment::TrialSpec) -> anyhow::Result<(SimConfig, ObjectSpec, TactileMode)> {
+    let config = spec.sim_config();
+    let mut clashes = Vec::new();
+    if let Some(p) = &args.profile {
+        if p != spec.profile.as_str() {
+            clashes.push(format!("--profile {p} (the policy was trained in {})", spec.profile.as_str()));
+        }
+    }
+    if let Some(t) = &args.tactile {
+        if t != spec.tactile.as_str() {
+            clashes.push(format!("--tactile {t} (the policy was trained with {})", spec.tactile.as_str()));
+        }
+    }
+    if let Some(o) = &args.object {
+        if o != &spec.object.id {
+            clashes.push(format!("--object {o} (the policy was trained with {})", spec.object.id));
+        }
+    }
+    if [args.mass, args.radius, args.x_stiffness, args.x_damping, args.z_damping, args.rot_damping].iter().any(Option::is_some) {
+        clashes.push(format!("a ball override (the policy was trained with ball {} as it was)", spec.object.id));
+    }
+    if let Some(sec) = args.seconds {
+        let trained = spec.steps_per_episode as f64 * config.control_dt_s;
+        if (sec - trained).abs() > 1e-9 {
+            clashes.push(format!("--seconds {sec} (the policy's episodes last {trained} s: {} steps)", spec.steps_per_episode));
+        }
+    }
+    if !args.world.is_empty() {
+        let changed = experiment::params::apply_assignments(&config, &args.world, "world").map_err(anyhow::Error::msg)?;
+        if changed != config {
+            clashes.push(format!("--world {} (the policy was trained in its trial's world)", args.world.join(" --world ")));
+        }
+    }
+    if !clashes.is_empty() {
+        bail!("the policy names its trial, and these flags contradict it: {}; drop them, or pass --trial-spec to choose", clashes.join("; "));
+    }
+    Ok((config, spec.object.clone(), spec.tactile))
+}
+
 pub fn run(args: SimArgs) -> anyhow::Result<()> {
+    let profile = args.profile.clone().unwrap_or_else(|| "paper".to_string());
     let world = || -> anyhow::Result<SimConfig> {
-        let c = experiment::params::apply_assignments(&world_from(&args.profile)?, &args.world, "world").map_err(anyhow::Error::msg)?;
+        let c = experiment::params::apply_assignments(&world_from(&profile)?, &args.world, "world").map_err(anyhow::Error::msg)?;
         let errors = c.validate();
         if !errors.is_empty() {
             bail!("invalid world: {}", errors.iter().map(|(f, m)| format!("world.{f}: {m}")).collect::<Vec<_>>().join("; "));
@@ -194,18 +247,29 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         Ok(c)
     };
     if args.step_response {
-        print_step_response(&args.profile, &world()?);
+        print_step_response(&profile, &world()?);
         return Ok(());
     }
-    let (config, object, tactile) = match &args.trial_spec {
-        Some(path) => trial_spec_from(path)?,
-        None => {
-            if !(args.seconds > 0.0 && args.seconds.is_finite()) {
+    let policy = match (args.controller.as_str(), &args.policy) {
+        ("policy", None) => bail!("policy controller needs --policy FILE"),
+        ("policy", Some(path)) => {
+            let policy = ppo::Policy::load(path).with_context(|| format!("loading policy {}", path.display()))?;
+            let trial = policy_trial(&policy, path)?;
+            Some((path, policy, trial))
+        }
+        _ => None,
+    };
+    let (config, object, tactile) = match (&args.trial_spec, policy.as_ref().and_then(|(_, _, t)| t.as_ref())) {
+        (Some(path), _) => trial_spec_from(path)?,
+        (None, Some(spec)) => from_policy_trial(&args, spec)?,
+        (None, None) => {
+            let seconds = args.seconds.unwrap_or(10.0);
+            if !(seconds > 0.0 && seconds.is_finite()) {
                 bail!("--seconds must be positive");
             }
             let mut config = world()?;
-            config.steps_per_episode = (args.seconds / config.control_dt_s).round().max(1.0) as u32;
-            (config, object_from(&args)?, tactile_from(&args.tactile)?)
+            config.steps_per_episode = (seconds / config.control_dt_s).round().max(1.0) as u32;
+            (config, object_from(&args)?, tactile_from(args.tactile.as_deref().unwrap_or("3d"))?)
         }
     };
     let steps = config.steps_per_episode;
@@ -213,10 +277,9 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         "idle" => Driver::Scripted(Controller::idle()),
         "random" => Driver::Scripted(Controller::random(args.seed)),
         "lift" => Driver::Scripted(Controller::lift(&config, &object)),
-        "policy" => match &args.policy {
-            None => bail!("policy controller needs --policy FILE"),
-            Some(path) => {
-                let policy = ppo::Policy::load(path).with_context(|| format!("loading policy {}", path.display()))?;
+        "policy" => match policy {
+            None => unreachable!("loaded above"),
+            Some((path, policy, _)) => {
                 if policy.obs_dim() != tactile.obs_dim() {
                     bail!(
                         "the policy in {} observes {} values but --tactile {} gives {}; pass the tactile mode it was trained with",

@@ -112,9 +112,9 @@ fn worker_killed_mid_trial_is_resumed_from_its_checkpoint_with_identical_data() 
     assert_eq!(t["attempts"], 1, "the expired lease counts one attempt: {t}");
     let log = second.log_text();
     let resumed_from: u64 = log
-        .split("resume from Some(")
+        .split("resuming after episode ")
         .nth(1)
-        .and_then(|rest| rest.split(')').next())
+        .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("the rescuer should resume from a checkpoint, log:\n{log}"));
     assert!(resumed_from > 0 && resumed_from.is_multiple_of(3) && resumed_from <= stored_at_kill, "resumed from {resumed_from}");
@@ -188,7 +188,7 @@ fn sigterm_checkpoints_and_releases_so_the_next_worker_resumes_without_an_attemp
     let mut second = c.worker("next", &[]);
     let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut second]);
     assert_eq!(s["state"], "done", "{s}");
-    assert!(second.log_text().contains("resume from Some("), "{}", second.log_text());
+    assert!(second.log_text().contains("resuming after episode "), "{}", second.log_text());
     assert_eq!(c.get(&format!("/api/trials/{trial}"))["episodes_stored"], 40);
 }
 

@@ -1,6 +1,6 @@
-//! A policy trained by `waddington train --save-policy` replays in `waddington sim
-//! --controller policy` deterministically (mean action), and a mismatched tactile mode is
-//! refused with a clear message. A trial run by a real worker uploads a replay at each
+//! A policy trained by `waddington train --save-policy` names its trial and replays in it with
+//! `waddington sim --controller policy` and no flags, deterministically (mean action); a flag
+//! that contradicts it is refused naming both values. A trial run by a real worker uploads a replay at each
 //! checkpoint and at the end, and its downloadable final policy replays in `sim` bit for bit
 //! as the uploaded trace.
 
@@ -17,16 +17,18 @@ fn run(args: &[&str]) -> std::process::Output {
 }
 
 #[test]
-fn trained_policy_replays_identically_and_checks_its_tactile_mode() {
+fn a_trained_policy_names_its_trial_replays_in_it_without_flags_and_refuses_contradicting_flags() {
     let dir = common::temp_dir("policy-replay");
     let policy = dir.join("policy.safetensors");
     let metrics = dir.join("metrics.csv");
     let out = run(&[
         "train",
+        "--profile",
+        "lift-norm",
         "--curriculum",
         "C2",
         "--tactile",
-        "3d",
+        "none",
         "--object",
         "O1",
         "--seed",
@@ -34,7 +36,7 @@ fn trained_policy_replays_identically_and_checks_its_tactile_mode() {
         "--episodes",
         "2",
         "--steps-per-episode",
-        "100",
+        "200",
         "--out",
         metrics.to_str().unwrap(),
         "--save-policy",
@@ -42,36 +44,39 @@ fn trained_policy_replays_identically_and_checks_its_tactile_mode() {
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 
-    let trace = |name: &str| {
+    let sim = |extra: &[&str], name: &str| {
         let path = dir.join(name);
-        let out = run(&[
-            "sim",
-            "--controller",
-            "policy",
-            "--policy",
-            policy.to_str().unwrap(),
-            "--tactile",
-            "3d",
-            "--seconds",
-            "2",
-            "--out",
-            path.to_str().unwrap(),
-        ]);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        std::fs::read_to_string(path).unwrap()
+        let mut args = vec!["sim", "--controller", "policy", "--policy", policy.to_str().unwrap(), "--out", path.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        (run(&args), path)
     };
-    let a = trace("a.csv");
-    let b = trace("b.csv");
-    assert_eq!(a.lines().count(), 1 + 200, "2 s of 10 ms control steps plus the header");
-    assert_eq!(a, b, "replay of the mean action is deterministic");
+    let trace = |extra: &[&str], name: &str| {
+        let (out, path) = sim(extra, name);
+        let said = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success(), "{said}");
+        (std::fs::read_to_string(path).unwrap(), said)
+    };
+    // No flags: the policy's own trial (lift-norm's world, No-tactile, 200-step episodes).
+    let (a, said) = trace(&[], "a.csv");
+    assert_eq!(a.lines().count(), 1 + 200, "the trial's 200 control steps plus the header");
+    assert!(said.contains("tactile=none") && said.contains("steps=200"), "{said}");
+    let (b, _) = trace(&["--profile", "lift-norm", "--tactile", "none", "--object", "O1", "--seconds", "2"], "b.csv");
+    assert_eq!(a, b, "flags that agree change nothing, and the replay of the mean action is deterministic");
     // The policy moves the hand: the palm does not stay where the idle hand holds it.
     let palm: Vec<f64> = a.lines().skip(1).map(|l| l.split(',').nth(7).unwrap().parse().unwrap()).collect();
     assert!(palm.iter().any(|z| (z - palm[0]).abs() > 1e-4), "the policy should act on the palm");
 
-    let refused = run(&["sim", "--controller", "policy", "--policy", policy.to_str().unwrap(), "--tactile", "none", "--out", "/dev/null"]);
-    assert!(!refused.status.success());
-    let msg = String::from_utf8_lossy(&refused.stderr);
-    assert!(msg.contains("observes 23 values") && msg.contains("gives 14"), "{msg}");
+    for (flags, names) in [
+        (vec!["--profile", "paper"], ["--profile paper", "lift-norm"]),
+        (vec!["--tactile", "3d"], ["--tactile 3d", "none"]),
+        (vec!["--seconds", "10"], ["--seconds 10", "200 steps"]),
+        (vec!["--world", "link_mass_kg=0.034"], ["--world link_mass_kg=0.034", "its trial's world"]),
+    ] {
+        let (refused, _) = sim(&flags, "refused.csv");
+        let msg = String::from_utf8_lossy(&refused.stderr);
+        assert!(!refused.status.success(), "{flags:?} should be refused");
+        assert!(names.iter().all(|n| msg.contains(n)), "{flags:?}: {msg}");
+    }
 }
 
 #[test]

@@ -431,7 +431,10 @@ struct LeaseFlags {
 
 fn run_leased(c: &Coordinator, config: &WorkerConfig, lease: LeaseGrant, shutdown: &AtomicBool) -> Result<(), ClientError> {
     let trial_id = lease.trial.id;
-    tracing::info!(trial_id = trial_id.0, lease = lease.lease.id.0, "leased trial (resume from {:?})", lease.checkpoint.as_ref().map(|c| c.episode));
+    match lease.checkpoint.as_ref() {
+        Some(c) => tracing::info!(trial_id = trial_id.0, lease = lease.lease.id.0, "leased trial, resuming after episode {}", c.episode),
+        None => tracing::info!(trial_id = trial_id.0, lease = lease.lease.id.0, "leased trial, starting at episode 1"),
+    }
     let resume = match &lease.checkpoint {
         None => None,
         Some(_) => match fetch_checkpoint(c, &lease.lease, config, shutdown) {

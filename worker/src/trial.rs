@@ -445,7 +445,7 @@ impl Learner {
             }
         }
         if sink.wants_replays() && (spec.replay_due(self.episodes_done) || control == Control::CheckpointAndStop) && control != Control::Stop {
-            let policy = self.agent.policy();
+            let policy = described(self.agent.policy(), spec);
             let after = sink.on_replay(&evaluate(spec, &policy, self.episodes_done), &policy);
             if control == Control::Continue {
                 control = after;
@@ -471,7 +471,13 @@ pub fn run_trial(spec: &TrialSpec, resume: Option<&Checkpoint>, sink: &mut dyn T
     }
     times.other = run_start.elapsed().saturating_sub(times.physics + times.policy + times.update);
     let episodes_done = learner.episodes_done;
-    Ok(TrialEnd { completed: episodes_done == spec.episodes, episodes_done, policy: learner.agent.policy(), times })
+    Ok(TrialEnd { completed: episodes_done == spec.episodes, episodes_done, policy: described(learner.agent.policy(), spec), times })
+}
+
+/// The policy with the trial it was trained in, so `sim --controller policy` replays it in
+/// that trial's world, ball, tactile mode and episode length without flags.
+fn described(policy: Policy, spec: &TrialSpec) -> Policy {
+    policy.with_trial_spec(serde_json::to_string(spec).expect("a trial spec serialises"))
 }
 
 /// One evaluation episode of `policy` (its mean action, clipped to [−1, 1] as training clips
