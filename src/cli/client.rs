@@ -267,7 +267,7 @@ pub fn run(cmd: SweepCommand) -> Result<()> {
             println!("{}", status_line(&v));
         }
         SweepCommand::Watch { id, interval_s, server } => return watch_sweep(&Coordinator::new(&server), id, interval_s),
-        SweepCommand::Cancel { id, server } => lifecycle(&server, "POST", &format!("/api/sweeps/{id}/cancel"), |v| status_line(v))?,
+        SweepCommand::Cancel { id, server } => lifecycle(&server, "POST", &format!("/api/sweeps/{id}/cancel"), status_line)?,
         SweepCommand::Resume { id, server } => lifecycle(&server, "POST", &format!("/api/sweeps/{id}/resume"), |v| {
             format!("requeued {} trials; {}", v["requeued"], status_line(&v["sweep"]))
         })?,
