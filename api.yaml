@@ -274,6 +274,47 @@ paths:
         '403': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/seeds:
+    post:
+      summary: Add seeds to a sweep that is not cancelled; their trials join its queue (forks planned among them as at creation).
+      description: '`seeds` is a list of new seeds, or a count of seeds after the sweep''s largest. A seed already in the sweep, a repeated seed, or a sweep past 10,000 trials is a 422 naming `seeds`; a cancelled sweep answers 409 (resume it first). A finished sweep is open again.'
+      security: [{admin: []}]
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [seeds]
+              additionalProperties: false
+              properties:
+                seeds:
+                  oneOf:
+                    - {type: integer, minimum: 1, maximum: 10000}
+                    - {type: array, minItems: 1, maxItems: 10000, items: {type: integer, minimum: 0}}
+      responses:
+        '200':
+          description: The trials added, the seeds, and the sweep's status.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [added, seeds, sweep]
+                properties:
+                  added: {type: integer, minimum: 0}
+                  seeds: {type: array, items: {type: integer}}
+                  sweep: {$ref: '#/components/schemas/SweepStatus'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '415': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/prune:
     post:
       summary: Delete the checkpoints of the sweep's finished trials (done, failed, cancelled).

@@ -53,6 +53,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("delete", "/api/sweeps/{id}"),
     ("post", "/api/sweeps/{id}/cancel"),
     ("post", "/api/sweeps/{id}/resume"),
+    ("post", "/api/sweeps/{id}/seeds"),
     ("post", "/api/sweeps/{id}/prune"),
     ("get", "/api/sweeps/{id}/trials"),
     ("get", "/api/sweeps/{id}/episodes.csv"),
@@ -165,6 +166,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/sweeps/validate", post(validate_sweep))
         .route("/api/sweeps/{id}", get(sweep_status).delete(delete_sweep))
         .route("/api/sweeps/{id}/resume", post(resume_sweep))
+        .route("/api/sweeps/{id}/seeds", post(extend_sweep))
         .route("/api/sweeps/{id}/cancel", post(cancel_sweep))
         .route("/api/sweeps/{id}/prune", post(prune_sweep))
         .route("/api/sweeps/{id}/trials", get(sweep_trials))

@@ -136,6 +136,42 @@ pub async fn resume_sweep(
     Ok(Json(json!({ "requeued": requeued, "sweep": status })))
 }
 
+/// `POST /api/sweeps/{id}/seeds`: a list of new seeds, or a count of seeds after the sweep's
+/// largest.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExtendRequest {
+    seeds: experiment::sweep::Seeds,
+}
+
+/// Adds seeds to a sweep: their trials join its queue.
+pub async fn extend_sweep(
+    _: AdminAuth,
+    _: NotCrossSite,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    ApiJson(req): ApiJson<ExtendRequest>,
+) -> ApiResult<Json<serde_json::Value>> {
+    use experiment::sweep::{Seeds, MAX_TRIALS};
+    let seeds: Vec<u64> = match req.seeds {
+        Seeds::Count(n) if n == 0 || n > MAX_TRIALS => return Err(ApiError::field("seeds", format!("a count must be 1 to {MAX_TRIALS}, got {n}"))),
+        Seeds::List(list) if list.is_empty() || list.len() as u64 > MAX_TRIALS => {
+            return Err(ApiError::field("seeds", format!("a list must hold 1 to {MAX_TRIALS} seeds")))
+        }
+        Seeds::List(list) => list,
+        Seeds::Count(n) => {
+            let status = state.store.sweep_status(SweepId(id)).await?;
+            let largest = status.definition["seeds"].as_array().into_iter().flatten().filter_map(|s| s.as_u64()).max().unwrap_or(0);
+            (largest + 1..=largest.saturating_add(n)).collect()
+        }
+    };
+    let added = state.store.extend_sweep(SweepId(id), &seeds, now_s()).await?;
+    state.events.touch(SweepId(id));
+    tracing::info!(sweep = id, added, "sweep extended by {} seeds", seeds.len());
+    let status = state.events.with_rates(state.store.sweep_status(SweepId(id)).await?);
+    Ok(Json(json!({ "added": added, "seeds": seeds, "sweep": status })))
+}
+
 /// Deletes a finished (done, failed or cancelled) sweep with its trials, rows, checkpoints and
 /// replays.
 pub async fn delete_sweep(

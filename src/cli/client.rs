@@ -1,6 +1,6 @@
 //! `waddington sweep …` and `waddington workers`: a command-line client of a coordinator over
-//! HTTP, for what the dashboard does — submit, validate, watch, cancel, resume, delete and
-//! download sweeps, and list the workers. Output is for people; `--json` prints the
+//! HTTP, for what the dashboard does — submit, validate, watch, cancel, resume, extend, delete
+//! and download sweeps, and list the workers. Output is for people; `--json` prints the
 //! coordinator's answer as it came.
 
 use std::io::Write;
@@ -76,6 +76,17 @@ pub enum SweepCommand {
     /// Requeue a sweep's cancelled and failed trials.
     Resume {
         id: i64,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Add seeds to a sweep: a count after its largest (`--more N`) or a list (`--seed S`,
+    /// repeatable).
+    Extend {
+        id: i64,
+        #[arg(long, conflicts_with = "seed")]
+        more: Option<u64>,
+        #[arg(long)]
+        seed: Vec<u64>,
         #[command(flatten)]
         server: ServerArgs,
     },
@@ -271,6 +282,18 @@ pub fn run(cmd: SweepCommand) -> Result<()> {
         SweepCommand::Resume { id, server } => lifecycle(&server, "POST", &format!("/api/sweeps/{id}/resume"), |v| {
             format!("requeued {} trials; {}", v["requeued"], status_line(&v["sweep"]))
         })?,
+        SweepCommand::Extend { id, more, seed, server } => {
+            let body = match more {
+                Some(n) => serde_json::json!({ "seeds": n }),
+                None if !seed.is_empty() => serde_json::json!({ "seeds": seed }),
+                None => bail!("give --more N or --seed S (repeatable)"),
+            };
+            let v = Coordinator::new(&server).call("POST", &format!("/api/sweeps/{id}/seeds"), Some(body.to_string().as_bytes()))?;
+            if server.json {
+                return print_json(&v);
+            }
+            println!("added {} trials for seeds {}; {}", v["added"], v["seeds"], status_line(&v["sweep"]));
+        }
         SweepCommand::Delete { id, server } => lifecycle(&server, "DELETE", &format!("/api/sweeps/{id}"), |v| {
             format!("deleted sweep {}: {} trials, {} episode rows", v["deleted"], v["trials"], v["episodes"])
         })?,

@@ -1,7 +1,7 @@
 //! The command-line client against real processes: a coordinator with an admin token, two
 //! idle workers that `waddington workers` lists, and a sweep validated, submitted, watched to
-//! its end, downloaded, then another cancelled (watch fails), resumed (watch succeeds) and
-//! deleted — all through `waddington sweep …`.
+//! its end, downloaded, then another cancelled (watch fails), resumed, extended by a seed
+//! (watch succeeds), and the first deleted — all through `waddington sweep …`.
 
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -97,6 +97,8 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
     assert!(!failed.status.success() && String::from_utf8_lossy(&failed.stderr).contains("ended cancelled"));
     let said = ok(&cli(&b, Some(ADMIN), &["sweep", "resume", &id2]));
     assert!(said.starts_with("requeued"), "{said}");
+    let said = ok(&cli(&b, Some(ADMIN), &["sweep", "extend", &id2, "--more", "1"]));
+    assert!(said.starts_with("added 1 trials for seeds [3]"), "{said}");
     ok(&cli(&b, None, &["sweep", "watch", &id2, "--interval-s", "0.3"]));
     let gone = cli(&b, Some(ADMIN), &["sweep", "delete", &id]);
     assert!(ok(&gone).starts_with(&format!("deleted sweep {id}: 2 trials, 8 episode rows")));

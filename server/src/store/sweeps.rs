@@ -97,40 +97,7 @@ impl Store {
         .bind(now)
         .fetch_one(&mut *tx)
         .await?;
-        let mut cells: HashMap<(&str, String, &str, String, &str), usize> = HashMap::new();
-        let mut ids: Vec<TrialId> = Vec::with_capacity(trials.len());
-        for ((idx, spec), fork) in trials.iter().enumerate().zip(&forks) {
-            let spec_json = json_text(spec)?;
-            let key = (spec.variant.as_str(), spec.object.id.clone(), spec.tactile.as_str(), spec.curriculum.id.clone(), spec.lr_schedule.as_str());
-            let next = cells.len();
-            let cell = *cells.entry(key).or_insert(next);
-            // A parent precedes its branches in the queue, so its id is known here.
-            let parent = fork.map(|f| ids[f.parent]);
-            let trial_id: TrialId = sqlx::query_scalar(
-                "INSERT INTO trials (sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at,
-                     fork_parent, fork_episode, fork_state)
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
-            )
-            .bind(id)
-            .bind(idx as i64)
-            .bind(cell as i64)
-            .bind(&spec.variant)
-            .bind(&spec.curriculum.id)
-            .bind(spec.tactile.as_str())
-            .bind(&spec.object.id)
-            .bind(spec.seed as i64)
-            .bind(spec.lr_schedule.as_str())
-            .bind(spec.object.desired_lift_mm())
-            .bind(&spec_json)
-            .bind(spec.episodes as i64)
-            .bind(now)
-            .bind(parent)
-            .bind(fork.map(|f| f.episode as i64))
-            .bind(fork.map(|_| FORK_WAITING))
-            .fetch_one(&mut *tx)
-            .await?;
-            ids.push(trial_id);
-        }
+        insert_trials(&mut tx, id, &trials, &forks, 0, now).await?;
         tx.commit().await?;
         Ok(id)
     }
@@ -294,6 +261,53 @@ impl Store {
         Ok(requeued)
     }
 
+    /// Adds `seeds` to a sweep that is not cancelled: their trials are appended to its queue
+    /// (forks planned among them as at creation), its definition lists them, and a finished
+    /// sweep is open again. Returns the trials added.
+    pub async fn extend_sweep(&self, id: SweepId, seeds: &[u64], now: f64) -> StoreResult<u64> {
+        let mut tx = self.begin_immediate().await?;
+        let row: Option<(SweepState, String)> =
+            sqlx::query_as("SELECT state, definition FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
+        let (state, definition) = row.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
+        if state == SweepState::Cancelled {
+            return Err(StoreError::Conflict(format!("sweep {id} is cancelled: resume it before adding seeds")));
+        }
+        let mut def: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        let field = |message: String| StoreError::field("seeds", message);
+        if let Some(s) = seeds.iter().find(|s| def.seeds.contains(s)) {
+            return Err(field(format!("seed {s} is already in the sweep")));
+        }
+        let mut unique = seeds.to_vec();
+        unique.sort_unstable();
+        unique.dedup();
+        if unique.len() != seeds.len() {
+            return Err(field("a seed is listed twice".into()));
+        }
+        let first = def.expand().len();
+        def.seeds.extend_from_slice(seeds);
+        let trials = def.expand();
+        if trials.len() as u64 > experiment::sweep::MAX_TRIALS {
+            return Err(field(format!("the sweep would have {} trials; at most {} are allowed", trials.len(), experiment::sweep::MAX_TRIALS)));
+        }
+        let forks = def.forks(&trials);
+        insert_trials(&mut tx, id, &trials, &forks, first, now).await?;
+        sqlx::query(
+            "UPDATE sweeps SET definition = ?, trial_count = ?, finished_at = NULL,
+                 state = CASE WHEN state IN (?, ?) THEN ? ELSE state END
+             WHERE id = ?",
+        )
+        .bind(json_text(&def)?)
+        .bind(trials.len() as i64)
+        .bind(SweepState::Done)
+        .bind(SweepState::Failed)
+        .bind(SweepState::Running)
+        .bind(id)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok((trials.len() - first) as u64)
+    }
+
     /// Deletes a sweep that is not open, with everything stored for it; (trials, episode rows).
     pub async fn delete_sweep(&self, id: SweepId) -> StoreResult<(u64, u64)> {
         let mut tx = self.begin_immediate().await?;
@@ -361,4 +375,62 @@ impl Store {
         .await?;
         Ok(())
     }
+}
+
+/// Inserts `trials[first..]` of sweep `id` (`trials` is the whole sweep, expanded, and `forks`
+/// its plan): cells are numbered over the whole sweep in queue order, and a parent precedes its
+/// branches, so every fork parent is an earlier trial of the same sweep.
+async fn insert_trials(
+    tx: &mut WriteTx,
+    id: SweepId,
+    trials: &[experiment::TrialSpec],
+    forks: &[Option<experiment::fork::Fork>],
+    first: usize,
+    now: f64,
+) -> StoreResult<()> {
+    let mut cells: HashMap<(&str, String, &str, String, &str), usize> = HashMap::new();
+    let mut ids: Vec<Option<TrialId>> = vec![None; trials.len()];
+    if first > 0 {
+        let known: Vec<(i64, TrialId)> = sqlx::query_as("SELECT idx, id FROM trials WHERE sweep_id = ?").bind(id).fetch_all(&mut **tx).await?;
+        for (idx, trial_id) in known {
+            if let Some(slot) = ids.get_mut(idx as usize) {
+                *slot = Some(trial_id);
+            }
+        }
+    }
+    for ((idx, spec), fork) in trials.iter().enumerate().zip(forks) {
+        let key = (spec.variant.as_str(), spec.object.id.clone(), spec.tactile.as_str(), spec.curriculum.id.clone(), spec.lr_schedule.as_str());
+        let next = cells.len();
+        let cell = *cells.entry(key).or_insert(next);
+        if idx < first {
+            continue;
+        }
+        let spec_json = json_text(spec)?;
+        let parent = fork.and_then(|f| ids[f.parent]);
+        let trial_id: TrialId = sqlx::query_scalar(
+            "INSERT INTO trials (sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at,
+                 fork_parent, fork_episode, fork_state)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+        )
+        .bind(id)
+        .bind(idx as i64)
+        .bind(cell as i64)
+        .bind(&spec.variant)
+        .bind(&spec.curriculum.id)
+        .bind(spec.tactile.as_str())
+        .bind(&spec.object.id)
+        .bind(spec.seed as i64)
+        .bind(spec.lr_schedule.as_str())
+        .bind(spec.object.desired_lift_mm())
+        .bind(&spec_json)
+        .bind(spec.episodes as i64)
+        .bind(now)
+        .bind(parent)
+        .bind(fork.map(|f| f.episode as i64))
+        .bind(fork.map(|_| FORK_WAITING))
+        .fetch_one(&mut **tx)
+        .await?;
+        ids[idx] = Some(trial_id);
+    }
+    Ok(())
 }

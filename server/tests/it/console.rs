@@ -114,3 +114,42 @@ fn workers_lists_idle_and_busy_workers_and_status_counts_them() {
     assert_eq!(s.post(&format!("/api/leases/{lease}/heartbeat"), &bad, &json!({})).0, 409);
     assert!(s.get("/api/workers", &[]).1["workers"].as_array().unwrap().iter().all(|w| w["name"] != "stranger"));
 }
+
+#[test]
+fn seeds_are_added_to_a_sweep_with_their_forks_and_bad_ones_are_named() {
+    let s = TestServer::start();
+    let def =
+        json!({"name": "x", "curricula": ["C3", "C4"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 8, "steps_per_episode": 50});
+    let (_, created) = s.post("/api/sweeps", &[], &def);
+    let id = created["id"].as_i64().unwrap();
+
+    // A count adds the seeds after the largest; their trials fork among themselves.
+    let (st, v) = s.post(&format!("/api/sweeps/{id}/seeds"), &[], &json!({"seeds": 1}));
+    assert_eq!(st, 200, "{v}");
+    assert_eq!((v["added"].as_u64(), v["seeds"].clone()), (Some(2), json!([2])));
+    assert_eq!((v["sweep"]["trials"]["total"].as_u64(), v["sweep"]["episodes_total"].as_u64()), (Some(4), Some(32)));
+    assert_eq!(v["sweep"]["definition"]["seeds"], json!([1, 2]));
+    assert_eq!(v["sweep"]["episodes_simulated"], 32 - 2 * 4, "C4 forks from C3 at the switch on both seeds");
+    let (_, trials) = s.get(&format!("/api/sweeps/{id}/trials"), &[]);
+    let trials = trials["trials"].as_array().unwrap();
+    let of = |seed: u64, c: &str| trials.iter().find(|t| t["seed"] == seed && t["curriculum"] == c).unwrap().clone();
+    assert_eq!(of(2, "C4")["fork_parent"], of(2, "C3")["id"], "{trials:?}");
+    assert_eq!(of(1, "C4")["fork_parent"], of(1, "C3")["id"]);
+
+    // Bad seeds are named and change nothing.
+    for (body, why) in
+        [(json!({"seeds": [2]}), "already"), (json!({"seeds": [7, 7]}), "twice"), (json!({"seeds": 0}), "count"), (json!({"seeds": []}), "list")]
+    {
+        let (st, v) = s.post(&format!("/api/sweeps/{id}/seeds"), &[], &body);
+        assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("seeds")), "{body}: {v}");
+        assert!(v["fields"][0]["message"].as_str().unwrap().contains(why), "{body}: {v}");
+    }
+    let (st, v) = s.post(&format!("/api/sweeps/{id}/seeds"), &[], &json!({"seeds": [3], "extra": 1}));
+    assert_eq!(st, 422, "an unknown key: {v}");
+    assert_eq!(s.get(&format!("/api/sweeps/{id}"), &[]).1["trials"]["total"], 4);
+
+    // A cancelled sweep is resumed before it grows.
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/cancel"), &[], &json!({})).0, 200);
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/seeds"), &[], &json!({"seeds": [3]})).0, 409);
+    assert_eq!(s.post("/api/sweeps/99/seeds", &[], &json!({"seeds": [3]})).0, 404);
+}
