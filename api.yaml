@@ -292,7 +292,7 @@ paths:
                 seeds:
                   oneOf:
                     - {type: integer, minimum: 1, maximum: 10000}
-                    - {type: array, minItems: 1, maxItems: 10000, items: {type: integer, minimum: 0}}
+                    - {type: array, minItems: 1, maxItems: 10000, items: {type: integer, minimum: 0, maximum: 1099511627776}}
       responses:
         '200':
           description: The trials added, the seeds, and the sweep's status.

@@ -165,6 +165,9 @@ pub async fn extend_sweep(
             (largest + 1..=largest.saturating_add(n)).collect()
         }
     };
+    if let Some(s) = seeds.iter().find(|&&s| s > experiment::sweep::MAX_SEED) {
+        return Err(ApiError::field("seeds", format!("a seed must be at most {}, got {s}", experiment::sweep::MAX_SEED)));
+    }
     let added = state.store.extend_sweep(SweepId(id), &seeds, now_s()).await?;
     state.events.touch(SweepId(id));
     tracing::info!(sweep = id, added, "sweep extended by {} seeds", seeds.len());

@@ -137,9 +137,13 @@ fn seeds_are_added_to_a_sweep_with_their_forks_and_bad_ones_are_named() {
     assert_eq!(of(1, "C4")["fork_parent"], of(1, "C3")["id"]);
 
     // Bad seeds are named and change nothing.
-    for (body, why) in
-        [(json!({"seeds": [2]}), "already"), (json!({"seeds": [7, 7]}), "twice"), (json!({"seeds": 0}), "count"), (json!({"seeds": []}), "list")]
-    {
+    for (body, why) in [
+        (json!({"seeds": [2]}), "already"),
+        (json!({"seeds": [7, 7]}), "twice"),
+        (json!({"seeds": 0}), "count"),
+        (json!({"seeds": []}), "list"),
+        (json!({"seeds": [u64::MAX]}), "at most"),
+    ] {
         let (st, v) = s.post(&format!("/api/sweeps/{id}/seeds"), &[], &body);
         assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("seeds")), "{body}: {v}");
         assert!(v["fields"][0]["message"].as_str().unwrap().contains(why), "{body}: {v}");
