@@ -215,8 +215,11 @@ fn replays_come_at_each_checkpoint_and_the_end_and_leave_the_metrics_unchanged()
         // The same policy replays the same episode: the replay is a function of the policy.
         assert_eq!(evaluate(&spec, policy, r.episode), *r);
     }
-    // The checkpoint's policy is the one that played its replay; the last is the trial's.
-    assert_eq!(replays[0].1, rec.checkpoints[0].policy().unwrap());
+    // The checkpoint's policy is the one that played its replay, named by the trial; the last
+    // is the trial's.
+    let named = serde_json::to_string(&spec).unwrap();
+    assert_eq!(replays[0].1.trial_spec.as_deref(), Some(named.as_str()), "a replay's policy names its trial");
+    assert_eq!(replays[0].1, rec.checkpoints[0].policy().unwrap().with_trial_spec(named));
     assert_eq!(replays[2].1, end.policy);
     assert_ne!(replays[0].0.frames, replays[2].0.frames, "the policy changed between checkpoints");
     // The ball starts at rest on the floor: its first frame is near z = radius.
