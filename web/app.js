@@ -199,7 +199,8 @@ function progress(status) {
     h("span", { class: "episodes-done" }, "episodes ", h("b", {}, `${epDone.toLocaleString()} / ${epTotal.toLocaleString()}`), ` (${fmt(epPct, 1)} %)`),
     h("span", {}, "throughput ", h("b", {}, `${fmt(status.throughput_episodes_per_s, 2)} episodes/s`)),
     h("span", {}, "ETA ", h("b", {}, status.state === "done" ? "finished" : duration(status.eta_s))),
-    h("span", {}, "workers ", h("b", { class: "workers" }, String(status.workers_connected ?? 0))));
+    h("span", { title: "workers running this sweep's trials, of those connected to the coordinator" }, "workers ",
+      h("b", { class: "workers" }, `${status.workers_running ?? status.workers_connected ?? 0} of ${status.workers_connected ?? 0}`)));
   return h("div", { class: "progress", "data-sweep": status.id }, bar, legend, episodes, stats);
 }
 
