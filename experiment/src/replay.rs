@@ -105,15 +105,8 @@ impl Frames for Vec<Vec<f32>> {
 /// A replay's frames checked as they are parsed and counted, never held: a frame that is not
 /// [`REPLAY_COLUMNS`]`.len()` finite numbers ends the parse there, so an upload of the wrong
 /// shape costs its text and nothing more, whatever its size.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(into = "usize")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CheckedFrames(pub usize);
-
-impl From<CheckedFrames> for usize {
-    fn from(f: CheckedFrames) -> usize {
-        f.0
-    }
-}
 
 impl Frames for CheckedFrames {
     fn count(&self) -> usize {

@@ -152,23 +152,7 @@ pub async fn extend_sweep(
     ApiPath(id): ApiPath<i64>,
     ApiJson(req): ApiJson<ExtendRequest>,
 ) -> ApiResult<Json<serde_json::Value>> {
-    use experiment::sweep::{Seeds, MAX_TRIALS};
-    let seeds: Vec<u64> = match req.seeds {
-        Seeds::Count(n) if n == 0 || n > MAX_TRIALS => return Err(ApiError::field("seeds", format!("a count must be 1 to {MAX_TRIALS}, got {n}"))),
-        Seeds::List(list) if list.is_empty() || list.len() as u64 > MAX_TRIALS => {
-            return Err(ApiError::field("seeds", format!("a list must hold 1 to {MAX_TRIALS} seeds")))
-        }
-        Seeds::List(list) => list,
-        Seeds::Count(n) => {
-            let status = state.store.sweep_status(SweepId(id)).await?;
-            let largest = status.definition["seeds"].as_array().into_iter().flatten().filter_map(|s| s.as_u64()).max().unwrap_or(0);
-            (largest + 1..=largest.saturating_add(n)).collect()
-        }
-    };
-    if let Some(s) = seeds.iter().find(|&&s| s > experiment::sweep::MAX_SEED) {
-        return Err(ApiError::field("seeds", format!("a seed must be at most {}, got {s}", experiment::sweep::MAX_SEED)));
-    }
-    let added = state.store.extend_sweep(SweepId(id), &seeds, now_s()).await?;
+    let (added, seeds) = state.store.extend_sweep(SweepId(id), &req.seeds, now_s()).await?;
     state.events.touch(SweepId(id));
     tracing::info!(sweep = id, added, "sweep extended by {} seeds", seeds.len());
     let status = state.events.with_rates(state.store.sweep_status(SweepId(id)).await?);

@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 
-use experiment::sweep::SweepDef;
+use experiment::sweep::{Seeds, SweepDef, MAX_SEED, MAX_TRIALS};
 use serde::Serialize;
 
 use super::{json_text, Store, StoreError, StoreResult, WriteTx};
@@ -261,10 +261,11 @@ impl Store {
         Ok(requeued)
     }
 
-    /// Adds `seeds` to a sweep that is not cancelled: their trials are appended to its queue
-    /// (forks planned among them as at creation), its definition lists them, and a finished
-    /// sweep is open again. Returns the trials added.
-    pub async fn extend_sweep(&self, id: SweepId, seeds: &[u64], now: f64) -> StoreResult<u64> {
+    /// Adds seeds to a sweep that is not cancelled — a list, or a count of seeds after its
+    /// largest: their trials are appended to its queue (forks planned among them as at
+    /// creation), its definition lists them, and a finished sweep is open again. Returns the
+    /// trials added and the seeds.
+    pub async fn extend_sweep(&self, id: SweepId, given: &Seeds, now: f64) -> StoreResult<(u64, Vec<u64>)> {
         let mut tx = self.begin_immediate().await?;
         let row: Option<(SweepState, String)> =
             sqlx::query_as("SELECT state, definition FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
@@ -274,6 +275,20 @@ impl Store {
         }
         let mut def: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
         let field = |message: String| StoreError::field("seeds", message);
+        let seeds: Vec<u64> = match given {
+            Seeds::Count(n) if *n == 0 || *n > MAX_TRIALS => return Err(field(format!("a count must be 1 to {MAX_TRIALS}, got {n}"))),
+            Seeds::List(list) if list.is_empty() || list.len() as u64 > MAX_TRIALS => {
+                return Err(field(format!("a list must hold 1 to {MAX_TRIALS} seeds")))
+            }
+            Seeds::List(list) => list.clone(),
+            Seeds::Count(n) => {
+                let largest = def.seeds.iter().copied().max().unwrap_or(0);
+                (largest + 1..=largest.saturating_add(*n)).collect()
+            }
+        };
+        if let Some(s) = seeds.iter().find(|&&s| s > MAX_SEED) {
+            return Err(field(format!("a seed must be at most {MAX_SEED}, got {s}")));
+        }
         if let Some(s) = seeds.iter().find(|s| def.seeds.contains(s)) {
             return Err(field(format!("seed {s} is already in the sweep")));
         }
@@ -284,10 +299,10 @@ impl Store {
             return Err(field("a seed is listed twice".into()));
         }
         let first = def.expand().len();
-        def.seeds.extend_from_slice(seeds);
+        def.seeds.extend_from_slice(&seeds);
         let trials = def.expand();
-        if trials.len() as u64 > experiment::sweep::MAX_TRIALS {
-            return Err(field(format!("the sweep would have {} trials; at most {} are allowed", trials.len(), experiment::sweep::MAX_TRIALS)));
+        if trials.len() as u64 > MAX_TRIALS {
+            return Err(field(format!("the sweep would have {} trials; at most {MAX_TRIALS} are allowed", trials.len())));
         }
         let forks = def.forks(&trials);
         insert_trials(&mut tx, id, &trials, &forks, first, now).await?;
@@ -305,7 +320,7 @@ impl Store {
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
-        Ok((trials.len() - first) as u64)
+        Ok(((trials.len() - first) as u64, seeds))
     }
 
     /// Deletes a sweep that is not open, with everything stored for it; (trials, episode rows).
