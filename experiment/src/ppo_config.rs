@@ -77,6 +77,10 @@ pub struct PpoConfig {
     /// exceeds 1.5 × this (SB3's `target_kl`; the minibatch that crosses it takes no step);
     /// none by default, as in PPO1.
     pub target_kl: Option<f64>,
+    /// Apply `target_kl` to the first this many updates only, then no limit (a limit on the
+    /// early updates, where a policy can walk away from the ball before it finds a lift); none:
+    /// every update.
+    pub target_kl_updates: Option<u64>,
     /// The learner sees each reward times this (the value targets and the value loss are in
     /// these units; episode metrics are not). 1 in SPEC §4; a fixed stand-in for SB3's
     /// `VecNormalize(norm_reward=True)`, which divides by the running s.d. of the discounted return.
@@ -108,6 +112,7 @@ impl Default for PpoConfig {
             lr_phase_end_samples: Vec::new(),
             log_std_range: None,
             target_kl: None,
+            target_kl_updates: None,
             reward_scale: 1.0,
             backprop: Backprop::Fused,
         }
@@ -137,6 +142,11 @@ impl PpoConfig {
         }
         if let Some(kl) = self.target_kl {
             range("target_kl", kl, 1e-9, 10.0);
+        }
+        match (self.target_kl, self.target_kl_updates) {
+            (_, Some(0)) => errors.push(("target_kl_updates", "must be at least 1 (none: every update)".to_string())),
+            (None, Some(_)) => errors.push(("target_kl_updates", "needs target_kl (the limit it applies)".to_string())),
+            _ => {}
         }
         if !(1..=1024).contains(&self.hidden) {
             errors.push(("hidden", format!("must be 1 to 1024, got {}", self.hidden)));

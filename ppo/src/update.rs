@@ -98,7 +98,9 @@ impl Agent {
         let mut sums = UpdateStats::default();
         // Option: SB3's target_kl. The minibatch's KL is of the parameters before its step, so
         // the one that crosses the limit takes no step and the epochs end there.
-        let kl_limit = cfg.target_kl.map(|kl| 1.5 * kl);
+        // `target_kl_updates` keeps the limit to the first updates only.
+        let limited = cfg.target_kl_updates.is_none_or(|n| self.updates < n);
+        let kl_limit = cfg.target_kl.filter(|_| limited).map(|kl| 1.5 * kl);
         'epochs: for _epoch in 0..cfg.epochs {
             shuffle(&mut order, &mut self.rng);
             for chunk in order.chunks_exact(mb) {
@@ -225,6 +227,30 @@ mod tests {
         assert!(max_diff(&before, &capped.pi) > 0.0, "the first minibatch (KL 0) takes its step");
         let loose = Agent::new(23, 7, cfg(Some(10.0)), 5).unwrap().update(&r, 1.0).unwrap();
         assert_eq!(loose, full, "a limit never reached changes nothing");
+    }
+
+    #[test]
+    fn target_kl_updates_limits_the_first_updates_only() {
+        let cfg = |target_kl, target_kl_updates| PpoConfig { learning_rate: 1e-2, target_kl, target_kl_updates, ..PpoConfig::default() };
+        let r = random_rollout(3);
+        let mut early = Agent::new(23, 7, cfg(Some(1e-4), Some(2)), 5).unwrap();
+        let mut always = Agent::new(23, 7, cfg(Some(1e-4), None), 5).unwrap();
+        for update in 0..2 {
+            let (a, b) = (early.update(&r, 1.0).unwrap(), always.update(&r, 1.0).unwrap());
+            assert_eq!(a, b, "update {update}: inside the first two, as target_kl alone");
+            assert!(a.minibatch_steps < 32, "update {update}: the limit acts: {a:?}");
+        }
+        let third = early.update(&r, 1.0).unwrap();
+        assert_eq!(third.minibatch_steps, 32, "the third update runs every epoch: {third:?}");
+        assert!(always.update(&r, 1.0).unwrap().minibatch_steps < 32);
+    }
+
+    #[test]
+    fn target_kl_updates_needs_a_limit_and_a_positive_count() {
+        let fields = |c: PpoConfig| c.validate().into_iter().map(|(f, _)| f).collect::<Vec<_>>();
+        assert_eq!(fields(PpoConfig { target_kl_updates: Some(5), ..PpoConfig::default() }), ["target_kl_updates"]);
+        assert_eq!(fields(PpoConfig { target_kl: Some(0.01), target_kl_updates: Some(0), ..PpoConfig::default() }), ["target_kl_updates"]);
+        assert!(fields(PpoConfig { target_kl: Some(0.01), target_kl_updates: Some(75), ..PpoConfig::default() }).is_empty());
     }
 
     #[test]
