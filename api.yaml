@@ -81,8 +81,13 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps:
     get:
-      summary: Every sweep, newest first, with its status.
+      summary: Every sweep, newest first, with its status; optionally only those in one state and/or with one tag.
+      parameters:
+        - {name: state, in: query, required: false, schema: {type: string, enum: [queued, running, done, failed, cancelled]}, description: 'only sweeps in this state (another value: 422 naming state)'}
+        - {name: tag, in: query, required: false, schema: {type: string}, description: only sweeps with this tag}
       responses:
+        '400': {$ref: '#/components/responses/Error', description: 'a query parameter other than state and tag'}
+        '422': {$ref: '#/components/responses/Error', description: 'an unknown state'}
         '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
           description: Sweeps
@@ -206,6 +211,31 @@ paths:
         '400': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+    patch:
+      summary: Set a sweep's tags and/or note (a field left out stays as it is).
+      description: Tags replace the old ones. Without an admin token set, the call needs an `X-Requested-With` header (403 otherwise), as cancel does. A refused body changes nothing.
+      security: [{admin: []}]
+      parameters: [{$ref: '#/components/parameters/SweepId'}]
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Labels'}
+      responses:
+        '200':
+          description: The sweep's status with its new labels.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SweepStatus'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error'}
+        '403': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '413': {$ref: '#/components/responses/Error'}
+        '415': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error', description: 'a bad tag (field tags[i]), too many tags, or a bad note'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
     delete:
@@ -370,8 +400,17 @@ paths:
       description: |
         Header: `trial_id,curriculum,tactile,object,seed,episode,lr_schedule,` then the rest of
         `EpisodeMetrics::COLUMNS` (`c_r,c_l,lr_mult,cumulative_reward,…,clip_frac`).
-        Rows ordered by trial id, then episode.
-      parameters: [{$ref: '#/components/parameters/SweepId'}]
+        Rows ordered by trial id, then episode. Filters keep the trials that match every one given;
+        a filter no trial of the sweep matches is a 422 naming it and the values the sweep has.
+      parameters:
+        - {$ref: '#/components/parameters/SweepId'}
+        - {name: trial, in: query, required: false, schema: {type: integer}, description: one trial's rows}
+        - {name: variant, in: query, required: false, schema: {type: string}}
+        - {name: curriculum, in: query, required: false, schema: {type: string}}
+        - {name: tactile, in: query, required: false, schema: {type: string}}
+        - {name: object, in: query, required: false, schema: {type: string}}
+        - {name: seed, in: query, required: false, schema: {type: integer}}
+        - {name: lr_schedule, in: query, required: false, schema: {type: string}}
       responses:
         '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
@@ -380,13 +419,14 @@ paths:
             text/csv:
               schema: {type: string}
         '404': {$ref: '#/components/responses/Error'}
-        '400': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error', description: a filter no trial of the sweep matches}
+        '400': {$ref: '#/components/responses/Error', description: an unknown query parameter or a malformed value}
         '403': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/summary:
     get:
-      summary: Waddington trajectories (SPEC §6.1), final per-trial points and tests of curriculum.
+      summary: Waddington trajectories (specification §6), final per-trial points and tests of curriculum.
       description: |
         For each object × tactile × curriculum × lr schedule group, at checkpoint episodes
         (`every`; by default about an eighth of the trial on the stored point grid — 250 for the
@@ -419,7 +459,7 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/figures/{name}:
     get:
-      summary: One figure of SPEC §6 as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg` or `scheduler.svg`.
+      summary: One figure of specification §6 as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg` or `scheduler.svg`.
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
         - name: name
@@ -544,7 +584,9 @@ paths:
     get:
       summary: Server-sent events for the dashboard.
       description: |
-        `event: sweep` with a `SweepStatus` as data, at most once a second per sweep that changed;
+        `event: sweep` with a `SweepStatus` as data, at most once a second per sweep that changed,
+        with its `definition` only when the definition is new or changed (the sweep was created or
+        extended by seeds; otherwise keep the one read from GET /api/sweeps/{id});
         `event: trial` with `{"sweep_id", "trial_id", "state", "attempts", "worker"}` when a trial
         changes state. A keep-alive comment every 15 s.
       responses:
@@ -1101,6 +1143,12 @@ components:
           maxItems: 16
           items: {type: number, minimum: 0, maximum: 10}
           description: per-phase scales of the piecewise LR scheduler (the paper's φ, η, …); missing entries are 1
+        tags:
+          type: array
+          maxItems: 16
+          items: {type: string, pattern: '^[A-Za-z0-9_.:/-]{1,32}$'}
+          description: tags to find the sweep by (GET /api/sweeps?tag=), each once; not part of the definition
+        note: {type: string, maxLength: 2000, description: 'a note on the sweep (no control characters other than newline and tab); not part of the definition'}
         fork:
           type: boolean
           description: |
@@ -1175,12 +1223,12 @@ components:
         max_grad_norm: {type: [number, 'null']}
         minibatch_adv_norm: {type: boolean}
         clip_value: {type: boolean}
-        rollout_steps: {type: integer, description: 'steps per rollout; 0 = one episode (SPEC), otherwise PPO1 segments across episode ends'}
+        rollout_steps: {type: integer, description: 'steps per rollout; 0 = one episode (specification §4), otherwise PPO1 segments across episode ends'}
         lr_phase_end_samples: {type: array, items: {type: integer}, description: 'LR phase ends fixed in samples (the authors: [1000000, 2000000]); empty = the curriculum''s'}
         log_std_range: {type: [array, 'null'], items: {type: number}, description: '[low, high] bounds on log σ; null = unbounded'}
         target_kl: {type: [number, 'null'], description: 'stop the update''s epochs at the first minibatch whose approximate KL exceeds 1.5 × this (SB3''s target_kl); null = never'}
         target_kl_updates: {type: [integer, 'null'], minimum: 1, description: 'apply target_kl to the first this many updates only (needs target_kl); null = every update'}
-        reward_scale: {type: number, minimum: 0.000001, maximum: 1000000, description: 'The learner sees each reward times this (value targets and value loss in these units; episode metrics are not scaled). 1 in SPEC §4.'}
+        reward_scale: {type: number, minimum: 0.000001, maximum: 1000000, description: 'The learner sees each reward times this (value targets and value loss in these units; episode metrics are not scaled). 1 in specification §4.'}
         backprop: {type: string, enum: [fused, candle], description: 'the update''s gradient code: the hand-written fused path (default) or candle''s autograd (reproduces trials run before the fused path)'}
     ResolvedSweep:
       type: object
@@ -1234,6 +1282,19 @@ components:
         workers_connected: {type: integer, description: 'workers the coordinator heard from within the lease TTL, idle ones included (GET /api/workers), and at least workers_running'}
         workers_running: {type: integer, description: distinct workers holding a lease on this sweep}
         definition: {$ref: '#/components/schemas/ResolvedSweep'}
+        tags: {type: array, items: {type: string}, description: 'the sweep''s tags (PATCH /api/sweeps/{id})'}
+        note: {type: string, description: the sweep's note ("" when none)}
+    Labels:
+      type: object
+      additionalProperties: false
+      description: A sweep's tags and note, never part of its definition.
+      properties:
+        tags:
+          type: array
+          maxItems: 16
+          items: {type: string, pattern: '^[A-Za-z0-9_.:/-]{1,32}$'}
+          description: each tag once
+        note: {type: string, maxLength: 2000, description: no control characters other than newline and tab}
     Trial:
       type: object
       properties:

@@ -150,6 +150,9 @@ function connectEvents() {
   source.addEventListener("sweep", (ev) => {
     let status;
     try { status = JSON.parse(ev.data); } catch (_) { return; }
+    // An update carries the definition only when it changed: keep the one already known.
+    const known = live.sweeps.get(status.id);
+    if (!status.definition && known && known.definition) status.definition = known.definition;
     live.sweeps.set(status.id, status);
     for (const fn of live.listeners) fn({ type: "sweep", data: status });
   });
@@ -481,7 +484,7 @@ async function viewSweep(id, gen) {
   let lastRefresh = Date.now();
   onLive((ev) => {
     if (ev.type === "sweep" && ev.data.id === Number(id)) {
-      status = ev.data;
+      status = { ...status, ...ev.data };
       drawHead();
       running.hidden = status.state !== "running" && status.state !== "queued";
     } else if (ev.type === "trial" && ev.data.sweep_id === Number(id)) {
@@ -700,7 +703,7 @@ async function viewTrial(id, gen) {
     let end = 0;
     for (const p of phases.slice(0, -1)) { end += p.episodes; switches.push(end); }
     const radius = spec.object && spec.object.radius_m;
-    // SPEC §2: the ball centre's target height is 0.060 m; lift is centre height minus radius.
+    // specification §2: the ball centre's target height is 0.060 m; lift is centre height minus radius.
     const desired = radius ? (0.060 - radius) * 1000 : null;
     const colour = curriculumColour(trial.curriculum);
     const total = spec.episodes || trial.last_episode || 1;

@@ -1,4 +1,4 @@
-//! Curricula (SPEC §3, Table 1): a list of phases, each a number of episodes and the reward
+//! Curricula (specification §3, Table 1): a list of phases, each a number of episodes and the reward
 //! coefficients (c_R for rotation, c_L for lift) used during it.
 
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! What is recorded for every episode (SPEC §5).
+//! What is recorded for every episode (specification §5).
 
 use serde::{Deserialize, Serialize};
 

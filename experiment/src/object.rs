@@ -1,4 +1,4 @@
-//! Balls (SPEC §1, Table S2): the presets O1–O4 and user-given ones.
+//! Balls (specification §1, Table S2): the presets O1–O4 and user-given ones.
 
 use serde::{Deserialize, Serialize};
 
@@ -66,7 +66,7 @@ impl ObjectSpec {
         0.4 * self.mass_kg * self.radius_m * self.radius_m
     }
 
-    /// Desired lift of the ball centre above its resting height, in mm (SPEC §2, §5):
+    /// Desired lift of the ball centre above its resting height, in mm (specification §2, §5):
     /// 25 mm for the 35 mm ball, 30 mm for the 30 mm ball.
     pub fn desired_lift_mm(&self) -> f64 {
         (DESIRED_CENTRE_HEIGHT_M - self.radius_m) * 1000.0

@@ -1,4 +1,4 @@
-//! PPO hyper-parameters (SPEC §4; the paper's Table 3). Every field has the SPEC's default, so a
+//! PPO hyper-parameters (specification §4; the paper's Table 3). Every field has the specification's default, so a
 //! sweep's `ppo` overrides may name only what they change.
 
 use serde::{Deserialize, Serialize};
@@ -54,7 +54,7 @@ pub struct PpoConfig {
     /// Initial log standard deviation of the Gaussian policy.
     pub log_std_init: f64,
     pub init: InitScheme,
-    // CleanRL-style extras, off by default (SPEC §4 does not use them).
+    // CleanRL-style extras, off by default (specification §4 does not use them).
     /// Normalise observations with running mean/variance.
     pub obs_norm: bool,
     /// Clip the global gradient norm to this value.
@@ -63,12 +63,12 @@ pub struct PpoConfig {
     pub minibatch_adv_norm: bool,
     /// Clip value-function updates with the same range as the policy.
     pub clip_value: bool,
-    /// Control steps per rollout (one update each); 0 means one episode per rollout (SPEC §4).
+    /// Control steps per rollout (one update each); 0 means one episode per rollout (specification §4).
     /// Otherwise rollouts cross episode ends as PPO1's `traj_segment_generator` does: the value
     /// is bootstrapped at a cut and is 0 at the time limit.
     pub rollout_steps: u32,
     /// The LR multiplier's phase ends in samples, fixed (the authors' 1M, 2M); empty means the
-    /// curriculum's phase ends scaled to the trial's length (SPEC §4).
+    /// curriculum's phase ends scaled to the trial's length (specification §4).
     pub lr_phase_end_samples: Vec<u64>,
     /// Keep the policy's log σ within [low, high] (a remedy for σ growing without bound); none
     /// by default, as in PPO1.
@@ -82,7 +82,7 @@ pub struct PpoConfig {
     /// every update.
     pub target_kl_updates: Option<u64>,
     /// The learner sees each reward times this (the value targets and the value loss are in
-    /// these units; episode metrics are not). 1 in SPEC §4; a fixed stand-in for SB3's
+    /// these units; episode metrics are not). 1 in specification §4; a fixed stand-in for SB3's
     /// `VecNormalize(norm_reward=True)`, which divides by the running s.d. of the discounted return.
     pub reward_scale: f64,
     /// The update's gradient code.

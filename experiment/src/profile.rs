@@ -12,10 +12,10 @@ use crate::{PpoConfig, SimConfig};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Profile {
-    /// The paper's text (SPEC §1–4): 10 ms control, 0.034 kg links, Table 3's PPO.
+    /// The paper's text (specification §1–4): 10 ms control, 0.034 kg links, Table 3's PPO.
     #[default]
     Paper,
-    /// The authors' released code as it ran (SPEC §8): 50 ms control, 0.068 kg links, joint
+    /// The authors' released code as it ran (specification §8): 50 ms control, 0.068 kg links, joint
     /// friction, physical action units, large reset noise, PPO1_gamma's constructor defaults.
     Authors,
     /// The paper's world with the authors' link masses and a standard PPO learner (Adam 3e-4,

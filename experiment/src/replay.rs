@@ -15,7 +15,7 @@ use crate::sweep::FieldError;
 /// checkpoints' replays differ only by the policy).
 pub const EVAL_SEED: u64 = 0x5EED;
 
-/// A frame is kept every this many control steps (50 ms at the SPEC's 10 ms), and the last.
+/// A frame is kept every this many control steps (50 ms at the specification's 10 ms), and the last.
 pub const REPLAY_EVERY_STEPS: u32 = 5;
 
 /// What each frame holds, by the names of `sim`'s trace columns (SI units: m, rad, N):

@@ -1,4 +1,4 @@
-//! Learning-rate multipliers (SPEC §4). The multiplier scales both Adam's step size and PPO's
+//! Learning-rate multipliers (specification §4). The multiplier scales both Adam's step size and PPO's
 //! clip range, as in OpenAI Baselines' PPO1 (`lrmult`).
 
 use serde::{Deserialize, Serialize};

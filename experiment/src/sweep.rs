@@ -119,6 +119,59 @@ pub struct SweepRequest {
     /// from its checkpoint at the boundary (`experiment::fork`). Default true; false runs every
     /// trial from its first episode.
     pub fork: Option<bool>,
+    /// Tags to find the sweep by (`GET /api/sweeps?tag=`); not part of what runs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tags: Option<Vec<String>>,
+    /// A free-text note on the sweep; not part of what runs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// A sweep's tags and note: how a researcher finds and remembers it, changeable after it is
+/// created (`PATCH /api/sweeps/{id}`), never part of its definition or of any trial.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Labels {
+    /// Absent: unchanged (in a PATCH), none (at creation).
+    pub tags: Option<Vec<String>>,
+    pub note: Option<String>,
+}
+
+/// At most this many tags per sweep.
+pub const MAX_TAGS: usize = 16;
+/// A tag's longest length, in characters.
+pub const MAX_TAG_CHARS: usize = 32;
+/// A note's longest length, in characters.
+pub const MAX_NOTE_CHARS: usize = 2000;
+
+impl Labels {
+    /// One [`FieldError`] per bad tag (`tags[i]`) or note: a tag is 1 to 32 letters, digits or
+    /// `-_.:/`, each once, at most 16; a note at most 2,000 characters, no control characters
+    /// other than newline and tab.
+    pub fn validate(&self) -> Vec<FieldError> {
+        let mut errors = Vec::new();
+        let mut err = |field: String, message: String| errors.push(FieldError { field, message });
+        let tags = self.tags.as_deref().unwrap_or_default();
+        if tags.len() > MAX_TAGS {
+            err("tags".into(), format!("at most {MAX_TAGS} tags, got {}", tags.len()));
+        }
+        for (i, tag) in tags.iter().enumerate() {
+            let chars = tag.chars().count();
+            if chars == 0 || chars > MAX_TAG_CHARS || !tag.chars().all(|c| c.is_ascii_alphanumeric() || "-_.:/".contains(c)) {
+                err(format!("tags[{i}]"), format!("must be 1 to {MAX_TAG_CHARS} letters, digits or -_.:/, got {tag:?}"));
+            } else if tags[..i].contains(tag) {
+                err(format!("tags[{i}]"), format!("{tag:?} is listed twice"));
+            }
+        }
+        if let Some(note) = &self.note {
+            if note.chars().count() > MAX_NOTE_CHARS {
+                err("note".into(), format!("at most {MAX_NOTE_CHARS} characters, got {}", note.chars().count()));
+            } else if note.chars().any(|c| c.is_control() && c != '\n' && c != '\t') {
+                err("note".into(), "no control characters other than newline and tab".into());
+            }
+        }
+        errors
+    }
 }
 
 /// Replays a trial records by default (`replay_every` = episodes / this, rounded up), the last
@@ -129,7 +182,7 @@ pub const DEFAULT_REPLAYS_PER_TRIAL: u32 = 5;
 pub const PRESETS: [&str; 4] = ["paper", "paper-lift", "paper-lift-norm", "quick"];
 
 impl SweepRequest {
-    /// The full study of SPEC §3–4: C1–C5 × none/3d × O1–O4 × 60 seeds × 2,000 episodes.
+    /// The full study of specification §3–4: C1–C5 × none/3d × O1–O4 × 60 seeds × 2,000 episodes.
     pub fn paper() -> Self {
         SweepRequest {
             name: Some("paper".to_string()),
@@ -149,6 +202,8 @@ impl SweepRequest {
             replay_every: None,
             lr_phase_scales: None,
             fork: None,
+            tags: None,
+            note: None,
         }
     }
 
@@ -200,6 +255,8 @@ impl SweepRequest {
             replay_every: None,
             lr_phase_scales: None,
             fork: None,
+            tags: None,
+            note: None,
         }
     }
 
@@ -233,13 +290,20 @@ impl SweepRequest {
             replay_every: self.replay_every.or(base.replay_every),
             lr_phase_scales: self.lr_phase_scales.or(base.lr_phase_scales),
             fork: self.fork.or(base.fork),
+            tags: self.tags.or(base.tags),
+            note: self.note.or(base.note),
         }
+    }
+
+    /// The request's tags and note.
+    pub fn labels(&self) -> Labels {
+        Labels { tags: self.tags.clone(), note: self.note.clone() }
     }
 
     /// Applies the preset, defaults and every check; on failure, one [`FieldError`] per bad
     /// field, named by its JSON path.
     pub fn resolve(self) -> Result<SweepDef, Vec<FieldError>> {
-        let mut errors = Vec::new();
+        let mut errors = self.labels().validate();
         let mut err = |field: &str, message: String| errors.push(FieldError { field: field.to_string(), message });
 
         let req = self.with_preset(&mut err);
@@ -825,6 +889,19 @@ mod tests {
         .unwrap();
         let fields: Vec<_> = req.resolve().unwrap_err().into_iter().map(|e| e.field).collect();
         assert_eq!(fields, ["name", "episodes", "curricula[0]", "tactile[0]", "objects[0]", "seeds", "lr_schedule[0]", "ppo.gamma"]);
+    }
+
+    #[test]
+    fn labels_name_each_bad_tag_and_the_note_and_stay_out_of_the_definition() {
+        let bad =
+            SweepRequest { tags: Some(vec!["ok".into(), "".into(), "has space".into(), "ok".into()]), note: Some("a\u{7}bell".into()), ..tiny() };
+        let fields: Vec<String> = bad.resolve().unwrap_err().into_iter().map(|e| e.field).collect();
+        assert_eq!(fields, ["tags[1]", "tags[2]", "tags[3]", "note"]);
+        let many = Labels { tags: Some((0..17).map(|i| format!("t{i}")).collect()), note: Some("x".repeat(2001)) };
+        let fields: Vec<String> = many.validate().into_iter().map(|e| e.field).collect();
+        assert_eq!(fields, ["tags", "note"]);
+        let good = SweepRequest { tags: Some(vec!["screen".into(), "kl:0.01".into()]), note: Some("line one\nline two".into()), ..tiny() };
+        assert_eq!(good.clone().resolve().unwrap(), tiny().resolve().unwrap(), "labels are not part of what runs");
     }
 
     #[test]

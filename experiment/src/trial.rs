@@ -62,7 +62,7 @@ pub struct TrialSpec {
     pub seed: u64,
     /// Number of episodes (= the curriculum's total).
     pub episodes: u32,
-    /// Control steps per episode (SPEC: 1,000 of 10 ms); one PPO rollout per episode.
+    /// Control steps per episode (specification §1: 1,000 of 10 ms); one PPO rollout per episode.
     pub steps_per_episode: u32,
     pub ppo: PpoConfig,
     pub lr_schedule: LrSchedule,
@@ -89,7 +89,7 @@ pub struct TrialSpec {
 }
 
 impl TrialSpec {
-    /// A paper trial: preset curriculum over `episodes`, 1,000 steps per episode, SPEC PPO.
+    /// A paper trial: preset curriculum over `episodes`, 1,000 steps per episode, the specification's PPO.
     pub fn paper(curriculum: &str, tactile: TactileMode, object: ObjectSpec, seed: u64, episodes: u32) -> Option<Self> {
         Some(TrialSpec {
             curriculum: Curriculum::preset(curriculum, episodes)?,

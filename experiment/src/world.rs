@@ -1,4 +1,4 @@
-//! Every physical and numerical parameter of the world (SPEC §1–2), with the SPEC's defaults, as
+//! Every physical and numerical parameter of the world (specification §1–2), with the specification's defaults, as
 //! plain data: a sweep names any field under `"world"` and the simulator builds from it.
 //! [`SimConfig::validate`] checks every value and names the field.
 
@@ -16,11 +16,11 @@ pub const AUTHORS_PIP_FRICTION_DAMPING_NMS_PER_RAD: f64 = 0.017;
 pub const AUTHORS_LINK_MASS_KG: f64 = 0.068;
 
 /// Desired lift of the ball centre above its resting height is derived from this absolute
-/// target height of the centre (SPEC §2: z_d = 0.060 m, i.e. 25 mm of lift for the 35 mm ball).
+/// target height of the centre (specification §2: z_d = 0.060 m, i.e. 25 mm of lift for the 35 mm ball).
 pub const DESIRED_CENTRE_HEIGHT_M: f64 = 0.060;
-/// Half-width of the lift band counted as success (SPEC §5: ±4 mm).
+/// Half-width of the lift band counted as success (specification §5: ±4 mm).
 pub const LIFT_BAND_HALF_WIDTH_MM: f64 = 4.0;
-/// Scale of the lift penalty (SPEC §2: κ = 95 m⁻¹).
+/// Scale of the lift penalty (specification §2: κ = 95 m⁻¹).
 pub const LIFT_PENALTY_SCALE_PER_M: f64 = 95.0;
 
 /// Which finger, in the order of the action and observation vectors.
@@ -81,11 +81,11 @@ pub enum BallDampingModel {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum ActionMapping {
-    /// SPEC §1: each action is clamped to [−1, 1] and mapped affinely onto its actuator's range
+    /// specification §1: each action is clamped to [−1, 1] and mapped affinely onto its actuator's range
     /// (slide: −1 lowest, +1 highest; fingers: −1 open, +1 closed toward the palm centre).
     #[default]
     Normalized,
-    /// The authors' code (SPEC §8): each action is the servo's control value in physical units,
+    /// The authors' code (specification §8): each action is the servo's control value in physical units,
     /// as MuJoCo's `ctrl` — the slide target in m, each finger joint's target in rad — clipped
     /// to the actuator's control range. As in the authors' XML the thumb's two actuators have
     /// gear −1: its joint target is −ctrl, so for every finger a negative ctrl closes the PIP and
@@ -94,7 +94,7 @@ pub enum ActionMapping {
     Physical,
 }
 
-/// Every physical parameter of the world, with SPEC defaults. Lengths in m, masses in kg,
+/// Every physical parameter of the world, with the specification's defaults. Lengths in m, masses in kg,
 /// angles in rad, times in s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -192,7 +192,7 @@ pub struct SimConfig {
     /// collider's size in one 2 ms sub-step).
     pub continuous_collision: bool,
     pub steps_per_episode: u32,
-    /// What an action means: SPEC's [−1, 1] (default) or the authors' physical units.
+    /// What an action means: the specification's [−1, 1] (default) or the authors' physical units.
     pub action_mapping: ActionMapping,
 
     /// Uniform reset noise: ± this on every finger joint.
@@ -209,7 +209,7 @@ pub struct SimConfig {
     /// Gaussian reset velocity: this × N(0, 1) on every finger hinge and the ball's spin (rad/s).
     pub reset_angular_velocity_noise_rad_s: f64,
 
-    /// z_d: desired ball-centre height (SPEC §2).
+    /// z_d: desired ball-centre height (specification §2).
     pub desired_centre_height_m: f64,
     /// κ: scale of the lift penalty (m⁻¹).
     pub lift_penalty_scale_per_m: f64,
@@ -277,7 +277,7 @@ impl Default for SimConfig {
 }
 
 impl SimConfig {
-    /// The authors' world as their released code ran it (SPEC §8; `docs/profiles.md` gives each
+    /// The authors' world as their released code ran it (specification §8; `docs/profiles.md` gives each
     /// value's source in pojaghi/In-hand-manipulation): MuJoCo's 0.01 s timestep × frame_skip 5
     /// = 50 ms control steps, 0.068 kg links with 10 mm knuckle cylinders (hand 0.532 kg),
     /// `frictionloss="2"` on the slide and the six hinges (as regularised friction, calibrated
@@ -435,7 +435,7 @@ impl SimConfig {
         -finger.closing_sign() * ctrl
     }
 
-    /// The 7 values `HandEnv::step` expects for a command given in [−1, 1] (SPEC's mapping):
+    /// The 7 values `HandEnv::step` expects for a command given in [−1, 1] (the specification's mapping):
     /// the same values in [`ActionMapping::Normalized`], the servo targets' control values in
     /// [`ActionMapping::Physical`]. Scripted controllers think in [−1, 1] and go through this.
     pub fn encode_action(&self, normalized: &[f32; 7]) -> [f32; 7] {

@@ -1,4 +1,5 @@
-//! The study's figures (SPEC §6) as SVG strings, drawn with plotters from plain data.
+//! The study's figures (specification §6, docs/specification.md) as SVG strings, drawn with
+//! plotters from plain data.
 //!
 //! **Architecture Invariant:** no I/O, no SQL, no HTTP. The server gathers a [`FigureData`]
 //! from its aggregates and asks for a figure by name; the dashboard shows the same SVGs.
@@ -57,7 +58,7 @@ pub struct TrialPoint {
 }
 
 /// Mean and standard deviation of the mean lift over trials at one episode, for one group
-/// (used by the scheduler comparison, SPEC §6.5).
+/// (used by the scheduler comparison, specification §6).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeBand {
     pub curriculum: String,
@@ -91,7 +92,7 @@ pub struct FigureData {
     pub lift_bands: Vec<EpisodeBand>,
 }
 
-/// The figures of SPEC §6.
+/// The figures of specification §6.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Figure {
     /// Fig. 2: mean (rotations, lift success %) paths per curriculum, a panel per tactile mode.

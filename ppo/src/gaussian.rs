@@ -1,4 +1,4 @@
-//! The diagonal Gaussian policy head with a state-independent, learned log-std (SPEC §4).
+//! The diagonal Gaussian policy head with a state-independent, learned log-std (specification §4).
 
 use candle_core::Tensor;
 use rand::Rng;

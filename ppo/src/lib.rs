@@ -1,4 +1,5 @@
-//! PPO (SPEC §4) on the CPU, with a hand-written backward; candle's autograd is its reference.
+//! PPO (specification §4, docs/specification.md) on the CPU, with a hand-written backward;
+//! candle's autograd is its reference.
 //!
 //! - [`Agent`]: separate policy and value MLPs (64, 64, tanh), a diagonal Gaussian with a
 //!   learned state-independent log-std, Adam; [`Agent::act`] samples, [`Agent::update`] runs

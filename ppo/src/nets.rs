@@ -1,4 +1,4 @@
-//! The two MLPs (SPEC §4): observation → 64 → 64 → output, tanh hidden layers, linear head.
+//! The two MLPs (specification §4): observation → 64 → 64 → output, tanh hidden layers, linear head.
 //!
 //! Parameters live in plain `Vec<f32>`s (the master copy that Adam updates and checkpoints
 //! store). The hand-written forward here serves rollouts (batch 1); the update's batched

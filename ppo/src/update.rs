@@ -1,4 +1,4 @@
-//! The PPO update (SPEC §4), top to bottom, after one rollout.
+//! The PPO update (specification §4), top to bottom, after one rollout.
 //!
 //! Symbols, once: γ discount, λ GAE parameter, Â advantage, R return target, ε clip range,
 //! lrmult the schedule's multiplier (it scales both ε and Adam's step α, as in OpenAI

@@ -1,6 +1,8 @@
 //! Progress for the dashboard: an in-memory ingestion rate per sweep, and a broadcast of
 //! server-sent events (`sweep` status snapshots, at most once a second per changed sweep, and
-//! `trial` state changes as they happen).
+//! `trial` state changes as they happen). A `sweep` event carries the sweep's definition only
+//! when the definition is new or changed (created, extended by seeds); otherwise the counts,
+//! rates, state and labels, ≈ 0.5 kB instead of ≈ 3 kB.
 
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::sync::{Arc, Mutex};
@@ -34,6 +36,8 @@ pub struct Events {
 #[derive(Default)]
 struct Inner {
     dirty: HashSet<SweepId>,
+    /// Sweeps whose next event carries their definition.
+    definitions: HashSet<SweepId>,
     /// Per sweep, a counter bumped by every change (rows, trial states, cancel): what cached
     /// figures are keyed by.
     versions: HashMap<SweepId, u64>,
@@ -112,6 +116,12 @@ impl Events {
         *inner.versions.entry(sweep).or_default() += 1;
     }
 
+    /// The sweep's definition is new or changed: its next status event carries it.
+    pub fn definition_changed(&self, sweep: SweepId) {
+        self.lock().definitions.insert(sweep);
+        self.touch(sweep);
+    }
+
     /// The sweep's version in this process (see `Inner::versions`).
     pub fn version(&self, sweep: SweepId) -> u64 {
         self.lock().versions.get(&sweep).copied().unwrap_or(0)
@@ -172,7 +182,10 @@ impl Events {
         self.lock().dirty.drain().collect()
     }
 
-    fn send_status(&self, status: SweepStatus) {
+    fn send_status(&self, mut status: SweepStatus) {
+        if !self.lock().definitions.remove(&status.id) {
+            status.definition = serde_json::Value::Null;
+        }
         if let Ok(data) = serde_json::to_value(&status) {
             let _ = self.tx.send(Event { kind: "sweep", data });
         }

@@ -164,7 +164,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/vocabulary", get(vocabulary))
         .route("/api/sweeps", get(list_sweeps).post(create_sweep))
         .route("/api/sweeps/validate", post(validate_sweep))
-        .route("/api/sweeps/{id}", get(sweep_status).delete(delete_sweep))
+        .route("/api/sweeps/{id}", get(sweep_status).delete(delete_sweep).patch(label_sweep))
         .route("/api/sweeps/{id}/resume", post(resume_sweep))
         .route("/api/sweeps/{id}/seeds", post(extend_sweep))
         .route("/api/sweeps/{id}/cancel", post(cancel_sweep))

@@ -38,6 +38,13 @@ impl SweepState {
     pub fn is_open(self) -> bool {
         matches!(self, SweepState::Queued | SweepState::Running)
     }
+
+    /// The state of this name (as `as_str` spells it).
+    pub fn parse(name: &str) -> Option<Self> {
+        [SweepState::Queued, SweepState::Running, SweepState::Done, SweepState::Failed, SweepState::Cancelled]
+            .into_iter()
+            .find(|s| s.as_str() == name)
+    }
 }
 
 impl fmt::Display for SweepState {

@@ -13,15 +13,15 @@ use experiment::protocol::{
     CheckpointReply, ClaimRequest, EpisodeBatch, FailRequest, HeartbeatReply, HeartbeatRequest, IngestReply, LeaseEnd, LeaseEnding,
 };
 use experiment::replay::{CheckedFrames, Replay};
-use experiment::sweep::SweepRequest;
+use experiment::sweep::{FieldError, SweepRequest};
 use futures_util::stream::Stream;
 use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
 use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth, WorkerProtocol};
-use crate::model::{LeaseId, SweepId, TrialChange, TrialId, TrialState};
-use crate::store::{now_s, LeaseEnded, StoreError};
+use crate::model::{LeaseId, SweepId, SweepState, TrialChange, TrialId, TrialState};
+use crate::store::{now_s, LeaseEnded, StoreError, SweepStatus, TrialRow};
 use crate::{summary, AppState};
 
 type ApiResult<T> = Result<T, ApiError>;
@@ -58,9 +58,10 @@ pub async fn create_sweep(
     RawJson(text, req): RawJson<SweepRequest>,
 ) -> ApiResult<(StatusCode, Json<serde_json::Value>)> {
     crate::extract::refuse_duplicate_keys(text.as_bytes())?;
+    let labels = req.labels();
     let def = req.resolve().map_err(ApiError::Invalid)?;
-    let id = state.store.create_sweep(&def, now_s()).await?;
-    state.events.touch(id);
+    let id = state.store.create_labelled_sweep(&def, &labels, now_s()).await?;
+    state.events.definition_changed(id);
     // As the store planned the forks: the status reads them back.
     let simulated = state.store.sweep_status(id).await?.episodes_simulated;
     tracing::info!(sweep = id.0, name = %def.name, trials = def.trial_count(), "sweep created");
@@ -153,10 +154,28 @@ pub async fn extend_sweep(
     ApiJson(req): ApiJson<ExtendRequest>,
 ) -> ApiResult<Json<serde_json::Value>> {
     let (added, seeds) = state.store.extend_sweep(SweepId(id), &req.seeds, now_s()).await?;
-    state.events.touch(SweepId(id));
+    state.events.definition_changed(SweepId(id));
     tracing::info!(sweep = id, added, "sweep extended by {} seeds", seeds.len());
     let status = state.events.with_rates(state.store.sweep_status(SweepId(id)).await?);
     Ok(Json(json!({ "added": added, "seeds": seeds, "sweep": status })))
+}
+
+/// Sets a sweep's tags and/or note (`Labels`; an absent field stays as it is).
+pub async fn label_sweep(
+    _: AdminAuth,
+    _: NotCrossSite,
+    State(state): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    ApiJson(labels): ApiJson<experiment::sweep::Labels>,
+) -> ApiResult<Json<SweepStatus>> {
+    let errors = labels.validate();
+    if !errors.is_empty() {
+        return Err(ApiError::Invalid(errors));
+    }
+    state.store.set_labels(SweepId(id), &labels).await?;
+    state.events.touch(SweepId(id));
+    tracing::info!(sweep = id, "sweep labels set");
+    Ok(Json(state.events.with_rates(state.store.sweep_status(SweepId(id)).await?)))
 }
 
 /// Deletes a finished (done, failed or cancelled) sweep with its trials, rows, checkpoints and
@@ -173,9 +192,23 @@ pub async fn delete_sweep(
     Ok(Json(json!({ "deleted": id, "trials": trials, "episodes": episodes })))
 }
 
-pub async fn list_sweeps(State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+/// `GET /api/sweeps` filters: a state and a tag (both optional).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ListQuery {
+    pub state: Option<String>,
+    pub tag: Option<String>,
+}
+
+pub async fn list_sweeps(State(state): State<AppState>, ApiQuery(q): ApiQuery<ListQuery>) -> ApiResult<Json<serde_json::Value>> {
+    let wanted = match q.state.as_deref() {
+        None => None,
+        Some(name) => Some(SweepState::parse(name).ok_or_else(|| {
+            ApiError::field("state", format!("unknown sweep state {name:?}; expected one of queued, running, done, failed, cancelled"))
+        })?),
+    };
     let mut sweeps = Vec::new();
-    for id in state.store.sweep_ids().await? {
+    for id in state.store.sweep_ids_where(wanted, q.tag.as_deref()).await? {
         sweeps.push(state.events.with_rates(state.store.sweep_status(id).await?));
     }
     Ok(Json(json!({ "sweeps": sweeps })))
@@ -213,8 +246,54 @@ pub async fn sweep_trials(State(state): State<AppState>, ApiPath(id): ApiPath<i6
 
 /// Streams the CSV trial by trial ([`crate::csv`]), each trial read under a heavy-read permit
 /// that is not held while the client reads.
-pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
-    let trials = state.store.trials_of(SweepId(id)).await?;
+/// `episodes.csv` filters: only the trials that match every one given.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CsvQuery {
+    pub trial: Option<i64>,
+    pub variant: Option<String>,
+    pub curriculum: Option<String>,
+    pub tactile: Option<String>,
+    pub object: Option<String>,
+    pub seed: Option<i64>,
+    pub lr_schedule: Option<String>,
+}
+
+impl CsvQuery {
+    /// The trials that match every filter; a filter no trial of the sweep matches is an error
+    /// naming it and the values the sweep has (an empty file would hide a typo).
+    fn select(&self, trials: Vec<TrialRow>) -> Result<Vec<TrialRow>, ApiError> {
+        type Get = fn(&TrialRow) -> String;
+        let filters: [(&str, Option<String>, Get); 7] = [
+            ("trial", self.trial.map(|t| t.to_string()), |t| t.id.0.to_string()),
+            ("variant", self.variant.clone(), |t| t.factors.variant.clone()),
+            ("curriculum", self.curriculum.clone(), |t| t.factors.curriculum.clone()),
+            ("tactile", self.tactile.clone(), |t| t.factors.tactile.clone()),
+            ("object", self.object.clone(), |t| t.factors.object.clone()),
+            ("seed", self.seed.map(|s| s.to_string()), |t| t.factors.seed.to_string()),
+            ("lr_schedule", self.lr_schedule.clone(), |t| t.factors.lr_schedule.clone()),
+        ];
+        let mut errors = Vec::new();
+        for (field, want, get) in &filters {
+            let Some(want) = want else { continue };
+            if !trials.iter().any(|t| get(t) == *want) {
+                let mut has: Vec<String> = trials.iter().map(get).collect();
+                has.sort();
+                has.dedup();
+                has.truncate(20);
+                errors
+                    .push(FieldError { field: (*field).into(), message: format!("no trial of this sweep has {want:?} (it has {})", has.join(", ")) });
+            }
+        }
+        if !errors.is_empty() {
+            return Err(ApiError::Invalid(errors));
+        }
+        Ok(trials.into_iter().filter(|t| filters.iter().all(|(_, want, get)| want.as_ref().is_none_or(|w| get(t) == *w))).collect())
+    }
+}
+
+pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i64>, ApiQuery(q): ApiQuery<CsvQuery>) -> ApiResult<Response> {
+    let trials = q.select(state.store.trials_of(SweepId(id)).await?)?;
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<String, std::io::Error>>(4);
     tokio::spawn(crate::csv::stream(state.store.clone(), state.heavy.clone(), trials, tx));
     let stream = futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) });

@@ -1,7 +1,7 @@
-//! The sweep summary of SPEC §6.1 and the figures' data, computed from the per-trial
+//! The sweep summary of specification §6 and the figures' data, computed from the per-trial
 //! checkpoint points written at ingestion (`trial_points`), never from a scan of all episodes.
 //!
-//! Completed rotations are clipped at 0 before averaging, as the figures do (SPEC §5).
+//! Completed rotations are clipped at 0 before averaging, as the figures do (specification §5).
 
 use std::collections::{BTreeMap, HashMap};
 

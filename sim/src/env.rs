@@ -29,7 +29,7 @@ pub struct Step {
 }
 
 impl Step {
-    /// r = c_R·ω_y − c_L·κ·|z_b − z_d| (SPEC §2).
+    /// r = c_R·ω_y − c_L·κ·|z_b − z_d| (specification §2).
     pub fn reward(&self, c_r: f64, c_l: f64) -> f64 {
         c_r * self.rot_term + c_l * self.lift_term
     }
@@ -159,7 +159,7 @@ impl HandEnv {
     /// The rest of the authors' reset (`HandEnvRot*.reset_model`: uniform ±0.1 on every qpos,
     /// 0.1·N(0, 1) on every qvel), after the hand's joint noise: the ball's x, z and angle, then
     /// the velocities of slide, hinges and ball. Draws nothing when the noise fields are 0 (the
-    /// SPEC world). MuJoCo starts the ball's centre at z = 0 ± 0.1, i.e. up to fully inside the
+    /// the specification's world). MuJoCo starts the ball's centre at z = 0 ± 0.1, i.e. up to fully inside the
     /// floor, and lets the soft contact push it out; here the ball starts resting (z = radius)
     /// plus |noise| upward, so it is never inside the floor, and no higher than leaves it clear
     /// of the hanging hand.
@@ -220,7 +220,7 @@ impl HandEnv {
     }
 
     /// Applies 7 actions for one control step, in the units of the world's `action_mapping`:
-    /// SPEC's [−1, 1] (values outside are clamped) or the servos' control values in m and rad
+    /// the specification's [−1, 1] (values outside are clamped) or the servos' control values in m and rad
     /// (clipped to the control ranges, as MuJoCo clips `ctrl`). Either way the env does the
     /// clipping, so a learner may pass its raw sample. NaN is read as 0. Panics if `action`
     /// does not hold 7 values.
@@ -241,7 +241,7 @@ impl HandEnv {
         self.advance()
     }
 
-    /// One control step commanded in SPEC's [−1, 1], whatever the world's `action_mapping`
+    /// One control step commanded in the specification's [−1, 1], whatever the world's `action_mapping`
     /// (for scripted controllers and tests): [`SimConfig::encode_action`], then [`HandEnv::step`].
     pub fn step_normalized(&mut self, action: &[f32; ACTION_DIM]) -> Step {
         let encoded = self.config.encode_action(action);
@@ -273,7 +273,7 @@ impl HandEnv {
         Step { obs: self.observe(), rot_term: self.rot_term, lift_term: self.lift_term, done: self.steps >= self.config.steps_per_episode }
     }
 
-    /// Metrics of the episode so far, from the simulated state (SPEC §5).
+    /// Metrics of the episode so far, from the simulated state (specification §5).
     pub fn episode_stats(&self) -> EpisodeStats {
         self.metrics.stats()
     }

@@ -1,10 +1,11 @@
-//! The hand–ball world of SPEC §1–2 in rapier3d, as a training environment.
+//! The hand–ball world of specification §1–2 (docs/specification.md) in rapier3d, as a training
+//! environment.
 //!
-//! - [`config`]: [`SimConfig`], every physical and numerical parameter with SPEC defaults.
+//! - [`config`]: [`SimConfig`], every physical and numerical parameter with the specification's defaults.
 //! - [`world`]: builds the rapier world (floor, hand on its slide, ball) for any [`ObjectSpec`].
 //! - [`env`]: [`HandEnv`], `reset(seed)` / `step(action) -> Step`, state accessors.
 //! - [`sensing`]: contact forces on the fingertip pads, read back from rapier's solver.
-//! - [`metrics`]: [`EpisodeStats`] (SPEC §5), from the state, not from the reward.
+//! - [`metrics`]: [`EpisodeStats`] (specification §5), from the state, not from the reward.
 //! - [`controllers`]: scripted controllers (idle, random, lift).
 //! - [`trace`]: the per-control-step trace columns of `waddington sim`.
 //! - [`response`]: joint step responses (time to 63 % / 95 % of a commanded step).
@@ -28,9 +29,9 @@
 //! stable for any coefficient, static and steady states exact, free spin-down rate low by
 //! 6 % (O1) to 15 % (O4) at this sub-step while the angle it turns is within 2 %.
 //!
-//! The authors' world (`SimConfig::authors()`, SPEC §8, docs/profiles.md) adds knuckle
-//! cylinders, pad masses, joint friction and physical action units; all are 0 / off in the SPEC
-//! world, which is unchanged. MuJoCo's soft `frictionloss="2"` is a regularised Coulomb friction
+//! The authors' world (`SimConfig::authors()`, specification §8, docs/profiles.md) adds knuckle
+//! cylinders, pad masses, joint friction and physical action units; all are 0 / off in the
+//! specification's world, which is unchanged. MuJoCo's soft `frictionloss="2"` is a regularised Coulomb friction
 //! here: on the hinges, where the cap exceeds any servo torque, a viscous term in the servo's own
 //! damping (MCP 0.117, PIP 0.017 N·m·s/rad); on the slide a 413 N·s/m velocity motor capped at
 //! 2 N. Measured step responses, 63 % (MuJoCo with the ball truly away in brackets): thumb MCP

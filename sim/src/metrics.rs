@@ -1,6 +1,6 @@
-//! Episode metrics (SPEC §5), accumulated from the simulated state after every control step.
+//! Episode metrics (specification §5), accumulated from the simulated state after every control step.
 
-/// Episode metrics computed from the simulated state (SPEC §5).
+/// Episode metrics computed from the simulated state (specification §5).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EpisodeStats {
     pub steps: u32,

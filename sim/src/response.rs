@@ -1,6 +1,6 @@
-//! Joint step responses: how fast each actuated joint follows a commanded step, measured as the
-//! authors' MuJoCo reference is (`anchors/step_response.py`): every actuator commanded to the
-//! middle of its range for 2 s, then one actuator stepped to the open end of its range (the
+//! Joint step responses: how fast each actuated joint follows a commanded step, measured as
+//! docs/specification.md §8 measures the authors' MuJoCo model: every actuator commanded to
+//! the middle of its range for 2 s, then one actuator stepped to the open end of its range (the
 //! palm to the top), and the time until the joint has covered 63 % and 95 % of the way from
 //! where it settled to the commanded target. The ball is kept out of reach (no x spring, 5 m
 //! away on the floor). Sampled at every physics sub-step.

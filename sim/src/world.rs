@@ -33,7 +33,7 @@ pub fn hand_lowest_reach_m(config: &SimConfig) -> f64 {
     palm_bottom.min(tip).min(knuckle)
 }
 
-/// Whether the hand can touch the floor at all. When it cannot (the SPEC's world: the fingertips
+/// Whether the hand can touch the floor at all. When it cannot (the specification's world: the fingertips
 /// stop 25 mm above it), the hand's colliders leave the floor out of their filter, so the narrow
 /// phase never tests those pairs: the same contacts, a tenth less physics time.
 pub fn hand_can_reach_floor(config: &SimConfig) -> bool {
@@ -118,7 +118,7 @@ fn insert_joint(
         JointFormulation::Multibody => {
             let h = physics.multibody_joints.insert(parent, child, joint, true).expect("the hand is a tree");
             // rapier gives every multibody DOF a hidden 0.1 N·m·s/rad damping: clear it, the
-            // servos carry the SPEC's damping.
+            // servos carry the specification's damping.
             if let Some((mb, _)) = physics.multibody_joints.get_mut(h) {
                 mb.damping_mut().fill(0.0);
             }
@@ -164,7 +164,7 @@ pub fn servo_dampings(config: &SimConfig) -> [f64; 3] {
 /// rest with slope `damping` (the regularisation), its force capped at `frictionloss`, on a
 /// second, otherwise free impulse joint between the same bodies (rapier allows one motor per
 /// axis, and the servo holds the first joint's). `free` carries the joint's frames. Nothing is
-/// added when either value is 0, so the SPEC world is unchanged; callers skip it where the
+/// added when either value is 0, so the specification's world is unchanged; callers skip it where the
 /// friction folds into the servo's damping ([`servo_dampings`]).
 fn insert_friction(
     physics: &mut PhysicsWorld,

@@ -167,7 +167,7 @@ fn palm_servo_sags_by_hand_weight_over_stiffness() {
     // Tolerance 1 mm after 8 s (the servo's damping ratio is ≈ 0.13, so it settles slowly).
     // The authors' hand (0.532 kg) sags 87 mm. Their slide friction stops the palm short of the
     // closed form (measured: −0.1475 m against −0.1644 m after 40 s; MuJoCo's palm too stays
-    // 10 mm off its sag line in anchors/step_response.py), so there the closed form is checked
+    // 10 mm off its sag line in the step response of specification §8), so there the closed form is checked
     // with the joint friction off: the hand's mass and the servo.
     for profile in PROFILES {
         let config = SimConfig { slide_frictionloss_n: 0.0, finger_frictionloss_nm: 0.0, ..profile.world() };

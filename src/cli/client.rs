@@ -46,8 +46,27 @@ pub enum SweepCommand {
         #[command(flatten)]
         server: ServerArgs,
     },
-    /// Every sweep, one line each.
+    /// Every sweep, one line each, newest first.
     List {
+        /// Only sweeps in this state (queued, running, done, failed, cancelled).
+        #[arg(long)]
+        state: Option<String>,
+        /// Only sweeps with this tag.
+        #[arg(long)]
+        tag: Option<String>,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Set a sweep's tags (`--tag`, repeatable; they replace the old ones; `--no-tags` clears
+    /// them) and/or its note (`--note`); what is not given stays as it is.
+    Label {
+        id: i64,
+        #[arg(long, conflicts_with = "no_tags")]
+        tag: Vec<String>,
+        #[arg(long)]
+        no_tags: bool,
+        #[arg(long)]
+        note: Option<String>,
         #[command(flatten)]
         server: ServerArgs,
     },
@@ -129,13 +148,30 @@ impl Coordinator {
 
     /// The JSON answer of a call, or an error naming the coordinator's reason.
     fn call(&self, method: &str, path: &str, body: Option<&[u8]>) -> Result<Value> {
-        let url = self.url(path);
+        self.answer(method, path, self.send(method, &self.url(path), body, &[]))
+    }
+
+    /// A GET with query parameters (encoded), answered as `call`.
+    fn get_query(&self, path: &str, query: &[(&str, String)]) -> Result<Value> {
+        self.answer("GET", path, self.send("GET", &self.url(path), None, query))
+    }
+
+    fn send(&self, method: &str, url: &str, body: Option<&[u8]>, query: &[(&str, String)]) -> Result<ureq::http::Response<ureq::Body>, ureq::Error> {
         let auth = self.bearer();
-        let result = match (method, body) {
-            ("GET", _) => with_auth(self.agent.get(&url), auth).call(),
-            ("DELETE", _) => with_auth(self.agent.delete(&url), auth).header("X-Requested-With", "waddington-cli").call(),
-            (_, body) => with_auth(self.agent.post(&url), auth).header("Content-Type", "application/json").send(body.unwrap_or(b"{}")),
-        };
+        let body = body.unwrap_or(b"{}");
+        match method {
+            "GET" => with_auth(self.agent.get(url), auth).query_pairs(query.iter().map(|(k, v)| (*k, v.as_str()))).call(),
+            "DELETE" => with_auth(self.agent.delete(url), auth).header("X-Requested-With", "waddington-cli").call(),
+            "PATCH" => with_auth(self.agent.patch(url), auth)
+                .header("X-Requested-With", "waddington-cli")
+                .header("Content-Type", "application/json")
+                .send(body),
+            _ => with_auth(self.agent.post(url), auth).header("Content-Type", "application/json").send(body),
+        }
+    }
+
+    /// The JSON answer, or an error naming the coordinator's reason.
+    fn answer(&self, method: &str, path: &str, result: Result<ureq::http::Response<ureq::Body>, ureq::Error>) -> Result<Value> {
         let mut resp = result.with_context(|| format!("cannot reach the coordinator at {}", self.args.server))?;
         let status = resp.status().as_u16();
         let text = resp.body_mut().read_to_string().unwrap_or_default();
@@ -219,7 +255,17 @@ fn status_line(s: &Value) -> String {
         total,
         if total > 0.0 { 100.0 * done / total } else { 0.0 },
         s["eta_s"].as_f64().filter(|e| *e > 0.0).map(|e| format!(", ETA {:.0} s", e)).unwrap_or_default(),
-    )
+    ) + &tags_text(s)
+}
+
+/// "; tags a, b" when the sweep has tags.
+fn tags_text(s: &Value) -> String {
+    let tags: Vec<&str> = s["tags"].as_array().into_iter().flatten().filter_map(Value::as_str).collect();
+    if tags.is_empty() {
+        String::new()
+    } else {
+        format!("; tags {}", tags.join(", "))
+    }
 }
 
 pub fn run(cmd: SweepCommand) -> Result<()> {
@@ -261,8 +307,9 @@ pub fn run(cmd: SweepCommand) -> Result<()> {
                 );
             }
         }
-        SweepCommand::List { server } => {
-            let v = Coordinator::new(&server).call("GET", "/api/sweeps", None)?;
+        SweepCommand::List { state, tag, server } => {
+            let query: Vec<(&str, String)> = [("state", state), ("tag", tag)].into_iter().filter_map(|(k, v)| v.map(|v| (k, v))).collect();
+            let v = Coordinator::new(&server).get_query("/api/sweeps", &query)?;
             if server.json {
                 return print_json(&v);
             }
@@ -293,6 +340,23 @@ pub fn run(cmd: SweepCommand) -> Result<()> {
                 return print_json(&v);
             }
             println!("added {} trials for seeds {}; {}", v["added"], v["seeds"], status_line(&v["sweep"]));
+        }
+        SweepCommand::Label { id, tag, no_tags, note, server } => {
+            let mut body = serde_json::Map::new();
+            if no_tags || !tag.is_empty() {
+                body.insert("tags".into(), serde_json::json!(tag));
+            }
+            if let Some(note) = note {
+                body.insert("note".into(), Value::String(note));
+            }
+            if body.is_empty() {
+                bail!("give --tag T (repeatable), --no-tags or --note TEXT");
+            }
+            let v = Coordinator::new(&server).call("PATCH", &format!("/api/sweeps/{id}"), Some(Value::Object(body).to_string().as_bytes()))?;
+            if server.json {
+                return print_json(&v);
+            }
+            println!("{}", status_line(&v));
         }
         SweepCommand::Delete { id, server } => lifecycle(&server, "DELETE", &format!("/api/sweeps/{id}"), |v| {
             format!("deleted sweep {}: {} trials, {} episode rows", v["deleted"], v["trials"], v["episodes"])

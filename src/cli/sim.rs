@@ -21,7 +21,7 @@ pub struct SimArgs {
     #[arg(long = "world", value_name = "KEY=VALUE")]
     pub world: Vec<String>,
     /// Print every joint's step response (time to 63 % and 95 % of a commanded step, as
-    /// anchors/step_response.py measures MuJoCo's) with and without joint friction, instead of
+    /// docs/specification.md §8 measures it on the authors' MuJoCo model) with and without joint friction, instead of
     /// a trace.
     #[arg(long)]
     pub step_response: bool,

@@ -1,7 +1,8 @@
 //! The command-line client against real processes: a coordinator with an admin token, two
 //! idle workers that `waddington workers` lists, and a sweep validated, submitted, watched to
 //! its end, downloaded, then another cancelled (watch fails), resumed, extended by a seed
-//! (watch succeeds), and the first deleted — all through `waddington sweep …`.
+//! (watch succeeds), labelled and listed by tag, and the first deleted — all through
+//! `waddington sweep …`.
 
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -107,4 +108,15 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
     let listed = ok(&cli(&b, None, &["sweep", "list"]));
     assert_eq!(listed.lines().count(), 1, "{listed}");
     assert!(listed.starts_with(&format!("sweep {id2} \"cli-2\": done")), "{listed}");
+
+    // Labels: tags and a note set, the list filtered by tag and state, a bad tag refused.
+    let said = ok(&cli(&b, Some(ADMIN), &["sweep", "label", &id2, "--tag", "pilot", "--tag", "c1", "--note", "first look"]));
+    assert!(said.ends_with("; tags pilot, c1\n"), "{said}");
+    assert_eq!(ok(&cli(&b, None, &["sweep", "list", "--tag", "pilot"])).lines().count(), 1);
+    assert_eq!(ok(&cli(&b, None, &["sweep", "list", "--tag", "other"])), "");
+    assert_eq!(ok(&cli(&b, None, &["sweep", "list", "--state", "queued"])), "");
+    let bad = cli(&b, Some(ADMIN), &["sweep", "label", &id2, "--tag", "has space"]);
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("tags[0]"), "{}", String::from_utf8_lossy(&bad.stderr));
+    let v: Value = serde_json::from_str(&ok(&cli(&b, None, &["sweep", "status", &id2, "--json"]))).unwrap();
+    assert_eq!((v["tags"].clone(), v["note"].clone()), (json!(["pilot", "c1"]), json!("first look")), "the refused label changed nothing");
 }

@@ -5,7 +5,7 @@
 //! update. The reward of a step is `step.reward(c_R, c_L)` with the coefficients of the
 //! episode's curriculum phase; the update's LR multiplier is the schedule's value at the sample
 //! count *before* the episode's rollout (as PPO1 computes `lrmult` at the top of an iteration,
-//! so the first update runs at 1). After every episode the SPEC §5 metrics go to the
+//! so the first update runs at 1). After every episode the specification §5 metrics go to the
 //! [`TrialSink`]; after every `spec.checkpoint_every` episodes (and when the sink asks) a
 //! [`Checkpoint`] does.
 //!
@@ -288,7 +288,7 @@ fn validate(spec: &TrialSpec) -> Result<(), TrialError> {
 struct Plan<'a> {
     spec: &'a TrialSpec,
     obs_dim: usize,
-    /// None: one rollout per episode (SPEC §4). Some(n): PPO1's segments of n steps that cross
+    /// None: one rollout per episode (specification §4). Some(n): PPO1's segments of n steps that cross
     /// episode ends; a step that ends an episode bootstraps from 0 (the time limit is treated
     /// as terminal, as PPO1 does), the last step of a segment cut mid-episode from V(next obs).
     /// Each episode's row reports the latest update's figures. A trial's last partial segment

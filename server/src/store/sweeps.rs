@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 
-use experiment::sweep::{Seeds, SweepDef, MAX_SEED, MAX_TRIALS};
+use experiment::sweep::{Labels, Seeds, SweepDef, MAX_SEED, MAX_TRIALS};
 use serde::Serialize;
 
 use super::{json_text, Store, StoreError, StoreResult, WriteTx};
@@ -45,7 +45,12 @@ pub struct SweepStatus {
     /// by `Events::with_rates`), and the distinct workers running this sweep's trials.
     pub workers_connected: i64,
     pub workers_running: i64,
+    /// The sweep as resolved; left out of the event stream's updates unless it changed
+    /// (`Events::send_status`).
+    #[serde(skip_serializing_if = "serde_json::Value::is_null")]
     pub definition: serde_json::Value,
+    pub tags: Vec<String>,
+    pub note: String,
 }
 
 #[derive(sqlx::FromRow)]
@@ -57,6 +62,8 @@ struct SweepRecord {
     episodes_per_trial: i64,
     trial_count: i64,
     definition: String,
+    tags: String,
+    note: String,
 }
 
 #[derive(sqlx::FromRow)]
@@ -78,6 +85,11 @@ struct StateCount {
 impl Store {
     /// Stores a validated sweep and its trials; returns its id.
     pub async fn create_sweep(&self, def: &SweepDef, now: f64) -> StoreResult<SweepId> {
+        self.create_labelled_sweep(def, &Labels::default(), now).await
+    }
+
+    /// A new sweep with its tags and note (checked by the caller: `Labels::validate`).
+    pub async fn create_labelled_sweep(&self, def: &SweepDef, labels: &Labels, now: f64) -> StoreResult<SweepId> {
         let trials = def.expand();
         let forks = def.forks(&trials);
         let point_every = (def.episodes / 40).max(1);
@@ -85,8 +97,8 @@ impl Store {
         let switch_after = serde_json::to_string(&def.switch_after_episodes()).unwrap_or_else(|_| "[]".into());
         let mut tx = self.begin_immediate().await?;
         let id: SweepId = sqlx::query_scalar(
-            "INSERT INTO sweeps (name, definition, episodes_per_trial, trial_count, point_every, switch_after, created_at)
-             VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            "INSERT INTO sweeps (name, definition, episodes_per_trial, trial_count, point_every, switch_after, created_at, tags, note)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
         )
         .bind(&def.name)
         .bind(&definition)
@@ -95,6 +107,8 @@ impl Store {
         .bind(point_every as i64)
         .bind(&switch_after)
         .bind(now)
+        .bind(json_text(&labels.tags.clone().unwrap_or_default())?)
+        .bind(labels.note.clone().unwrap_or_default())
         .fetch_one(&mut *tx)
         .await?;
         insert_trials(&mut tx, id, &trials, &forks, 0, now).await?;
@@ -103,7 +117,37 @@ impl Store {
     }
 
     pub async fn sweep_ids(&self) -> StoreResult<Vec<SweepId>> {
-        Ok(sqlx::query_scalar("SELECT id FROM sweeps ORDER BY id DESC").fetch_all(&self.reads).await?)
+        self.sweep_ids_where(None, None).await
+    }
+
+    /// The sweeps, newest first, in `state` (if given) and tagged `tag` (if given).
+    pub async fn sweep_ids_where(&self, state: Option<SweepState>, tag: Option<&str>) -> StoreResult<Vec<SweepId>> {
+        Ok(sqlx::query_scalar(
+            "SELECT id FROM sweeps WHERE (?1 IS NULL OR state = ?1)
+               AND (?2 IS NULL OR EXISTS (SELECT 1 FROM json_each(sweeps.tags) WHERE value = ?2))
+             ORDER BY id DESC",
+        )
+        .bind(state)
+        .bind(tag)
+        .fetch_all(&self.reads)
+        .await?)
+    }
+
+    /// Sets the tags and/or the note of a sweep (an absent field stays as it is).
+    pub async fn set_labels(&self, id: SweepId, labels: &Labels) -> StoreResult<()> {
+        let tags = labels.tags.as_ref().map(json_text).transpose()?;
+        let mut tx = self.begin_immediate().await?;
+        let done = sqlx::query("UPDATE sweeps SET tags = coalesce(?, tags), note = coalesce(?, note) WHERE id = ?")
+            .bind(tags)
+            .bind(labels.note.as_deref())
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        if done.rows_affected() == 0 {
+            return Err(StoreError::NotFound(format!("sweep {id}")));
+        }
+        tx.commit().await?;
+        Ok(())
     }
 
     pub async fn sweep_meta(&self, id: SweepId) -> StoreResult<SweepMeta> {
@@ -124,12 +168,13 @@ impl Store {
 
     /// Status without the in-memory throughput (the caller fills it in).
     pub async fn sweep_status(&self, id: SweepId) -> StoreResult<SweepStatus> {
-        let r: SweepRecord =
-            sqlx::query_as("SELECT name, state, created_at, finished_at, episodes_per_trial, trial_count, definition FROM sweeps WHERE id = ?")
-                .bind(id)
-                .fetch_optional(&self.reads)
-                .await?
-                .ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
+        let r: SweepRecord = sqlx::query_as(
+            "SELECT name, state, created_at, finished_at, episodes_per_trial, trial_count, definition, tags, note FROM sweeps WHERE id = ?",
+        )
+        .bind(id)
+        .fetch_optional(&self.reads)
+        .await?
+        .ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
         let mut counts = TrialCounts { total: r.trial_count, ..Default::default() };
         let mut episodes_done = 0;
         let by_state: Vec<StateCount> =
@@ -176,6 +221,8 @@ impl Store {
             workers_connected: workers_running,
             workers_running,
             definition: serde_json::from_str(&r.definition).unwrap_or(serde_json::Value::Null),
+            tags: serde_json::from_str(&r.tags).unwrap_or_default(),
+            note: r.note,
         })
     }
 

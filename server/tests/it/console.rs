@@ -157,3 +157,94 @@ fn seeds_are_added_to_a_sweep_with_their_forks_and_bad_ones_are_named() {
     assert_eq!(s.post(&format!("/api/sweeps/{id}/seeds"), &[], &json!({"seeds": [3]})).0, 409);
     assert_eq!(s.post("/api/sweeps/99/seeds", &[], &json!({"seeds": [3]})).0, 404);
 }
+
+#[test]
+fn tags_and_a_note_label_a_sweep_filter_the_list_and_bad_ones_change_nothing() {
+    let s = TestServer::start();
+    let mut def: Value = serde_json::from_str(TINY).unwrap();
+    def["tags"] = json!(["screen", "kl:0.01"]);
+    def["note"] = json!("first look\nat the KL limit");
+    let (st, a) = s.post("/api/sweeps", &[], &def);
+    assert_eq!(st, 201, "{a}");
+    let a = a["id"].as_i64().unwrap();
+    let (_, b) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    let b = b["id"].as_i64().unwrap();
+    let (_, v) = s.get(&format!("/api/sweeps/{a}"), &[]);
+    assert_eq!((v["tags"].clone(), v["note"].clone()), (json!(["screen", "kl:0.01"]), json!("first look\nat the KL limit")));
+    assert!(v["definition"].get("tags").is_none(), "labels are not part of the definition: {}", v["definition"]);
+
+    let ids = |query: &str| -> Vec<i64> {
+        let (st, v) = s.get(&format!("/api/sweeps{query}"), &[]);
+        assert_eq!(st, 200, "{query}: {v}");
+        v["sweeps"].as_array().unwrap().iter().map(|s| s["id"].as_i64().unwrap()).collect()
+    };
+    assert_eq!(ids(""), [b, a]);
+    assert_eq!(ids("?tag=screen"), [a]);
+    assert_eq!(ids("?tag=kl%3A0.01"), [a]);
+    assert_eq!(ids("?tag=other"), Vec::<i64>::new());
+    assert_eq!(ids("?state=queued"), [b, a]);
+    assert_eq!(ids("?state=done"), Vec::<i64>::new());
+    let (st, v) = s.get("/api/sweeps?state=finished", &[]);
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("state")), "{v}");
+    assert_eq!(s.get("/api/sweeps?colour=red", &[]).0, 400, "an unknown filter is refused, not ignored");
+
+    // PATCH replaces what it names and keeps the rest.
+    let (st, v) = s.send("PATCH", &format!("/api/sweeps/{b}"), &XRW, "application/json", br#"{"tags": ["baseline"]}"#);
+    assert_eq!(st, 200, "{v}");
+    assert_eq!((v["tags"].clone(), v["note"].clone()), (json!(["baseline"]), json!("")));
+    let (st, v) = s.send("PATCH", &format!("/api/sweeps/{a}"), &XRW, "application/json", br#"{"note": "kept"}"#);
+    assert_eq!((st, v["tags"].clone(), v["note"].clone()), (200, json!(["screen", "kl:0.01"]), json!("kept")));
+    assert_eq!(ids("?tag=baseline"), [b]);
+
+    // Bad labels: every bad field named, nothing stored, at creation and on PATCH.
+    let (st, v) = s.send("PATCH", &format!("/api/sweeps/{a}"), &XRW, "application/json", br#"{"tags": ["ok", "no spaces"], "note": "bell\u0007"}"#);
+    assert_eq!(st, 422, "{v}");
+    let fields: Vec<&str> = v["fields"].as_array().unwrap().iter().filter_map(|f| f["field"].as_str()).collect();
+    assert_eq!(fields, ["tags[1]", "note"], "{v}");
+    let (st, v) = s.send("PATCH", &format!("/api/sweeps/{a}"), &XRW, "application/json", br#"{"colour": "red"}"#);
+    assert!((400..500).contains(&st) && v.to_string().contains("colour"), "{st} {v}");
+    let (_, v) = s.get(&format!("/api/sweeps/{a}"), &[]);
+    assert_eq!((v["tags"].clone(), v["note"].clone()), (json!(["screen", "kl:0.01"]), json!("kept")), "a refused PATCH changes nothing");
+    def["tags"] = json!(["a", "a"]);
+    let (st, v) = s.post("/api/sweeps", &[], &def);
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("tags[1]")), "{v}");
+    assert_eq!(ids(""), [b, a], "a refused sweep is not stored");
+    assert_eq!(s.send("PATCH", "/api/sweeps/999", &XRW, "application/json", br#"{"note": "x"}"#).0, 404);
+}
+
+#[test]
+fn episodes_csv_keeps_the_trials_its_filters_name_and_names_a_filter_nothing_matches() {
+    let s = TestServer::start();
+    let (_, created) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    let id = created["id"].as_i64().unwrap();
+    // Two trials get a row each.
+    let mut trials = Vec::new();
+    for slot in 0..2 {
+        let (lease, token, grant) = s.claim(&[], "w", slot).unwrap();
+        let trial = grant["trial"]["id"].as_i64().unwrap();
+        let (_, t) = s.get(&format!("/api/trials/{trial}"), &[]);
+        trials.push((trial, t["curriculum"].as_str().unwrap().to_string(), t["tactile"].as_str().unwrap().to_string()));
+        let rows = json!({"episodes": [episode(1, 1.0, 0.0, 0.0, -1.0)]});
+        assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &rows).0, 200);
+    }
+    let rows = |query: &str| -> Vec<String> {
+        let (st, text) = s.get_text(&format!("/api/sweeps/{id}/episodes.csv{query}"), &[]);
+        assert_eq!(st, 200, "{query}: {text}");
+        text.lines().skip(1).map(str::to_string).collect()
+    };
+    assert_eq!(rows("").len(), 2);
+    let (first, curriculum, tactile) = &trials[0];
+    let one = rows(&format!("?trial={first}"));
+    assert_eq!(one.len(), 1);
+    let (_, all) = s.get_text(&format!("/api/sweeps/{id}/episodes.csv"), &[]);
+    assert!(all.contains(&one[0]), "a filtered row is the unfiltered row");
+    let expected = trials.iter().filter(|(_, c, t)| c == curriculum && t == tactile).count();
+    assert_eq!(rows(&format!("?curriculum={curriculum}&tactile={tactile}")).len(), expected);
+    // A filter nothing matches is named with the values the sweep has; an unknown one is refused.
+    let (st, v) = s.get(&format!("/api/sweeps/{id}/episodes.csv?curriculum=C9&seed=77"), &[]);
+    assert_eq!(st, 422, "{v}");
+    let fields: Vec<&str> = v["fields"].as_array().unwrap().iter().filter_map(|f| f["field"].as_str()).collect();
+    assert_eq!(fields, ["curriculum", "seed"], "{v}");
+    assert!(v["fields"][0]["message"].as_str().unwrap().contains("C1, C3"), "{v}");
+    assert_eq!(s.get(&format!("/api/sweeps/{id}/episodes.csv?curriculm=C1"), &[]).0, 400);
+}

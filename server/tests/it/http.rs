@@ -358,32 +358,55 @@ fn dashboard_directory_is_served_at_the_root() {
 }
 
 #[test]
-fn event_stream_reports_sweep_progress() {
+fn event_stream_reports_sweep_progress_with_the_definition_only_when_it_changes() {
     let s = TestServer::start();
     let mut resp = s.agent.get(format!("{}/api/events", s.base)).call().unwrap();
     assert_eq!(resp.headers().get("content-type").unwrap().to_str().unwrap(), "text/event-stream");
     let id = create_tiny(&s);
-    let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
-    s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({"episodes": [episode(1, 1.0, 1.0, 1.0, 1.0)]}));
-    let reader = BufReader::new(resp.body_mut().as_reader());
-    let mut event = String::new();
-    let mut saw_trial = false;
-    for line in reader.lines() {
-        let line = line.unwrap();
-        if let Some(name) = line.strip_prefix("event: ") {
-            event = name.to_string();
-        } else if let Some(data) = line.strip_prefix("data: ") {
-            let v: Value = serde_json::from_str(data).unwrap();
-            if event == "trial" && v["state"] == "running" {
-                saw_trial = true;
-            }
-            if event == "sweep" && v["id"] == id && v["episodes_done"] == 1 {
-                assert_eq!(v["state"], "running");
-                break;
+    let mut events = BufReader::new(resp.body_mut().as_reader()).lines().map(|l| l.unwrap());
+    // The next (event, data) pair the stream sends.
+    let mut next = move || {
+        let mut event = String::new();
+        loop {
+            let line = events.next().expect("the stream ended");
+            if let Some(name) = line.strip_prefix("event: ") {
+                event = name.to_string();
+            } else if let Some(data) = line.strip_prefix("data: ") {
+                return (event.clone(), data.to_string());
             }
         }
-    }
+    };
+    let sweep_event = |next: &mut dyn FnMut() -> (String, String), done: i64| loop {
+        let (event, data) = next();
+        let v: Value = serde_json::from_str(&data).unwrap();
+        if event == "sweep" && v["id"] == id && v["episodes_done"] == done {
+            return (v, data.len());
+        }
+    };
+    // A new sweep's first event carries its definition.
+    let (v, _) = sweep_event(&mut next, 0);
+    assert_eq!(v["definition"]["name"], "tiny", "{v}");
+    let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
+    s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({"episodes": [episode(1, 1.0, 1.0, 1.0, 1.0)]}));
+    let mut saw_trial = false;
+    let (v, bytes) = loop {
+        let (event, data) = next();
+        let v: Value = serde_json::from_str(&data).unwrap();
+        saw_trial |= event == "trial" && v["state"] == "running";
+        if event == "sweep" && v["id"] == id && v["episodes_done"] == 1 {
+            break (v, data.len());
+        }
+    };
     assert!(saw_trial);
+    assert_eq!(v["state"], "running");
+    // Progress carries what changed: no definition, a fraction of its size.
+    assert!(v.get("definition").is_none(), "{v}");
+    let full = s.get(&format!("/api/sweeps/{id}"), &[]).1.to_string().len();
+    assert!(bytes * 3 < full, "an update of {bytes} bytes against a status of {full}");
+    // Seeds added change the definition: the next event carries it again.
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/seeds"), &[("x-requested-with", "t")], &json!({"seeds": 1})).0, 200);
+    let (v, _) = sweep_event(&mut next, 1);
+    assert_eq!(v["definition"]["seeds"].as_array().map(Vec::len), Some(3), "{v}");
 }
 
 /// The paths and methods of api.yaml, read with a small indentation-based reader.
