@@ -3,6 +3,7 @@
 //   #/new         a new sweep from a preset and the factors, validated by the server
 //   #/sweep/ID    one sweep: figures, the curriculum ranking, its trials
 //   #/trial/ID    one trial: its learning curves and its checkpoints' replays, animated
+//   #/workers     the workers the coordinator has heard from, and the trials they hold
 // Everything shown comes from the coordinator's JSON API (api.yaml) and its SVG figures.
 // Each navigation is a generation (see route()): a view checks it after every await, so an
 // answer that arrives after the user has moved on never draws over the newer page.
@@ -251,7 +252,29 @@ async function viewSweeps(gen) {
 // The presets' values (vocab.presets: the coordinator's presets, resolved), shown in the form
 // when a preset is picked. With a preset, the request names it and carries only the fields the
 // user changed, so the server's preset decides the rest (including what the form does not
-// show, e.g. the quick preset's PPO settings).
+// show, e.g. the quick preset's PPO settings). The advanced editor's JSON object is laid over
+// the request key by key (variants, custom curricula, world and ppo overrides), and every
+// change is checked by POST /api/sweeps/validate, which answers with the cost or the errors.
+
+/** The study profiles (experiment::Profile), lift-norm first: the one in which the ball is
+ *  lifted. GET /api/vocabulary does not list them; the coordinator refuses an unknown one. */
+const PROFILES = [
+  ["lift-norm", "lift with observation and reward normalisation: learns to hold the ball"],
+  ["lift-batch", "lift-norm with four episodes per PPO update"],
+  ["lift", "the paper's world with the authors' link masses and a standard PPO"],
+  ["paper", "the paper's text (Table 3's PPO)"],
+  ["authors", "the authors' released code as it ran"],
+];
+
+/** Waits this long after the last keystroke before asking the coordinator to validate. */
+const VALIDATE_DEBOUNCE_MS = 400;
+
+const ADVANCED_EXAMPLE = `{
+  "variants": [
+    {"name": "lr-3e-4", "ppo": {"learning_rate": 0.0003}},
+    {"name": "lr-1e-3", "ppo": {"learning_rate": 0.001}}
+  ]
+}`;
 
 function viewNew(gen) {
   const form = h("form", { class: "sweep-form", id: "new-sweep", novalidate: true });
@@ -280,6 +303,12 @@ function viewNew(gen) {
     ...row("steps_per_episode", "Steps per episode", h("input", { type: "number", id: "f-steps_per_episode", name: "steps_per_episode", step: 1 }), "1,000 steps of 10 ms = 10 s."),
     ...row("lr_schedule", "LR schedules", choices("lr_schedule", vocab.lr_schedules.map((x) => x.id), (x) => x), "More than one adds the scheduler comparison figure."),
     ...row("checkpoint_every", "Checkpoint every", h("input", { type: "number", id: "f-checkpoint_every", name: "checkpoint_every", step: 1 }), "episodes"),
+    ...row("profile", "Profile", h("select", { id: "f-profile", name: "profile" },
+      PROFILES.map(([id, what]) => h("option", { value: id, selected: id === "lift-norm" }, `${id} — ${what}`))),
+      "The world and learner every trial starts from (docs/profiles.md); with a preset, the preset's own until you change it."),
+    ...row("advanced", "Advanced (JSON)", h("textarea", { id: "f-advanced", name: "advanced", spellcheck: "false", placeholder: `for example:\n${ADVANCED_EXAMPLE}` }),
+      "An object laid over the request, key by key: variants, custom curricula, world and ppo overrides (api.yaml, SweepDefinition)."),
+    h("div", { class: "estimate", id: "estimate", "aria-live": "polite" }, "Checking…"),
     ...row("token", "Admin token", h("input", { type: "password", id: "f-token", name: "token", autocomplete: "off" }), "Only if the coordinator was started with one."),
     h("div", { class: "form-actions" }, h("button", { type: "submit", id: "create-sweep" }, "Create sweep"), formStatus),
   );
@@ -295,6 +324,48 @@ function viewNew(gen) {
     for (const key of ["seeds", "episodes", "steps_per_episode", "checkpoint_every"]) form.elements[key].value = p[key];
   };
   presetSelect.addEventListener("change", () => fill(presetSelect.value));
+
+  // Live validation: the latest answer wins; an older one arriving late is dropped.
+  const estimate = form.querySelector("#estimate");
+  let asked = 0, timer = null;
+  const validate = async () => {
+    const n = ++asked;
+    clearErrors(form, summary);
+    let body;
+    try { body = formBody(form); } catch (err) {
+      estimate.className = "estimate refused";
+      estimate.replaceChildren(err.message);
+      markFields(form, err.fields || []);
+      return;
+    }
+    try {
+      const answer = await api("/api/sweeps/validate", { method: "POST", headers: adminHeaders(form), body: JSON.stringify(body) });
+      if (n !== asked || gen !== generation) return;
+      estimate.className = "estimate valid";
+      estimate.dataset.trials = answer.trials;
+      const profiles = [...new Set(answer.definition.variants.map((v) => v.profile))];
+      const variants = answer.definition.variants.map((v) => v.name).filter(Boolean);
+      estimate.replaceChildren(h("strong", {}, "Valid: "),
+        `${answer.trials.toLocaleString()} trials`, variants.length ? ` (${variants.length} variants: ${variants.join(", ")})` : "",
+        `, ${answer.episodes_simulated.toLocaleString()} episodes and ${answer.samples_simulated.toLocaleString()} samples to simulate`,
+        answer.episodes_simulated < answer.episodes_total ? ` (of ${answer.episodes_total.toLocaleString()}: forked trials share their first phases)` : "",
+        `, ≈ ${fmt(answer.core_hours, answer.core_hours < 10 ? 2 : 0)} core-hours at ${fmt(answer.samples_per_core_s, 0)} samples per core-second; profile ${profiles.join(", ")}.`);
+      // A preset's own profile, shown until the user picks another.
+      const profileBox = form.querySelector('[data-field="profile"]');
+      if (!profileBox.dataset.dirty && profiles.length === 1) form.elements.profile.value = profiles[0];
+    } catch (err) {
+      if (n !== asked || gen !== generation) return;
+      estimate.className = "estimate refused";
+      delete estimate.dataset.trials;
+      const unplaced = markFields(form, err.fields || []);
+      estimate.replaceChildren(h("strong", {}, err.status === 422 ? "Not valid: " : `Could not check (${err.status || "network"}): `), err.message,
+        unplaced.length ? h("ul", {}, unplaced.map((f) => h("li", {}, `${f.field}: ${f.message}`))) : null);
+    }
+  };
+  const schedule = () => { clearTimeout(timer); timer = setTimeout(() => validate().catch(ignoreSuperseded), VALIDATE_DEBOUNCE_MS); };
+  form.addEventListener("input", schedule);
+  form.addEventListener("change", schedule);
+  cleanups.push(() => clearTimeout(timer));
   // A field the user touches overrides the preset.
   const touched = (ev) => {
     const box = ev.target.closest("[data-field]");
@@ -304,14 +375,17 @@ function viewNew(gen) {
   form.addEventListener("change", touched);
   fill("quick");
   form.elements.token.value = localStorage.getItem("waddington-admin-token") || "";
+  schedule();
 
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
     clearErrors(form, summary);
-    const body = formBody(form);
-    const token = form.elements.token.value.trim();
-    const headers = { "Content-Type": "application/json" };
-    if (token) { headers.Authorization = `Bearer ${token}`; localStorage.setItem("waddington-admin-token", token); }
+    clearTimeout(timer);
+    asked += 1; // an answer to a check still under way no longer applies
+    let body;
+    try { body = formBody(form); } catch (err) { showErrors(form, summary, err); return; }
+    const headers = adminHeaders(form);
+    if (headers.Authorization) localStorage.setItem("waddington-admin-token", form.elements.token.value.trim());
     const button = form.querySelector("button");
     button.disabled = true;
     formStatus.textContent = "Creating…";
@@ -329,9 +403,32 @@ function viewNew(gen) {
   app.replaceChildren(h("h1", {}, "New sweep"), form);
 }
 
+function adminHeaders(form) {
+  const token = form.elements.token.value.trim();
+  const headers = { "Content-Type": "application/json" };
+  if (token) headers.Authorization = `Bearer ${token}`;
+  return headers;
+}
+
+/** The advanced editor's object, or {} when it is empty; throws an error with a field error
+ *  for the editor when it is not a JSON object. */
+function advancedOverrides(form) {
+  const text = form.elements.advanced.value.trim();
+  if (!text) return {};
+  let value;
+  try { value = JSON.parse(text); } catch (err) {
+    throw Object.assign(new Error(`The advanced field is not JSON: ${err.message}`), { fields: [{ field: "advanced", message: `not JSON: ${err.message}` }] });
+  }
+  if (value === null || typeof value !== "object" || Array.isArray(value)) {
+    throw Object.assign(new Error("The advanced field must be a JSON object"), { fields: [{ field: "advanced", message: "must be a JSON object, e.g. {\"variants\": […]}" }] });
+  }
+  return value;
+}
+
 /** The request as the API takes it (SweepDefinition): with a preset, the preset and the fields
- *  the user changed; without one, every field. */
+ *  the user changed; without one, every field; then the advanced editor's keys over it. */
 function formBody(form) {
+  const advanced = advancedOverrides(form);
   const checked = (key) => [...form.querySelectorAll(`input[name=${key}]:checked`)].map((b) => b.value);
   const number = (key) => {
     const raw = form.elements[key].value.trim();
@@ -347,14 +444,15 @@ function formBody(form) {
     steps_per_episode: number("steps_per_episode"),
     lr_schedule: checked("lr_schedule"),
     checkpoint_every: number("checkpoint_every"),
+    profile: form.elements.profile.value,
   };
   const preset = form.elements.preset.value;
-  if (!preset) return body;
+  if (!preset) return { ...body, ...advanced };
   const changed = { preset };
   for (const [key, value] of Object.entries(body)) {
     if (form.querySelector(`[data-field="${key}"][data-dirty]`)) changed[key] = value;
   }
-  return changed;
+  return { ...changed, ...advanced };
 }
 
 function clearErrors(form, summary) {
@@ -368,12 +466,16 @@ function clearErrors(form, summary) {
   }
 }
 
-/** Shows the server's refusal: each field error next to its field (by the first segment of
- *  its JSON path, e.g. `curricula[1].phases[0].c_r` → curricula), and a summary on top. */
-function showErrors(form, summary, err) {
+/** Marks each field error next to its field (by the first segment of its JSON path, e.g.
+ *  `curricula[1].phases[0].c_r` → curricula; a key the advanced editor sets, there); returns
+ *  those with no field in the form. */
+function markFields(form, fields) {
   const unplaced = [];
-  for (const f of err.fields || []) {
-    const key = String(f.field || "").split(/[.[]/)[0];
+  let advanced = {};
+  try { advanced = advancedOverrides(form); } catch (_) { /* marked by its own error */ }
+  for (const f of fields) {
+    let key = String(f.field || "").split(/[.[]/)[0];
+    if (key in advanced) key = "advanced";
     const box = form.querySelector(`[data-field="${CSS.escape(key)}"]`);
     if (!box) { unplaced.push(f); continue; }
     box.classList.add("invalid");
@@ -381,11 +483,63 @@ function showErrors(form, summary, err) {
     e.hidden = false;
     e.textContent = e.textContent ? `${e.textContent} · ${f.message}` : (f.field === key ? f.message : `${f.field}: ${f.message}`);
   }
-  const title = err.status === 422 ? "The coordinator refused this sweep:" : `The sweep could not be created (${err.status || "network"}):`;
+  return unplaced;
+}
+
+/** Shows the server's refusal: each field error next to its field, and a summary on top. */
+function showErrors(form, summary, err) {
+  const unplaced = markFields(form, err.fields || []);
+  const title = err.status === 422 ? "The coordinator refused this sweep:"
+    : err instanceof ApiError || err instanceof TypeError ? `The sweep could not be created (${err.status || "network"}):` : "This sweep cannot be sent:";
   summary.replaceChildren(h("strong", {}, title), " ", err.message);
   if (unplaced.length) summary.append(h("ul", {}, unplaced.map((f) => h("li", {}, `${f.field}: ${f.message}`))));
   summary.hidden = false;
   summary.scrollIntoView({ block: "nearest" });
+}
+
+// ---------------------------------------------------------------------------------------------
+// #/workers: every worker the coordinator has heard from, re-read every few seconds (workers
+// have no event of their own on the stream).
+
+const WORKERS_EVERY_MS = 3000;
+
+async function viewWorkers(gen) {
+  app.replaceChildren(h("h1", {}, "Workers"), h("p", { class: "muted" }, "Loading…"));
+  const head = h("p", { class: "muted", id: "workers-summary" });
+  const holder = h("div", { id: "workers" });
+  const draw = (answer) => {
+    head.textContent = `${answer.connected} connected (heard from within the last ${fmt(answer.window_s, 0)} s), ${answer.workers.length} seen since the coordinator started · refreshed every ${WORKERS_EVERY_MS / 1000} s`;
+    if (answer.workers.length === 0) {
+      holder.replaceChildren(h("p", { class: "muted empty" }, "No worker has contacted this coordinator yet: start one with ", h("code", {}, "waddington work --server URL"), "."));
+      return;
+    }
+    holder.replaceChildren(h("div", { class: "table-wrap" }, h("table", { id: "workers-table" },
+      h("thead", {}, h("tr", {}, ["worker", "connected", "state", "slots", "trials held", "build", "protocol", "last contact"].map((c) => h("th", {}, c)))),
+      h("tbody", {}, answer.workers.map((w) => h("tr", { "data-worker": w.name, "data-connected": String(w.connected) },
+        h("td", { class: "w-name" }, w.name),
+        h("td", {}, w.connected ? "yes" : "no"),
+        h("td", { class: "w-state" }, h("span", { class: `badge ${w.state === "busy" ? "running" : "queued"}` }, w.state)),
+        h("td", { class: "num w-slots" }, String((w.slots || []).length)),
+        h("td", { class: "w-trials" }, (w.trials || []).length === 0 ? "–"
+          : w.trials.flatMap((t, i) => [i ? ", " : "", h("a", { href: `#/trial/${t.trial_id}` }, `#${t.trial_id}`), ` (sweep ${t.sweep_id}${t.slot === null || t.slot === undefined ? "" : `, slot ${t.slot}`})`])),
+        h("td", {}, w.build || "–"),
+        h("td", { class: "num" }, w.protocol === null || w.protocol === undefined ? "–" : String(w.protocol)),
+        h("td", { class: "w-contact" }, `${duration(w.last_contact_s_ago)} ago`)))))));
+  };
+  draw(await api("/api/workers"));
+  current(gen);
+  app.replaceChildren(h("h1", {}, "Workers"), head, holder);
+  let busy = false;
+  every(WORKERS_EVERY_MS, async () => {
+    if (busy) return;
+    busy = true;
+    try {
+      const answer = await api("/api/workers");
+      if (gen === generation) draw(answer);
+    } catch (err) {
+      if (gen === generation) head.textContent = `Could not read the workers: ${err.message}`;
+    } finally { busy = false; }
+  });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -428,7 +582,13 @@ async function viewSweep(id, gen) {
   const variantSelect = h("select", { id: "variant-select" }, ...variantNames.map((v) => h("option", { value: v }, v)));
   const figureVariant = () => (variantNames.length > 1 ? variantSelect.value : null);
   const trials = h("section", { id: "trials" });
-  app.replaceChildren(head, running, h("h2", {}, "Which curriculum?"), ranking, h("h2", {}, "Figures"), figures, h("h2", {}, "Trials"), trials);
+  let trialRows = new Map();
+  const filters = trialFilters(status, () => applyTrialFilters(trialRows, filters));
+  // With two or more variants, the variants side by side per curriculum × tactile mode.
+  const comparison = variantNames.length > 1 ? h("section", { class: "comparison", id: "variant-comparison" }) : null;
+  app.replaceChildren(head, running, h("h2", {}, "Which curriculum?"), ranking,
+    ...(comparison ? [h("h2", {}, "Which variant?"), comparison] : []),
+    h("h2", {}, "Figures"), figures, h("h2", {}, "Trials"), filters.bar, trials);
 
   const figureBoxes = new Map();
   for (const f of FIGURES) {
@@ -444,7 +604,6 @@ async function viewSweep(id, gen) {
   }
   figures.append(figureBoxes.get("waddington"), ...[...figureBoxes.entries()].filter(([n]) => n !== "waddington").map(([, b]) => b));
 
-  let trialRows = new Map();
   let busy = false;
   let stale = false;
   let lastFigures = 0;
@@ -458,7 +617,9 @@ async function viewSweep(id, gen) {
       const [summary, list] = await Promise.all([api(`/api/sweeps/${id}/summary`), api(`/api/sweeps/${id}/trials`)]);
       current(gen);
       drawRanking(ranking, summary, status);
+      if (comparison) drawComparison(comparison, summary, status);
       trialRows = drawTrials(trials, list.trials, status);
+      applyTrialFilters(trialRows, filters);
       if (Date.now() - lastFigures >= FIGURE_EVERY_MS || status.state !== "running") {
         lastFigures = Date.now();
         await drawFigures(id, figureBoxes, summary, figureVariant(), gen);
@@ -488,6 +649,8 @@ async function viewSweep(id, gen) {
       const row = trialRows.get(ev.data.trial_id);
       if (row) {
         row.querySelector(".t-state").replaceChildren(stateBadge(ev.data.state));
+        row.dataset.state = ev.data.state;
+        applyTrialFilters(trialRows, filters);
         row.querySelector(".t-attempts").textContent = ev.data.attempts;
         row.querySelector(".t-worker").textContent = ev.data.worker || "–";
       }
@@ -549,53 +712,133 @@ async function drawFigures(id, boxes, summary, variant, gen) {
   }));
 }
 
-/** The comparison the study is about, in words and a table: per object × tactile × schedule,
- *  curricula ranked by mean final lift success and by rotations, with 95% CIs over trials. */
-function drawRanking(section, summary, status) {
-  const groups = summary.groups || [];
+/** The two metrics the study ranks curricula by, each with its own ordering: the page never
+ *  states one metric's order next to a table sorted by the other. `digits` is the precision
+ *  shown, and the precision at which two means count as tied (they read the same). */
+const RANKED_METRICS = [
+  { key: "lift_success_pct", name: "lift success", head: "lift success (%)", unit: " %", digits: 1 },
+  { key: "rotations", name: "rotations", head: "rotations (turns)", unit: " turns", digits: 2 },
+];
+
+/** Below this a paired test counts as a detected difference (Holm-corrected where given). */
+const ALPHA = 0.05;
+
+/** "42.0 % ± 5.1 (n = 4)"; with one trial there is no interval, and the text says so. */
+function describe(d, metric) {
+  if (!d || !d.count) return "no trials";
+  const mean = fmt(d.mean, metric.digits);
+  return d.count > 1 ? `${mean} ± ${fmt(d.ci95, metric.digits)}${metric.unit} (n = ${d.count})` : `${mean}${metric.unit} (n = 1, no interval)`;
+}
+
+function pText(p) {
+  if (!Number.isFinite(p)) return "p not computed";
+  return p < 0.001 ? "p < 0.001" : `p = ${fmt(p, 3)}`;
+}
+
+/** Rows ordered by `pick(row).mean`, highest first, each with its competition rank: means equal
+ *  at the shown precision share a rank ("1=") and stay in the sweep's order. */
+function rankRows(rows, pick, digits) {
+  const shown = (r) => Number(fmt(pick(r).mean, digits));
+  const sorted = [...rows].sort((a, b) => shown(b) - shown(a));
+  return sorted.map((r) => {
+    const rank = 1 + sorted.filter((o) => shown(o) > shown(r)).length;
+    const tied = sorted.filter((o) => shown(o) === shown(r)).length > 1;
+    return { ...r, rank, tied, rankText: tied ? `${rank}=` : String(rank) };
+  });
+}
+
+/** The summary's paired-by-seed test of curricula `a` and `b` in `cell` on `metric`. */
+function pairedTest(summary, cell, metric, a, b) {
+  return (summary.paired || []).find((p) => (p.variant || "") === cell.variant && p.object === cell.object && p.tactile === cell.tactile
+    && p.lr_schedule === cell.lr && p.metric === metric && ((p.a === a && p.b === b) || (p.a === b && p.b === a))) || null;
+}
+
+/** One metric's ordering in words, from the same ranks as its table. Tied means are said to be
+ *  tied; the first two are put in order only when the paired test between them (Holm-corrected
+ *  over the cell's pairs) is below ALPHA, otherwise "no difference detected". Returns the text
+ *  and its verdict ("tied", "ordered", "no-difference" or "single"). */
+function sentence(metric, ranked, test) {
+  const label = (r) => curriculumLabel(r.curriculum);
+  const value = (r) => describe(r.d, metric);
+  const by = `By final ${metric.name}`;
+  if (ranked.length === 0) return { text: "", verdict: "none" };
+  if (ranked.length === 1) return { text: `${by}: ${label(ranked[0])} alone (${value(ranked[0])}).`, verdict: "single" };
+  const top = ranked.filter((r) => r.rank === 1);
+  const rest = ranked.filter((r) => r.rank !== 1);
+  const then = rest.length ? `; then ${rest.map((r) => `${label(r)} (${r.rankText}, ${value(r)})`).join(", ")}` : "";
+  if (top.length > 1) {
+    const names = top.map(label);
+    return { text: `${by}, ${names.slice(0, -1).join(", ")} and ${names[names.length - 1]} are tied (${fmt(top[0].d.mean, metric.digits)}${metric.unit} each)${then}.`, verdict: "tied" };
+  }
+  const [first, second] = ranked;
+  const p = test ? (Number.isFinite(test.p_holm) ? test.p_holm : test.p) : null;
+  const n = test ? test.difference.count : Math.min(first.d.count, second.d.count);
+  const stat = `${pText(p)}${test && Number.isFinite(test.p_holm) ? " (Holm)" : ""}, n = ${n}${test ? " paired seeds" : ""}`;
+  if (Number.isFinite(p) && p < ALPHA) {
+    const after = ranked.slice(2);
+    return { text: `${by}, ${label(first)} ranks first (${value(first)}), ahead of ${label(second)} (${value(second)}; paired by seed, ${stat})`
+      + (after.length ? `; then ${after.map((r) => `${label(r)} (${r.rankText}, ${value(r)})`).join(", ")}` : "") + ".", verdict: "ordered" };
+  }
+  return { text: `${by}, no difference detected between ${label(first)} (${value(first)}) and ${label(second)} (${value(second)}) (${stat}).`,
+    verdict: "no-difference" };
+}
+
+/** The last checkpoint of each summary group, keyed by where curricula are compared. */
+function cellsOf(summary) {
   const cells = new Map();
-  for (const g of groups) {
+  for (const g of summary.groups || []) {
     const last = (g.points || [])[g.points.length - 1];
     if (!last) continue;
-    const key = `${g.variant || ""}|${g.object}|${g.tactile}|${g.lr_schedule}`;
-    if (!cells.has(key)) cells.set(key, { variant: g.variant || "", object: g.object, tactile: g.tactile, lr: g.lr_schedule, rows: [] });
-    cells.get(key).rows.push({ curriculum: g.curriculum, episode: last.episode, lift: last.lift_success_pct, rot: last.rotations, reward: last.cumulative_reward });
+    const variant = g.variant || "";
+    const key = `${variant}|${g.object}|${g.tactile}|${g.lr_schedule}`;
+    if (!cells.has(key)) cells.set(key, { variant, object: g.object, tactile: g.tactile, lr: g.lr_schedule, rows: [] });
+    cells.get(key).rows.push({ curriculum: g.curriculum, episode: last.episode, point: last });
   }
-  if (cells.size === 0) {
+  return [...cells.values()];
+}
+
+/** The comparison the study is about: per variant × object × tactile × schedule, curricula
+ *  ranked by final lift success and, separately, by final rotations, each ordering stated in
+ *  words beside its own table. */
+function drawRanking(section, summary, status) {
+  const cells = cellsOf(summary);
+  if (cells.length === 0) {
     section.replaceChildren(h("p", { class: "muted" }, "No results yet."));
     return;
   }
-  const objects = new Set([...cells.values()].map((c) => c.object));
-  const schedules = new Set([...cells.values()].map((c) => c.lr));
-  const variants = new Set([...cells.values()].map((c) => c.variant));
+  const objects = new Set(cells.map((c) => c.object));
+  const schedules = new Set(cells.map((c) => c.lr));
+  const variants = new Set(cells.map((c) => c.variant));
   const out = [factorSentences(summary, variants.size > 1, objects.size > 1, schedules.size > 1)].filter(Boolean);
   const finalEpisode = summary.episodes_total || status.episodes_per_trial;
-  for (const cell of cells.values()) {
+  for (const cell of cells) {
     const where = [variants.size > 1 ? `variant ${cell.variant}` : null, tactileLabel(cell.tactile), objects.size > 1 ? cell.object : null, schedules.size > 1 ? `${cell.lr} LR` : null].filter(Boolean).join(" · ");
-    const byLift = [...cell.rows].sort((a, b) => b.lift.mean - a.lift.mean);
-    const byRot = [...cell.rows].sort((a, b) => b.rot.mean - a.rot.mean);
     const partial = cell.rows.some((r) => r.episode < finalEpisode);
-    out.push(h("div", { class: "card ranking-cell", "data-tactile": cell.tactile, "data-object": cell.object },
-      h("h3", {}, where, partial ? h("span", { class: "muted" }, " — so far (not every trial has finished)") : null),
-      h("p", { class: "ranking-text" }, sentence("lift success", byLift, (d) => `${fmt(d.mean, 1)} % ± ${fmt(d.ci95, 1)}`, (r) => r.lift), " ",
-        sentence("rotations", byRot, (d) => `${fmt(d.mean, 2)} ± ${fmt(d.ci95, 2)} turns`, (r) => r.rot)),
-      h("table", { class: "ranking-table" },
-        h("thead", {}, h("tr", {}, h("th", {}, "rank"), h("th", {}, "curriculum"), h("th", { class: "num" }, "lift success (%) ± 95% CI"),
-          h("th", { class: "num" }, "rotations (turns) ± 95% CI"), h("th", { class: "num" }, "cumulative reward"), h("th", { class: "num" }, "trials"), h("th", { class: "num" }, "episode"))),
-        h("tbody", {}, byLift.map((r, i) => h("tr", { "data-curriculum": r.curriculum },
-          h("td", {}, String(i + 1)),
-          h("td", {}, swatch(r.curriculum), curriculumLabel(r.curriculum)),
-          h("td", { class: "num" }, `${fmt(r.lift.mean, 1)} ± ${fmt(r.lift.ci95, 1)}`),
-          h("td", { class: "num" }, `${fmt(r.rot.mean, 2)} ± ${fmt(r.rot.ci95, 2)}`),
-          h("td", { class: "num" }, fmt(r.reward.mean, 1)),
-          h("td", { class: "num" }, String(r.lift.count)),
-          h("td", { class: "num" }, String(r.episode))))))));
+    const episodes = [...new Set(cell.rows.map((r) => r.episode))].join(", ");
+    const halves = RANKED_METRICS.map((m) => {
+      const ranked = rankRows(cell.rows.map((r) => ({ ...r, d: r.point[m.key] })), (r) => r.d, m.digits);
+      const test = ranked.length > 1 ? pairedTest(summary, cell, m.key, ranked[0].curriculum, ranked[1].curriculum) : null;
+      const said = sentence(m, ranked, test);
+      return h("div", { class: "ranking-metric", "data-metric": m.key },
+        h("p", { class: "ranking-text", "data-metric": m.key, "data-verdict": said.verdict }, said.text),
+        h("table", { class: "ranking-table", "data-metric": m.key },
+          h("thead", {}, h("tr", {}, h("th", {}, "rank"), h("th", {}, "curriculum"), h("th", { class: "num" }, `${m.head}, mean ± 95% CI`), h("th", { class: "num" }, "trials"))),
+          h("tbody", {}, ranked.map((r) => h("tr", { "data-curriculum": r.curriculum, "data-rank": r.rankText },
+            h("td", { class: "rank" }, r.rankText),
+            h("td", {}, swatch(r.curriculum), curriculumLabel(r.curriculum)),
+            h("td", { class: "num" }, r.d.count > 1 ? `${fmt(r.d.mean, m.digits)} ± ${fmt(r.d.ci95, m.digits)}` : `${fmt(r.d.mean, m.digits)} (n = 1, no interval)`),
+            h("td", { class: "num" }, String(r.d.count)))))));
+    });
+    out.push(h("div", { class: "card ranking-cell", "data-variant": cell.variant, "data-tactile": cell.tactile, "data-object": cell.object },
+      h("h3", {}, where, h("span", { class: "muted" }, ` — at episode ${episodes}`), partial ? h("span", { class: "muted" }, " (so far: not every trial has finished)") : null),
+      h("div", { class: "ranking-halves" }, halves)));
   }
   section.replaceChildren(...out);
 }
 
-/** The paper's title as a statistic: from the two-way ANOVA (curriculum × tactile), which
- *  factor explains more of the final lift success and rotations, in words. */
+/** The paper's title as a statistic: from the two-way ANOVA (curriculum × tactile) of the final
+ *  lift success and rotations, which factor explains more, said only when that factor's effect
+ *  is detected (p < ALPHA); otherwise "no difference detected". */
 function factorSentences(summary, showVariant, showObject, showSchedule) {
   const rows = summary.anova2 || [];
   if (rows.length === 0) return null;
@@ -612,48 +855,86 @@ function factorSentences(summary, showVariant, showObject, showSchedule) {
     if (!c || !t) continue;
     const where = [showVariant ? `variant ${r.variant}` : null, showObject ? r.object : null, showSchedule ? `${r.lr_schedule} LR` : null].filter(Boolean).join(", ");
     const metric = r.metric === "rotations" ? "final rotations" : "final lift success";
-    const more = c.partial_eta_sq >= t.partial_eta_sq ? "the curriculum" : "touch";
-    const p = (x) => (x < 0.001 ? "p < 0.001" : `p = ${fmt(x, 3)}`);
-    lines.push(h("li", { "data-metric": r.metric },
-      `${where ? where + ": " : ""}${metric}: curriculum partial η² ${fmt(c.partial_eta_sq, 2)} (F(${c.df}, ${c.df_error}) = ${fmt(c.f, 1)}, ${p(c.p)}), `
-      + `touch ${fmt(t.partial_eta_sq, 2)} (${p(t.p)})`
-      + (i ? `, interaction ${fmt(i.partial_eta_sq, 2)} (${p(i.p)})` : "")
-      + ` — ${more} explains more (${c.seeds} seeds per cell).`));
+    // Cells of the design (curricula × tactile modes) times the seeds each used.
+    const n = (c.df + 1) * (t.df + 1) * c.seeds;
+    const detected = (e) => Number.isFinite(e.p) && e.p < ALPHA;
+    const [larger, smaller] = (c.partial_eta_sq ?? -1) >= (t.partial_eta_sq ?? -1) ? [c, t] : [t, c];
+    const name = (e) => (e === c ? "the curriculum" : "touch");
+    let verdict, said;
+    if (detected(larger)) { verdict = larger === c ? "curriculum" : "touch"; said = `${name(larger)} explains more`; }
+    else if (detected(smaller)) { verdict = smaller === c ? "curriculum-only" : "touch-only"; said = `only ${name(smaller)}'s effect is detected (${pText(smaller.p)}, n = ${n})`; }
+    else { verdict = "no-difference"; said = `no difference detected (${pText(larger.p)}, n = ${n})`; }
+    lines.push(h("li", { "data-metric": r.metric, "data-verdict": verdict },
+      `${where ? where + ": " : ""}${metric}: curriculum partial η² ${fmt(c.partial_eta_sq, 2)} (F(${c.df}, ${c.df_error}) = ${fmt(c.f, 1)}, ${pText(c.p)}), `
+      + `touch ${fmt(t.partial_eta_sq, 2)} (${pText(t.p)})`
+      + (i ? `, interaction ${fmt(i.partial_eta_sq, 2)} (${pText(i.p)})` : "")
+      + ` — ${said} (${c.seeds} seeds per cell).`));
   }
   if (lines.length === 0) return null;
   return h("div", { class: "card factor-effects", id: "factor-effects" },
     h("h3", {}, "Curriculum or touch? (two-way ANOVA at the last episode)"), h("ul", {}, ...lines));
 }
 
-/** "By final lift success, C3 [L+R | L+R] ranks first (42.0 % ± 5.1), then …; the top two's
- *  95% intervals overlap, so that order is not yet clear." */
-function sentence(metric, ranked, show, pick) {
-  if (ranked.length === 0) return "";
-  const [first, second] = ranked;
-  let text = `By final ${metric}, ${curriculumLabel(first.curriculum)} ranks first (${show(pick(first))})`;
-  if (ranked.length > 1) {
-    text += ", then " + ranked.slice(1).map((r) => `${curriculumLabel(r.curriculum)} (${show(pick(r))})`).join(", ");
-    const a = pick(first), b = pick(second);
-    if (Math.abs(a.mean - b.mean) < 1e-9) {
-      return `By final ${metric}, ${ranked.filter((r) => Math.abs(pick(r).mean - a.mean) < 1e-9).map((r) => curriculumLabel(r.curriculum)).join(" and ")} are tied (${show(a)}).`;
-    }
-    const clear = a.count > 1 && b.count > 1 && a.mean - a.ci95 > b.mean + b.ci95;
-    text += clear
-      ? `; ${first.curriculum} is ahead of ${second.curriculum} beyond their 95% intervals.`
-      : `; the 95% intervals of ${first.curriculum} and ${second.curriculum} overlap, so their order is not yet clear.`;
-  } else {
-    text += ".";
-  }
-  return text;
+/** A variant's colour: the figures' extra colours in the sweep's variant order. */
+function variantColour(names, name) {
+  const i = Math.max(0, names.indexOf(name));
+  return vocab.extra_colours[i % vocab.extra_colours.length];
 }
 
+/** With two or more variants: per curriculum × tactile mode (× object × schedule), the
+ *  variants side by side at the last checkpoint (means, 95% CIs, n) and their curves overlaid. */
+function drawComparison(section, summary, status) {
+  const names = variantsOf(status);
+  const byPlace = new Map();
+  for (const g of summary.groups || []) {
+    const key = `${g.object}|${g.lr_schedule}|${g.curriculum}|${g.tactile}`;
+    if (!byPlace.has(key)) byPlace.set(key, { object: g.object, lr: g.lr_schedule, curriculum: g.curriculum, tactile: g.tactile, groups: [] });
+    byPlace.get(key).groups.push(g);
+  }
+  const places = [...byPlace.values()];
+  if (places.every((p) => p.groups.every((g) => (g.points || []).length === 0))) {
+    section.replaceChildren(h("p", { class: "muted" }, "No results yet."));
+    return;
+  }
+  const objects = new Set(places.map((p) => p.object)), schedules = new Set(places.map((p) => p.lr));
+  const switches = summary.switch_after_episodes || [];
+  const total = summary.episodes_total || status.episodes_per_trial || 1;
+  section.replaceChildren(h("p", { class: "muted" },
+    "Each variant's mean over its trials at the last checkpoint, with the 95% interval of the mean; the summary has no test between variants, so read overlapping intervals as no clear difference."),
+  ...places.map((place) => {
+    const groups = [...place.groups].sort((a, b) => names.indexOf(a.variant) - names.indexOf(b.variant));
+    const where = [curriculumLabel(place.curriculum), tactileLabel(place.tactile), objects.size > 1 ? place.object : null, schedules.size > 1 ? `${place.lr} LR` : null].filter(Boolean).join(" · ");
+    const last = (g) => (g.points || [])[g.points.length - 1];
+    const chart = (m) => h("div", { class: "curve", "data-metric": m.key },
+      h("h4", {}, `${m.head} vs episode`),
+      lineChart(groups.map((g) => ({ label: g.variant, colour: variantColour(names, g.variant),
+        points: (g.points || []).map((pt) => [pt.episode, pt[m.key].mean]) })), { switches, total, unit: m.head }));
+    return h("div", { class: "card variant-compare", "data-curriculum": place.curriculum, "data-tactile": place.tactile, "data-object": place.object },
+      h("h3", {}, swatch(place.curriculum), where),
+      h("table", { class: "variant-table" },
+        h("thead", {}, h("tr", {}, h("th", {}, "variant"), ...RANKED_METRICS.map((m) => h("th", { class: "num" }, `${m.head}, mean ± 95% CI (n)`)), h("th", { class: "num" }, "episode"))),
+        h("tbody", {}, groups.map((g) => {
+          const pt = last(g);
+          return h("tr", { "data-variant": g.variant },
+            h("td", {}, h("span", { class: "swatch", style: `background:${variantColour(names, g.variant)}` }), g.variant),
+            ...RANKED_METRICS.map((m) => h("td", { class: "num", "data-metric": m.key }, pt ? describe(pt[m.key], m) : "–")),
+            h("td", { class: "num" }, pt ? String(pt.episode) : "–"));
+        }))),
+      h("div", { class: "curves compare-curves" }, RANKED_METRICS.map(chart)));
+  }));
+}
+
+/** The trials table, with a row per trial carrying its factors (data-variant, -curriculum,
+ *  -tactile, -state) for the filters above it (applyTrialFilters). */
 function drawTrials(section, trials, status) {
   const perTrial = status.episodes_per_trial || (status.definition && status.definition.episodes) || 0;
+  const withVariants = variantsOf(status).some(Boolean);
   const rows = new Map();
   const body = h("tbody", {}, trials.map((t) => {
     const m = t.latest || {};
-    const row = h("tr", { "data-trial-id": t.id },
+    const row = h("tr", { "data-trial-id": t.id, "data-variant": t.variant || "", "data-curriculum": t.curriculum, "data-tactile": t.tactile, "data-state": t.state },
       h("td", {}, h("a", { href: `#/trial/${t.id}` }, `#${t.id}`)),
+      withVariants ? h("td", { class: "t-variant" }, t.variant || "–") : null,
       h("td", {}, swatch(t.curriculum), curriculumLabel(t.curriculum)),
       h("td", {}, tactileLabel(t.tactile)),
       h("td", {}, t.object),
@@ -670,11 +951,42 @@ function drawTrials(section, trials, status) {
     rows.set(t.id, row);
     return row;
   }));
+  const columns = ["trial", withVariants ? "variant" : null, "curriculum", "tactile", "object", "seed", "LR", "state", "attempts", "worker", "last episode",
+    "reward", "lift success (%)", "rotations (turns)", "mean lift (mm)"].filter(Boolean);
   section.replaceChildren(h("div", { class: "table-wrap" }, h("table", { id: "trials-table" },
-    h("thead", {}, h("tr", {}, ["trial", "curriculum", "tactile", "object", "seed", "LR", "state", "attempts", "worker", "last episode",
-      "reward", "lift success (%)", "rotations (turns)", "mean lift (mm)"].map((c) => h("th", {}, c)))),
+    h("thead", {}, h("tr", {}, columns.map((c) => h("th", {}, c)))),
     body)));
   return rows;
+}
+
+/** The filters above the trials table: one select per factor (variant, curriculum, tactile,
+ *  state), "" for all. `onChange` runs after any of them changes. */
+function trialFilters(status, onChange) {
+  const def = status.definition || {};
+  const factors = [
+    { key: "variant", label: "variant", values: variantsOf(status).filter(Boolean).map((v) => [v, v]) },
+    { key: "curriculum", label: "curriculum", values: (def.curricula || []).map((c) => [c.id, curriculumLabel(c.id)]) },
+    { key: "tactile", label: "tactile", values: (def.tactile || []).map((t) => [t, tactileLabel(t)]) },
+    { key: "state", label: "state", values: TRIAL_STATES.map((st) => [st, st]) },
+  ].filter((f) => f.values.length > 1);
+  const selects = factors.map((f) => h("select", { id: `filter-${f.key}`, "data-filter": f.key, "aria-label": `${f.label} filter`, onchange: onChange },
+    h("option", { value: "" }, `every ${f.label}`), f.values.map(([v, text]) => h("option", { value: v }, text))));
+  const count = h("span", { class: "muted filter-count", id: "trials-shown" });
+  const bar = h("div", { class: "filters", id: "trial-filters" }, "Show: ", selects, count);
+  const chosen = () => Object.fromEntries(selects.map((sel) => [sel.dataset.filter, sel.value]));
+  return { bar, chosen, count };
+}
+
+/** Hides the rows of `rows` (a drawTrials map) that do not match every chosen filter. */
+function applyTrialFilters(rows, filters) {
+  const chosen = filters.chosen();
+  let shown = 0;
+  for (const row of rows.values()) {
+    const keep = Object.entries(chosen).every(([k, v]) => !v || row.dataset[k] === v);
+    row.hidden = !keep;
+    if (keep) shown += 1;
+  }
+  filters.count.textContent = `${shown} of ${rows.size} trials shown`;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -691,6 +1003,8 @@ async function viewTrial(id, gen) {
   app.replaceChildren(h("p", { class: "muted" }, "Loading…"));
   // Kept across redraws, so a replay playing is not interrupted by the refresh.
   const replay = replayPlayer(id, gen);
+  // The metric the free chart shows, kept across redraws.
+  let chosenMetric = null;
   const draw = async () => {
     const [trial, eps] = await Promise.all([api(`/api/trials/${id}`), api(`/api/trials/${id}/episodes`)]);
     current(gen);
@@ -704,11 +1018,27 @@ async function viewTrial(id, gen) {
     const desired = radius ? (0.060 - radius) * 1000 : null;
     const colour = curriculumColour(trial.curriculum);
     const total = spec.episodes || trial.last_episode || 1;
+    // Every numeric column of the episode rows (entropy, approx_kl, value_loss, …).
+    const numeric = [...new Set(eps.episodes.flatMap((e) => Object.keys(e)))]
+      .filter((k) => k !== "episode" && eps.episodes.some((e) => typeof e[k] === "number"));
+    if (!numeric.includes(chosenMetric)) chosenMetric = numeric.includes("entropy") ? "entropy" : numeric[0] || null;
+    const metricSelect = h("select", { id: "curve-metric", "aria-label": "metric" },
+      numeric.map((k) => h("option", { value: k, selected: k === chosenMetric }, k)));
+    const chosenChart = h("div", { class: "curve", id: "chosen-curve" });
+    const drawChosen = () => {
+      chosenMetric = metricSelect.value;
+      chosenChart.dataset.metric = chosenMetric;
+      chosenChart.replaceChildren(h("h3", {}, chosenMetric),
+        lineChart([{ points: eps.episodes.map((e) => [e.episode, e[chosenMetric]]), colour }], { switches, total, unit: chosenMetric }));
+    };
+    metricSelect.addEventListener("change", drawChosen);
+    if (chosenMetric) drawChosen();
     app.replaceChildren(
-      h("h1", {}, `Trial #${trial.id} `, stateBadge(trial.state)),
+      h("h1", {}, `Trial #${trial.id} `, trial.variant ? h("span", { class: "trial-variant" }, `variant ${trial.variant} `) : null, stateBadge(trial.state)),
       h("div", { class: "card" },
         h("div", { class: "stats" },
           h("span", {}, "sweep ", h("a", { href: `#/sweep/${trial.sweep_id}` }, `#${trial.sweep_id}`)),
+          trial.variant ? h("span", {}, "variant ", h("b", { class: "t-variant" }, trial.variant)) : null,
           h("span", {}, "curriculum ", h("b", {}, swatch(trial.curriculum), curriculumLabel(trial.curriculum))),
           h("span", {}, "tactile ", h("b", {}, tactileLabel(trial.tactile))),
           h("span", {}, "object ", h("b", {}, trial.object)),
@@ -717,13 +1047,19 @@ async function viewTrial(id, gen) {
           h("span", {}, "episodes ", h("b", {}, `${trial.last_episode} / ${total}`)),
           h("span", {}, "attempts ", h("b", {}, String(trial.attempts ?? 0))),
           h("span", {}, "worker ", h("b", {}, trial.worker || "–"))),
+        h("p", { class: "muted downloads" }, "Download: ",
+          h("a", { id: "trial-csv", href: `/api/sweeps/${trial.sweep_id}/episodes.csv?trial=${trial.id}` }, "its episodes (CSV)"), " · ",
+          h("a", { id: "trial-policy", href: `/api/trials/${trial.id}/policy.safetensors`, download: `trial-${trial.id}-policy.safetensors` }, "its final policy (safetensors)"),
+          trial.state === "done" ? null : h("span", {}, " (uploaded at the trial's end)")),
         trial.fail_reason ? h("div", { class: "error-box" }, `Failed: ${trial.fail_reason}`) : null),
       eps.episodes.length === 0
         ? h("p", { class: "muted" }, "No episodes stored yet.")
         : h("div", { class: "curves" }, CURVES.map((c) => h("div", { class: "curve", "data-metric": c.key },
           h("h3", {}, `${c.title} (${c.unit})`),
-          lineChart(eps.episodes.map((e) => [e.episode, e[c.key]]), { colour, switches, total, unit: c.unit,
+          lineChart([{ points: eps.episodes.map((e) => [e.episode, e[c.key]]), colour }], { switches, total, unit: c.unit,
             band: c.band && desired !== null ? [desired - 4, desired + 4] : null })))),
+      numeric.length ? h("section", { id: "any-metric" }, h("h2", {}, "Any metric"),
+        h("p", {}, h("label", {}, "column of the episode rows ", metricSelect)), h("div", { class: "curves" }, chosenChart)) : null,
       replay.section,
     );
     await replay.refresh();
@@ -910,13 +1246,18 @@ function drawReplayFrame(p, replay, values) {
   line(p.mark, [v.ball_x, v.ball_z], [v.ball_x + r * Math.cos(v.ball_theta), v.ball_z - r * Math.sin(v.ball_theta)]);
 }
 
-/** A line chart of (episode, value) pairs with axes, the curriculum switch as a dashed line
- *  and an optional band (the desired lift ± 4 mm). */
-function lineChart(points, { colour, switches, total, unit, band }) {
+/** Dash patterns of a chart's second, third … series, so lines that coincide stay visible. */
+const SERIES_DASHES = [null, "7 4", "2 3", "9 3 2 3"];
+
+/** A line chart of one or more series of (episode, value) pairs ({points, colour, label}: a
+ *  label draws a legend) with axes, the curriculum switch as a dashed line and an optional
+ *  band (the desired lift ± 4 mm). */
+function lineChart(series, { switches, total, unit, band }) {
   const W = 520, H = 260, L = 56, R = 14, T = 12, B = 40;
-  const pts = points.filter(([, y]) => Number.isFinite(y));
-  let lo = Math.min(...pts.map((p) => p[1]), band ? band[0] : Infinity);
-  let hi = Math.max(...pts.map((p) => p[1]), band ? band[1] : -Infinity);
+  const lines = series.map((sr) => ({ ...sr, pts: sr.points.filter(([, y]) => Number.isFinite(y)) }));
+  const all = lines.flatMap((sr) => sr.pts);
+  let lo = Math.min(...all.map((p) => p[1]), band ? band[0] : Infinity);
+  let hi = Math.max(...all.map((p) => p[1]), band ? band[1] : -Infinity);
   if (!Number.isFinite(lo) || !Number.isFinite(hi)) { lo = 0; hi = 1; }
   if (hi - lo < 1e-9) { lo -= 0.5; hi += 0.5; }
   const pad = (hi - lo) * 0.06;
@@ -927,9 +1268,10 @@ function lineChart(points, { colour, switches, total, unit, band }) {
   const svg = s("svg", { viewBox: `0 0 ${W} ${H}`, role: "img", "aria-label": unit });
   const grid = s("g", { class: "grid" });
   const axis = s("g", { class: "axis" });
-  for (const v of ticks(lo, hi, 5)) {
+  const yTicks = ticks(lo, hi, 5);
+  for (const v of yTicks) {
     grid.append(s("line", { x1: L, x2: W - R, y1: Y(v), y2: Y(v) }));
-    axis.append(s("text", { x: L - 6, y: Y(v) + 4, "text-anchor": "end" }, tickText(v)));
+    axis.append(s("text", { x: L - 6, y: Y(v) + 4, "text-anchor": "end" }, tickText(v, yTicks[1] - yTicks[0])));
   }
   for (const e of ticks(x0, x1, 6)) {
     axis.append(s("text", { x: X(e), y: H - B + 16, "text-anchor": "middle" }, tickText(e)));
@@ -949,9 +1291,23 @@ function lineChart(points, { colour, switches, total, unit, band }) {
       s("text", { x: x + 4, y: T + 10, fill: "#555" }, "curriculum switch"));
   }
   svg.append(axis);
-  const d = pts.map(([e, v], i) => `${i ? "L" : "M"}${X(e).toFixed(1)},${Y(v).toFixed(1)}`).join("");
-  svg.append(s("path", { class: "curve-line", d, fill: "none", stroke: colour, "stroke-width": 1.6 }));
-  if (pts.length === 1) svg.append(s("circle", { cx: X(pts[0][0]), cy: Y(pts[0][1]), r: 3, fill: colour }));
+  lines.forEach(({ pts, colour, label }, k) => {
+    const d = pts.map(([e, v], i) => `${i ? "L" : "M"}${X(e).toFixed(1)},${Y(v).toFixed(1)}`).join("");
+    svg.append(s("path", { class: "curve-line", "data-series": label, d, fill: "none", stroke: colour, "stroke-width": 1.6,
+      "stroke-dasharray": SERIES_DASHES[k % SERIES_DASHES.length] }));
+    if (pts.length === 1) svg.append(s("circle", { cx: X(pts[0][0]), cy: Y(pts[0][1]), r: 3, fill: colour }));
+  });
+  const labelled = lines.filter((sr) => sr.label !== undefined);
+  if (labelled.length) {
+    const legend = s("g", { class: "legend" });
+    labelled.forEach(({ colour, label }, k) => {
+      const y = T + 26 + 14 * k;
+      legend.append(s("line", { x1: L + 10, x2: L + 34, y1: y - 4, y2: y - 4, stroke: colour, "stroke-width": 2,
+        "stroke-dasharray": SERIES_DASHES[lines.indexOf(labelled[k]) % SERIES_DASHES.length] }),
+      s("text", { x: L + 40, y }, label || "(unnamed)"));
+    });
+    svg.append(legend);
+  }
   return svg;
 }
 
@@ -966,7 +1322,10 @@ function ticks(lo, hi, n) {
   return out;
 }
 
-function tickText(v) {
+/** A tick's label, with as many decimals as the ticks' spacing `step` needs (when given), so
+ *  close ticks (9.941, 9.943) do not read the same. */
+function tickText(v, step) {
+  if (Number.isFinite(step) && step > 0 && step < 1) return v.toFixed(Math.min(8, Math.ceil(-Math.log10(step) - 1e-9)));
   return Math.abs(v - Math.round(v)) < 1e-9 ? String(Math.round(v)) : String(Number(v.toPrecision(3)));
 }
 
@@ -1007,6 +1366,7 @@ async function route() {
     if (page === "new") viewNew(gen);
     else if (page === "sweep" && id) await viewSweep(id, gen);
     else if (page === "trial" && id) await viewTrial(id, gen);
+    else if (page === "workers") await viewWorkers(gen);
     else await viewSweeps(gen);
   } catch (err) {
     if (err instanceof Superseded || gen !== generation) return;
