@@ -768,7 +768,9 @@ function sentence(metric, ranked, test) {
   const then = rest.length ? `; then ${rest.map((r) => `${label(r)} (${r.rankText}, ${value(r)})`).join(", ")}` : "";
   if (top.length > 1) {
     const names = top.map(label);
-    return { text: `${by}, ${names.slice(0, -1).join(", ")} and ${names[names.length - 1]} are tied (${fmt(top[0].d.mean, metric.digits)}${metric.unit} each)${then}.`, verdict: "tied" };
+    const counts = [...new Set(top.map((r) => r.d.count))];
+    const n = counts.length === 1 ? `n = ${counts[0]} each` : `n = ${top.map((r) => r.d.count).join(", ")}`;
+    return { text: `${by}, ${names.slice(0, -1).join(", ")} and ${names[names.length - 1]} are tied at ${fmt(top[0].d.mean, metric.digits)}${metric.unit} (${n})${then}.`, verdict: "tied" };
   }
   const [first, second] = ranked;
   const p = test ? (Number.isFinite(test.p_holm) ? test.p_holm : test.p) : null;
@@ -864,7 +866,7 @@ function factorSentences(summary, showVariant, showObject, showSchedule) {
     if (detected(larger)) { verdict = larger === c ? "curriculum" : "touch"; said = `${name(larger)} explains more`; }
     else if (detected(smaller)) { verdict = smaller === c ? "curriculum-only" : "touch-only"; said = `only ${name(smaller)}'s effect is detected (${pText(smaller.p)}, n = ${n})`; }
     else { verdict = "no-difference"; said = `no difference detected (${pText(larger.p)}, n = ${n})`; }
-    lines.push(h("li", { "data-metric": r.metric, "data-verdict": verdict },
+    lines.push(h("li", { "data-variant": r.variant, "data-object": r.object, "data-lr": r.lr_schedule, "data-metric": r.metric, "data-verdict": verdict },
       `${where ? where + ": " : ""}${metric}: curriculum partial η² ${fmt(c.partial_eta_sq, 2)} (F(${c.df}, ${c.df_error}) = ${fmt(c.f, 1)}, ${pText(c.p)}), `
       + `touch ${fmt(t.partial_eta_sq, 2)} (${pText(t.p)})`
       + (i ? `, interaction ${fmt(i.partial_eta_sq, 2)} (${pText(i.p)})` : "")

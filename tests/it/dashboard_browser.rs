@@ -339,3 +339,104 @@ fn dashboard_asks_once_for_the_read_token_and_keeps_it() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Polls the sweep until it is done (a worker trains it meanwhile), failing with the worker's
+/// log if it is not within `limit`.
+fn wait_until_done(http: &Http, sweep_id: i64, dir: &Path, limit: Duration) {
+    let deadline = Instant::now() + limit;
+    loop {
+        let (_, status) = http.get(&format!("/api/sweeps/{sweep_id}"));
+        if status["state"] == "done" {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "sweep {sweep_id} was not done within {limit:?} ({}): {}",
+            status["trials"],
+            std::fs::read_to_string(dir.join("work.log")).unwrap_or_default()
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+/// The researcher's console (tests/browser/console.js): a sweep of two variants (two learning
+/// rates) trained for real, its trials table with a variant column and filters, the variants
+/// compared side by side, each metric's ranking stated as the statistics allow (a tie when
+/// nothing lifts, "no difference detected" when the paired test is not significant, no
+/// interval for one seed), the trial page's variant, any-metric chart and downloads, the
+/// workers page, and the form's profile and advanced JSON checked live by the coordinator.
+#[test]
+fn dashboard_compares_variants_and_states_only_the_orderings_the_statistics_support() {
+    let (chromium, browser_dir) = browser_tools();
+    let dir = scratch_dir();
+    let (_server, base) = start_coordinator(&dir, &[]);
+    let http = Http::new(&base);
+
+    // 2 variants × 2 curricula × 2 tactile modes × 2 seeds, 4 episodes of 50 steps: 16 trials
+    // that learn nothing in that time (a lift tie) and differ by chance only.
+    let (status, created) = http.post(
+        "/api/sweeps",
+        &json!({
+            "name": "variants-check",
+            "curricula": CURRICULA,
+            "tactile": TACTILE,
+            "objects": ["O1"],
+            "seeds": 2,
+            "episodes": 4,
+            "steps_per_episode": 50,
+            "checkpoint_every": 2,
+            "profile": "lift-norm",
+            "variants": [
+                {"name": "lr-3e-4", "ppo": {"learning_rate": 0.0003}},
+                {"name": "lr-1e-3", "ppo": {"learning_rate": 0.001}},
+            ],
+        }),
+        None,
+    );
+    assert_eq!(status, 201, "creating the variants sweep: {created}");
+    assert_eq!(created["trials"], 16);
+    let variants_id = created["id"].as_i64().unwrap();
+    // One seed per curriculum: means without an interval and no paired test.
+    let (status, created) = http.post(
+        "/api/sweeps",
+        &json!({"name": "one-seed-check", "curricula": CURRICULA, "tactile": ["none"], "objects": ["O1"], "seeds": 1,
+                "episodes": 2, "steps_per_episode": 50, "checkpoint_every": 1, "profile": "lift-norm"}),
+        None,
+    );
+    assert_eq!(status, 201, "creating the one-seed sweep: {created}");
+    let one_seed_id = created["id"].as_i64().unwrap();
+
+    let _worker = start_worker(&base, &dir);
+    for id in [variants_id, one_seed_id] {
+        wait_until_done(&http, id, &dir, Duration::from_secs(300));
+    }
+
+    let shots = target_dir().join("console-screenshots");
+    let _ = std::fs::remove_dir_all(&shots);
+    let profiles: Vec<&str> = experiment::Profile::ALL.iter().map(|p| p.as_str()).collect();
+    // The worker stays up: the workers page must show it connected.
+    let out = Command::new("node")
+        .arg(browser_dir.join("console.js"))
+        .arg(&base)
+        .arg(variants_id.to_string())
+        .arg(one_seed_id.to_string())
+        .arg(&shots)
+        .env("CHROMIUM", &chromium)
+        .env("EXPECT_WORKER", "browser-test-worker")
+        .env("EXPECT_PROFILES", profiles.join(","))
+        .current_dir(&browser_dir)
+        .output()
+        .expect("start node");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.lines().last() == Some("PASS"),
+        "{stdout}\nbrowser stderr:\n{}\nscreenshots in {}\ncoordinator log:\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        shots.display(),
+        std::fs::read_to_string(dir.join("serve.log")).unwrap_or_default().lines().rev().take(40).collect::<Vec<_>>().join("\n")
+    );
+    for shot in ["1-variants-sweep.png", "2-comparison.png", "3-one-seed.png", "4-trial.png", "5-workers.png", "6-form.png"] {
+        assert!(shots.join(shot).exists(), "screenshot {shot} was not kept");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
