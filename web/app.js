@@ -1056,7 +1056,7 @@ async function viewTrial(id, gen) {
         trial.fail_reason ? h("div", { class: "error-box" }, `Failed: ${trial.fail_reason}`) : null),
       eps.episodes.length === 0
         ? h("p", { class: "muted" }, "No episodes stored yet.")
-        : h("div", { class: "curves" }, CURVES.map((c) => h("div", { class: "curve", "data-metric": c.key },
+        : h("div", { class: "curves", id: "trial-curves" }, CURVES.map((c) => h("div", { class: "curve", "data-metric": c.key },
           h("h3", {}, `${c.title} (${c.unit})`),
           lineChart([{ points: eps.episodes.map((e) => [e.episode, e[c.key]]), colour }], { switches, total, unit: c.unit,
             band: c.band && desired !== null ? [desired - 4, desired + 4] : null })))),

@@ -119,16 +119,20 @@ async function main() {
     check(true, "the joint, reward boxplot and violin figures are shown");
     const complete = await page.getAttribute("#figure-waddington svg.wadd-figure", "data-complete");
     check(complete === "true", "a finished sweep's figures are not marked as data so far");
-    const ranked = await page.$$eval(".ranking-table tbody tr", (rows) => rows.map((r) => r.getAttribute("data-curriculum")));
-    check(ranked.length > 0 && (!curricula.length || ranked.length === panels.length * curricula.length), `the ranking lists each curriculum per tactile mode (${ranked})`);
-    const words = await page.locator(".ranking-text").first().innerText();
-    check(/ranks first|are tied/.test(words) && /lift success/.test(words) && /rotations/.test(words), `the ranking says it in words: "${words.slice(0, 120)}…"`);
+    for (const metric of ["lift_success_pct", "rotations"]) {
+      const ranked = await page.$$eval(`.ranking-table[data-metric="${metric}"] tbody tr`, (rows) => rows.map((r) => r.getAttribute("data-curriculum")));
+      check(ranked.length > 0 && (!curricula.length || ranked.length === panels.length * curricula.length), `the ${metric} ranking lists each curriculum per tactile mode (${ranked})`);
+    }
+    const words = (await page.locator(".ranking-cell").first().locator(".ranking-text").allInnerTexts()).join(" ");
+    check(/ranks first|are tied|no difference detected/.test(words) && /lift success/.test(words) && /rotations/.test(words), `the ranking says it in words: "${words.slice(0, 160)}…"`);
     // The paper's title as a sentence: with two curricula × two tactile modes × two seeds done,
-    // the summary's two-way ANOVA says which factor explains more, and the page says it too.
+    // the summary's two-way ANOVA says which factor explains more where that effect is
+    // significant, and that no difference is detected otherwise (tests/browser/console.js
+    // holds each sentence to its p).
     const summaryNow = await (await page.request.get(`${base}/api/sweeps/${sweepId}/summary`)).json();
     if ((summaryNow.anova2 || []).length > 0) {
       const factors = await page.locator("#factor-effects").innerText();
-      check(/explains more/.test(factors) && /partial η²/.test(factors), `the two-way ANOVA is stated in words: "${factors.replace(/\s+/g, " ").slice(0, 140)}…"`);
+      check(/explains more|detected/.test(factors) && /partial η²/.test(factors), `the two-way ANOVA is stated in words: "${factors.replace(/\s+/g, " ").slice(0, 140)}…"`);
     } else {
       check((await page.locator("#factor-effects").count()) === 0, "without a two-way ANOVA there is no curriculum-or-touch sentence");
     }
@@ -159,14 +163,14 @@ async function main() {
 
     // 4. One trial: its four learning curves, the curriculum switch marked.
     await page.click("#trials-table tbody tr:first-child a");
-    await page.locator(".curve svg path.curve-line").first().waitFor();
-    const curves = await page.locator(".curve svg path.curve-line").count();
+    await page.locator("#trial-curves .curve svg path.curve-line").first().waitFor();
+    const curves = await page.locator("#trial-curves .curve svg path.curve-line").count();
     check(curves === 4, `the trial page draws four learning curves (${curves})`);
-    const strokes = await page.$$eval(".curve svg path.curve-line", (ps) => ps.map((p) => p.getAttribute("stroke")));
+    const strokes = await page.$$eval("#trial-curves .curve svg path.curve-line", (ps) => ps.map((p) => p.getAttribute("stroke")));
     check(strokes.every((c) => c === expected.colours[trialCurricula[0]]), `the curves are drawn in the trial's curriculum colour (${trialCurricula[0]}: ${strokes[0]})`);
-    const band = await page.getAttribute(".curve svg rect.band", "fill");
+    const band = await page.getAttribute("#trial-curves .curve svg rect.band", "fill");
     check(band === expected.band_colour, `the desired lift band is the figures' colour (${band})`);
-    check((await page.locator(".curve svg line.switch").count()) === 4, "each learning curve marks the curriculum switch");
+    check((await page.locator("#trial-curves .curve svg line.switch").count()) === 4, "each learning curve marks the curriculum switch");
     await page.screenshot({ path: path.join(shots, "6-trial.png"), fullPage: true });
 
     // 4b. The trial's replays: #replay animates a checkpoint's evaluation episode.
