@@ -723,11 +723,16 @@ const RANKED_METRICS = [
 /** Below this a paired test counts as a detected difference (Holm-corrected where given). */
 const ALPHA = 0.05;
 
-/** "42.0 % ± 5.1 (n = 4)"; with one trial there is no interval, and the text says so. */
+/** "42.0 ± 5.1"; with one trial there is no interval (Describe's ci95 is 0 then), and the
+ *  text says so rather than show "± 0.0". */
+function interval(d, digits) {
+  return d.count > 1 ? `${fmt(d.mean, digits)} ± ${fmt(d.ci95, digits)}` : `${fmt(d.mean, digits)} (n = 1, no interval)`;
+}
+
+/** "42.0 ± 5.1 % (n = 4)", or "42.0 % (n = 1, no interval)". */
 function describe(d, metric) {
   if (!d || !d.count) return "no trials";
-  const mean = fmt(d.mean, metric.digits);
-  return d.count > 1 ? `${mean} ± ${fmt(d.ci95, metric.digits)}${metric.unit} (n = ${d.count})` : `${mean}${metric.unit} (n = 1, no interval)`;
+  return d.count > 1 ? `${interval(d, metric.digits)}${metric.unit} (n = ${d.count})` : `${fmt(d.mean, metric.digits)}${metric.unit} (n = 1, no interval)`;
 }
 
 function pText(p) {
@@ -828,7 +833,7 @@ function drawRanking(section, summary, status) {
           h("tbody", {}, ranked.map((r) => h("tr", { "data-curriculum": r.curriculum, "data-rank": r.rankText },
             h("td", { class: "rank" }, r.rankText),
             h("td", {}, swatch(r.curriculum), curriculumLabel(r.curriculum)),
-            h("td", { class: "num" }, r.d.count > 1 ? `${fmt(r.d.mean, m.digits)} ± ${fmt(r.d.ci95, m.digits)}` : `${fmt(r.d.mean, m.digits)} (n = 1, no interval)`),
+            h("td", { class: "num" }, interval(r.d, m.digits)),
             h("td", { class: "num" }, String(r.d.count)))))));
     });
     out.push(h("div", { class: "card ranking-cell", "data-variant": cell.variant, "data-tactile": cell.tactile, "data-object": cell.object },

@@ -243,7 +243,8 @@ async function main() {
     let reads = 0;
     page.on("request", (r) => { if (r.url() === `${base}/api/workers`) reads += 1; });
     await page.click("a[data-nav=workers]");
-    const row = page.locator(`#workers-table tbody tr[data-worker^="${workerName}"]`);
+    // Named as given, with the process id after a colon (a restarted worker is a new one).
+    const row = page.locator(`#workers-table tbody tr[data-worker^="${workerName}:"][data-connected="true"]`).first();
     await row.waitFor();
     check((await row.getAttribute("data-connected")) === "true" && (await row.locator(".w-slots").innerText()) === "2",
       `the workers page lists ${workerName}, connected, with its 2 slots`);
@@ -267,14 +268,19 @@ async function main() {
     await page.selectOption("#f-preset", "quick");
     await page.waitForFunction(() => document.getElementById("f-profile").value === "lift-norm");
     const advanced = JSON.stringify({ variants: [{ name: "lr-3e-4", ppo: { learning_rate: 0.0003 } }, { name: "lr-1e-3", ppo: { learning_rate: 0.001 } }] });
+    // Typing is checked once it stops, not at every keystroke.
+    await page.locator("#estimate.valid").waitFor();
+    await page.waitForTimeout(600);
     const sent = validations;
-    await page.locator("#f-advanced").pressSequentially(advanced, { delay: 5 });
+    const typed = "typed-name";
+    await page.locator("#f-name").pressSequentially(typed, { delay: 30 });
+    await page.waitForTimeout(800);
+    check(validations - sent >= 1 && validations - sent <= 2, `the check waits for typing to stop (${validations - sent} validations for ${typed.length} keystrokes)`);
+    await page.fill("#f-advanced", advanced);
     const quickTwice = await (await page.request.post(`${base}/api/sweeps/validate`, { data: { preset: "quick", variants: JSON.parse(advanced).variants } })).json();
     await page.locator(`#estimate.valid[data-trials="${quickTwice.trials}"]`).waitFor();
     const estimate = await page.locator("#estimate").innerText();
     check(/2 variants/.test(estimate) && /core-hours/.test(estimate) && /samples/.test(estimate), `the estimate follows the advanced JSON: ${quickTwice.trials} trials ("${estimate.replace(/\s+/g, " ")}")`);
-    // (page.request's own call above is not the page's, and not counted.)
-    check(validations - sent >= 1 && validations - sent <= 3, `the check waits for typing to stop (${validations - sent} validations for ${advanced.length} keystrokes)`);
     await page.fill("#f-advanced", "{not json");
     await page.locator('[data-field="advanced"].invalid').waitFor();
     const bad = validations;
