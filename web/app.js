@@ -1,7 +1,8 @@
 // Waddington dashboard: plain JavaScript, no build step. Hash routes:
 //   #/sweeps      every sweep with live progress (server-sent events)
 //   #/new         a new sweep from a preset and the factors, validated by the server
-//   #/sweep/ID    one sweep: figures, the curriculum ranking, its trials
+//   #/sweep/ID    one sweep: the curriculum ranking (one ordering per metric, as far as the
+//                 statistics go), its variants compared, figures, its trials with filters
 //   #/trial/ID    one trial: its learning curves and its checkpoints' replays, animated
 //   #/workers     the workers the coordinator has heard from, and the trials they hold
 // Everything shown comes from the coordinator's JSON API (api.yaml) and its SVG figures.
@@ -729,10 +730,10 @@ function interval(d, digits) {
   return d.count > 1 ? `${fmt(d.mean, digits)} ± ${fmt(d.ci95, digits)}` : `${fmt(d.mean, digits)} (n = 1, no interval)`;
 }
 
-/** "42.0 ± 5.1 % (n = 4)", or "42.0 % (n = 1, no interval)". */
+/** "42.0 ± 5.1 %, n = 4", or "42.0 %, n = 1, no interval". */
 function describe(d, metric) {
   if (!d || !d.count) return "no trials";
-  return d.count > 1 ? `${interval(d, metric.digits)}${metric.unit} (n = ${d.count})` : `${fmt(d.mean, metric.digits)}${metric.unit} (n = 1, no interval)`;
+  return d.count > 1 ? `${interval(d, metric.digits)}${metric.unit}, n = ${d.count}` : `${fmt(d.mean, metric.digits)}${metric.unit}, n = 1, no interval`;
 }
 
 function pText(p) {
@@ -780,10 +781,10 @@ function sentence(metric, ranked, test) {
   const [first, second] = ranked;
   const p = test ? (Number.isFinite(test.p_holm) ? test.p_holm : test.p) : null;
   const n = test ? test.difference.count : Math.min(first.d.count, second.d.count);
-  const stat = `${pText(p)}${test && Number.isFinite(test.p_holm) ? " (Holm)" : ""}, n = ${n}${test ? " paired seeds" : ""}`;
+  const stat = test ? `paired by seed, n = ${n}: ${pText(p)}${Number.isFinite(test.p_holm) ? " after Holm's correction" : ""}` : `no paired test yet: ${pText(p)}, n = ${n}`;
   if (Number.isFinite(p) && p < ALPHA) {
     const after = ranked.slice(2);
-    return { text: `${by}, ${label(first)} ranks first (${value(first)}), ahead of ${label(second)} (${value(second)}; paired by seed, ${stat})`
+    return { text: `${by}, ${label(first)} ranks first (${value(first)}), ahead of ${label(second)} (${value(second)}; ${stat})`
       + (after.length ? `; then ${after.map((r) => `${label(r)} (${r.rankText}, ${value(r)})`).join(", ")}` : "") + ".", verdict: "ordered" };
   }
   return { text: `${by}, no difference detected between ${label(first)} (${value(first)}) and ${label(second)} (${value(second)}) (${stat}).`,

@@ -177,7 +177,7 @@ async function main() {
         for (const m of METRICS) {
           const d = last[m.key];
           const want = `${d.mean.toFixed(m.digits)} ± ${d.ci95.toFixed(m.digits)}`;
-          check(r.values[m.key].startsWith(want) && r.values[m.key].includes(`(n = ${d.count})`), `${place} ${r.variant}: ${m.name} at the last checkpoint, ${want} (n = ${d.count}) (${r.values[m.key]})`);
+          check(r.values[m.key].startsWith(want) && r.values[m.key].endsWith(`n = ${d.count}`), `${place} ${r.variant}: ${m.name} at the last checkpoint, ${want}, n = ${d.count} ("${r.values[m.key]}")`);
         }
       }
       for (const m of METRICS) {
