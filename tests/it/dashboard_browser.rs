@@ -9,6 +9,13 @@
 //! route) and checks that an answer for a page the user has left does not draw over the newer
 //! page. Screenshots are kept in `target/dashboard-screenshots/`.
 //!
+//! A second test (`tests/browser/console.js`) looks at the researcher's console on a sweep of
+//! two variants and a one-seed sweep, both trained for real: the variant column and filters,
+//! the variants compared, each metric's ordering stated only as far as the summary's tests go
+//! (ties, "no difference detected", no interval for one trial), a trial's any-metric chart and
+//! downloads, the workers page, and the form's profile and advanced JSON validated live.
+//! Screenshots in `target/console-screenshots/`.
+//!
 //! Needs: `node`, `/usr/bin/chromium` (or `$CHROMIUM`) and `npm ci --prefix tests/browser`;
 //! without them the test fails and says what is missing.
 
