@@ -920,7 +920,7 @@ function drawComparison(section, summary, status) {
     return h("div", { class: "card variant-compare", "data-curriculum": place.curriculum, "data-tactile": place.tactile, "data-object": place.object },
       h("h3", {}, swatch(place.curriculum), where),
       h("table", { class: "variant-table" },
-        h("thead", {}, h("tr", {}, h("th", {}, "variant"), ...RANKED_METRICS.map((m) => h("th", { class: "num" }, `${m.head}, mean ± 95% CI (n)`)), h("th", { class: "num" }, "episode"))),
+        h("thead", {}, h("tr", {}, h("th", {}, "variant"), ...RANKED_METRICS.map((m) => h("th", { class: "num" }, `${m.head}, mean ± 95% CI, n`)), h("th", { class: "num" }, "episode"))),
         h("tbody", {}, groups.map((g) => {
           const pt = last(g);
           return h("tr", { "data-variant": g.variant },
