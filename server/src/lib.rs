@@ -51,6 +51,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/api/sweeps/validate"),
     ("get", "/api/sweeps/{id}"),
     ("delete", "/api/sweeps/{id}"),
+    ("patch", "/api/sweeps/{id}"),
     ("post", "/api/sweeps/{id}/cancel"),
     ("post", "/api/sweeps/{id}/resume"),
     ("post", "/api/sweeps/{id}/seeds"),

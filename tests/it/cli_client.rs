@@ -119,4 +119,10 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("tags[0]"), "{}", String::from_utf8_lossy(&bad.stderr));
     let v: Value = serde_json::from_str(&ok(&cli(&b, None, &["sweep", "status", &id2, "--json"]))).unwrap();
     assert_eq!((v["tags"].clone(), v["note"].clone()), (json!(["pilot", "c1"]), json!("first look")), "the refused label changed nothing");
+
+    // Logs written to files are plain text, with values as users write them.
+    for log in [c.proc.log_text(), _w1.log_text(), _w2.log_text()] {
+        assert!(!log.is_empty() && !log.contains('\x1b'), "escape codes in a log file:\n{log}");
+        assert!(!log.contains("Some(") && !log.contains("None"), "a Rust debug form in a log:\n{log}");
+    }
 }

@@ -457,6 +457,7 @@ fn api_yaml_and_router_agree_route_by_route() {
             "post" => s.send("POST", &concrete, &[], "application/json", b"{}"),
             "put" => s.send("PUT", &concrete, &[], "application/octet-stream", b"x"),
             "delete" => s.delete(&concrete, &[("x-requested-with", "test")]),
+            "patch" => s.send("PATCH", &concrete, &[("x-requested-with", "test")], "application/json", b"{}"),
             m => panic!("{m}"),
         };
         assert_ne!(v["code"], "no_route", "{method} {path} is not routed");
