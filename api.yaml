@@ -187,6 +187,12 @@ paths:
                           properties:
                             parent_idx: {type: integer}
                             episode: {type: integer}
+                        started_from:
+                          type: [object, 'null']
+                          description: with start_from, the trial of the other sweep this one would start from
+                          properties:
+                            trial: {type: integer}
+                            episode: {type: integer}
                   trial_list_truncated: {type: boolean}
                   definition: {$ref: '#/components/schemas/ResolvedSweep'}
         '400': {$ref: '#/components/responses/Error'}
@@ -1146,9 +1152,10 @@ components:
         tags:
           type: array
           maxItems: 16
+          uniqueItems: true
           items: {type: string, pattern: '^[A-Za-z0-9_.:/-]{1,32}$'}
           description: tags to find the sweep by (GET /api/sweeps?tag=), each once; not part of the definition
-        note: {type: string, maxLength: 2000, description: 'a note on the sweep (no control characters other than newline and tab); not part of the definition'}
+        note: {type: string, maxLength: 2000, pattern: '^[^\u0000-\u0008\u000b-\u001f\u007f-\u009f]*$', description: 'a note on the sweep (no control characters other than newline and tab); not part of the definition'}
         fork:
           type: boolean
           description: |
@@ -1158,6 +1165,8 @@ components:
             fork parent) to reach the boundary and starts from its checkpoint there, with the parent's rows
             up to there as its own. Rows, CSV, summaries and figures are the same as with false, which runs
             every trial from its first episode.
+        start_from:
+          $ref: '#/components/schemas/StartFrom'
     WorldOverrides:
       type: object
       description: |
@@ -1255,6 +1264,25 @@ components:
         checkpoint_every: {type: integer}
         replay_every: {type: integer, description: absent only in definitions stored before the field existed (their trials replay at every checkpoint)}
         fork: {type: boolean, description: whether shared first phases run once (false in definitions stored before forks existed)}
+        start_from: {$ref: '#/components/schemas/StartFrom'}
+    StartFrom:
+      type: object
+      additionalProperties: false
+      required: [sweep, episode]
+      description: |
+        Start every trial from a state another sweep stored (a bifurcation experiment): each trial
+        starts from the trial of sweep `sweep` that computed the same first `episode` episodes (the
+        same seed, ball, tactile mode, world, learner, phases so far and learning-rate multipliers)
+        and holds its checkpoint after exactly `episode` episodes — every finished trial holds its
+        last. `episode` must be a phase boundary of every curriculum of the sweep. That trial's rows
+        and replays up to there become the new trial's (CSV, summaries and figures read as if it
+        had run whole, and are bit for bit what it would have given); only the rest is simulated.
+        A trial with no such source makes the request a 422 naming `start_from` and why (a missing
+        sweep `start_from.sweep`, a bad boundary `start_from.episode`). The sweep's own forks are
+        off. The other sweep may be deleted afterwards.
+      properties:
+        sweep: {type: integer, minimum: 1}
+        episode: {type: integer, minimum: 1}
     SweepStatus:
       type: object
       required: [id, name, state, trials, episodes_done, episodes_total]
@@ -1292,9 +1320,10 @@ components:
         tags:
           type: array
           maxItems: 16
+          uniqueItems: true
           items: {type: string, pattern: '^[A-Za-z0-9_.:/-]{1,32}$'}
           description: each tag once
-        note: {type: string, maxLength: 2000, description: no control characters other than newline and tab}
+        note: {type: string, maxLength: 2000, pattern: '^[^\u0000-\u0008\u000b-\u001f\u007f-\u009f]*$', description: no control characters other than newline and tab}
     Trial:
       type: object
       properties:
@@ -1320,6 +1349,7 @@ components:
         latest: {oneOf: [{$ref: '#/components/schemas/EpisodeMetrics'}, {type: 'null'}]}
         fork_parent: {type: integer, description: 'present on a branch: the trial whose first fork_episode episodes it shares'}
         fork_episode: {type: integer, description: present on a branch; the boundary it starts from}
+        started_from: {type: integer, description: 'present on a trial of a sweep with start_from: the trial of the other sweep whose first fork_episode episodes and checkpoint it started from'}
         fork_state: {type: string, enum: [waiting, forked, fallback], description: 'present on a branch: waiting for the parent''s checkpoint at the boundary (not leased meanwhile), forked (started from it), or fallback (the parent ended or passed the boundary without it; runs from its first episode)'}
     Lease:
       type: object

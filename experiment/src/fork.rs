@@ -51,7 +51,8 @@ struct PrefixKey<'a> {
 
 impl TrialSpec {
     /// A text equal for two trials exactly when their first `phases` phases are the same
-    /// computation (module docs). `phases` is 1 to the number of phases − 1.
+    /// computation (module docs). `phases` is 1 to the number of phases (all of them: the trial
+    /// whole, as a start for another that goes on).
     pub fn prefix_key(&self, phases: usize) -> String {
         let shared = &self.curriculum.phases[..phases.min(self.curriculum.phases.len())];
         let boundary_samples = shared.iter().map(|p| p.episodes as u64).sum::<u64>() * self.steps_per_episode as u64;
@@ -70,6 +71,22 @@ impl TrialSpec {
         let key =
             PrefixKey { seed: self.seed, tactile: self.tactile, object: &self.object, world: self.sim_config(), ppo: &self.ppo, phases: shared, lr };
         serde_json::to_string(&key).expect("a trial spec serialises")
+    }
+}
+
+impl TrialSpec {
+    /// How many of the trial's phases end exactly after `episode` episodes, if a phase ends
+    /// there (the last phase's end included): the `phases` argument of [`TrialSpec::prefix_key`]
+    /// for the state after `episode` episodes.
+    pub fn phases_through(&self, episode: u32) -> Option<usize> {
+        let mut end = 0;
+        for (i, p) in self.curriculum.phases.iter().enumerate() {
+            end += p.episodes;
+            if end == episode {
+                return Some(i + 1);
+            }
+        }
+        None
     }
 }
 

@@ -119,6 +119,11 @@ pub struct SweepRequest {
     /// from its checkpoint at the boundary (`experiment::fork`). Default true; false runs every
     /// trial from its first episode.
     pub fork: Option<bool>,
+    /// Start every trial from the trial of another sweep that computed the same first
+    /// `episode` episodes, with that trial's checkpoint there and its rows up to there
+    /// ([`StartFrom`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start_from: Option<StartFrom>,
     /// Tags to find the sweep by (`GET /api/sweeps?tag=`); not part of what runs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tags: Option<Vec<String>>,
@@ -202,6 +207,7 @@ impl SweepRequest {
             replay_every: None,
             lr_phase_scales: None,
             fork: None,
+            start_from: None,
             tags: None,
             note: None,
         }
@@ -255,6 +261,7 @@ impl SweepRequest {
             replay_every: None,
             lr_phase_scales: None,
             fork: None,
+            start_from: None,
             tags: None,
             note: None,
         }
@@ -290,6 +297,7 @@ impl SweepRequest {
             replay_every: self.replay_every.or(base.replay_every),
             lr_phase_scales: self.lr_phase_scales.or(base.lr_phase_scales),
             fork: self.fork.or(base.fork),
+            start_from: self.start_from.or(base.start_from),
             tags: self.tags.or(base.tags),
             note: self.note.or(base.note),
         }
@@ -320,6 +328,9 @@ impl SweepRequest {
         let seeds = resolve_seeds(req.seeds.as_ref(), &mut err);
         let lr_schedules = resolve_lr_schedules(req.lr_schedule.as_ref(), &mut err);
         let variants = resolve_variants(&req, &mut err);
+        if let Some(from) = req.start_from {
+            resolve_start_from(from, &curricula, &mut err);
+        }
 
         let trials = variants.len() as u64
             * curricula.len() as u64
@@ -350,6 +361,7 @@ impl SweepRequest {
             replay_every: Some(replay_every),
             lr_phase_scales,
             fork: req.fork.unwrap_or(true),
+            start_from: req.start_from,
         })
     }
 
@@ -698,6 +710,43 @@ pub struct SweepDef {
     /// before forks existed, which ran every trial whole.
     #[serde(default)]
     pub fork: bool,
+    /// Where the trials start, when not from their first episode ([`StartFrom`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_from: Option<StartFrom>,
+}
+
+/// A bifurcation from stored states: every trial of the sweep starts from the trial of sweep
+/// `sweep` that computed the same first `episode` episodes (everything its episodes up to
+/// there read is equal: seed, ball, tactile mode, world, learner, the phases so far and the
+/// learning-rate multiplier, as for forked prefixes) and holds its checkpoint after exactly
+/// `episode` episodes — a finished trial holds its last. `episode` must be a phase boundary of
+/// every curriculum of the sweep. The trial's rows up to `episode` are that trial's, copied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartFrom {
+    pub sweep: i64,
+    pub episode: u32,
+}
+
+/// `start_from` names a sweep id and a phase boundary (episodes done) of every curriculum.
+fn resolve_start_from(from: StartFrom, curricula: &[Curriculum], err: &mut impl FnMut(&str, String)) {
+    if from.sweep < 1 {
+        err("start_from.sweep", format!("must be a sweep id (1 or more), got {}", from.sweep));
+    }
+    for c in curricula {
+        let boundaries = c.switch_episodes();
+        if !boundaries.contains(&from.episode) {
+            let ends = if boundaries.is_empty() {
+                "it has one phase, so no boundary".to_string()
+            } else {
+                format!("its phases switch after episode {}", boundaries.iter().map(u32::to_string).collect::<Vec<_>>().join(", "))
+            };
+            err(
+                "start_from.episode",
+                format!("must be a phase boundary of every curriculum; curriculum {} does not switch after episode {} ({ends})", c.id, from.episode),
+            );
+        }
+    }
 }
 
 /// Samples per second one core simulates and learns from in a real trial, for cost estimates:
@@ -720,9 +769,10 @@ impl SweepDef {
     }
 
     /// For each of `trials` (this sweep's, expanded), the earlier trial it forks from
-    /// (`experiment::fork`); none when the sweep has `fork` off.
+    /// (`experiment::fork`); none when the sweep has `fork` off or starts from another's states.
     pub fn forks(&self, trials: &[TrialSpec]) -> Vec<Option<crate::fork::Fork>> {
-        if self.fork {
+        // Trials that start from another sweep's states share those, not each other's.
+        if self.fork && self.start_from.is_none() {
             crate::fork::plan_forks(trials)
         } else {
             vec![None; trials.len()]

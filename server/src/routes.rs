@@ -80,14 +80,24 @@ pub async fn create_sweep(
 
 /// What a sweep would be, stored nowhere: its trials, episodes and samples, what forks save,
 /// and the core-hours at the measured rate. The same checks and errors as creating it.
-pub async fn validate_sweep(_: AdminAuth, RawJson(text, req): RawJson<SweepRequest>) -> ApiResult<Json<serde_json::Value>> {
+pub async fn validate_sweep(
+    _: AdminAuth,
+    State(state): State<AppState>,
+    RawJson(text, req): RawJson<SweepRequest>,
+) -> ApiResult<Json<serde_json::Value>> {
     use experiment::sweep::ESTIMATED_SAMPLES_PER_CORE_S;
     crate::extract::refuse_duplicate_keys(text.as_bytes())?;
     let def = req.resolve().map_err(ApiError::Invalid)?;
     let trials = def.expand();
     let forks = def.forks(&trials);
+    // Trials that start from another sweep's: which, or the refusal creating it would give.
+    let starts = match def.start_from {
+        Some(from) => Some(state.store.plan_start(from, &trials).await?),
+        None => None,
+    };
     let episodes_total = trials.len() as u64 * def.episodes as u64;
-    let shared: u64 = forks.iter().flatten().map(|f| f.episode as u64).sum();
+    let started: u64 = def.start_from.map_or(0, |f| f.episode as u64 * trials.len() as u64);
+    let shared: u64 = forks.iter().flatten().map(|f| f.episode as u64).sum::<u64>() + started;
     let steps = def.steps_per_episode as u64;
     let samples_simulated = (episodes_total - shared) * steps;
     let listed: Vec<serde_json::Value> = trials
@@ -100,6 +110,7 @@ pub async fn validate_sweep(_: AdminAuth, RawJson(text, req): RawJson<SweepReque
                 "idx": idx, "variant": t.variant, "curriculum": t.curriculum.id, "tactile": t.tactile, "object": t.object.id,
                 "seed": t.seed, "lr_schedule": t.lr_schedule,
                 "fork": fork.map(|f| json!({"parent_idx": f.parent, "episode": f.episode})),
+                "started_from": starts.as_ref().map(|s| json!({"trial": s[idx], "episode": def.start_from.map(|f| f.episode)})),
             })
         })
         .collect();

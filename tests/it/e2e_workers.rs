@@ -233,3 +233,85 @@ fn c3_c4_c5_simulate_one_shared_first_half_and_give_the_rows_of_an_unforked_swee
     assert_eq!(forked.len(), 24);
     assert_eq!(forked, whole, "a branch's rows must be those of the same trial run whole, bit for bit");
 }
+
+/// POSTs `body` to `path`; the status and the JSON answer.
+fn post(c: &Coordinator, path: &str, body: &Value) -> (u16, Value) {
+    let mut r = http().post(&format!("{}{path}", c.base)).send_json(body).unwrap();
+    (r.status().as_u16(), r.body_mut().read_json().unwrap_or(Value::Null))
+}
+
+#[test]
+fn a_sweep_started_from_another_sweeps_final_states_gives_the_rows_of_the_whole_trials() {
+    // The first halves alone (C1's lift-only phase), both tactile modes, one seed.
+    let first_half = json!({
+        "name": "halves", "curricula": [{"id": "lift-only", "phases": [{"episodes": 4, "c_r": 0.0, "c_l": 0.49}]}],
+        "tactile": ["none", "3d"], "objects": ["O1"], "seeds": [5], "episodes": 4, "steps_per_episode": 300,
+        "lr_schedule": "constant", "checkpoint_every": 3
+    });
+    let whole = |start_from: Option<Value>| {
+        let mut s = json!({
+            "name": "whole", "curricula": ["C1"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": [5],
+            "episodes": 8, "steps_per_episode": 300, "lr_schedule": "constant", "checkpoint_every": 3
+        });
+        if let Some(from) = start_from {
+            s["start_from"] = from;
+        }
+        s
+    };
+    let dir = temp_dir("start-from");
+    let c = Coordinator::start(&dir, free_port(), &[]);
+    let halves = c.post_sweep(&first_half);
+    let mut w = c.worker("starter", &[]);
+    assert_eq!(c.wait_sweep_end(halves, Duration::from_secs(300), &mut [&mut w])["state"], "done");
+
+    // Refusals name the field and store nothing.
+    let before = c.get("/api/sweeps");
+    for (from, field, says) in [
+        (json!({"sweep": 999, "episode": 4}), "start_from.sweep", "does not exist"),
+        (json!({"sweep": halves, "episode": 3}), "start_from.episode", "does not switch after episode 3"),
+        (json!({"sweep": halves, "episode": 4, "trial": 1}), "", "unknown field"),
+    ] {
+        let (status, v) = post(&c, "/api/sweeps", &whole(Some(from.clone())));
+        assert_eq!(status, 422, "{from}: {v}");
+        assert!(v.to_string().contains(field) && v.to_string().contains(says), "{from}: {v}");
+    }
+    let other_seed = json!({"seeds": [6], "start_from": {"sweep": halves, "episode": 4}});
+    let mut body = whole(None);
+    body.as_object_mut().unwrap().extend(other_seed.as_object().unwrap().clone());
+    let (status, v) = post(&c, "/api/sweeps", &body);
+    assert_eq!(status, 422, "{v}");
+    assert!(v.to_string().contains("seed 6") && v.to_string().contains("\"start_from\""), "{v}");
+    assert_eq!(c.get("/api/sweeps"), before, "a refused sweep stores nothing");
+
+    // Validate names each trial's source; the sweep simulates only the second halves.
+    let from = json!({"sweep": halves, "episode": 4});
+    let (status, v) = post(&c, "/api/sweeps/validate", &whole(Some(from.clone())));
+    assert_eq!(status, 200, "{v}");
+    assert_eq!(v["episodes_simulated"], 8, "{v}");
+    assert!(v["trial_list"].as_array().unwrap().iter().all(|t| t["started_from"]["episode"] == 4), "{v}");
+    let started = c.post_sweep(&whole(Some(from)));
+    // The source sweep may go: what was copied stays, and the copies still resume.
+    let mut r = http().delete(&format!("{}/api/sweeps/{halves}", c.base)).header("X-Requested-With", "test").call().unwrap();
+    assert_eq!(r.status().as_u16(), 200, "{}", r.body_mut().read_to_string().unwrap_or_default());
+    let s = c.wait_sweep_end(started, Duration::from_secs(300), &mut [&mut w]);
+    assert_eq!(s["state"], "done", "{s}");
+    assert_eq!((s["episodes_total"].as_i64(), s["episodes_simulated"].as_i64()), (Some(16), Some(8)), "{s}");
+    let trials = c.get(&format!("/api/sweeps/{started}/trials"));
+    for t in trials.as_array().or_else(|| trials["trials"].as_array()).unwrap() {
+        assert!(t["started_from"].as_i64().is_some() && t["fork_episode"] == 4 && t["fork_state"] == "forked", "{t}");
+    }
+    let log = w.log_text();
+    assert_eq!(log.matches("forking from the parent's checkpoint").count(), 2, "{log}");
+    assert!(!log.contains("unusable"), "{log}");
+
+    // More seeds need sources too: the deleted sweep has none, so nothing is added.
+    let (status, v) = post(&c, &format!("/api/sweeps/{started}/seeds"), &json!({"seeds": [6]}));
+    assert_eq!(status, 422, "{v}");
+    assert!(v.to_string().contains("start_from.sweep") && v.to_string().contains("does not exist"), "{v}");
+    assert_eq!(c.get(&format!("/api/sweeps/{started}"))["trials"]["done"], 2);
+
+    let resumed = rows_by_key(&c.get_text(&format!("/api/sweeps/{started}/episodes.csv")));
+    let alone = rows_by_key(&undisturbed_csv("start-from-off", &whole(None)));
+    assert_eq!(resumed.len(), 16);
+    assert_eq!(resumed, alone, "a trial started from another's state must give the rows of the same trial run whole, bit for bit");
+}

@@ -817,12 +817,14 @@ impl TrialSink for UploadSink<'_> {
         self.next(Control::CheckpointAndStop)
     }
 
+    /// At a fork's boundary, and at the trial's end: a finished trial's last state is where
+    /// another sweep's trials may start (`start_from`).
     fn checkpoint_wanted(&self, episodes_done: u32) -> bool {
-        self.checkpoint_at.contains(&episodes_done)
+        self.checkpoint_at.contains(&episodes_done) || episodes_done == self.episodes_total
     }
 
     fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control {
-        // The one taken at shutdown and the one a fork starts from always go.
+        // The one taken at shutdown, the one a fork starts from and the last always go.
         let always = self.shutdown.load(Ordering::Relaxed) || self.checkpoint_wanted(checkpoint.episodes_done());
         if checkpoint_due(self.last_checkpoint, Instant::now(), self.config.checkpoint_interval, always) {
             self.pending_checkpoint = Some(checkpoint.clone());

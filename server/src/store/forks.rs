@@ -27,13 +27,8 @@ impl Store {
             self.fork_fallback(tx, parent, Some(episode)).await?;
         }
         let branches = waiting.into_iter().filter(|&(_, at, state)| at == episode as i64 && state == TrialState::Queued).map(|(id, ..)| id);
-        let columns = episode_columns();
-        let copy_rows = format!(
-            "INSERT INTO episodes (trial_id, {columns}) SELECT ?1, {columns} FROM episodes WHERE trial_id = ?2 AND episode <= ?3 ON CONFLICT DO NOTHING"
-        );
-        let last_row = format!("SELECT {columns} FROM episodes WHERE trial_id = ? AND episode = ?");
         for branch in branches {
-            sqlx::query(&copy_rows).bind(branch).bind(parent).bind(episode as i64).execute(&mut **tx).await?;
+            self.adopt_prefix(tx, branch, parent, episode, now).await?;
             sqlx::query(
                 "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations)
                  SELECT b.sweep_id, b.id, b.cell, p.episode, p.cumulative_reward, p.mean_lift_mm, p.lift_success_pct, p.rotations
@@ -45,40 +40,9 @@ impl Store {
             .execute(&mut **tx)
             .await?;
             sqlx::query(
-                "INSERT INTO replays (trial_id, episode, lift_success_pct, rotations, mean_lift_mm, frames, replay, created_at)
-                 SELECT ?1, episode, lift_success_pct, rotations, mean_lift_mm, frames, replay, ?4 FROM replays
-                 WHERE trial_id = ?2 AND episode <= ?3 ON CONFLICT DO NOTHING",
-            )
-            .bind(branch)
-            .bind(parent)
-            .bind(episode as i64)
-            .bind(now)
-            .execute(&mut **tx)
-            .await?;
-            let latest: Option<EpisodeMetrics> = sqlx::query_as(&last_row).bind(branch).bind(episode as i64).fetch_optional(&mut **tx).await?;
-            let latest_json = latest.as_ref().and_then(|m| serde_json::to_string(m).ok());
-            sqlx::query(
-                "UPDATE trials SET
-                     episodes_done = (SELECT count(*) FROM episodes WHERE trial_id = ?1),
-                     last_episode = (SELECT coalesce(max(episode), 0) FROM episodes WHERE trial_id = ?1),
-                     latest = ?2, latest_reward = ?3, latest_lift_mm = ?4, latest_success_pct = ?5, latest_rotations = ?6,
-                     fork_state = ?7, updated_at = ?8
-                 WHERE id = ?1",
-            )
-            .bind(branch)
-            .bind(latest_json)
-            .bind(latest.map(|m| m.cumulative_reward))
-            .bind(latest.map(|m| m.mean_lift_mm))
-            .bind(latest.map(|m| m.lift_success_pct))
-            .bind(latest.map(|m| m.rotations))
-            .bind(FORK_FORKED)
-            .bind(now)
-            .execute(&mut **tx)
-            .await?;
-            sqlx::query(
                 "INSERT INTO checkpoints (trial_id, lease_id, episode, bytes, stored_at, from_trial) VALUES (?, 0, ?, ?, ?, ?)
                  ON CONFLICT (trial_id) DO UPDATE SET lease_id = 0, episode = excluded.episode, bytes = excluded.bytes,
-                     stored_at = excluded.stored_at, from_trial = excluded.from_trial",
+                     stored_at = excluded.stored_at, from_trial = excluded.from_trial, from_curriculum = NULL",
             )
             .bind(branch)
             .bind(episode as i64)
@@ -88,6 +52,50 @@ impl Store {
             .execute(&mut **tx)
             .await?;
         }
+        Ok(())
+    }
+
+    /// Makes `source`'s rows and replays up to `episode` the branch's, sets its counters and
+    /// latest row from them and marks it forked (its checkpoint and summary points are the
+    /// caller's: a fork copies the parent's, a start from another sweep rebuilds them).
+    pub(super) async fn adopt_prefix(&self, tx: &mut WriteTx, branch: TrialId, source: TrialId, episode: u32, now: f64) -> StoreResult<()> {
+        let columns = episode_columns();
+        let copy_rows = format!(
+            "INSERT INTO episodes (trial_id, {columns}) SELECT ?1, {columns} FROM episodes WHERE trial_id = ?2 AND episode <= ?3 ON CONFLICT DO NOTHING"
+        );
+        sqlx::query(&copy_rows).bind(branch).bind(source).bind(episode as i64).execute(&mut **tx).await?;
+        sqlx::query(
+            "INSERT INTO replays (trial_id, episode, lift_success_pct, rotations, mean_lift_mm, frames, replay, created_at)
+             SELECT ?1, episode, lift_success_pct, rotations, mean_lift_mm, frames, replay, ?4 FROM replays
+             WHERE trial_id = ?2 AND episode <= ?3 ON CONFLICT DO NOTHING",
+        )
+        .bind(branch)
+        .bind(source)
+        .bind(episode as i64)
+        .bind(now)
+        .execute(&mut **tx)
+        .await?;
+        let last_row = format!("SELECT {columns} FROM episodes WHERE trial_id = ? AND episode = ?");
+        let latest: Option<EpisodeMetrics> = sqlx::query_as(&last_row).bind(branch).bind(episode as i64).fetch_optional(&mut **tx).await?;
+        let latest_json = latest.as_ref().and_then(|m| serde_json::to_string(m).ok());
+        sqlx::query(
+            "UPDATE trials SET
+                 episodes_done = (SELECT count(*) FROM episodes WHERE trial_id = ?1),
+                 last_episode = (SELECT coalesce(max(episode), 0) FROM episodes WHERE trial_id = ?1),
+                 latest = ?2, latest_reward = ?3, latest_lift_mm = ?4, latest_success_pct = ?5, latest_rotations = ?6,
+                 fork_state = ?7, updated_at = ?8
+             WHERE id = ?1",
+        )
+        .bind(branch)
+        .bind(latest_json)
+        .bind(latest.map(|m| m.cumulative_reward))
+        .bind(latest.map(|m| m.mean_lift_mm))
+        .bind(latest.map(|m| m.lift_success_pct))
+        .bind(latest.map(|m| m.rotations))
+        .bind(FORK_FORKED)
+        .bind(now)
+        .execute(&mut **tx)
+        .await?;
         Ok(())
     }
 

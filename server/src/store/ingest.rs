@@ -235,7 +235,7 @@ impl Store {
             sqlx::query(
                 "INSERT INTO checkpoints (trial_id, lease_id, episode, bytes, stored_at) VALUES (?, ?, ?, ?, ?)
                  ON CONFLICT (trial_id) DO UPDATE SET lease_id = excluded.lease_id, episode = excluded.episode,
-                     bytes = excluded.bytes, stored_at = excluded.stored_at, from_trial = NULL",
+                     bytes = excluded.bytes, stored_at = excluded.stored_at, from_trial = NULL, from_curriculum = NULL",
             )
             .bind(lease.trial_id)
             .bind(lease.id)

@@ -180,7 +180,7 @@ impl Store {
         let episodes_stored = stored_prefix(&mut tx, t.id).await?;
         sqlx::query("DELETE FROM checkpoints WHERE trial_id = ? AND episode > ?").bind(t.id).bind(episodes_stored).execute(&mut *tx).await?;
         let held: Option<HeldCheckpoint> = sqlx::query_as(
-            "SELECT c.episode, length(c.bytes) AS bytes, c.from_trial, p.curriculum AS from_curriculum
+            "SELECT c.episode, length(c.bytes) AS bytes, c.from_trial, coalesce(c.from_curriculum, p.curriculum) AS from_curriculum
              FROM checkpoints c LEFT JOIN trials p ON p.id = c.from_trial WHERE c.trial_id = ?",
         )
         .bind(t.id)

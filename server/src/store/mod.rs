@@ -4,7 +4,7 @@
 //! Split by concern: [`sweeps`] (create, status, cancel), [`trials`] (reads of trials and
 //! episodes), [`points`] (the summary's aggregates), [`leases`] (claim, heartbeat, the three
 //! endings, expiry), [`ingest`] (episode rows and checkpoints), [`forks`] (branches that start
-//! from another trial's checkpoint) and [`replays`] (evaluation replays and the final policy). Rows are read into
+//! from another trial's checkpoint), [`start_from`] (trials that start from another sweep's) and [`replays`] (evaluation replays and the final policy). Rows are read into
 //! `sqlx::FromRow` structs by column name.
 //!
 //! Writes that must be atomic (claims, lease calls, ingestion) run inside `BEGIN IMMEDIATE`,
@@ -31,6 +31,7 @@ mod ingest;
 mod leases;
 mod points;
 mod replays;
+mod start_from;
 mod sweeps;
 mod tokens;
 mod trials;

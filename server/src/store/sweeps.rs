@@ -112,6 +112,9 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         insert_trials(&mut tx, id, &trials, &forks, 0, now).await?;
+        if let Some(from) = def.start_from {
+            self.start_trials(&mut tx, id, from, &trials, 0, now).await?;
+        }
         tx.commit().await?;
         Ok(id)
     }
@@ -353,6 +356,9 @@ impl Store {
         }
         let forks = def.forks(&trials);
         insert_trials(&mut tx, id, &trials, &forks, first, now).await?;
+        if let Some(from) = def.start_from {
+            self.start_trials(&mut tx, id, from, &trials, first, now).await?;
+        }
         sqlx::query(
             "UPDATE sweeps SET definition = ?, trial_count = ?, finished_at = NULL,
                  state = CASE WHEN state IN (?, ?) THEN ? ELSE state END

@@ -37,10 +37,14 @@ pub struct TrialRow {
     pub fork_episode: Option<i64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fork_state: Option<String>,
+    /// The trial of another sweep this one started from (`start_from`): its first
+    /// `fork_episode` episodes and its checkpoint there are that trial's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub started_from: Option<TrialId>,
 }
 
 const TRIAL_COLUMNS: &str = "id, sweep_id, idx, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, state, attempts, worker,
-     last_episode, episodes_done, episodes, latest, fail_reason, cell, fork_parent, fork_episode, fork_state,
+     last_episode, episodes_done, episodes, latest, fail_reason, cell, fork_parent, fork_episode, fork_state, started_from,
      (SELECT c.episode FROM checkpoints c WHERE c.trial_id = trials.id) AS checkpoint_episode";
 
 /// `COLUMNS` of [`EpisodeMetrics`], as a SQL column list.
