@@ -20,9 +20,13 @@ pub struct WorkArgs {
     /// Name shown in the coordinator's tables (default: host name and process id).
     #[arg(long)]
     pub name: Option<String>,
-    /// Send metrics once this many episodes are buffered.
+    /// Send metrics once this many episodes are buffered…
     #[arg(long, default_value_t = 16)]
     pub batch_episodes: usize,
+    /// …or once the oldest buffered episode is this many seconds old. Larger batches mean
+    /// fewer requests: a cluster of thousands of slots uses 64 and 8 (docs/deploy.md).
+    #[arg(long, default_value_t = 2.0)]
+    pub batch_interval_s: f64,
     /// Exit when no trial is queued instead of waiting for more.
     #[arg(long)]
     pub exit_when_idle: bool,
@@ -48,6 +52,11 @@ pub fn run(args: WorkArgs) -> anyhow::Result<()> {
         config.name = format!("{name}:{}", std::process::id());
     }
     config.batch_episodes = args.batch_episodes.max(1);
+    anyhow::ensure!(
+        args.batch_interval_s.is_finite() && args.batch_interval_s > 0.0 && args.batch_interval_s <= 60.0,
+        "--batch-interval-s must be a number of seconds above 0 and at most 60"
+    );
+    config.batch_interval = Duration::from_secs_f64(args.batch_interval_s);
     config.exit_when_idle = args.exit_when_idle;
     anyhow::ensure!(
         args.checkpoint_interval_s.is_finite() && args.checkpoint_interval_s >= 0.0,
