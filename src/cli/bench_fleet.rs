@@ -7,7 +7,8 @@
 //! (when it is large, the client, not the coordinator, was the limit).
 //!
 //! Last line: `slots=N rows_per_s=… heartbeat_p99_ms=… heartbeat_max_ms=… expired=… lost=…`,
-//! where `expired` counts lease calls answered 409 (a lease the coordinator let expire) and
+//! where `rows_per_s` is the steady state (rows acknowledged per second after the run's first
+//! quarter, to compare with the slots' rate), `expired` counts lease calls answered 409 (a lease the coordinator let expire) and
 //! `lost` the rows acknowledged to a slot that the coordinator does not hold at the end.
 
 use std::cmp::Reverse;
@@ -208,7 +209,14 @@ fn fleet(args: &BenchFleetArgs, db: &std::path::Path) -> anyhow::Result<()> {
             thread::spawn(move || serve_calls(&base, &slots, &schedule, &stop, &tally, &args))
         })
         .collect();
-    thread::sleep(Duration::from_secs(args.seconds));
+    // The steady state: rows acknowledged per second after the first quarter of the run (the
+    // slots start within one batch period, and each holds up to a batch unsent at the end, so a
+    // count over the whole run would understate a coordinator that keeps up).
+    let run = Duration::from_secs(args.seconds);
+    thread::sleep(run / 4);
+    let (steady_from, acked_before) = (Instant::now(), tally.rows_acked.load(Ordering::Relaxed));
+    thread::sleep(run - run / 4);
+    let steady_rows_per_s = (tally.rows_acked.load(Ordering::Relaxed) - acked_before) as f64 / steady_from.elapsed().as_secs_f64().max(1e-9);
     stop.store(true, Ordering::Relaxed);
     let stopped = Instant::now();
     // The rows the slots produced by then: what a coordinator that keeps up acknowledges, less
@@ -226,7 +234,7 @@ fn fleet(args: &BenchFleetArgs, db: &std::path::Path) -> anyhow::Result<()> {
     let stored = http.get(&format!("{base}/api/sweeps/{sweep_id}")).call()?.body_mut().read_json::<serde_json::Value>()?["episodes_done"]
         .as_u64()
         .unwrap_or(0);
-    report(args, &tally, stored, due);
+    report(args, &tally, stored, due, steady_rows_per_s);
     Ok(())
 }
 
@@ -373,7 +381,7 @@ fn serve_calls(base: &str, slots: &[Mutex<Slot>], schedule: &Schedule, stop: &At
     }
 }
 
-fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64) {
+fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64, steady_rows_per_s: f64) {
     let sorted = |m: &Mutex<Vec<f64>>| {
         let mut v = m.lock().unwrap().clone();
         v.sort_by(f64::total_cmp);
@@ -411,7 +419,7 @@ fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64) {
     println!(
         "slots={} rows_per_s={:.0} heartbeat_p99_ms={:.1} heartbeat_max_ms={:.1} expired={} lost={}",
         args.slots,
-        acked as f64 / args.seconds as f64,
+        steady_rows_per_s,
         pct(&hb, 0.99),
         pct(&hb, 1.0),
         tally.expired.load(Ordering::Relaxed),
