@@ -19,7 +19,8 @@ spec:
       containers:
         - name: worker
           image: waddington:latest
-          args: [work, --server, "http://waddington:8080", --slots, "2"]
+          # Batches of 64 episodes or 8 s: one coordinator keeps thousands of slots (docs/deploy.md).
+          args: [work, --server, "http://waddington:8080", --slots, "2", --batch-episodes, "64", --batch-interval-s, "8"]
           env:
             - name: WADDINGTON_WORKER_TOKEN
               valueFrom: {secretKeyRef: {name: waddington-tokens, key: worker-token}}

@@ -28,9 +28,11 @@ set -euo pipefail
 WADDINGTON="${WADDINGTON_BIN:-waddington}"
 
 # exec: the worker itself receives Slurm's SIGTERM. --exit-when-idle ends the task (and frees
-# its cores) once the queue is empty.
+# its cores) once the queue is empty. Batches of 64 episodes or 8 s: four times fewer requests,
+# so one coordinator keeps thousands of slots (docs/deploy.md, "Many slots").
 exec "$WADDINGTON" work \
     --server "$WADDINGTON_SERVER" \
     --slots "${SLURM_CPUS_PER_TASK:-1}" \
     --name "slurm-${SLURM_ARRAY_JOB_ID:-0}-${SLURM_ARRAY_TASK_ID:-0}" \
+    --batch-episodes 64 --batch-interval-s 8 \
     --exit-when-idle
