@@ -827,6 +827,24 @@ mod tests {
     }
 
     #[test]
+    fn start_from_needs_a_sweep_id_and_a_boundary_of_every_curriculum_and_turns_forks_off() {
+        // C3 and C4 over 6 episodes switch after episode 3 and share their first halves.
+        let c3_c4 = || SweepRequest { curricula: serde_json::from_str(r#"["C3", "C4"]"#).unwrap(), ..tiny() };
+        let forked = c3_c4().resolve().unwrap();
+        assert!(forked.forks(&forked.expand()).iter().any(Option::is_some));
+        let at = |sweep: i64, episode: u32| SweepRequest { start_from: Some(StartFrom { sweep, episode }), ..c3_c4() };
+        let def = at(4, 3).resolve().unwrap();
+        assert_eq!(def.start_from, Some(StartFrom { sweep: 4, episode: 3 }));
+        assert!(def.forks(&def.expand()).iter().all(Option::is_none), "trials that start from another sweep do not fork among themselves");
+        let fields = |r: SweepRequest| r.resolve().unwrap_err().into_iter().map(|e| e.field).collect::<Vec<_>>();
+        assert_eq!(fields(at(0, 3)), ["start_from.sweep"]);
+        assert_eq!(fields(at(4, 2)), ["start_from.episode", "start_from.episode"], "one entry per curriculum it is not a boundary of");
+        assert_eq!(fields(at(4, 6)), ["start_from.episode", "start_from.episode"], "a trial's end is not a boundary to start from");
+        let unknown: Result<SweepRequest, _> = serde_json::from_str(r#"{"start_from": {"sweep": 1, "episode": 3, "trial": 2}}"#);
+        assert!(unknown.unwrap_err().to_string().contains("unknown field"));
+    }
+
+    #[test]
     fn tiny_sweep_expands_into_every_combination_with_seeds_slowest() {
         let def = tiny().resolve().unwrap();
         let trials = def.expand();
