@@ -1537,6 +1537,9 @@ components:
                     mean_lift_mm: {$ref: '#/components/schemas/Describe'}
                     rotations: {$ref: '#/components/schemas/Describe'}
                     cumulative_reward: {$ref: '#/components/schemas/Describe'}
+                    grasp_pct:
+                      $ref: '#/components/schemas/Describe'
+                      description: 'steps in the band with two fingers on the ball (%), a hold rather than a juggle; over the trials whose rows measured it (count 0 in sweeps recorded before it was)'
         finals:
           type: array
           description: per trial, its latest stored episode (the final one once done)

@@ -202,6 +202,8 @@ pub struct CellSums {
     pub sum: SummaryMetrics,
     /// Σx² of each metric.
     pub sum_sq: SummaryMetrics,
+    /// The grasp (`grasp_pct`) over the trials where it was measured: count, Σx, Σx².
+    pub grasp: (u64, f64, f64),
 }
 
 /// A trial whose state changed (a lease was claimed, ended or expired).

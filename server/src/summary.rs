@@ -50,6 +50,9 @@ pub struct GroupPoint {
     pub mean_lift_mm: Describe,
     pub rotations: Describe,
     pub cumulative_reward: Describe,
+    /// Steps in the band with at least two fingers on the ball (%): a hold, not a juggle.
+    /// Over the trials whose rows measured it (`count` 0 for sweeps recorded before it was).
+    pub grasp_pct: Describe,
 }
 
 impl GroupPoint {
@@ -63,6 +66,7 @@ impl GroupPoint {
             mean_lift_mm: d(s.mean_lift_mm, q.mean_lift_mm),
             rotations: d(s.rotations, q.rotations),
             cumulative_reward: d(s.cumulative_reward, q.cumulative_reward),
+            grasp_pct: Describe::from_sums(c.grasp.0, c.grasp.1, c.grasp.2),
         }
     }
 }

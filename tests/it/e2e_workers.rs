@@ -265,7 +265,12 @@ fn a_sweep_started_from_another_sweeps_final_states_gives_the_rows_of_the_whole_
     assert_eq!(c.wait_sweep_end(halves, Duration::from_secs(300), &mut [&mut w])["state"], "done");
 
     // Refusals name the field and store nothing.
-    let before = c.get("/api/sweeps");
+    // The sweeps' ids (their statuses carry live fields, such as the workers connected).
+    let ids = || -> Vec<Value> {
+        let v = c.get("/api/sweeps");
+        v["sweeps"].as_array().or_else(|| v.as_array()).expect("sweep list").iter().map(|s| s["id"].clone()).collect()
+    };
+    let before = ids();
     for (from, field, says) in [
         (json!({"sweep": 999, "episode": 4}), "start_from.sweep", "does not exist"),
         (json!({"sweep": halves, "episode": 3}), "start_from.episode", "does not switch after episode 3"),
@@ -281,7 +286,7 @@ fn a_sweep_started_from_another_sweeps_final_states_gives_the_rows_of_the_whole_
     let (status, v) = post(&c, "/api/sweeps", &body);
     assert_eq!(status, 422, "{v}");
     assert!(v.to_string().contains("seed 6") && v.to_string().contains("\"start_from\""), "{v}");
-    assert_eq!(c.get("/api/sweeps"), before, "a refused sweep stores nothing");
+    assert_eq!(ids(), before, "a refused sweep stores nothing");
 
     // Validate names each trial's source; the sweep simulates only the second halves.
     let from = json!({"sweep": halves, "episode": 4});

@@ -30,8 +30,8 @@ impl Store {
         for branch in branches {
             self.adopt_prefix(tx, branch, parent, episode, now).await?;
             sqlx::query(
-                "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations)
-                 SELECT b.sweep_id, b.id, b.cell, p.episode, p.cumulative_reward, p.mean_lift_mm, p.lift_success_pct, p.rotations
+                "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations, grasp_pct)
+                 SELECT b.sweep_id, b.id, b.cell, p.episode, p.cumulative_reward, p.mean_lift_mm, p.lift_success_pct, p.rotations, p.grasp_pct
                  FROM trial_points p JOIN trials b ON b.id = ?1 WHERE p.trial_id = ?2 AND p.episode <= ?3 ON CONFLICT DO NOTHING",
             )
             .bind(branch)

@@ -159,7 +159,7 @@ impl Store {
         let points: Vec<&EpisodeMetrics> = batch.iter().filter(|m| m.episode % every == 0 || m.episode == total).collect();
         for chunk in points.chunks(INSERT_CHUNK) {
             let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
-                "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations) ",
+                "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations, grasp_pct) ",
             );
             q.push_values(chunk, |mut b, m| {
                 b.push_bind(lease.sweep_id)
@@ -169,7 +169,8 @@ impl Store {
                     .push_bind(m.cumulative_reward)
                     .push_bind(m.mean_lift_mm)
                     .push_bind(m.lift_success_pct)
-                    .push_bind(m.rotations);
+                    .push_bind(m.rotations)
+                    .push_bind(m.grasp_pct);
             });
             q.push(" ON CONFLICT DO NOTHING");
             q.build().execute(&mut **tx).await?;

@@ -34,14 +34,20 @@ struct SumsRecord {
     rotations_sq: f64,
     reward_sum: f64,
     reward_sq: f64,
+    /// Over the trials whose grasp was measured (NULL is skipped).
+    grasp_count: i64,
+    grasp_sum: Option<f64>,
+    grasp_sq: Option<f64>,
 }
 
-/// Aggregates over rows that carry the summary's four metrics, rotations clipped at 0.
+/// Aggregates over rows that carry the summary's four metrics, rotations clipped at 0, and the
+/// grasp where it was measured.
 const SUMS: &str = "count(*) AS count,
      sum(lift_success_pct) AS success_sum, sum(lift_success_pct * lift_success_pct) AS success_sq,
      sum(mean_lift_mm) AS lift_sum, sum(mean_lift_mm * mean_lift_mm) AS lift_sq,
      sum(max(rotations, 0.0)) AS rotations_sum, sum(max(rotations, 0.0) * max(rotations, 0.0)) AS rotations_sq,
-     sum(cumulative_reward) AS reward_sum, sum(cumulative_reward * cumulative_reward) AS reward_sq";
+     sum(cumulative_reward) AS reward_sum, sum(cumulative_reward * cumulative_reward) AS reward_sq,
+     count(grasp_pct) AS grasp_count, sum(grasp_pct) AS grasp_sum, sum(grasp_pct * grasp_pct) AS grasp_sq";
 
 impl Store {
     /// Every trial's metrics at the checkpoint episodes `every, 2·every, …` and `last`.
@@ -101,7 +107,7 @@ impl Store {
             let sql = format!(
                 "SELECT cell, episode, {SUMS} FROM
                      (SELECT t.cell AS cell, e.episode AS episode, e.lift_success_pct AS lift_success_pct, e.mean_lift_mm AS mean_lift_mm,
-                             e.rotations AS rotations, e.cumulative_reward AS cumulative_reward
+                             e.rotations AS rotations, e.cumulative_reward AS cumulative_reward, e.grasp_pct AS grasp_pct
                       FROM trials t JOIN episodes e ON e.trial_id = t.id
                       WHERE t.sweep_id = ?1 AND (e.episode % ?2 = 0 OR e.episode = ?3))
                  GROUP BY cell, episode"
@@ -126,6 +132,7 @@ impl Store {
                     rotations: r.rotations_sq,
                     cumulative_reward: r.reward_sq,
                 },
+                grasp: (r.grasp_count as u64, r.grasp_sum.unwrap_or(0.0), r.grasp_sq.unwrap_or(0.0)),
             })
             .collect())
     }

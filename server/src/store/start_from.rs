@@ -113,8 +113,8 @@ impl Store {
         for (trial, source) in ids.into_iter().zip(sources) {
             self.adopt_prefix(tx, trial, source, from.episode, now).await?;
             sqlx::query(
-                "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations)
-                 SELECT b.sweep_id, b.id, b.cell, e.episode, e.cumulative_reward, e.mean_lift_mm, e.lift_success_pct, e.rotations
+                "INSERT INTO trial_points (sweep_id, trial_id, cell, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations, grasp_pct)
+                 SELECT b.sweep_id, b.id, b.cell, e.episode, e.cumulative_reward, e.mean_lift_mm, e.lift_success_pct, e.rotations, e.grasp_pct
                  FROM episodes e JOIN trials b ON b.id = ?1 WHERE e.trial_id = ?1 AND e.episode <= ?2 AND e.episode % ?3 = 0
                  ON CONFLICT DO NOTHING",
             )

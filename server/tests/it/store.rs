@@ -33,6 +33,7 @@ fn metrics(episode: u32, lift: f64) -> EpisodeMetrics {
         lift_success_pct: (lift * 2.0).min(100.0),
         rotations: lift - 5.0,
         cumulative_reward: -lift,
+        grasp_pct: Some(lift.min(100.0)),
         ..Default::default()
     }
 }
@@ -316,7 +317,7 @@ fn concurrent_claims_never_hand_out_a_trial_twice() {
 }
 
 #[test]
-fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
+fn summary_describes_each_group_over_trials_and_clips_negative_rotations_and_grasps_where_measured() {
     let dir = tempfile::tempdir().unwrap();
     rt().block_on(async {
         let s = store(&dir).await;
@@ -334,6 +335,8 @@ fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
                     episode: e,
                     mean_lift_mm: base + e as f64,
                     rotations: if row.factors.curriculum == "C1" { -1.0 } else { 2.0 },
+                    // Seed 1's rows did not measure the grasp; seeds 2 and 3 grasp 20 % and 30 %.
+                    grasp_pct: (row.factors.seed > 1).then_some(10.0 * row.factors.seed as f64),
                     ..Default::default()
                 })
                 .collect();
@@ -351,6 +354,8 @@ fn summary_describes_each_group_over_trials_and_clips_negative_rotations() {
         // t(0.975, 2) = 4.302653 (published tables: 4.303).
         assert!((last.mean_lift_mm.ci95 - 4.302_653 / 3f64.sqrt()).abs() < 1e-5);
         assert_eq!(last.rotations.mean, 0.0);
+        // The grasp over the trials that measured it.
+        assert_eq!((last.grasp_pct.count, last.grasp_pct.mean), (2, 25.0));
         assert_eq!(sum.finals.len(), 6);
         // Paired by seed, C1 − C5 is exactly −10 mm; ANOVA finds curriculum matters.
         let paired = sum.paired.iter().find(|p| p.metric == "mean_lift_mm").unwrap();
@@ -457,8 +462,10 @@ fn summary_at_an_interval_off_the_point_grid_reads_the_episode_rows_and_agrees()
         assert_eq!(off_grid.checkpoints.len(), 27);
         assert_eq!(*off_grid.checkpoints.last().unwrap(), 80);
         let at = |sum: &summary::Summary, e: u32| sum.groups[0].points.iter().find(|p| p.episode == e).unwrap().mean_lift_mm;
+        let grasp = |sum: &summary::Summary, e: u32| sum.groups[0].points.iter().find(|p| p.episode == e).unwrap().grasp_pct;
         for e in [6, 12, 78, 80] {
             assert_eq!(at(&off_grid, e), at(&on_grid, e), "episode {e}");
+            assert_eq!(grasp(&off_grid, e), grasp(&on_grid, e), "episode {e}");
         }
         // Trials 1 and 2 lift e+1 and e+2 mm: mean e+1.5.
         assert_eq!(at(&off_grid, 9).mean, 10.5);
