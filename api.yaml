@@ -1150,12 +1150,12 @@ components:
           items: {type: number, minimum: 0, maximum: 10}
           description: per-phase scales of the piecewise LR scheduler (the paper's φ, η, …); missing entries are 1
         tags:
-          type: array
+          type: [array, 'null']
           maxItems: 16
           uniqueItems: true
           items: {type: string, pattern: '^[A-Za-z0-9_.:/-]{1,32}$'}
           description: tags to find the sweep by (GET /api/sweeps?tag=), each once; not part of the definition
-        note: {type: string, maxLength: 2000, pattern: '^[^\u0000-\u0008\u000b-\u001f\u007f-\u009f]*$', description: 'a note on the sweep (no control characters other than newline and tab); not part of the definition'}
+        note: {type: [string, 'null'], maxLength: 2000, pattern: '^[^\u0000-\u0008\u000b-\u001f\u007f-\u009f]*$', description: 'a note on the sweep (no control characters other than newline and tab; null as if absent); not part of the definition'}
         fork:
           type: boolean
           description: |
@@ -1318,12 +1318,12 @@ components:
       description: A sweep's tags and note, never part of its definition.
       properties:
         tags:
-          type: array
+          type: [array, 'null']
           maxItems: 16
           uniqueItems: true
           items: {type: string, pattern: '^[A-Za-z0-9_.:/-]{1,32}$'}
-          description: each tag once
-        note: {type: string, maxLength: 2000, pattern: '^[^\u0000-\u0008\u000b-\u001f\u007f-\u009f]*$', description: no control characters other than newline and tab}
+          description: each tag once; they replace the old ones (null or absent leaves them as they are)
+        note: {type: [string, 'null'], maxLength: 2000, pattern: '^[^\u0000-\u0008\u000b-\u001f\u007f-\u009f]*$', description: 'no control characters other than newline and tab; null (or absent) leaves the note as it is'}
     Trial:
       type: object
       properties:

@@ -203,6 +203,9 @@ fn tags_and_a_note_label_a_sweep_filter_the_list_and_bad_ones_change_nothing() {
     assert_eq!(fields, ["tags[1]", "note"], "{v}");
     let (st, v) = s.send("PATCH", &format!("/api/sweeps/{a}"), &XRW, "application/json", br#"{"colour": "red"}"#);
     assert!((400..500).contains(&st) && v.to_string().contains("colour"), "{st} {v}");
+    // An array is not a set of labels (serde would read `[tags, note]` as the struct).
+    let (st, v) = s.send("PATCH", &format!("/api/sweeps/{a}"), &XRW, "application/json", b"[null, null]");
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("body")), "{v}");
     let (_, v) = s.get(&format!("/api/sweeps/{a}"), &[]);
     assert_eq!((v["tags"].clone(), v["note"].clone()), (json!(["screen", "kl:0.01"]), json!("kept")), "a refused PATCH changes nothing");
     def["tags"] = json!(["a", "a"]);
