@@ -81,6 +81,13 @@ pub struct PpoConfig {
     /// early updates, where a policy can walk away from the ball before it finds a lift); none:
     /// every update.
     pub target_kl_updates: Option<u64>,
+    /// Correlation ρ of the sampling noise from one control step to the next, in [0, 1): the
+    /// standard normal draw behind each action is z_t = ρ·z_{t−1} + √(1 − ρ²)·ξ_t (AR(1)),
+    /// started afresh at each episode, so the fingers' exploration lasts longer than one step
+    /// (ρ 0.95 at 10 ms: a correlation time of ≈ 0.2 s). Each z_t is still N(0, 1), and PPO's
+    /// log-probability is the per-step Gaussian's, as in colored-noise PPO. 0 (the default):
+    /// independent draws, as in PPO1.
+    pub action_noise_correlation: f64,
     /// The learner sees each reward times this (the value targets and the value loss are in
     /// these units; episode metrics are not). 1 in specification §4; a fixed stand-in for SB3's
     /// `VecNormalize(norm_reward=True)`, which divides by the running s.d. of the discounted return.
@@ -113,6 +120,7 @@ impl Default for PpoConfig {
             log_std_range: None,
             target_kl: None,
             target_kl_updates: None,
+            action_noise_correlation: 0.0,
             reward_scale: 1.0,
             backprop: Backprop::Fused,
         }
@@ -148,6 +156,9 @@ impl PpoConfig {
             (None, Some(_)) => errors.push(("target_kl_updates", "needs target_kl (the limit it applies)".to_string())),
             _ => {}
         }
+        if !self.action_noise_correlation.is_finite() || !(0.0..1.0).contains(&self.action_noise_correlation) {
+            errors.push(("action_noise_correlation", format!("must be a finite number in [0, 1), got {}", self.action_noise_correlation)));
+        }
         if !(1..=1024).contains(&self.hidden) {
             errors.push(("hidden", format!("must be 1 to 1024, got {}", self.hidden)));
         }
@@ -172,5 +183,24 @@ impl PpoConfig {
             errors.push(("minibatch", format!("must be 1 to 100000, got {}", self.minibatch)));
         }
         errors
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn noise_correlation_is_in_0_to_1_and_a_definition_without_it_reads_as_off() {
+        let with = |rho| PpoConfig { action_noise_correlation: rho, ..PpoConfig::default() };
+        for bad in [-0.1, 1.0, f64::NAN] {
+            assert_eq!(with(bad).validate().iter().map(|e| e.0).collect::<Vec<_>>(), ["action_noise_correlation"], "{bad}");
+        }
+        assert!(with(0.95).validate().is_empty());
+        // Definitions stored before the option existed read as independent draws.
+        let old: PpoConfig = serde_json::from_str(r#"{"gamma": 0.99}"#).unwrap();
+        assert_eq!(old.action_noise_correlation, 0.0);
+        let back: PpoConfig = serde_json::from_str(&serde_json::to_string(&with(0.95)).unwrap()).unwrap();
+        assert_eq!(back.action_noise_correlation, 0.95);
     }
 }

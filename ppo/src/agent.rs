@@ -36,6 +36,9 @@ pub struct Agent {
     /// Which code takes the update's gradient, and the fused path's buffers.
     pub(crate) backprop: Backprop,
     pub(crate) work: Workspace,
+    /// The episode's last noise draw z, per action dimension, when the noise is correlated
+    /// (`action_noise_correlation` > 0); empty at an episode's start.
+    noise: Vec<f64>,
 }
 
 impl Agent {
@@ -81,6 +84,7 @@ impl Agent {
             obs_norm,
             updates,
             work: Workspace::default(),
+            noise: Vec::new(),
         };
         agent.work = Workspace::new(&agent.param_sizes());
         agent.adam = match adam {
@@ -108,7 +112,24 @@ impl Agent {
     /// sees it, and store it unclipped in the rollout (its log-prob is the one PPO needs).
     pub fn act(&mut self, obs: &[f32]) -> Vec<f32> {
         let mean = self.mean_action(obs);
-        gaussian::sample(&mean, &self.log_std, &mut self.rng)
+        let rho = self.cfg.action_noise_correlation;
+        if rho == 0.0 {
+            return gaussian::sample(&mean, &self.log_std, &mut self.rng);
+        }
+        let fresh = (1.0 - rho * rho).sqrt();
+        let first = self.noise.is_empty();
+        self.noise.resize(mean.len(), 0.0);
+        for z in &mut self.noise {
+            let xi = gaussian::standard_normal(&mut self.rng);
+            *z = if first { xi } else { rho * *z + fresh * xi };
+        }
+        mean.iter().zip(&self.log_std).zip(&self.noise).map(|((&m, &ls), &z)| m + ls.exp() * z as f32).collect()
+    }
+
+    /// Starts a new episode's sampling noise (call at each reset; it matters only when the
+    /// noise is correlated). A checkpoint falls between episodes, so it carries no noise.
+    pub fn begin_episode(&mut self) {
+        self.noise.clear();
     }
 
     /// The policy mean μ(obs), unclipped (hand-written forward).
@@ -214,5 +235,45 @@ impl Agent {
             return Err(PpoError::Format("Adam moments do not match the nets".into()));
         }
         Ok(agent)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn draws(agent: &mut Agent, steps: usize) -> Vec<f64> {
+        // With a zero policy mean (obs 0, biases 0) and σ 1, an action is its noise draw.
+        (0..steps).map(|_| agent.act(&[0.0; 3])[0] as f64).collect()
+    }
+
+    #[test]
+    fn correlated_noise_is_ar1_with_unit_variance_and_restarts_each_episode() {
+        let cfg = PpoConfig { action_noise_correlation: 0.9, ..PpoConfig::default() };
+        let mut agent = Agent::new(3, 1, cfg, 7).unwrap();
+        let mean = agent.mean_action(&[0.0; 3])[0] as f64;
+        assert!(mean.abs() < 1e-9, "{mean}");
+        let z = draws(&mut agent, 200_000);
+        let var = z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64;
+        let lag1 = z.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / (z.len() - 1) as f64;
+        assert!((var - 1.0).abs() < 0.05, "variance {var}");
+        assert!((lag1 - 0.9).abs() < 0.02, "lag-1 correlation {lag1}");
+        // A new episode starts afresh: its first draw does not lean on the last one.
+        let mut pairs = 0.0;
+        for _ in 0..20_000 {
+            let last = draws(&mut agent, 1)[0];
+            agent.begin_episode();
+            pairs += last * draws(&mut agent, 1)[0];
+        }
+        assert!((pairs / 20_000.0).abs() < 0.05, "across episodes {}", pairs / 20_000.0);
+    }
+
+    #[test]
+    fn uncorrelated_noise_is_the_plain_sampler() {
+        let mut a = Agent::new(3, 2, PpoConfig::default(), 7).unwrap();
+        let mut rng = a.rng.clone();
+        let mean = a.mean_action(&[0.1, 0.2, 0.3]);
+        let want = gaussian::sample(&mean, &a.log_std, &mut rng);
+        assert_eq!(a.act(&[0.1, 0.2, 0.3]), want);
     }
 }

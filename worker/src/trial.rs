@@ -373,6 +373,7 @@ impl Learner {
         let phase = spec.curriculum.at(episode);
 
         let mut obs = env.reset(episode_seed(spec.seed, episode));
+        self.agent.begin_episode();
         let (mut reward_rot, mut reward_lift) = (0.0, 0.0);
         for k in 0..spec.steps_per_episode {
             // The unclipped sample: the environment clips it to its action range ([−1, 1], or

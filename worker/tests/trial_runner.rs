@@ -262,3 +262,18 @@ fn lift_norm_trial_is_deterministic_and_resumes_with_its_observation_statistics(
     let lift = run(&short_trial(6, 3).with_profile(experiment::Profile::Lift), None);
     assert_ne!(lift.metrics, straight.metrics);
 }
+
+#[test]
+fn correlated_action_noise_changes_the_trial_and_resumes_bit_for_bit() {
+    // The noise restarts at every episode, so a checkpoint (between episodes) needs no noise
+    // state: a trial resumed from one continues exactly.
+    let mut spec = short_trial(6, 3).with_profile(experiment::Profile::LiftBatch);
+    spec.ppo.rollout_steps = 200; // segments crossing episode ends, cut mid-episode
+    let independent = run(&spec, None);
+    spec.ppo.action_noise_correlation = 0.95;
+    let straight = run(&spec, None);
+    assert_ne!(straight.metrics, independent.metrics, "correlated noise must change the trial");
+    assert_eq!(straight.metrics, run(&spec, None).metrics, "same spec, same metrics bit for bit");
+    let ck = Checkpoint::from_bytes(&straight.checkpoints[0].to_bytes()).unwrap();
+    assert_eq!(run(&spec, Some(&ck)).metrics, straight.metrics[2..]);
+}
