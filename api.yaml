@@ -509,6 +509,7 @@ paths:
                       spec: {$ref: '#/components/schemas/TrialSpec'}
                       fail_reason: {type: [string, 'null']}
                       checkpoint_episode: {type: [integer, 'null']}
+                      switch_episodes: {type: array, items: {type: integer}, description: 'episodes done at each curriculum switch the trial has made so far (an adaptive phase''s replayed over its rows with the worker''s rule; the CSV''s c_r, c_l change on the next row)'}
         '404': {$ref: '#/components/responses/Error'}
         '400': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
@@ -1080,9 +1081,10 @@ components:
           minItems: 1
           items:
             oneOf:
-              - {type: string, enum: [C1, C2, C3, C4, C5]}
+              - {type: string, enum: [C1, C2, C3, C4, C5, C1a, C5a], description: 'C1a, C5a: C1 and C5 whose first phase ends on its skill (C1a: lift success ≥ 85 % averaged over the last 50 episodes; C5a: the return''s last three 50-episode means within 50 of each other, not before episode 250), at the latest at the middle episode'}
               - type: object
                 required: [id, phases]
+                additionalProperties: false
                 properties:
                   id: {type: string}
                   phases:
@@ -1090,10 +1092,12 @@ components:
                     items:
                       type: object
                       required: [episodes, c_r, c_l]
+                      additionalProperties: false
                       properties:
-                        episodes: {type: integer, minimum: 1}
+                        episodes: {type: integer, minimum: 1, description: 'the phase''s length; with until, its longest (the last phase takes the episodes left)'}
                         c_r: {type: number}
                         c_l: {type: number}
+                        until: {$ref: '#/components/schemas/Criterion'}
         tactile:
           type: array
           items: {type: string, enum: [none, 3d, normal, binary]}
@@ -1507,6 +1511,39 @@ components:
         frames:
           type: array
           items: {type: array, items: {type: number}, minItems: 19, maxItems: 19}
+    Criterion:
+      type: object
+      description: >
+        Ends an adaptive phase after the first episode at which the mean of `metric` over the phase's
+        last `window` episodes is at least `at_least`, or (with `plateau`) at which the means of its last
+        `plateau.windows` consecutive windows span less than `plateau.epsilon`; never before
+        `min_episodes` episodes of the phase, never after its `episodes`. Not allowed on the last phase.
+      required: [metric, window]
+      additionalProperties: false
+      properties:
+        metric: {type: string, enum: [cumulative_reward, reward_rot, reward_lift, mean_lift_mm, max_lift_mm, lift_success_pct, rotations, contact_pct, grasp_pct]}
+        window: {type: integer, minimum: 1, maximum: 1000, description: episodes per window mean}
+        at_least: {type: number, description: 'threshold on the last window''s mean, in the metric''s units; exactly one of at_least and plateau'}
+        plateau:
+          type: object
+          required: [epsilon, windows]
+          additionalProperties: false
+          properties:
+            epsilon: {type: number, exclusiveMinimum: 0, description: 'largest spread (max - min) of the window means that counts as flat'}
+            windows: {type: integer, minimum: 2, maximum: 16}
+        min_episodes: {type: integer, minimum: 0, description: 'episodes of the phase before the rule is read (default 0)'}
+    TrialSwitches:
+      type: object
+      required: [trial_id, curriculum, tactile, object, seed, lr_schedule, switch_episodes]
+      properties:
+        trial_id: {type: integer}
+        variant: {type: string}
+        curriculum: {type: string}
+        tactile: {type: string}
+        object: {type: string}
+        seed: {type: integer}
+        lr_schedule: {type: string}
+        switch_episodes: {type: array, items: {type: integer}, description: 'episodes done at each switch the trial made (the CSV''s coefficients change on the next row)'}
     Summary:
       type: object
       properties:
@@ -1515,7 +1552,8 @@ components:
         state: {type: string}
         every: {type: integer}
         episodes_total: {type: integer, description: episodes per trial}
-        switch_after_episodes: {type: array, items: {type: integer}}
+        switch_after_episodes: {type: array, items: {type: integer}, description: 'episodes after which every trial of a curriculum switches (an adaptive phase''s switch is each trial''s own: trial_switches)'}
+        trial_switches: {type: array, items: {$ref: '#/components/schemas/TrialSwitches'}, description: 'the trials of adaptive curricula with the switches each made; empty when no curriculum is adaptive'}
         checkpoints: {type: array, items: {type: integer}}
         rotations_clipped_at_zero: {type: boolean, const: true}
         groups:

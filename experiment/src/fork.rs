@@ -79,8 +79,12 @@ impl TrialSpec {
     /// there (the last phase's end included): the `phases` argument of [`TrialSpec::prefix_key`]
     /// for the state after `episode` episodes.
     pub fn phases_through(&self, episode: u32) -> Option<usize> {
+        // An adaptive phase's end is the trial's own, so no boundary from it on is shared.
         let mut end = 0;
         for (i, p) in self.curriculum.phases.iter().enumerate() {
+            if p.until.is_some() {
+                return None;
+            }
             end += p.episodes;
             if end == episode {
                 return Some(i + 1);
@@ -99,7 +103,7 @@ pub fn plan_forks(trials: &[TrialSpec]) -> Vec<Option<Fork>> {
     let mut out = Vec::with_capacity(trials.len());
     for (i, spec) in trials.iter().enumerate() {
         // Episodes done at the end of each phase but the last: where a branch may start.
-        let boundaries = spec.curriculum.switch_episodes();
+        let boundaries = spec.curriculum.fixed_switch_episodes();
         let keys: Vec<String> = (1..=boundaries.len()).map(|m| spec.prefix_key(m)).collect();
         let fork = keys.iter().zip(&boundaries).rev().find_map(|(key, &episode)| first_with.get(key).map(|&parent| Fork { parent, episode }));
         out.push(fork);
@@ -190,11 +194,7 @@ mod tests {
         let three = |last: f64| {
             let mut s = base[0].clone();
             s.curriculum.id = format!("three-{last}");
-            s.curriculum.phases = vec![
-                Phase { episodes: 3, c_r: 0.5, c_l: 0.5 },
-                Phase { episodes: 3, c_r: 0.0, c_l: 0.5 },
-                Phase { episodes: 3, c_r: last, c_l: 0.5 },
-            ];
+            s.curriculum.phases = vec![Phase::fixed(3, 0.5, 0.5), Phase::fixed(3, 0.0, 0.5), Phase::fixed(3, last, 0.5)];
             s
         };
         let mut other_middle = three(0.5);

@@ -20,11 +20,28 @@ pub const MAX_EPISODE_ROWS: u64 = 100_000_000;
 pub const MAX_SEED: u64 = 1 << 40;
 
 /// A curriculum as named in a request: a preset id, or a custom phase list.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum CurriculumRef {
     Preset(String),
     Custom(Curriculum),
+}
+
+/// A string is a preset id; an object is read as a [`Curriculum`] whose error, if any, names the
+/// field inside it (`phases[0]: unknown field ...`), which an untagged enum would not.
+impl<'de> Deserialize<'de> for CurriculumRef {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match serde_json::Value::deserialize(d)? {
+            serde_json::Value::String(id) => Ok(CurriculumRef::Preset(id)),
+            v @ serde_json::Value::Object(_) => serde_path_to_error::deserialize(v).map(CurriculumRef::Custom).map_err(|e| {
+                let at = e.path().to_string();
+                let inner = e.into_inner();
+                D::Error::custom(if at == "." { inner.to_string() } else { format!("{at}: {inner}") })
+            }),
+            _ => Err(D::Error::custom("must be a preset id (C1 to C5, C1a, C5a) or a custom curriculum {\"id\", \"phases\"}")),
+        }
+    }
 }
 
 /// A ball as named in a request: a preset id, or a full spec.
@@ -454,7 +471,10 @@ fn resolve_curriculum(i: usize, c: &CurriculumRef, episodes: u32, err: &mut impl
             }
             Some(c) => Some(c),
             None => {
-                err(&format!("curricula[{i}]"), format!("unknown curriculum {id:?}; presets are C1 to C5, or give {{\"id\", \"phases\"}}"));
+                err(
+                    &format!("curricula[{i}]"),
+                    format!("unknown curriculum {id:?}; presets are C1 to C5, C1a and C5a, or give {{\"id\", \"phases\"}}"),
+                );
                 None
             }
         },
@@ -734,9 +754,11 @@ fn resolve_start_from(from: StartFrom, curricula: &[Curriculum], err: &mut impl 
         err("start_from.sweep", format!("must be a sweep id (1 or more), got {}", from.sweep));
     }
     for c in curricula {
-        let boundaries = c.switch_episodes();
+        let boundaries = c.fixed_switch_episodes();
         if !boundaries.contains(&from.episode) {
-            let ends = if boundaries.is_empty() {
+            let ends = if boundaries.is_empty() && c.is_adaptive() {
+                "its first phase ends on a criterion, so no boundary is shared".to_string()
+            } else if boundaries.is_empty() {
                 "it has one phase, so no boundary".to_string()
             } else {
                 format!("its phases switch after episode {}", boundaries.iter().map(u32::to_string).collect::<Vec<_>>().join(", "))
@@ -760,9 +782,10 @@ impl SweepDef {
     }
 
     /// 1-based episodes after which a curriculum switches phase, common to all curricula of the
-    /// sweep (the presets'; custom curricula add theirs).
+    /// sweep (the presets'; custom curricula add theirs; an adaptive phase's end is each trial's
+    /// own, in its `switch_episodes`).
     pub fn switch_after_episodes(&self) -> Vec<u32> {
-        let mut out: Vec<u32> = self.curricula.iter().flat_map(|c| c.switch_episodes()).collect();
+        let mut out: Vec<u32> = self.curricula.iter().flat_map(|c| c.fixed_switch_episodes()).collect();
         out.sort_unstable();
         out.dedup();
         out

@@ -156,17 +156,38 @@ impl TrialSpec {
     /// Cumulative sample counts at the end of each LR phase (T_1, …, T): the curriculum's phase
     /// ends, or the learner's fixed ones (`ppo.lr_phase_end_samples`, the authors' code).
     pub fn phase_end_samples(&self) -> Vec<u64> {
+        self.phase_end_samples_after(&[])
+    }
+
+    /// [`TrialSpec::phase_end_samples`] once the trial has made `switches` (episodes done at
+    /// each, as `curriculum::PhaseTracker` keeps them): the ended phases end where they did, the
+    /// others at their full lengths from there, and the last at the trial's end. So the piecewise
+    /// scheduler follows an adaptive switch: the update at the switch runs at 0 and the next
+    /// phase's schedule starts there.
+    pub fn phase_end_samples_after(&self, switches: &[u32]) -> Vec<u64> {
         if !self.ppo.lr_phase_end_samples.is_empty() {
             return self.ppo.lr_phase_end_samples.clone();
         }
+        let steps = self.steps_per_episode as u64;
+        let n = self.curriculum.phases.len();
         let mut end = 0u64;
-        self.curriculum
+        let mut ends: Vec<u64> = self
+            .curriculum
             .phases
             .iter()
-            .map(|p| {
-                end += p.episodes as u64 * self.steps_per_episode as u64;
+            .enumerate()
+            .map(|(k, p)| {
+                end = match switches.get(k) {
+                    Some(&s) => s as u64 * steps,
+                    None => end + p.episodes as u64 * steps,
+                };
                 end
             })
-            .collect()
+            .collect();
+        // The last phase takes what is left (the same as its length when nothing switched early).
+        if let Some(last) = ends.get_mut(n.wrapping_sub(1)) {
+            *last = self.episodes as u64 * steps;
+        }
+        ends
     }
 }

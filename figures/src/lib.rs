@@ -72,6 +72,21 @@ pub struct EpisodeBand {
     pub desired_lift_mm: f64,
 }
 
+/// One trial of an adaptive curriculum and the switches it made (episodes done at each; the
+/// coordinator replays the worker's rule over the trial's rows).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TrialSwitches {
+    pub trial_id: i64,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub variant: String,
+    pub curriculum: String,
+    pub tactile: String,
+    pub object: String,
+    pub seed: u64,
+    pub lr_schedule: String,
+    pub switch_episodes: Vec<u32>,
+}
+
 /// Everything the figures of one sweep are drawn from.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct FigureData {
@@ -83,6 +98,8 @@ pub struct FigureData {
     /// 1-based episodes after which the curriculum switches (e.g. [1000] → first episode of the
     /// new phase is 1001).
     pub switch_after_episodes: Vec<u32>,
+    /// Trials of adaptive curricula, each with its own switches (marked on its cell's path).
+    pub trial_switches: Vec<TrialSwitches>,
     /// Per trial, the metrics at each checkpoint episode reached (e.g. 250, 500, …), including
     /// the trial's last episode.
     pub checkpoints: Vec<TrialPoint>,

@@ -91,7 +91,7 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     let size = (cols * PANEL_W + 20, canvas::TITLE_H + canvas::LEGEND_H + row_count * PANEL_H);
     let mut legend: Vec<LegendEntry> =
         curricula.iter().map(|c| LegendEntry { colour: curriculum_colour(c), glyph: Glyph::Line, text: curriculum_label(c) }).collect();
-    if !data.switch_after_episodes.is_empty() {
+    if !data.switch_after_episodes.is_empty() || data.trial_switches.iter().any(|t| !t.switch_episodes.is_empty()) {
         legend.push(LegendEntry { colour: RGBColor(60, 60, 60), glyph: Glyph::Diamond, text: "curriculum switch".into() });
     }
     let title = canvas::title_text(data, "Waddington trajectories: lift success vs rotations over learning");
@@ -150,6 +150,21 @@ fn draw_panel(
         let colour = curriculum_colour(&path.curriculum);
         let episodes: Vec<String> = path.points.iter().map(|p| p.episode.to_string()).collect();
         let id = format!("path-{object}-{schedule}-{tactile}-{}", path.curriculum);
+        // The sweep's shared switches, and each trial's own where its curriculum is adaptive.
+        let mut switches = data.switch_after_episodes.clone();
+        switches.extend(
+            data.trial_switches
+                .iter()
+                .filter(|t| {
+                    t.curriculum == path.curriculum && t.tactile == path.tactile && t.object == path.object && t.lr_schedule == path.lr_schedule
+                })
+                .flat_map(|t| t.switch_episodes.iter().copied()),
+        );
+        let switch_marked = switch_checkpoints(&path.points, &switches);
+        let mut marked: Vec<u32> = switch_marked.clone();
+        marked.sort_unstable();
+        marked.dedup();
+        let marked: Vec<String> = marked.iter().map(u32::to_string).collect();
         marks.open(
             area,
             &[
@@ -161,6 +176,7 @@ fn draw_panel(
                 ("data-tactile", tactile),
                 ("data-colour", curriculum_colour_hex(&path.curriculum)),
                 ("data-episodes", &episodes.join(",")),
+                ("data-switch-marks", &marked.join(",")),
             ],
         )?;
         let xy: Vec<(f64, f64)> = path.points.iter().map(|p| (p.rotations, p.lift_success_pct)).collect();
@@ -174,7 +190,6 @@ fn draw_panel(
                 root.draw(&Polygon::new(head, colour.filled()))?;
             }
         }
-        let switch_marked = switch_checkpoints(&path.points, &data.switch_after_episodes);
         for (p, &(x, y)) in path.points.iter().zip(&xy) {
             let at = chart.backend_coord(&(x, y));
             if switch_marked.contains(&p.episode) {

@@ -1,7 +1,7 @@
 //! Each figure drawn from a small synthetic sweep: valid SVG with the expected groups, labels
 //! and colours; nothing to draw is `NoData`; a running sweep says so.
 
-use figures::{curriculum_colour_hex, render, EpisodeBand, Figure, FigureData, FigureError, TrialPoint};
+use figures::{curriculum_colour_hex, render, EpisodeBand, Figure, FigureData, FigureError, TrialPoint, TrialSwitches};
 
 const CURRICULA: [&str; 5] = ["C1", "C2", "C3", "C4", "C5"];
 const TACTILE: [&str; 2] = ["none", "3d"];
@@ -47,6 +47,7 @@ fn sweep(complete: bool) -> FigureData {
         complete,
         episodes_total: 2000,
         switch_after_episodes: vec![1000],
+        trial_switches: Vec::new(),
         checkpoints,
         finals,
         lift_bands: Vec::new(),
@@ -264,4 +265,34 @@ fn waddington_episode_labels_do_not_pile_up_where_paths_coincide() {
     }
     // Every path is still drawn, with all its markers.
     assert_eq!(svg.matches("class=\"curriculum-path\"").count(), 10);
+}
+
+#[test]
+fn waddington_marks_each_adaptive_trials_own_switch_on_its_cells_path() {
+    let mut data = sweep(true);
+    // No shared switch; two No-tactile C1 trials switched after episodes 420 and 610, one 3D-force
+    // C1 trial after 1,000 (at its longest).
+    data.switch_after_episodes.clear();
+    let switched = |trial_id, tactile: &str, at| TrialSwitches {
+        trial_id,
+        variant: String::new(),
+        curriculum: "C1".into(),
+        tactile: tactile.into(),
+        object: "O1".into(),
+        seed: 1,
+        lr_schedule: "piecewise".into(),
+        switch_episodes: vec![at],
+    };
+    data.trial_switches = vec![switched(1, "none", 420), switched(2, "none", 610), switched(3, "3d", 1000)];
+    let svg = render(Figure::Waddington, &data).unwrap();
+    let marks = |id: &str| {
+        let at = svg.find(&format!("id=\"{id}\"")).unwrap_or_else(|| panic!("no {id}"));
+        let rest = &svg[at..];
+        let from = rest.find("data-switch-marks=\"").unwrap() + "data-switch-marks=\"".len();
+        rest[from..from + rest[from..].find('"').unwrap()].to_string()
+    };
+    assert_eq!(marks("path-O1-piecewise-none-C1"), "250,500", "the checkpoints at or before 420 and 610");
+    assert_eq!(marks("path-O1-piecewise-3d-C1"), "1000");
+    assert_eq!(marks("path-O1-piecewise-none-C2"), "", "C2 has no switch here");
+    assert!(svg.contains("curriculum switch"));
 }

@@ -382,6 +382,8 @@ pub async fn figure(
 pub async fn trial(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
     let (row, spec) = state.store.trial(TrialId(id)).await?;
     let mut v = serde_json::to_value(&row).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let parsed: experiment::TrialSpec = serde_json::from_value(spec.clone()).map_err(|e| ApiError::Internal(format!("stored spec: {e}")))?;
+    v["switch_episodes"] = json!(state.store.switches_of(TrialId(id), &parsed, row.episodes_stored).await?);
     v["spec"] = spec;
     v["fail_reason"] = json!(row.fail_reason);
     Ok(Json(v))

@@ -21,6 +21,8 @@ pub struct Summary {
     pub episodes_total: u32,
     pub checkpoints: Vec<u32>,
     pub switch_after_episodes: Vec<u32>,
+    /// Trials of adaptive curricula, each with the switches it made (episodes done at each).
+    pub trial_switches: Vec<figures::TrialSwitches>,
     pub rotations_clipped_at_zero: bool,
     pub groups: Vec<Group>,
     /// Each trial at its latest episode (the figures' type: one definition of a trial point).
@@ -141,6 +143,8 @@ pub struct SweepData {
     pub every: u32,
     pub trials: Vec<TrialFinal>,
     pub cells: Vec<CellSums>,
+    /// Adaptive trials' own switches (empty when no curriculum is adaptive).
+    pub switches: Vec<figures::TrialSwitches>,
 }
 
 fn resolve_every(meta: &SweepMeta, every: Option<u32>) -> StoreResult<u32> {
@@ -161,7 +165,8 @@ pub async fn load(store: &Store, sweep: SweepId, every: Option<u32>) -> StoreRes
     let every = resolve_every(&meta, every)?;
     let trials = store.trial_finals(sweep).await?;
     let cells = store.cell_sums(&meta, every).await?;
-    Ok(SweepData { meta, every, trials, cells })
+    let switches = store.adaptive_switches(sweep, None).await?;
+    Ok(SweepData { meta, every, trials, cells, switches })
 }
 
 pub fn summarise(data: &SweepData) -> Summary {
@@ -211,6 +216,7 @@ pub fn summarise(data: &SweepData) -> Summary {
         episodes_total: meta.episodes,
         checkpoints: cps,
         switch_after_episodes: meta.switch_after.clone(),
+        trial_switches: data.switches.clone(),
         rotations_clipped_at_zero: true,
         groups,
         finals,
@@ -514,6 +520,7 @@ pub async fn figure_data(store: &Store, sweep: SweepId, variant: Option<&str>) -
         complete: !meta.state.is_open(),
         episodes_total: meta.episodes,
         switch_after_episodes: meta.switch_after.clone(),
+        trial_switches: store.adaptive_switches(sweep, Some(&chosen)).await?,
         checkpoints,
         finals,
         lift_bands,

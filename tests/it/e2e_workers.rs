@@ -320,3 +320,73 @@ fn a_sweep_started_from_another_sweeps_final_states_gives_the_rows_of_the_whole_
     assert_eq!(resumed.len(), 16);
     assert_eq!(resumed, alone, "a trial started from another's state must give the rows of the same trial run whole, bit for bit");
 }
+
+#[test]
+fn adaptive_phases_switch_on_their_criterion_or_at_their_longest_and_survive_kills() {
+    // Two C1-like curricula whose lift-only phase (at most 16 of 24 episodes) ends on a
+    // criterion: one met as soon as it is read (the mean highest lift of the last 3 episodes is
+    // above -1 km, read from the 9th episode of the phase on), one never met (1 km).
+    let adaptive = |id: &str, at_least: f64| {
+        json!({"id": id, "phases": [
+            {"episodes": 16, "c_r": 0.0, "c_l": 0.49,
+             "until": {"metric": "max_lift_mm", "window": 3, "at_least": at_least, "min_episodes": 9}},
+            {"episodes": 8, "c_r": 0.51, "c_l": 0.49}
+        ]})
+    };
+    let sweep = json!({
+        "name": "adaptive", "curricula": [adaptive("early", -1e6), adaptive("never", 1e6)], "tactile": ["3d"],
+        "objects": ["O1"], "seeds": [7], "episodes": 24, "steps_per_episode": 1000, "lr_schedule": "piecewise",
+        "checkpoint_every": 3
+    });
+    let dir = temp_dir("adaptive");
+    let c = Coordinator::start(&dir, free_port(), &["--lease-ttl-s", "2"]);
+    let id = c.post_sweep(&sweep);
+    let trials = c.get(&format!("/api/sweeps/{id}/trials"));
+    let list = trials.as_array().or_else(|| trials["trials"].as_array()).expect("trial list").clone();
+    let trial = |cur: &str| list.iter().find(|t| t["curriculum"] == cur).unwrap()["id"].as_i64().unwrap();
+    let (early, never) = (trial("early"), trial("never"));
+
+    // A worker killed inside each trial's adaptive phase (its criterion's window part full):
+    // the next resumes from the checkpoint, which carries where the curriculum stands.
+    let fast = ["--batch-episodes", "1", "--checkpoint-interval-s", "0"];
+    for (name, t, at) in [("doomed-1", early, 7), ("doomed-2", never, 11)] {
+        let mut w = c.worker(name, &fast);
+        wait_for_episodes(&c, t, at, Duration::from_secs(120));
+        w.sigkill();
+        let stored = c.get(&format!("/api/trials/{t}"))["episodes_stored"].as_u64().unwrap();
+        assert!(stored < 16, "trial {t} left its adaptive phase before the kill ({stored} episodes); make it longer");
+        std::thread::sleep(Duration::from_millis(2500)); // the lease expires
+    }
+    let mut rescuer = c.worker("rescuer", &[]);
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut rescuer]);
+    assert_eq!(s["state"], "done", "{s}");
+
+    // The criterion met at the 9th episode switches there; the one never met at the longest.
+    assert_eq!(c.get(&format!("/api/trials/{early}"))["switch_episodes"], json!([9]));
+    assert_eq!(c.get(&format!("/api/trials/{never}"))["switch_episodes"], json!([16]));
+    let csv = c.get_text(&format!("/api/sweeps/{id}/episodes.csv"));
+    let (header, rows) = parse_csv(&csv);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    for (cur, switch) in [("early", 9), ("never", 16)] {
+        let c_r: Vec<(u32, String)> =
+            rows.iter().filter(|r| r[col("curriculum")] == cur).map(|r| (r[col("episode")].parse().unwrap(), r[col("c_r")].clone())).collect();
+        assert_eq!(c_r.len(), 24);
+        for (episode, v) in c_r {
+            assert_eq!(v == "0", episode <= switch, "{cur}: c_r {v} at episode {episode}");
+        }
+    }
+    let summary = c.get(&format!("/api/sweeps/{id}/summary"));
+    let switches: Vec<(String, Value)> = summary["trial_switches"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| (t["curriculum"].as_str().unwrap().to_string(), t["switch_episodes"].clone()))
+        .collect();
+    assert_eq!(switches, [("early".to_string(), json!([9])), ("never".to_string(), json!([16]))]);
+    assert!(c.get_text(&format!("/api/sweeps/{id}/figures/waddington.svg")).contains("data-switch-marks"));
+
+    // Bit for bit what one undisturbed worker computes.
+    let disturbed = rows_by_key(&csv);
+    assert_eq!(disturbed.len(), 48);
+    assert_eq!(disturbed, rows_by_key(&undisturbed_csv("adaptive-calm", &sweep)), "resumed adaptive trials must give the same rows");
+}

@@ -21,6 +21,7 @@
 
 use std::time::{Duration, Instant};
 
+use experiment::curriculum::PhaseTracker;
 use experiment::replay::{frame_steps, Replay, ReplayGeometry, EVAL_SEED, REPLAY_COLUMNS, REPLAY_EVERY_STEPS};
 use experiment::world::Finger;
 use experiment::{EpisodeMetrics, TrialSpec};
@@ -77,6 +78,10 @@ struct Header {
     /// since the last update, and what that update reported, so a resumed trial goes on exactly.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pending: Option<Pending>,
+    /// Where an adaptive curriculum stands (its switches so far and its criterion's recent
+    /// values); absent for a fixed curriculum, whose place follows from `episodes_done`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    phase: Option<PhaseTracker>,
 }
 
 /// A partial rollout and the latest update's figures, as exact bit patterns.
@@ -294,18 +299,17 @@ struct Plan<'a> {
     /// Each episode's row reports the latest update's figures. A trial's last partial segment
     /// is not trained on (the trial is over).
     horizon: Option<usize>,
-    phase_ends: Vec<u64>,
     scales: Vec<f64>,
 }
 
 impl<'a> Plan<'a> {
     fn new(spec: &'a TrialSpec, obs_dim: usize) -> Self {
         let horizon = (spec.ppo.rollout_steps > 0).then_some(spec.ppo.rollout_steps as usize);
-        Plan { spec, obs_dim, horizon, phase_ends: spec.phase_end_samples(), scales: spec.lr_scales() }
+        Plan { spec, obs_dim, horizon, scales: spec.lr_scales() }
     }
 
     /// The checkpoint header of this trial at this point.
-    fn header(&self, episodes_done: u32, samples_done: u64, pending: Option<Pending>) -> Header {
+    fn header(&self, episodes_done: u32, samples_done: u64, pending: Option<Pending>, phase: Option<PhaseTracker>) -> Header {
         Header {
             format: CHECKPOINT_FORMAT.to_string(),
             episodes_done,
@@ -316,6 +320,7 @@ impl<'a> Plan<'a> {
             tactile: self.spec.tactile.as_str().to_string(),
             obs_dim: self.obs_dim,
             pending,
+            phase,
         }
     }
 }
@@ -328,6 +333,15 @@ struct Learner {
     last: LastUpdate,
     episodes_done: u32,
     samples_done: u64,
+    /// The curriculum's phase, and the LR phase ends (samples) that follow from its switches.
+    tracker: PhaseTracker,
+    phase_ends: Vec<u64>,
+}
+
+/// Where a fixed curriculum stands after `episodes_done` episodes (its switches so far).
+fn fixed_tracker(spec: &TrialSpec, episodes_done: u32) -> PhaseTracker {
+    let switches = spec.curriculum.switch_episodes().into_iter().take_while(|&s| s <= episodes_done).collect();
+    PhaseTracker { switches, recent: Vec::new() }
 }
 
 impl Learner {
@@ -338,19 +352,29 @@ impl Learner {
         let mut rollout = Rollout::new(plan.obs_dim, ACTION_DIM);
         let Some(ck) = resume else {
             let agent = Agent::new(plan.obs_dim, ACTION_DIM, spec.ppo.clone(), spec.seed)?;
-            return Ok(Learner { agent, rollout, last: LastUpdate::default(), episodes_done: 0, samples_done: 0 });
+            let tracker = PhaseTracker::default();
+            let phase_ends = spec.phase_end_samples();
+            return Ok(Learner { agent, rollout, last: LastUpdate::default(), episodes_done: 0, samples_done: 0, tracker, phase_ends });
         };
         let h = &ck.header;
-        let want = plan.header(h.episodes_done, h.samples_done, h.pending.clone());
+        let want = plan.header(h.episodes_done, h.samples_done, h.pending.clone(), h.phase.clone());
         if *h != want || h.episodes_done > spec.episodes || h.pending.is_some() != plan.horizon.is_some() {
             return Err(TrialError::CheckpointMismatch(format!("checkpoint {h:?}, trial {want:?}")));
         }
+        // A checkpoint taken in fixed phases (a fork's parent may be a fixed curriculum) carries
+        // no tracker: its place follows from the episode count.
+        let tracker = match &h.phase {
+            Some(t) if t.switches.windows(2).all(|w| w[0] < w[1]) && t.switches.iter().all(|&s| s <= h.episodes_done) => t.clone(),
+            Some(t) => return Err(TrialError::BadCheckpoint(format!("phase switches {:?} after {} episodes", t.switches, h.episodes_done))),
+            None => fixed_tracker(spec, h.episodes_done),
+        };
+        let phase_ends = spec.phase_end_samples_after(&tracker.switches);
         let last = match &h.pending {
             Some(p) => p.restore(&mut rollout)?,
             None => LastUpdate::default(),
         };
         let agent = Agent::from_state_bytes(ck.agent_state(), spec.ppo.clone())?;
-        Ok(Learner { agent, rollout, last, episodes_done: h.episodes_done, samples_done: h.samples_done })
+        Ok(Learner { agent, rollout, last, episodes_done: h.episodes_done, samples_done: h.samples_done, tracker, phase_ends })
     }
 
     /// The update, at the schedule's multiplier for the sample count before the rollout (PPO1
@@ -358,7 +382,7 @@ impl Learner {
     fn update(&mut self, plan: &Plan, time: &mut Duration) -> Result<(), TrialError> {
         let t = Instant::now();
         let before = self.samples_done - self.rollout.len() as u64;
-        let lr_mult = plan.spec.lr_schedule.multiplier(before, &plan.phase_ends, &plan.scales);
+        let lr_mult = plan.spec.lr_schedule.multiplier(before, &self.phase_ends, &plan.scales);
         let stats = self.agent.update(&self.rollout, lr_mult)?;
         self.rollout.clear();
         *time += t.elapsed();
@@ -370,7 +394,7 @@ impl Learner {
     fn run_episode(&mut self, plan: &Plan, env: &mut HandEnv, times: &mut TrialTimes) -> Result<EpisodeMetrics, TrialError> {
         let spec = plan.spec;
         let episode = self.episodes_done; // 0-based
-        let phase = spec.curriculum.at(episode);
+        let phase = self.tracker.current(&spec.curriculum);
 
         let mut obs = env.reset(episode_seed(spec.seed, episode));
         self.agent.begin_episode();
@@ -408,7 +432,7 @@ impl Learner {
         self.episodes_done += 1;
 
         let upd = self.last.stats;
-        Ok(EpisodeMetrics {
+        let row = EpisodeMetrics {
             episode: self.episodes_done,
             c_r: phase.c_r,
             c_l: phase.c_l,
@@ -427,7 +451,11 @@ impl Learner {
             entropy: upd.entropy,
             approx_kl: upd.approx_kl,
             clip_frac: upd.clip_frac,
-        })
+        };
+        if self.tracker.after_episode(&spec.curriculum, self.episodes_done, &row) {
+            self.phase_ends = spec.phase_end_samples_after(&self.tracker.switches);
+        }
+        Ok(row)
     }
 
     /// Hands an episode's row to the sink, then a checkpoint and a replay when they are due
@@ -439,7 +467,8 @@ impl Learner {
             (spec.checkpoint_every > 0 && self.episodes_done.is_multiple_of(spec.checkpoint_every)) || sink.checkpoint_wanted(self.episodes_done);
         if due || control == Control::CheckpointAndStop {
             let pending = plan.horizon.map(|_| Pending::capture(&self.rollout, &self.last));
-            let ck = Checkpoint::new(plan.header(self.episodes_done, self.samples_done, pending), &self.agent.state_bytes());
+            let phase = spec.curriculum.is_adaptive().then(|| self.tracker.clone());
+            let ck = Checkpoint::new(plan.header(self.episodes_done, self.samples_done, pending, phase), &self.agent.state_bytes());
             let after = sink.on_checkpoint(&ck);
             if control == Control::Continue {
                 control = after;

@@ -277,3 +277,42 @@ fn correlated_action_noise_changes_the_trial_and_resumes_bit_for_bit() {
     let ck = Checkpoint::from_bytes(&straight.checkpoints[0].to_bytes()).unwrap();
     assert_eq!(run(&spec, Some(&ck)).metrics, straight.metrics[2..]);
 }
+
+/// C1 over 8 short episodes whose lift-only phase (at most 6 episodes) ends once the mean
+/// highest lift of its last two episodes is at least `at_least` mm; checkpoints every episode.
+fn adaptive_trial(at_least: f64) -> TrialSpec {
+    use experiment::curriculum::{Criterion, Phase};
+    let mut spec = short_trial(8, 5);
+    spec.checkpoint_every = 1;
+    let rule = Criterion { metric: "max_lift_mm".into(), window: 2, at_least: Some(at_least), plateau: None, min_episodes: 0 };
+    spec.curriculum =
+        Curriculum { id: "C1-adaptive".into(), phases: vec![Phase { until: Some(rule), ..Phase::fixed(6, 0.0, 0.49) }, Phase::fixed(2, 0.51, 0.49)] };
+    spec
+}
+
+#[test]
+fn adaptive_phase_switches_on_its_criterion_or_at_its_longest_and_resumes_bit_for_bit() {
+    let coeffs = |r: &Recorder| r.metrics.iter().map(|m| m.c_r).collect::<Vec<_>>();
+    // Met as soon as its window is full: the switch after episode 2, and the last phase takes
+    // the six episodes left. The piecewise scheduler follows: the update at the switch runs at 0.
+    let early_spec = adaptive_trial(-1e6);
+    let early = run(&early_spec, None);
+    assert_eq!(coeffs(&early), [0.0, 0.0, 0.51, 0.51, 0.51, 0.51, 0.51, 0.51]);
+    assert_eq!(early.metrics[2].lr_mult, 0.0);
+    assert!(early.metrics[3].lr_mult > 0.0);
+    assert_eq!(early_spec.curriculum.switches_in(&early.metrics), [2]);
+    // Never met: the switch at the phase's longest, 6 episodes.
+    let never_spec = adaptive_trial(1e9);
+    let never = run(&never_spec, None);
+    assert_eq!(coeffs(&never), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.51, 0.51]);
+    assert_eq!(never_spec.curriculum.switches_in(&never.metrics), [6]);
+    // Resumed inside the adaptive phase (the criterion's window half full) and after the
+    // switch: the same rows, bit for bit.
+    for (spec, straight) in [(&early_spec, &early), (&never_spec, &never)] {
+        for k in [1, 4] {
+            let ck = Checkpoint::from_bytes(&straight.checkpoints[k - 1].to_bytes()).unwrap();
+            assert_eq!(ck.episodes_done() as usize, k);
+            assert_eq!(run(spec, Some(&ck)).metrics, straight.metrics[k..], "resumed after {k} episodes");
+        }
+    }
+}

@@ -87,6 +87,43 @@ impl Store {
         self.episodes_between(id, 0, u32::MAX).await
     }
 
+    /// The switches trial `id` (of `spec`) has made so far, episodes done at each: an adaptive
+    /// curriculum's replayed over the stored rows with the worker's rule
+    /// (`Curriculum::switches_in`), a fixed one's those the stored rows have passed.
+    pub async fn switches_of(&self, id: TrialId, spec: &experiment::TrialSpec, episodes_stored: i64) -> StoreResult<Vec<u32>> {
+        if spec.curriculum.is_adaptive() {
+            return Ok(spec.curriculum.switches_in(&self.episodes_between(id, 0, u32::MAX).await?));
+        }
+        Ok(spec.curriculum.switch_episodes().into_iter().filter(|&s| i64::from(s) <= episodes_stored).collect())
+    }
+
+    /// The sweep's trials of adaptive curricula (in queue order, of one variant when given),
+    /// each with its switches so far; empty, and no rows read, when no curriculum is adaptive.
+    pub async fn adaptive_switches(&self, sweep: SweepId, variant: Option<&str>) -> StoreResult<Vec<figures::TrialSwitches>> {
+        let specs: Vec<(i64, String)> =
+            sqlx::query_as("SELECT id, spec FROM trials WHERE sweep_id = ? ORDER BY idx").bind(sweep).fetch_all(&self.reads).await?;
+        let mut out = Vec::new();
+        for (id, text) in specs {
+            let spec: experiment::TrialSpec =
+                serde_json::from_str(&text).map_err(|e| StoreError::Corrupt(format!("stored spec of trial {id}: {e}")))?;
+            if !spec.curriculum.is_adaptive() || variant.is_some_and(|v| v != spec.variant) {
+                continue;
+            }
+            let rows = self.episodes_between(TrialId(id), 0, u32::MAX).await?;
+            out.push(figures::TrialSwitches {
+                trial_id: id,
+                variant: spec.variant.clone(),
+                curriculum: spec.curriculum.id.clone(),
+                tactile: spec.tactile.as_str().to_string(),
+                object: spec.object.id.clone(),
+                seed: spec.seed,
+                lr_schedule: spec.lr_schedule.as_str().to_string(),
+                switch_episodes: spec.curriculum.switches_in(&rows),
+            });
+        }
+        Ok(out)
+    }
+
     /// Episodes `from..=to` of one trial, in order.
     pub async fn episodes_between(&self, id: TrialId, from: u32, to: u32) -> StoreResult<Vec<EpisodeMetrics>> {
         let sql = format!("SELECT {} FROM episodes WHERE trial_id = ? AND episode BETWEEN ? AND ? ORDER BY episode", episode_columns());

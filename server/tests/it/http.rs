@@ -214,6 +214,28 @@ fn bad_sweep_definitions_get_json_errors_naming_the_field_and_change_nothing() {
             "invalid",
             "curricula[0].phases[0].c_r",
         ),
+        // A typo in a phase is refused, not read as a fixed phase; so is a bad criterion.
+        (
+            with(
+                "curricula",
+                json!([{"id": "mine", "phases": [{"episodes": 3, "c_r": 0.0, "c_l": 0.49, "untill": {}}, {"episodes": 3, "c_r": 0.5, "c_l": 0.49}]}]),
+            ),
+            422,
+            "invalid",
+            "curricula[0]",
+        ),
+        (
+            with(
+                "curricula",
+                json!([{"id": "mine", "phases": [
+                    {"episodes": 3, "c_r": 0.0, "c_l": 0.49, "until": {"metric": "lift", "window": 2, "at_least": 80}},
+                    {"episodes": 3, "c_r": 0.5, "c_l": 0.49}
+                ]}]),
+            ),
+            422,
+            "invalid",
+            "curricula[0].phases[0].until.metric",
+        ),
         (json!({"preset": "paper", "seeds": 1000}).to_string(), 422, "invalid", "trials"),
         (TINY.replace("\"episodes\": 6", "\"episodes\": 1e999"), 400, "malformed_json", ""),
         (with("episodes", json!("NaN")), 422, "invalid", "episodes"),
@@ -228,6 +250,14 @@ fn bad_sweep_definitions_get_json_errors_naming_the_field_and_change_nothing() {
             assert!(fields.iter().any(|f| f.starts_with(field)), "{body}: wanted {field}, got {fields:?}");
         }
     }
+    // The typo's message says where and what.
+    let typo = with(
+        "curricula",
+        json!([{"id": "m", "phases": [{"episodes": 3, "c_r": 0.0, "c_l": 0.49, "untill": {}}, {"episodes": 3, "c_r": 0.5, "c_l": 0.49}]}]),
+    );
+    let (_, v) = s.send("POST", "/api/sweeps", &[], "application/json", typo.as_bytes());
+    let says = v["fields"][0]["message"].as_str().unwrap_or_default();
+    assert!(says.contains("phases[0]") && says.contains("unknown field `untill`"), "{v}");
     // Not JSON at all, a wrong content type, an oversized body.
     let (got, v) = s.send("POST", "/api/sweeps", &[], "text/plain", TINY.as_bytes());
     assert_eq!((got, v["code"].as_str()), (415, Some("unsupported_media_type")));
