@@ -11,7 +11,7 @@ export WADDINGTON_WORKER_TOKEN=screen-worker WADDINGTON_ADMIN_TOKEN=screen-admin
 "$bin" serve --db "$dir/screen.db" --listen 127.0.0.1:8393 >>"$dir/serve.log" 2>&1 &
 sleep 2  # then submit; a refused definition stops the script before any worker starts
 if [ "$sweep" != "--resume" ]; then
-  curl -sf -X POST http://127.0.0.1:8393/api/sweeps -H "Authorization: Bearer $WADDINGTON_ADMIN_TOKEN" \
+  curl -s --fail-with-body -X POST http://127.0.0.1:8393/api/sweeps -H "Authorization: Bearer $WADDINGTON_ADMIN_TOKEN" \
     -H 'Content-Type: application/json' -d @"$sweep" | head -c 300; echo
 fi
 for w in a b; do
