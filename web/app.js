@@ -1021,9 +1021,13 @@ async function viewTrial(id, gen) {
     current(gen);
     const spec = trial.spec || {};
     const phases = (spec.curriculum && spec.curriculum.phases) || [];
-    const switches = [];
+    // A fixed curriculum's planned switches; an adaptive one's, those the trial made so far
+    // (its phase ends on its criterion; the coordinator replays the rule over the rows).
+    const planned = [];
     let end = 0;
-    for (const p of phases.slice(0, -1)) { end += p.episodes; switches.push(end); }
+    for (const p of phases.slice(0, -1)) { end += p.episodes; planned.push(end); }
+    const adaptive = phases.some((p) => p.until);
+    const switches = adaptive && Array.isArray(trial.switch_episodes) ? trial.switch_episodes : planned;
     const radius = spec.object && spec.object.radius_m;
     // specification §2: the ball centre's target height is 0.060 m; lift is centre height minus radius.
     const desired = radius ? (0.060 - radius) * 1000 : null;
@@ -1055,6 +1059,7 @@ async function viewTrial(id, gen) {
           h("span", {}, "object ", h("b", {}, trial.object)),
           h("span", {}, "seed ", h("b", {}, String(trial.seed))),
           h("span", {}, "LR ", h("b", {}, trial.lr_schedule)),
+          adaptive ? h("span", {}, "switched after episode ", h("b", { id: "trial-switches" }, switches.length ? switches.join(", ") : "– (not yet)")) : null,
           h("span", {}, "episodes ", h("b", {}, `${trial.last_episode} / ${total}`)),
           h("span", {}, "attempts ", h("b", {}, String(trial.attempts ?? 0))),
           h("span", {}, "worker ", h("b", {}, trial.worker || "–"))),

@@ -1,11 +1,12 @@
 // Drives headless Chromium over the dashboard as a researcher comparing variants would.
 // Run by tests/it/dashboard_browser.rs once both sweeps are trained, with the worker still up:
 //
-//   node tests/browser/console.js <base-url> <variants-sweep-id> <one-seed-sweep-id> <screenshot-dir>
+//   node tests/browser/console.js <base-url> <variants-sweep-id> <one-seed-sweep-id> <screenshot-dir> <adaptive-sweep-id>
 //
 // The variants sweep has two variants × two curricula × two tactile modes × two seeds, too
 // short to learn lifting (every lift mean is 0: a tie); the one-seed sweep has one trial per
-// curriculum (no interval, no paired test). What the page must say is worked out here from
+// curriculum (no interval, no paired test); the adaptive sweep one trial whose first phase ends
+// after its first episode. What the page must say is worked out here from
 // the coordinator's summary (GET /api/sweeps/{id}/summary), independently of app.js.
 // Environment: CHROMIUM (default /usr/bin/chromium), EXPECT_WORKER (the worker's --name),
 // EXPECT_PROFILES (experiment::Profile::ALL, comma-separated).
@@ -24,7 +25,7 @@ try {
   process.exit(2);
 }
 
-const [base, variantsId, oneSeedId, shots] = process.argv.slice(2);
+const [base, variantsId, oneSeedId, shots, adaptiveId] = process.argv.slice(2);
 const executablePath = process.env.CHROMIUM || "/usr/bin/chromium";
 const workerName = process.env.EXPECT_WORKER || "";
 const profiles = (process.env.EXPECT_PROFILES || "").split(",").filter(Boolean);
@@ -238,6 +239,15 @@ async function main() {
     const policy = await page.request.get(`${base}${policyHref}`);
     check(policyHref === `/api/trials/${trial.id}/policy.safetensors` && policy.status() === 200, `the trial links to its policy (${policyHref}: ${policy.status()})`);
     await page.screenshot({ path: path.join(shots, "4-trial.png"), fullPage: true });
+    check((await page.locator("#trial-switches").count()) === 0, "a fixed curriculum's trial has no switch line of its own");
+
+    // 4b. A trial of an adaptive curriculum: the switch it made, as the coordinator reports it.
+    const [adaptiveTrial] = (await get(`/api/sweeps/${adaptiveId}/trials`)).trials;
+    const reported = (await get(`/api/trials/${adaptiveTrial.id}`)).switch_episodes;
+    await page.goto(`${base}/#/trial/${adaptiveTrial.id}`);
+    await page.locator("#trial-switches").waitFor();
+    const shown = await page.locator("#trial-switches").innerText();
+    check(JSON.stringify(reported) === "[1]" && shown === "1", `the adaptive trial's page shows its switch (reported ${JSON.stringify(reported)}, shown "${shown}")`);
 
     // 5. The workers page: the worker that trained the sweeps, connected, re-read every few seconds.
     let reads = 0;

@@ -412,9 +412,20 @@ fn dashboard_compares_variants_and_states_only_the_orderings_the_statistics_supp
     );
     assert_eq!(status, 201, "creating the one-seed sweep: {created}");
     let one_seed_id = created["id"].as_i64().unwrap();
+    // An adaptive curriculum whose first phase (at most 3 episodes) ends after its first.
+    let (status, created) = http.post(
+        "/api/sweeps",
+        &json!({"name": "adaptive-check", "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 50,
+                "curricula": [{"id": "C1-quick", "phases": [
+                    {"episodes": 3, "c_r": 0.0, "c_l": 0.49, "until": {"metric": "max_lift_mm", "window": 1, "at_least": -1000000.0}},
+                    {"episodes": 1, "c_r": 0.51, "c_l": 0.49}]}]}),
+        None,
+    );
+    assert_eq!(status, 201, "creating the adaptive sweep: {created}");
+    let adaptive_id = created["id"].as_i64().unwrap();
 
     let _worker = start_worker(&base, &dir);
-    for id in [variants_id, one_seed_id] {
+    for id in [variants_id, one_seed_id, adaptive_id] {
         wait_until_done(&http, id, &dir, Duration::from_secs(300));
     }
 
@@ -428,6 +439,7 @@ fn dashboard_compares_variants_and_states_only_the_orderings_the_statistics_supp
         .arg(variants_id.to_string())
         .arg(one_seed_id.to_string())
         .arg(&shots)
+        .arg(adaptive_id.to_string())
         .env("CHROMIUM", &chromium)
         .env("EXPECT_WORKER", "browser-test-worker")
         .env("EXPECT_PROFILES", profiles.join(","))
