@@ -16,8 +16,11 @@ use crate::{EpisodeMetrics, TrialSpec};
 /// It changes when a message of `/api/leases…` changes in a way the other side's build cannot
 /// read (a new required field, a renamed one, a new meaning). A new optional field of a trial's
 /// spec does not change it: a worker that cannot read a spec refuses that lease and goes on.
-/// 1 is every build before versions were sent (no header).
-pub const PROTOCOL_VERSION: u32 = 2;
+/// 1 is every build before versions were sent (no header). 3 added adaptive curricula: a
+/// protocol-2 worker reads a phase's `until` without error (its phases took unknown keys) and
+/// would run the phase at its full length, so such trials are leased only to protocol 3 and up
+/// ([`spec_protocol`]); protocol-2 workers still run every other trial.
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// The oldest worker protocol this build's coordinator still leases to (a rolling upgrade
 /// upgrades the coordinator first, then the workers).
@@ -35,6 +38,16 @@ pub const BUILD_HEADER: &str = "x-waddington-build";
 /// from before versions, which sends no header: protocol 1).
 pub fn accepts_worker_protocol(worker: Option<u32>) -> bool {
     (OLDEST_WORKER_PROTOCOL..=PROTOCOL_VERSION).contains(&worker.unwrap_or(1))
+}
+
+/// The oldest worker protocol that runs `spec` as written: 3 for an adaptive curriculum, else
+/// [`OLDEST_WORKER_PROTOCOL`].
+pub fn spec_protocol(spec: &TrialSpec) -> u32 {
+    if spec.curriculum.is_adaptive() {
+        3
+    } else {
+        OLDEST_WORKER_PROTOCOL
+    }
 }
 
 macro_rules! id {

@@ -549,7 +549,7 @@ pub async fn claim_lease(
     if req.slot > 1023 {
         return Err(ApiError::field("slot", format!("must be 0 to 1023, got {}", req.slot)));
     }
-    let (grant, expired) = state.store.claim(&req.worker, req.slot, now_s()).await?;
+    let (grant, expired) = state.store.claim_as(&req.worker, req.slot, protocol.unwrap_or(OLDEST_WORKER_PROTOCOL), now_s()).await?;
     state.events.workers.contact(&req.worker, Some(req.slot), protocol, worker_headers(&headers).1.as_deref(), now_s());
     for c in &expired {
         state.events.trial_changed(c, None);

@@ -125,21 +125,29 @@ struct AttemptEnd {
 }
 
 impl Store {
-    /// Claims the next queued trial for `worker`'s `slot` (skipping trials this worker refused),
-    /// or None when nothing is queued. Leases that expired meanwhile are requeued first; their
-    /// changes come back too.
+    /// [`Store::claim_as`] for a worker of this build's protocol.
     pub async fn claim(&self, worker: &str, slot: u32, now: f64) -> StoreResult<(Option<LeaseGrant>, Vec<TrialChange>)> {
+        self.claim_as(worker, slot, experiment::protocol::PROTOCOL_VERSION, now).await
+    }
+
+    /// Claims the next queued trial for `worker`'s `slot` (skipping trials this worker refused
+    /// and those that need a newer lease protocol than the worker's `protocol`), or None when
+    /// nothing is queued. Leases that expired meanwhile are requeued first; their changes come
+    /// back too.
+    pub async fn claim_as(&self, worker: &str, slot: u32, protocol: u32, now: f64) -> StoreResult<(Option<LeaseGrant>, Vec<TrialChange>)> {
         let mut tx = self.begin_immediate().await?;
         let changes = self.expire_stale_in(&mut tx, now).await?;
         let next: Option<QueuedTrial> = sqlx::query_as(
             "SELECT id, sweep_id, attempts, spec FROM trials t WHERE state = ?
                AND (fork_state IS NULL OR fork_state <> ?)
                AND NOT EXISTS (SELECT 1 FROM leases l WHERE l.refused = 1 AND l.worker = ? AND l.trial_id = t.id)
+               AND needs_protocol <= ?
              ORDER BY sweep_id, idx LIMIT 1",
         )
         .bind(TrialState::Queued)
         .bind(FORK_WAITING)
         .bind(worker)
+        .bind(protocol as i64)
         .fetch_optional(&mut *tx)
         .await?;
         let Some(t) = next else {

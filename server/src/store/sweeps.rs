@@ -477,8 +477,8 @@ async fn insert_trials(
         let parent = fork.and_then(|f| ids[f.parent]);
         let trial_id: TrialId = sqlx::query_scalar(
             "INSERT INTO trials (sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at,
-                 fork_parent, fork_episode, fork_state)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+                 fork_parent, fork_episode, fork_state, needs_protocol)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
         )
         .bind(id)
         .bind(idx as i64)
@@ -496,6 +496,7 @@ async fn insert_trials(
         .bind(parent)
         .bind(fork.map(|f| f.episode as i64))
         .bind(fork.map(|_| FORK_WAITING))
+        .bind(experiment::protocol::spec_protocol(spec) as i64)
         .fetch_one(&mut **tx)
         .await?;
         ids[idx] = Some(trial_id);

@@ -93,7 +93,7 @@ fn workers_lists_idle_and_busy_workers_and_status_counts_them() {
     let (_, created) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
     let id = created["id"].as_i64().unwrap();
     let (lease, token, grant) = s.claim(&[("x-waddington-protocol", "2")], "busy-b", 1).unwrap();
-    let hb = [("x-lease-token", token.as_str()), ("x-waddington-worker", "busy-b"), ("x-waddington-build", "1.2.3")];
+    let hb = [("x-lease-token", token.as_str()), ("x-waddington-worker", "busy-b"), ("x-waddington-build", "1.2.3"), ("x-waddington-protocol", "2")];
     assert_eq!(s.post(&format!("/api/leases/{lease}/heartbeat"), &hb, &json!({})).0, 200);
 
     let (st, v) = s.get("/api/workers", &[]);

@@ -997,6 +997,30 @@ fn a_claim_from_another_protocol_version_is_refused_naming_both_versions() {
 }
 
 #[test]
+fn an_adaptive_trial_is_leased_only_to_workers_that_speak_its_protocol() {
+    use experiment::protocol::{PROTOCOL_HEADER, PROTOCOL_VERSION};
+    let s = TestServer::start();
+    // One fixed and one adaptive curriculum (its first phase may end on a criterion, which a
+    // protocol-2 build would ignore and run at full length).
+    let (st, v) = s.post(
+        "/api/sweeps",
+        &[],
+        &json!({"name": "mixed fleet", "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 20,
+                "curricula": ["C1", {"id": "C1-hold", "phases": [
+                    {"episodes": 2, "c_r": 0.0, "c_l": 0.49, "until": {"metric": "lift_success_pct", "window": 1, "at_least": 85.0}},
+                    {"episodes": 2, "c_r": 0.51, "c_l": 0.49}]}]}),
+    );
+    assert_eq!(st, 201, "{v}");
+    let old = [(PROTOCOL_HEADER, "2")];
+    let (_, _, fixed) = s.claim(&old, "old", 0).expect("a protocol-2 worker runs the fixed curriculum");
+    assert_eq!(fixed["spec"]["curriculum"]["id"], "C1");
+    assert!(s.claim(&old, "old", 1).is_none(), "the adaptive trial is not offered to protocol 2");
+    let current = PROTOCOL_VERSION.to_string();
+    let (_, _, adaptive) = s.claim(&[(PROTOCOL_HEADER, current.as_str())], "new", 0).expect("this build's worker gets it");
+    assert_eq!(adaptive["spec"]["curriculum"]["id"], "C1-hold");
+}
+
+#[test]
 fn a_trial_every_worker_refuses_goes_to_the_others_then_fails_with_every_reason() {
     let s = TestServer::start();
     create_tiny(&s);
