@@ -1241,6 +1241,7 @@ components:
         log_std_range: {type: [array, 'null'], items: {type: number}, description: '[low, high] bounds on log σ; null = unbounded'}
         target_kl: {type: [number, 'null'], description: 'stop the update''s epochs at the first minibatch whose approximate KL exceeds 1.5 × this (SB3''s target_kl); null = never'}
         target_kl_updates: {type: [integer, 'null'], minimum: 1, description: 'apply target_kl to the first this many updates only (needs target_kl); null = every update'}
+        target_kl_after: {type: [number, 'null'], description: 'the limit after the first target_kl_updates updates (needs target_kl_updates); null = no limit after them'}
         action_noise_correlation: {type: number, minimum: 0, exclusiveMaximum: 1, description: 'correlation of the sampling noise from one control step to the next (AR(1), restarted each episode); 0 = independent draws, as in PPO1'}
         reward_scale: {type: number, minimum: 0.000001, maximum: 1000000, description: 'The learner sees each reward times this (value targets and value loss in these units; episode metrics are not scaled). 1 in specification §4.'}
         backprop: {type: string, enum: [fused, candle], description: 'the update''s gradient code: the hand-written fused path (default) or candle''s autograd (reproduces trials run before the fused path)'}

@@ -81,6 +81,9 @@ pub struct PpoConfig {
     /// early updates, where a policy can walk away from the ball before it finds a lift); none:
     /// every update.
     pub target_kl_updates: Option<u64>,
+    /// The limit after the first `target_kl_updates` updates (a tight limit early, a looser one
+    /// later); none: no limit after them.
+    pub target_kl_after: Option<f64>,
     /// Correlation ρ of the sampling noise from one control step to the next, in [0, 1): the
     /// standard normal draw behind each action is z_t = ρ·z_{t−1} + √(1 − ρ²)·ξ_t (AR(1)),
     /// started afresh at each episode, so the fingers' exploration lasts longer than one step
@@ -120,6 +123,7 @@ impl Default for PpoConfig {
             log_std_range: None,
             target_kl: None,
             target_kl_updates: None,
+            target_kl_after: None,
             action_noise_correlation: 0.0,
             reward_scale: 1.0,
             backprop: Backprop::Fused,
@@ -154,6 +158,13 @@ impl PpoConfig {
         match (self.target_kl, self.target_kl_updates) {
             (_, Some(0)) => errors.push(("target_kl_updates", "must be at least 1 (none: every update)".to_string())),
             (None, Some(_)) => errors.push(("target_kl_updates", "needs target_kl (the limit it applies)".to_string())),
+            _ => {}
+        }
+        match (self.target_kl_after, self.target_kl_updates) {
+            (Some(_), None) => errors.push(("target_kl_after", "needs target_kl_updates (after which it applies)".to_string())),
+            (Some(kl), Some(_)) if !kl.is_finite() || !(1e-9..=10.0).contains(&kl) => {
+                errors.push(("target_kl_after", format!("must be a finite number in [1e-9, 10], got {kl}")))
+            }
             _ => {}
         }
         if !self.action_noise_correlation.is_finite() || !(0.0..1.0).contains(&self.action_noise_correlation) {

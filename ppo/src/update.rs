@@ -98,9 +98,10 @@ impl Agent {
         let mut sums = UpdateStats::default();
         // Option: SB3's target_kl. The minibatch's KL is of the parameters before its step, so
         // the one that crosses the limit takes no step and the epochs end there.
-        // `target_kl_updates` keeps the limit to the first updates only.
-        let limited = cfg.target_kl_updates.is_none_or(|n| self.updates < n);
-        let kl_limit = cfg.target_kl.filter(|_| limited).map(|kl| 1.5 * kl);
+        // `target_kl_updates` keeps the limit to the first updates only; `target_kl_after`, if
+        // given, is the limit from then on.
+        let early = cfg.target_kl_updates.is_none_or(|n| self.updates < n);
+        let kl_limit = if early { cfg.target_kl } else { cfg.target_kl_after }.map(|kl| 1.5 * kl);
         'epochs: for _epoch in 0..cfg.epochs {
             shuffle(&mut order, &mut self.rng);
             for chunk in order.chunks_exact(mb) {
@@ -243,6 +244,27 @@ mod tests {
         let third = early.update(&r, 1.0).unwrap();
         assert_eq!(third.minibatch_steps, 32, "the third update runs every epoch: {third:?}");
         assert!(always.update(&r, 1.0).unwrap().minibatch_steps < 32);
+    }
+
+    #[test]
+    fn target_kl_after_is_the_limit_once_the_first_updates_are_done() {
+        let cfg = |target_kl_after| PpoConfig {
+            learning_rate: 1e-2,
+            target_kl: Some(1e-4),
+            target_kl_updates: Some(1),
+            target_kl_after,
+            ..PpoConfig::default()
+        };
+        let r = random_rollout(3);
+        let mut free = Agent::new(23, 7, cfg(None), 5).unwrap();
+        let mut tight_then_loose = Agent::new(23, 7, cfg(Some(2e-4)), 5).unwrap();
+        let (a, b) = (free.update(&r, 1.0).unwrap(), tight_then_loose.update(&r, 1.0).unwrap());
+        assert_eq!(a, b, "the first update is under target_kl in both");
+        assert_eq!(free.update(&r, 1.0).unwrap().minibatch_steps, 32, "no limit after the first");
+        assert!(tight_then_loose.update(&r, 1.0).unwrap().minibatch_steps < 32, "the later limit acts");
+        let fields = |c: PpoConfig| c.validate().into_iter().map(|(f, _)| f).collect::<Vec<_>>();
+        assert_eq!(fields(PpoConfig { target_kl: Some(0.01), target_kl_after: Some(0.02), ..PpoConfig::default() }), ["target_kl_after"]);
+        assert_eq!(fields(PpoConfig { target_kl_after: Some(-1.0), ..cfg(None) }), ["target_kl_after"]);
     }
 
     #[test]
