@@ -116,5 +116,25 @@ def main():
     print(json.dumps(summary, indent=1))
 
 
+def main_both_modes(prefix):
+    """A screen judged in both tactile modes (S9's rule, used by S9–S11): screen.py's tables for
+    the sweep named PREFIX…, then `advances` = both modes meet the target and No-tactile beats
+    lift-norm by Fisher's test. Usage of the caller: analyse.py URL [OUT_DIR]."""
+    import os
+    out = sys.argv[2] if len(sys.argv) > 2 else "."
+    sys.argv = [sys.argv[0], sys.argv[1], prefix, out]
+    main()
+    path = os.path.join(out, "summary.json")
+    with open(path) as f:
+        summary = json.load(f)
+    modes = summary["tactile"]
+    both = all(modes.get(m, {}).get("target_met") for m in ("none", "3d"))
+    summary["advances"] = both and modes.get("none", {}).get("fisher_p_vs_lift_norm", 1) < 0.05
+    summary["rule"] = "both tactile modes >= 18 of 20 holds, and No-tactile one-sided Fisher p < 0.05 against lift-norm's 16 of 30"
+    with open(path, "w") as f:
+        json.dump(summary, f, indent=1)
+    print("advances:", summary["advances"])
+
+
 if __name__ == "__main__":
     main()

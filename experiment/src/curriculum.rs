@@ -318,6 +318,13 @@ impl Curriculum {
         out
     }
 
+    /// Where a trial stands after `episodes_done` episodes while every phase so far is fixed:
+    /// the switches passed (the tracker a checkpoint without one stands for).
+    pub fn fixed_tracker(&self, episodes_done: u32) -> PhaseTracker {
+        let switches = self.switch_episodes().into_iter().take_while(|&s| s <= episodes_done).collect();
+        PhaseTracker { switches, recent: Vec::new() }
+    }
+
     /// The switches a trial of this curriculum made, replayed over its rows in episode order
     /// (the worker's own rule on the same values, so the same episodes).
     pub fn switches_in(&self, rows: &[EpisodeMetrics]) -> Vec<u32> {

@@ -338,12 +338,6 @@ struct Learner {
     phase_ends: Vec<u64>,
 }
 
-/// Where a fixed curriculum stands after `episodes_done` episodes (its switches so far).
-fn fixed_tracker(spec: &TrialSpec, episodes_done: u32) -> PhaseTracker {
-    let switches = spec.curriculum.switch_episodes().into_iter().take_while(|&s| s <= episodes_done).collect();
-    PhaseTracker { switches, recent: Vec::new() }
-}
-
 impl Learner {
     /// A new learner seeded with `spec.seed`, or the one `resume` holds once it is checked to
     /// belong to this trial.
@@ -366,7 +360,7 @@ impl Learner {
         let tracker = match &h.phase {
             Some(t) if t.switches.windows(2).all(|w| w[0] < w[1]) && t.switches.iter().all(|&s| s <= h.episodes_done) => t.clone(),
             Some(t) => return Err(TrialError::BadCheckpoint(format!("phase switches {:?} after {} episodes", t.switches, h.episodes_done))),
-            None => fixed_tracker(spec, h.episodes_done),
+            None => spec.curriculum.fixed_tracker(h.episodes_done),
         };
         let phase_ends = spec.phase_end_samples_after(&tracker.switches);
         let last = match &h.pending {

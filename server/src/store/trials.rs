@@ -94,7 +94,7 @@ impl Store {
         if spec.curriculum.is_adaptive() {
             return Ok(spec.curriculum.switches_in(&self.episodes_between(id, 0, u32::MAX).await?));
         }
-        Ok(spec.curriculum.switch_episodes().into_iter().filter(|&s| i64::from(s) <= episodes_stored).collect())
+        Ok(spec.curriculum.fixed_tracker(u32::try_from(episodes_stored).unwrap_or(0)).switches)
     }
 
     /// The sweep's trials of adaptive curricula (in queue order, of one variant when given),
