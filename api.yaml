@@ -465,7 +465,7 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/figures/{name}:
     get:
-      summary: One figure of specification §6 as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg` or `scheduler.svg`.
+      summary: One figure of specification §6, or the hold-vs-juggle plane, as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg`, `scheduler.svg` or `hold.svg` (final lift success vs grasp per trial; 409 until some final has a measured grasp).
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
         - name: name
@@ -1598,10 +1598,11 @@ components:
               mean_lift_mm: {type: number}
               lift_success_pct: {type: number}
               rotations: {type: number}
+              grasp_pct: {type: [number, 'null'], minimum: 0, maximum: 100, description: 'steps in the band with two fingers on the ball (%) at that episode; null where the trial''s rows did not measure it (a worker older than the measure)'}
               desired_lift_mm: {type: number}
         anova:
           type: array
-          description: one-way ANOVA of curriculum at the last episode, per variant × object × tactile × lr schedule and metric (trials that finished)
+          description: one-way ANOVA of curriculum at the last episode, per variant × object × tactile × lr schedule and metric (trials that finished; for grasp_pct those of them that measured it, and no entry where none did)
           items:
             type: object
             properties:
@@ -1609,14 +1610,14 @@ components:
               object: {type: string}
               tactile: {type: string}
               lr_schedule: {type: string}
-              metric: {type: string}
+              metric: {$ref: '#/components/schemas/SummaryMetric'}
               groups: {type: integer}
               n: {type: integer}
               f: {type: [number, 'null']}
               p: {type: [number, 'null']}
         paired:
           type: array
-          description: paired-by-seed differences (a − b) between curricula at the last episode, with paired t-tests Holm-corrected over every pair of the same variant × object × tactile × schedule × metric
+          description: paired-by-seed differences (a − b) between curricula at the last episode, with paired t-tests Holm-corrected over every pair of the same variant × object × tactile × schedule × metric (for grasp_pct, over the seeds both measured)
           items:
             type: object
             properties:
@@ -1624,7 +1625,7 @@ components:
               object: {type: string}
               tactile: {type: string}
               lr_schedule: {type: string}
-              metric: {type: string}
+              metric: {$ref: '#/components/schemas/SummaryMetric'}
               a: {type: string}
               b: {type: string}
               difference: {$ref: '#/components/schemas/Describe'}
@@ -1643,14 +1644,14 @@ components:
               variant: {type: string}
               object: {type: string}
               lr_schedule: {type: string}
-              metric: {type: string}
+              metric: {$ref: '#/components/schemas/SummaryMetric'}
               effect: {type: string, enum: [curriculum, tactile, interaction]}
               df: {type: number}
               df_error: {type: number}
               f: {type: number}
               p: {type: number}
               partial_eta_sq: {type: number, description: SS_effect / (SS_effect + SS_error)}
-              seeds: {type: integer, description: seeds per cell}
+              seeds: {type: integer, description: 'seeds per cell (for grasp_pct, those whose trials measured it in every cell)'}
         tactile_paired:
           type: array
           description: No-tactile minus each other tactile mode (a − b), paired by seed, per variant × object × lr schedule × curriculum and metric
@@ -1661,7 +1662,7 @@ components:
               object: {type: string}
               lr_schedule: {type: string}
               curriculum: {type: string}
-              metric: {type: string}
+              metric: {$ref: '#/components/schemas/SummaryMetric'}
               a: {type: string, const: none}
               b: {type: string}
               difference: {$ref: '#/components/schemas/Describe'}
@@ -1730,6 +1731,10 @@ components:
     Colour:
       type: string
       pattern: '^#[0-9a-f]{6}$'
+    SummaryMetric:
+      type: string
+      description: a metric the summary tests at the last episode; each cell's tests list them in this order (server::model::SummaryMetrics::NAMES), grasp_pct over the trials whose rows measured it
+      enum: [lift_success_pct, mean_lift_mm, rotations, cumulative_reward, grasp_pct]
     Describe:
       type: object
       properties:

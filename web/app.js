@@ -560,6 +560,9 @@ const FIGURES = [
     caption: "Distribution over trials of the final lift distance from the desired lift and of completed rotations." },
   { name: "scheduler", title: "Learning-rate scheduler comparison (Fig. 7)",
     caption: "Mean lift ± 1 s.d. over episodes for each learning-rate schedule, and the episodes after the switch needed to reach the band." },
+  { name: "hold", title: "Hold or juggle? Lift success vs grasp per trial",
+    caption: "Each trial at its last episode: lift success vs grasp (steps in the band with two fingers on the ball), one panel per tactile condition. A held ball sits top right; one batted or juggled through the band sits high on the left. Guides at grasp 50 % and lift success 85 %, the screens' thresholds. Trials whose rows did not measure the grasp are left out, and the figure says how many.",
+    noData: "No trial of this sweep has a measured grasp yet (rows of workers older than the measure have none)." },
 ];
 
 async function viewSweep(id, gen) {
@@ -699,7 +702,8 @@ async function drawFigures(id, boxes, summary, variant, gen) {
       const res = await fetch(figureUrl(id, name, variant), { cache: "no-store" });
       current(gen);
       if (res.status === 409) {
-        body.replaceChildren(h("div", { class: "placeholder" }, "No data for this figure yet."));
+        const figure = FIGURES.find((f) => f.name === name);
+        body.replaceChildren(h("div", { class: "placeholder" }, (figure && figure.noData) || "No data for this figure yet."));
         return;
       }
       if (!res.ok) throw new Error(`HTTP ${res.status}`);

@@ -15,6 +15,7 @@ use thiserror::Error;
 
 mod boxplots;
 mod canvas;
+mod hold;
 mod joint;
 pub mod palette;
 mod scheduler;
@@ -53,6 +54,10 @@ pub struct TrialPoint {
     pub mean_lift_mm: f64,
     pub lift_success_pct: f64,
     pub rotations: f64,
+    /// Steps in the band with at least two fingers on the ball (%): a hold, not a ball batted
+    /// or juggled through the band. None (null) where the trial's rows did not measure it
+    /// (rows of a worker older than the measure).
+    pub grasp_pct: Option<f64>,
     /// The object's desired lift (mm), so lift distance from desired can be drawn.
     pub desired_lift_mm: f64,
 }
@@ -109,7 +114,7 @@ pub struct FigureData {
     pub lift_bands: Vec<EpisodeBand>,
 }
 
-/// The figures of specification §6.
+/// The figures of specification §6, and the hold-vs-juggle plane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Figure {
     /// Fig. 2: mean (rotations, lift success %) paths per curriculum, a panel per tactile mode.
@@ -122,12 +127,16 @@ pub enum Figure {
     Violins,
     /// Fig. 7: mean lift ± 1 s.d. per LR schedule.
     Scheduler,
+    /// Not in the paper: the hold-vs-juggle plane, final lift success vs grasp per trial, a
+    /// panel per tactile mode.
+    Hold,
 }
 
 impl Figure {
-    pub const ALL: [Figure; 5] = [Figure::Waddington, Figure::Joint, Figure::RewardBoxplots, Figure::Violins, Figure::Scheduler];
+    pub const ALL: [Figure; 6] = [Figure::Waddington, Figure::Joint, Figure::RewardBoxplots, Figure::Violins, Figure::Scheduler, Figure::Hold];
 
-    /// The file stem used in URLs: `waddington`, `joint`, `reward-boxplots`, `violins`, `scheduler`.
+    /// The file stem used in URLs: `waddington`, `joint`, `reward-boxplots`, `violins`,
+    /// `scheduler`, `hold`.
     pub fn name(self) -> &'static str {
         match self {
             Figure::Waddington => "waddington",
@@ -135,6 +144,7 @@ impl Figure {
             Figure::RewardBoxplots => "reward-boxplots",
             Figure::Violins => "violins",
             Figure::Scheduler => "scheduler",
+            Figure::Hold => "hold",
         }
     }
 
@@ -153,7 +163,8 @@ pub enum FigureError {
 }
 
 /// Draws one figure as an SVG document. [`FigureError::NoData`] when the data holds nothing
-/// the figure is drawn from (no checkpoints, no finals, or no lift bands for the scheduler).
+/// the figure is drawn from (no checkpoints, no finals, no lift bands for the scheduler, or no
+/// final with a measured grasp for the hold figure).
 pub fn render(figure: Figure, data: &FigureData) -> Result<String, FigureError> {
     match figure {
         Figure::Waddington => waddington::render(data),
@@ -161,5 +172,6 @@ pub fn render(figure: Figure, data: &FigureData) -> Result<String, FigureError> 
         Figure::RewardBoxplots => boxplots::render(data),
         Figure::Violins => violins::render(data),
         Figure::Scheduler => scheduler::render(data),
+        Figure::Hold => hold::render(data),
     }
 }

@@ -23,6 +23,7 @@ fn point(trial_id: i64, curriculum: &str, tactile: &str, seed: u64, episode: u32
         lift_success_pct: 80.0 * t * (1.0 + c) / 5.0 + seed as f64,
         // Some negatives, which figures clip to 0.
         rotations: 3.0 * t * (4.0 - c) - 0.5 + seed as f64 * 0.1,
+        grasp_pct: Some((60.0 * t * (1.0 + c) / 5.0 + 5.0 * seed as f64).min(100.0)),
         desired_lift_mm: 25.0,
     }
 }
@@ -148,7 +149,7 @@ fn each_lr_schedule_gets_its_own_row_of_panels_and_paths() {
 #[test]
 fn running_sweep_figures_say_data_so_far() {
     let data = sweep(false);
-    for figure in [Figure::Waddington, Figure::Joint, Figure::RewardBoxplots, Figure::Violins] {
+    for figure in [Figure::Waddington, Figure::Joint, Figure::RewardBoxplots, Figure::Violins, Figure::Hold] {
         let svg = render(figure, &data).unwrap();
         assert!(svg.contains("data so far (running)"), "{figure:?}");
         assert!(svg.contains("data-complete=\"false\""));
@@ -230,7 +231,7 @@ fn a_curriculum_has_one_colour_in_every_figure() {
     let data = scheduler_sweep();
     let c2 = curriculum_colour_hex("C2").to_ascii_uppercase();
     assert_eq!(c2, "#FF7F0E");
-    for figure in [Figure::Waddington, Figure::RewardBoxplots, Figure::Violins] {
+    for figure in [Figure::Waddington, Figure::RewardBoxplots, Figure::Violins, Figure::Hold] {
         let svg = render(figure, &data).unwrap();
         // plotters writes colours as upper-case hex.
         assert!(svg.contains(&format!("stroke=\"{c2}\"")) || svg.contains(&format!("fill=\"{c2}\"")), "{figure:?}");
@@ -295,4 +296,78 @@ fn waddington_marks_each_adaptive_trials_own_switch_on_its_cells_path() {
     assert_eq!(marks("path-O1-piecewise-3d-C1"), "1000");
     assert_eq!(marks("path-O1-piecewise-none-C2"), "", "C2 has no switch here");
     assert!(svg.contains("curriculum switch"));
+}
+
+/// The attributes of the first `<g>` whose opening tag contains `marker`.
+fn group_attrs(svg: &str, marker: &str) -> Option<std::collections::BTreeMap<String, String>> {
+    let at = svg.find(marker)?;
+    let start = svg[..at].rfind("<g ")?;
+    let tag = &svg[start + 3..at + svg[at..].find('>')?];
+    let mut attrs = std::collections::BTreeMap::new();
+    for part in tag.split("\" ") {
+        let (k, v) = part.split_once("=\"")?;
+        attrs.insert(k.trim().to_string(), v.trim_end_matches('"').to_string());
+    }
+    Some(attrs)
+}
+
+#[test]
+fn hold_has_a_dot_per_trial_at_its_final_grasp_and_lift_success_in_each_tactile_panel() {
+    let data = sweep(true);
+    let svg = render(Figure::Hold, &data).unwrap();
+    assert_svg(&svg, "hold");
+    assert_eq!(svg.matches("class=\"hold-panel\"").count(), 2);
+    assert_eq!(svg.matches("data-trials=\"20\" data-left-out=\"0\"").count(), 2, "20 trials in each tactile panel");
+    assert_eq!(svg.matches("class=\"trial-dot\"").count(), 40);
+    for p in &data.finals {
+        let dot = group_attrs(&svg, &format!("class=\"trial-dot\" data-trial=\"{}\"", p.trial_id)).unwrap_or_else(|| panic!("no dot for {p:?}"));
+        assert_eq!(dot["data-curriculum"], p.curriculum);
+        assert_eq!(dot["data-tactile"], p.tactile);
+        assert_eq!(dot["data-colour"], curriculum_colour_hex(&p.curriculum));
+        assert_eq!(dot["data-grasp-pct"].parse::<f64>().unwrap(), p.grasp_pct.unwrap());
+        assert_eq!(dot["data-lift-success-pct"].parse::<f64>().unwrap(), p.lift_success_pct);
+    }
+    // Each dot sits inside the panel of its tactile mode.
+    let none_panel = svg.split("class=\"hold-panel\"").nth(1).unwrap();
+    assert!(none_panel.contains("data-tactile=\"none\""));
+    assert_eq!(none_panel.split("class=\"hold-panel\"").next().unwrap().matches("class=\"trial-dot\"").count(), 20);
+    assert_eq!(svg.matches("data-guide=\"grasp\" data-at=\"50\"").count(), 2);
+    assert_eq!(svg.matches("data-guide=\"hold\" data-at=\"85\"").count(), 2);
+    for text in ["grasp (% of steps in band, ≥ 2 fingers on the ball)", "lift success (% of steps in band)", "C1 [L | L+R]", "No-tactile", "3D-force"]
+    {
+        assert!(svg.contains(text), "missing {text}");
+    }
+    assert!(!svg.contains("class=\"left-out\"") && !svg.contains("data so far"));
+}
+
+#[test]
+fn hold_leaves_out_trials_without_a_measured_grasp_and_says_how_many() {
+    let mut data = sweep(false);
+    // Seed 0's trials came from an older worker: no grasp measured.
+    for p in data.finals.iter_mut().filter(|p| p.seed == 0) {
+        p.grasp_pct = None;
+    }
+    let svg = render(Figure::Hold, &data).unwrap();
+    assert_svg(&svg, "hold");
+    assert_eq!(svg.matches("class=\"trial-dot\"").count(), 30);
+    for p in &data.finals {
+        let drawn = svg.contains(&format!("class=\"trial-dot\" data-trial=\"{}\"", p.trial_id));
+        assert_eq!(drawn, p.seed != 0, "trial {} (seed {})", p.trial_id, p.seed);
+    }
+    assert_eq!(svg.matches("data-trials=\"15\" data-left-out=\"5\"").count(), 2);
+    assert!(svg.contains("class=\"left-out\" data-trials=\"10\""));
+    assert!(svg.contains("10 trials left out: no grasp measured"));
+    assert!(svg.contains("data so far (running)"));
+}
+
+#[test]
+fn hold_without_a_measured_grasp_is_no_data() {
+    let mut data = sweep(true);
+    for p in &mut data.finals {
+        p.grasp_pct = None;
+    }
+    assert!(matches!(render(Figure::Hold, &data), Err(FigureError::NoData)));
+    // Checkpoints alone are no final points either.
+    let data = FigureData { finals: Vec::new(), ..sweep(true) };
+    assert!(matches!(render(Figure::Hold, &data), Err(FigureError::NoData)));
 }

@@ -80,7 +80,8 @@ impl LeaseState {
     }
 }
 
-/// The four metrics a summary describes, in the summary's order ([`SummaryMetrics::NAMES`]).
+/// The metrics a summary describes, in the summary's order ([`SummaryMetrics::NAMES`]): four
+/// every row carries, then the grasp, which rows of older workers lack.
 #[derive(Debug, Clone, Copy, PartialEq, Default, sqlx::FromRow)]
 pub struct SummaryMetrics {
     pub lift_success_pct: f64,
@@ -88,10 +89,13 @@ pub struct SummaryMetrics {
     /// Completed rotations (signed where read from a row; clipped at 0 where summed).
     pub rotations: f64,
     pub cumulative_reward: f64,
+    /// Steps in the band with at least two fingers on the ball (%); None where not measured
+    /// (NULL in the store; in sums, None when no row summed measured it).
+    pub grasp_pct: Option<f64>,
 }
 
 impl SummaryMetrics {
-    pub const NAMES: [&'static str; 4] = ["lift_success_pct", "mean_lift_mm", "rotations", "cumulative_reward"];
+    pub const NAMES: [&'static str; 5] = ["lift_success_pct", "mean_lift_mm", "rotations", "cumulative_reward", "grasp_pct"];
 
     /// An episode's summary metrics (rotations as recorded, signed).
     pub fn of(m: &EpisodeMetrics) -> Self {
@@ -100,12 +104,13 @@ impl SummaryMetrics {
             mean_lift_mm: m.mean_lift_mm,
             rotations: m.rotations,
             cumulative_reward: m.cumulative_reward,
+            grasp_pct: m.grasp_pct,
         }
     }
 
-    /// The values in [`SummaryMetrics::NAMES`] order.
-    pub fn values(&self) -> [f64; 4] {
-        [self.lift_success_pct, self.mean_lift_mm, self.rotations, self.cumulative_reward]
+    /// The values in [`SummaryMetrics::NAMES`] order; None only for a grasp not measured.
+    pub fn values(&self) -> [Option<f64>; 5] {
+        [Some(self.lift_success_pct), Some(self.mean_lift_mm), Some(self.rotations), Some(self.cumulative_reward), self.grasp_pct]
     }
 }
 
@@ -176,6 +181,7 @@ impl TrialFactors {
             mean_lift_mm: m.mean_lift_mm,
             lift_success_pct: m.lift_success_pct,
             rotations: m.rotations,
+            grasp_pct: m.grasp_pct,
             desired_lift_mm: self.desired_lift_mm,
         }
     }
@@ -198,12 +204,12 @@ pub struct CellSums {
     pub cell: i64,
     pub episode: u32,
     pub count: u64,
-    /// Σx of each metric.
+    /// Σx of each metric (the grasp's over the trials where it was measured).
     pub sum: SummaryMetrics,
     /// Σx² of each metric.
     pub sum_sq: SummaryMetrics,
-    /// The grasp (`grasp_pct`) over the trials where it was measured: count, Σx, Σx².
-    pub grasp: (u64, f64, f64),
+    /// Trials whose grasp was measured (the grasp's own count).
+    pub grasp_count: u64,
 }
 
 /// A trial whose state changed (a lease was claimed, ended or expired).

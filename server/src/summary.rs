@@ -2,6 +2,8 @@
 //! checkpoint points written at ingestion (`trial_points`), never from a scan of all episodes.
 //!
 //! Completed rotations are clipped at 0 before averaging, as the figures do (specification §5).
+//! The grasp (`grasp_pct`), which rows of workers older than the measure lack, is described and
+//! tested over the trials that measured it; the other metrics over every trial.
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -68,7 +70,7 @@ impl GroupPoint {
             mean_lift_mm: d(s.mean_lift_mm, q.mean_lift_mm),
             rotations: d(s.rotations, q.rotations),
             cumulative_reward: d(s.cumulative_reward, q.cumulative_reward),
-            grasp_pct: Describe::from_sums(c.grasp.0, c.grasp.1, c.grasp.2),
+            grasp_pct: Describe::from_sums(c.grasp_count, s.grasp_pct.unwrap_or(0.0), q.grasp_pct.unwrap_or(0.0)),
         }
     }
 }
@@ -119,7 +121,7 @@ pub struct Anova2 {
     pub f: f64,
     pub p: f64,
     pub partial_eta_sq: f64,
-    /// Seeds per cell used.
+    /// Seeds per cell used (for the grasp, those that measured it in every cell).
     pub seeds: usize,
 }
 
@@ -252,16 +254,17 @@ fn finished(data: &SweepData) -> impl Iterator<Item = (&TrialFinal, SummaryMetri
     })
 }
 
-/// Metric `mi` of `a` minus the same seed's of `b`, over the seeds both have.
+/// Metric `mi` of `a` minus the same seed's of `b`, over the seeds both have it for.
 fn paired_differences(a: &BySeed, b: &BySeed, mi: usize) -> Vec<f64> {
-    a.iter().filter_map(|(seed, x)| b.get(seed).map(|y| x.values()[mi] - y.values()[mi])).collect()
+    a.iter().filter_map(|(seed, x)| Some(x.values()[mi]? - b.get(seed)?.values()[mi]?)).collect()
 }
 
 /// (variant, object, tactile, lr schedule): where curricula are compared with each other.
 type CellKey = (String, String, String, String);
 
 /// One-way ANOVA of curriculum and paired-by-seed differences between curricula, per
-/// object × tactile × lr schedule, over trials that reached the last episode.
+/// object × tactile × lr schedule and metric, over trials that reached the last episode (for the
+/// grasp, those of them that measured it).
 fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
     let mut cells: BTreeMap<CellKey, Vec<(String, BySeed)>> = BTreeMap::new();
     for (t, m) in finished(data) {
@@ -274,19 +277,24 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
     let mut paired = Vec::new();
     for (key, curricula) in &cells {
         for (mi, &metric) in SummaryMetrics::NAMES.iter().enumerate() {
-            anova.push(one_way(key, curricula, mi, metric));
+            anova.extend(one_way(key, curricula, mi, metric));
             paired.extend(curriculum_pairs(key, curricula, mi, metric));
         }
     }
     (anova, paired)
 }
 
-/// The one-way ANOVA of metric `mi` over the curricula of one cell.
-fn one_way(key: &CellKey, curricula: &[(String, BySeed)], mi: usize, metric: &'static str) -> Anova {
+/// The one-way ANOVA of metric `mi` over the curricula of one cell that measured it; None when
+/// no trial of the cell did (a grasp in rows of older workers).
+fn one_way(key: &CellKey, curricula: &[(String, BySeed)], mi: usize, metric: &'static str) -> Option<Anova> {
     let (variant, object, tactile, lr) = key;
-    let groups: Vec<Vec<f64>> = curricula.iter().map(|(_, seeds)| seeds.values().map(|v| v.values()[mi]).collect()).collect();
+    let groups: Vec<Vec<f64>> =
+        curricula.iter().map(|(_, seeds)| seeds.values().filter_map(|v| v.values()[mi]).collect::<Vec<f64>>()).filter(|g| !g.is_empty()).collect();
+    if groups.is_empty() {
+        return None;
+    }
     let (f, p) = one_way_anova(&groups).map_or((None, None), |(f, p)| (Some(f), Some(p)));
-    Anova {
+    Some(Anova {
         variant: variant.clone(),
         object: object.clone(),
         tactile: tactile.clone(),
@@ -296,7 +304,7 @@ fn one_way(key: &CellKey, curricula: &[(String, BySeed)], mi: usize, metric: &'s
         n: groups.iter().map(Vec::len).sum(),
         f,
         p,
-    }
+    })
 }
 
 /// Every pair of curricula of one cell compared by seed on metric `mi`, Holm-corrected as one
@@ -388,20 +396,23 @@ impl<'a> Balanced<'a> {
         Balanced { modes, curricula, seeds }
     }
 
-    /// Metric `mi` as cells[curriculum][mode][seed].
-    fn cells(&self, mi: usize) -> Vec<Vec<Vec<f64>>> {
-        let cell = |ms: &Modes, mode: &str| -> Vec<f64> {
-            let by_seed = &ms.iter().find(|(m, _)| m == mode).expect("every mode present").1;
-            self.seeds.iter().map(|s| by_seed[s].values()[mi]).collect()
-        };
-        self.curricula.iter().map(|ms| self.modes.iter().map(|m| cell(ms, m)).collect()).collect()
+    /// Metric `mi` as cells[curriculum][mode][seed], over the seeds whose trials measured it in
+    /// every cell (all of the design's but for the grasp), and how many those are.
+    fn cells(&self, mi: usize) -> (Vec<Vec<Vec<f64>>>, usize) {
+        let value = |ms: &Modes, mode: &str, seed: &i64| ms.iter().find(|(m, _)| m == mode).expect("every mode present").1[seed].values()[mi];
+        let seeds: Vec<&i64> =
+            self.seeds.iter().filter(|s| self.curricula.iter().all(|ms| self.modes.iter().all(|m| value(ms, m, s).is_some()))).collect();
+        let cell = |ms: &Modes, mode: &str| -> Vec<f64> { seeds.iter().filter_map(|s| value(ms, mode, s)).collect() };
+        let cells = self.curricula.iter().map(|ms| self.modes.iter().map(|m| cell(ms, m)).collect()).collect();
+        (cells, seeds.len())
     }
 }
 
 /// The two-way ANOVA's three effects on metric `mi`, if the balanced design allows one.
 fn two_way(key: &DesignKey, design: &Balanced, mi: usize, metric: &'static str) -> Vec<Anova2> {
     let (variant, object, lr) = key;
-    let Some(r) = two_way_anova(&design.cells(mi)) else { return Vec::new() };
+    let (cells, seeds) = design.cells(mi);
+    let Some(r) = two_way_anova(&cells) else { return Vec::new() };
     let df_error = r.df_error;
     [("curriculum", r.a), ("tactile", r.b), ("interaction", r.interaction)]
         .into_iter()
@@ -416,7 +427,7 @@ fn two_way(key: &DesignKey, design: &Balanced, mi: usize, metric: &'static str) 
             f: e.f,
             p: e.p,
             partial_eta_sq: e.partial_eta_sq,
-            seeds: design.seeds.len(),
+            seeds,
         })
         .collect()
 }

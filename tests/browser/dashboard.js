@@ -113,10 +113,18 @@ async function main() {
     }
     const visible = await page.locator("#figure-waddington svg.wadd-figure").boundingBox();
     check(visible && visible.width > 400 && visible.height > 200, `the Waddington figure is drawn large enough to read (${visible && Math.round(visible.width)}×${visible && Math.round(visible.height)})`);
-    for (const name of ["joint", "reward-boxplots", "violins"]) {
+    for (const name of ["joint", "reward-boxplots", "violins", "hold"]) {
       await page.locator(`#figure-${name} svg.wadd-figure`).waitFor();
     }
-    check(true, "the joint, reward boxplot and violin figures are shown");
+    check(true, "the joint, reward boxplot, violin and hold figures are shown");
+    // The worker measures the grasp: every trial is a dot of the hold figure, in its tactile panel.
+    const dots = await page.$$eval("#figure-hold g.hold-panel", (gs) => gs.map((g) => ({
+      tactile: g.getAttribute("data-tactile"),
+      dots: [...g.querySelectorAll("g.trial-dot")].map((d) => ({ tactile: d.getAttribute("data-tactile"), grasp: Number(d.getAttribute("data-grasp-pct")) })),
+    })));
+    const dotCount = dots.reduce((n, p) => n + p.dots.length, 0);
+    check(dotCount === total && dots.every((p) => p.dots.every((d) => d.tactile === p.tactile && d.grasp >= 0 && d.grasp <= 100)),
+      `the hold figure has one dot per trial (${dotCount} of ${total}) in its tactile panel, at a grasp in 0–100 %`);
     const complete = await page.getAttribute("#figure-waddington svg.wadd-figure", "data-complete");
     check(complete === "true", "a finished sweep's figures are not marked as data so far");
     for (const metric of ["lift_success_pct", "rotations"]) {

@@ -31,3 +31,19 @@ fn api_yaml_parses_as_openapi_3_1_with_exactly_the_routers_routes() {
     let served: BTreeSet<(String, String)> = server::ROUTES.iter().map(|(m, p)| (m.to_string(), p.to_string())).collect();
     assert_eq!(documented, served);
 }
+
+#[test]
+fn api_yaml_names_every_figure_and_every_metric_the_summary_tests() {
+    let doc = api();
+    let route = doc["paths"]["/api/sweeps/{id}/figures/{name}"]["get"]["summary"].as_str().expect("the figure route's summary");
+    for f in figures::Figure::ALL {
+        assert!(route.contains(&format!("`{}.svg`", f.name())), "api.yaml's figure route does not name {}.svg: {route}", f.name());
+    }
+    let metrics: Vec<&str> = doc["components"]["schemas"]["SummaryMetric"]["enum"]
+        .as_sequence()
+        .expect("SummaryMetric's enum")
+        .iter()
+        .filter_map(|v| v.as_str())
+        .collect();
+    assert_eq!(metrics, server::model::SummaryMetrics::NAMES);
+}

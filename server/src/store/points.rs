@@ -18,6 +18,8 @@ struct FinalRecord {
     latest_lift_mm: Option<f64>,
     latest_rotations: Option<f64>,
     latest_reward: Option<f64>,
+    /// Read from the `latest` JSON (NULL when its row did not measure the grasp).
+    latest_grasp_pct: Option<f64>,
 }
 
 /// One cell at one episode: the count, and Σx, Σx² of each summary metric.
@@ -55,10 +57,10 @@ impl Store {
     /// otherwise (slowly) from the episode rows.
     pub async fn points(&self, meta: &SweepMeta, every: u32) -> StoreResult<Vec<PointRow>> {
         let sql = if every.is_multiple_of(meta.point_every.max(1)) {
-            "SELECT trial_id, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations FROM trial_points
+            "SELECT trial_id, episode, cumulative_reward, mean_lift_mm, lift_success_pct, rotations, grasp_pct FROM trial_points
              WHERE sweep_id = ? AND (episode % ? = 0 OR episode = ?)"
         } else {
-            "SELECT e.trial_id, e.episode, e.cumulative_reward, e.mean_lift_mm, e.lift_success_pct, e.rotations
+            "SELECT e.trial_id, e.episode, e.cumulative_reward, e.mean_lift_mm, e.lift_success_pct, e.rotations, e.grasp_pct
              FROM trials t JOIN episodes e ON e.trial_id = t.id
              WHERE t.sweep_id = ? AND (e.episode % ? = 0 OR e.episode = ?)"
         };
@@ -69,7 +71,8 @@ impl Store {
     pub async fn trial_finals(&self, sweep: SweepId) -> StoreResult<Vec<TrialFinal>> {
         let rows: Vec<FinalRecord> = sqlx::query_as(
             "SELECT id, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, last_episode,
-                    latest_reward, latest_lift_mm, latest_success_pct, latest_rotations
+                    latest_reward, latest_lift_mm, latest_success_pct, latest_rotations,
+                    CAST(json_extract(latest, '$.grasp_pct') AS REAL) AS latest_grasp_pct
              FROM trials WHERE sweep_id = ? ORDER BY idx",
         )
         .bind(sweep)
@@ -80,7 +83,7 @@ impl Store {
             .map(|r| {
                 let latest = match (r.latest_success_pct, r.latest_lift_mm, r.latest_rotations, r.latest_reward) {
                     (Some(lift_success_pct), Some(mean_lift_mm), Some(rotations), Some(cumulative_reward)) => {
-                        Some(SummaryMetrics { lift_success_pct, mean_lift_mm, rotations, cumulative_reward })
+                        Some(SummaryMetrics { lift_success_pct, mean_lift_mm, rotations, cumulative_reward, grasp_pct: r.latest_grasp_pct })
                     }
                     _ => None,
                 };
@@ -125,14 +128,16 @@ impl Store {
                     mean_lift_mm: r.lift_sum,
                     rotations: r.rotations_sum,
                     cumulative_reward: r.reward_sum,
+                    grasp_pct: r.grasp_sum,
                 },
                 sum_sq: SummaryMetrics {
                     lift_success_pct: r.success_sq,
                     mean_lift_mm: r.lift_sq,
                     rotations: r.rotations_sq,
                     cumulative_reward: r.reward_sq,
+                    grasp_pct: r.grasp_sq,
                 },
-                grasp: (r.grasp_count as u64, r.grasp_sum.unwrap_or(0.0), r.grasp_sq.unwrap_or(0.0)),
+                grasp_count: r.grasp_count as u64,
             })
             .collect())
     }

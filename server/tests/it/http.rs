@@ -138,7 +138,7 @@ fn figures_answer_svg_or_json_errors() {
     let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
     let rows: Vec<Value> = (1..=6).map(|e| episode(e, 20.0, 50.0, 1.0, -100.0)).collect();
     s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({ "episodes": rows }));
-    for f in ["waddington", "joint", "reward-boxplots", "violins", "scheduler"] {
+    for f in figures::Figure::ALL.map(figures::Figure::name) {
         let mut resp = s.agent.get(format!("{}/api/sweeps/{id}/figures/{f}.svg", s.base)).call().unwrap();
         let status = resp.status().as_u16();
         let ct = resp.headers().get("content-type").map(|v| v.to_str().unwrap().to_string()).unwrap_or_default();
@@ -152,6 +152,64 @@ fn figures_answer_svg_or_json_errors() {
             assert!(v["code"].is_string() && v["message"].is_string(), "{f}: {v}");
         }
     }
+}
+
+/// The attributes of each `<g class="trial-dot" …>` of the hold figure.
+fn hold_dots(svg: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    svg.split("<g class=\"trial-dot\"")
+        .skip(1)
+        .map(|rest| {
+            let tag = &rest[..rest.find('>').unwrap()];
+            tag.split("\" ").filter_map(|kv| kv.trim().split_once("=\"")).map(|(k, v)| (k.to_string(), v.trim_end_matches('"').to_string())).collect()
+        })
+        .collect()
+}
+
+#[test]
+fn hold_figure_draws_each_final_with_a_measured_grasp_where_the_summary_lists_it() {
+    let s = TestServer::start();
+    let id = create_tiny(&s);
+    let (status, e) = s.get(&format!("/api/sweeps/{id}/figures/hold.svg"), &[]);
+    assert_eq!((status, e["code"].as_str()), (409, Some("no_data")), "{e}");
+    // Eight trials; seed 1's worker measures the grasp (10 % per trial id), seed 2's predates it.
+    while let Some((lease, token, grant)) = s.claim(&[], "w", 0) {
+        let trial = grant["trial"]["id"].as_i64().unwrap();
+        let measured = grant["spec"]["seed"] == 1;
+        let rows: Vec<Value> = (1..=6)
+            .map(|e| {
+                let mut row = episode(e, 20.0, 5.0 * trial as f64 + e as f64, 1.0, -100.0);
+                if measured {
+                    row["grasp_pct"] = json!(10.0 * trial as f64 + 0.25 * e as f64);
+                }
+                row
+            })
+            .collect();
+        assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({ "episodes": rows })).0, 200);
+        assert_eq!(s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({})).0, 200);
+    }
+    let (_, sum) = s.get(&format!("/api/sweeps/{id}/summary"), &[]);
+    let finals = sum["finals"].as_array().unwrap();
+    assert_eq!(finals.len(), 8);
+    let measured: Vec<&Value> = finals.iter().filter(|f| f["seed"] == 1).collect();
+    for f in finals {
+        let want = if f["seed"] == 1 { json!(10.0 * f["trial_id"].as_f64().unwrap() + 1.5) } else { Value::Null };
+        assert_eq!(f["grasp_pct"], want, "{f}");
+    }
+    assert!(sum["anova"].as_array().unwrap().iter().any(|a| a["metric"] == "grasp_pct" && a["n"] == 2));
+
+    let (status, svg) = s.get_text(&format!("/api/sweeps/{id}/figures/hold.svg"), &[]);
+    assert_eq!(status, 200, "{svg}");
+    assert!(svg.contains("data-figure=\"hold\" data-complete=\"true\""));
+    let dots = hold_dots(&svg);
+    assert_eq!(dots.len(), 4, "one dot per trial with a measured grasp");
+    for f in measured {
+        let dot = dots.iter().find(|d| d["data-trial"].parse::<i64>().ok() == f["trial_id"].as_i64()).unwrap_or_else(|| panic!("no dot for {f}"));
+        assert_eq!(dot["data-curriculum"], f["curriculum"].as_str().unwrap());
+        assert_eq!(dot["data-tactile"], f["tactile"].as_str().unwrap());
+        assert_eq!(dot["data-grasp-pct"].parse::<f64>().unwrap(), f["grasp_pct"].as_f64().unwrap());
+        assert_eq!(dot["data-lift-success-pct"].parse::<f64>().unwrap(), f["lift_success_pct"].as_f64().unwrap());
+    }
+    assert!(svg.contains("class=\"left-out\" data-trials=\"4\"") && svg.contains("4 trials left out"), "the figure says how many it left out");
 }
 
 /// Everything in the database that a refused request could have changed.

@@ -414,6 +414,79 @@ fn summary_has_the_two_way_anova_of_curriculum_and_touch_matching_statsmodels() 
         let pw = sum.paired.iter().find(|p| p.metric == "mean_lift_mm" && p.tactile == "none").unwrap();
         assert_eq!(pw.p_holm, pw.p);
         assert!(pw.p.unwrap() < 0.05, "{pw:?}");
+        // No row measured the grasp (as in sweeps recorded before it was): no grasp tests at all.
+        let metrics = sum.anova.iter().map(|a| a.metric).chain(sum.paired.iter().map(|p| p.metric));
+        let metrics = metrics.chain(sum.anova2.iter().map(|a| a.metric)).chain(sum.tactile_paired.iter().map(|p| p.metric));
+        assert!(metrics.clone().all(|m| m != "grasp_pct") && metrics.count() > 0);
+        assert!(sum.finals.iter().all(|f| f.grasp_pct.is_none()));
+    });
+}
+
+#[test]
+fn summary_tests_the_grasp_over_the_trials_that_measured_it_and_lists_each_finals_grasp() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let req: SweepRequest = serde_json::from_value(serde_json::json!({
+            "name": "grasp", "curricula": ["C1", "C5"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 3, "episodes": 2
+        }))
+        .unwrap();
+        let sw = s.create_sweep(&req.resolve().unwrap(), 1000.0).await.unwrap();
+        // Seed 1's rows come from a worker older than the measure; seeds 2 and 3 grasp these (%).
+        let grasp = |c: &str, t: &str, seed: i64| -> Option<f64> {
+            let v: [f64; 2] = match (c, t) {
+                ("C1", "none") => [10.0, 14.0],
+                ("C1", _) => [20.0, 22.0],
+                ("C5", "none") => [60.0, 66.0],
+                _ => [70.0, 75.0],
+            };
+            (seed > 1).then(|| v[seed as usize - 2])
+        };
+        while let Some(g) = s.claim("a", 0, 1000.0).await.unwrap().0 {
+            let (row, _) = s.trial(g.trial.id).await.unwrap();
+            let f = &row.factors;
+            let lift = if f.curriculum == "C5" { 10.0 } else { 0.0 } + f.seed as f64;
+            let batch: Vec<_> = (1..=2)
+                .map(|e| EpisodeMetrics { episode: e, mean_lift_mm: lift, grasp_pct: grasp(&f.curriculum, &f.tactile, f.seed), ..Default::default() })
+                .collect();
+            s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
+            s.complete(g.lease.id, &g.lease.token, 1002.0).await.unwrap();
+        }
+        let sum = summary::summarise(&summary::load(&s, sw, None).await.unwrap());
+        // Each final carries its trial's last grasp, None where it was not measured.
+        assert_eq!(sum.finals.len(), 12);
+        for p in &sum.finals {
+            assert_eq!(p.grasp_pct, grasp(&p.curriculum, &p.tactile, p.seed as i64), "{p:?}");
+        }
+        let json = serde_json::to_value(&sum.finals).unwrap();
+        assert!(json.as_array().unwrap().iter().all(|f| f.get("grasp_pct").is_some()), "an unmeasured grasp is null, not absent");
+
+        // Curricula compared per tactile mode: the grasp last, after the four metrics, in every cell.
+        let none: Vec<_> = sum.anova.iter().filter(|a| a.tactile == "none").collect();
+        assert_eq!(
+            none.iter().map(|a| a.metric).collect::<Vec<_>>(),
+            ["lift_success_pct", "mean_lift_mm", "rotations", "cumulative_reward", "grasp_pct"]
+        );
+        let lift = none.iter().find(|a| a.metric == "mean_lift_mm").unwrap();
+        assert_eq!((lift.groups, lift.n), (2, 6), "the other metrics keep every trial");
+        // C1 (10, 14) vs C5 (60, 66): SS between 2601, SS within 26, F(1, 2) = 2601 / 13.
+        let g = none.iter().find(|a| a.metric == "grasp_pct").unwrap();
+        assert_eq!((g.groups, g.n), (2, 4));
+        assert!((g.f.unwrap() - 2601.0 / 13.0).abs() < 1e-9, "{g:?}");
+        let pair = sum.paired.iter().find(|p| p.metric == "grasp_pct" && p.tactile == "none").unwrap();
+        assert_eq!((pair.a.as_str(), pair.b.as_str(), pair.difference.count), ("C1", "C5", 2));
+        assert!((pair.difference.mean + 51.0).abs() < 1e-12, "{pair:?}");
+        assert_eq!(sum.paired.iter().find(|p| p.metric == "mean_lift_mm" && p.tactile == "none").unwrap().difference.count, 3);
+
+        // Two-way: over the two seeds measured in every cell; the other metrics over all three.
+        let two = |metric: &str| sum.anova2.iter().find(|a| a.metric == metric && a.effect == "curriculum").unwrap();
+        assert_eq!((two("grasp_pct").seeds, two("grasp_pct").df_error), (2, 4.0));
+        assert_eq!(two("mean_lift_mm").seeds, 3);
+        assert_eq!(sum.anova2.last().unwrap().metric, "grasp_pct");
+        // No-tactile minus 3D force for C1: (10 − 20, 14 − 22).
+        let tp = sum.tactile_paired.iter().find(|p| p.metric == "grasp_pct" && p.curriculum == "C1").unwrap();
+        assert_eq!(tp.difference.count, 2);
+        assert!((tp.difference.mean + 9.0).abs() < 1e-12, "{tp:?}");
     });
 }
 
