@@ -510,6 +510,8 @@ paths:
                       fail_reason: {type: [string, 'null']}
                       checkpoint_episode: {type: [integer, 'null']}
                       switch_episodes: {type: array, items: {type: integer}, description: 'episodes done at each curriculum switch the trial has made so far (an adaptive phase''s replayed over its rows with the worker''s rule; the CSV''s c_r, c_l change on the next row)'}
+                      train_command: {type: string, description: 'the `waddington train …` line (POSIX-shell quoted) that runs this trial again locally and writes the same rows bit for bit on the same build: the profile, then only the world and PPO fields that differ from it, a custom curriculum or ball as JSON'}
+                    required: [spec, switch_episodes, train_command]
         '404': {$ref: '#/components/responses/Error'}
         '400': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}

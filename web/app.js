@@ -1071,6 +1071,8 @@ async function viewTrial(id, gen) {
           h("a", { id: "trial-csv", href: `/api/sweeps/${trial.sweep_id}/episodes.csv?trial=${trial.id}` }, "its episodes (CSV)"), " · ",
           h("a", { id: "trial-policy", href: `/api/trials/${trial.id}/policy.safetensors`, download: `trial-${trial.id}-policy.safetensors` }, "its final policy (safetensors)"),
           trial.state === "done" ? null : h("span", {}, " (uploaded at the trial's end)")),
+        trial.train_command ? h("p", { class: "muted run-locally" }, "Run it again locally (the same rows on the same build): ",
+          h("code", { id: "trial-command" }, trial.train_command)) : null,
         trial.fail_reason ? h("div", { class: "error-box" }, `Failed: ${trial.fail_reason}`) : null),
       eps.episodes.length === 0
         ? h("p", { class: "muted" }, "No episodes stored yet.")

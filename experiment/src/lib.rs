@@ -5,6 +5,7 @@
 //! **Architecture Invariant:** this crate does no I/O and knows nothing of HTTP, SQLite,
 //! rapier or candle. It holds plain data with the paper's defaults as named constructors.
 
+pub mod command;
 pub mod curriculum;
 pub mod fork;
 pub mod metrics;

@@ -384,6 +384,7 @@ pub async fn trial(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> 
     let mut v = serde_json::to_value(&row).map_err(|e| ApiError::Internal(e.to_string()))?;
     let parsed: experiment::TrialSpec = serde_json::from_value(spec.clone()).map_err(|e| ApiError::Internal(format!("stored spec: {e}")))?;
     v["switch_episodes"] = json!(state.store.switches_of(TrialId(id), &parsed, row.episodes_stored).await?);
+    v["train_command"] = json!(experiment::command::train_command(&parsed));
     v["spec"] = spec;
     v["fail_reason"] = json!(row.fail_reason);
     Ok(Json(v))

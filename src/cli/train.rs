@@ -6,19 +6,21 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use experiment::{params, EpisodeMetrics, LrSchedule, ObjectSpec, Profile, TactileMode, TrialSpec};
+use experiment::{params, Curriculum, EpisodeMetrics, LrSchedule, ObjectSpec, Profile, TactileMode, TrialSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use worker::trial::{run_trial, Checkpoint, Control, TrialSink, TrialTimes};
 
 #[derive(clap::Args)]
 pub struct TrainArgs {
-    /// Curriculum preset C1–C5 (two halves, switching at the middle episode).
+    /// Curriculum preset C1–C5 (two halves, switching at the middle episode), C1a/C5a, or a
+    /// curriculum as JSON (`{"id": …, "phases": [{"episodes": …, "c_r": …, "c_l": …}, …]}`,
+    /// as a sweep writes it; its phases' episodes must add up to `--episodes`).
     #[arg(long, default_value = "C3")]
     pub curriculum: String,
     /// Tactile mode: none, 3d, normal or binary.
     #[arg(long, default_value = "3d")]
     pub tactile: String,
-    /// Ball preset O1–O4.
+    /// Ball preset O1–O4, or a ball as JSON (every field of a sweep's custom object).
     #[arg(long, default_value = "O1")]
     pub object: String,
     /// Study profile: the world and learner (paper, authors, lift, lift-norm or lift-batch; docs/profiles.md).
@@ -41,6 +43,10 @@ pub struct TrainArgs {
     /// constant, linear or piecewise (the paper's curriculum-based scheduler).
     #[arg(long, default_value = "piecewise")]
     pub lr_schedule: String,
+    /// Scale of the piecewise scheduler in each curriculum phase, as a JSON list (the paper's
+    /// φ, η; 1 where missing).
+    #[arg(long, value_name = "JSON")]
+    pub lr_phase_scales: Option<String>,
     /// Adam step size before the schedule's multiplier (the profile's by default; a shortcut
     /// for `--ppo learning_rate=…`).
     #[arg(long)]
@@ -70,16 +76,30 @@ pub struct TrainArgs {
 /// Builds the trial a `train` invocation describes.
 fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     let tactile = TactileMode::parse(&a.tactile).with_context(|| format!("unknown tactile mode {:?}", a.tactile))?;
-    let object = ObjectSpec::preset(&a.object).with_context(|| format!("unknown object {:?}", a.object))?;
+    let object = match a.object.trim_start().starts_with('{') {
+        true => serde_json::from_str(&a.object).with_context(|| format!("--object: not a ball: {}", a.object))?,
+        false => ObjectSpec::preset(&a.object).with_context(|| format!("unknown object {:?}", a.object))?,
+    };
     let lr_schedule = LrSchedule::parse(&a.lr_schedule).with_context(|| format!("unknown LR schedule {:?}", a.lr_schedule))?;
     if a.episodes < 2 {
         bail!("--episodes must be at least 2 (one per curriculum half)");
     }
     let profile = Profile::parse(&a.profile)
         .with_context(|| format!("unknown profile {:?}; expected one of {:?}", a.profile, Profile::ALL.map(Profile::as_str)))?;
-    let mut spec = TrialSpec::paper(&a.curriculum, tactile, object, a.seed, a.episodes)
+    let custom: Option<Curriculum> = match a.curriculum.trim_start().starts_with('{') {
+        true => Some(serde_json::from_str(&a.curriculum).with_context(|| format!("--curriculum: not a curriculum: {}", a.curriculum))?),
+        false => None,
+    };
+    let preset = if custom.is_some() { "C1" } else { &a.curriculum };
+    let mut spec = TrialSpec::paper(preset, tactile, object, a.seed, a.episodes)
         .with_context(|| format!("unknown curriculum {:?}", a.curriculum))?
         .with_profile(profile);
+    if let Some(c) = custom {
+        spec.curriculum = c;
+    }
+    if let Some(scales) = &a.lr_phase_scales {
+        spec.lr_phase_scales = serde_json::from_str(scales).with_context(|| format!("--lr-phase-scales: not a JSON list of numbers: {scales}"))?;
+    }
     spec.world = params::apply_assignments(&spec.world, &a.world, "world").map_err(anyhow::Error::msg)?;
     spec.ppo = params::apply_assignments(&spec.ppo, &a.ppo, "ppo").map_err(anyhow::Error::msg)?;
     spec.steps_per_episode = a.steps_per_episode;
@@ -332,4 +352,57 @@ pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
     );
     println!("samples_per_s={per_slot:.0}");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+    use experiment::command::{train_args, train_command, PROGRAM};
+
+    #[derive(Parser)]
+    struct Line {
+        #[command(flatten)]
+        train: TrainArgs,
+    }
+
+    /// What `train` builds from the trial's own command line.
+    fn rebuilt(spec: &TrialSpec) -> TrialSpec {
+        let words = shlex::split(&train_command(spec)).expect("a shell reads the line back");
+        assert_eq!(words[..2], [PROGRAM, "train"]);
+        assert_eq!(words[2..], train_args(spec), "quoting changes no argument");
+        let line = Line::try_parse_from(std::iter::once("train".to_string()).chain(words[2..].iter().cloned())).expect("train accepts its own line");
+        trial_spec(&line.train).expect("a valid trial")
+    }
+
+    /// The spec a local run takes: no checkpoints, replays or variant (none changes a row).
+    fn as_run_locally(spec: &TrialSpec) -> TrialSpec {
+        TrialSpec { checkpoint_every: 0, replay_every: None, variant: String::new(), ..spec.clone() }
+    }
+
+    #[test]
+    fn every_kind_of_trial_is_rebuilt_exactly_from_its_train_command() {
+        let preset = |c: &str, p: Profile| TrialSpec::paper(c, TactileMode::Force3d, ObjectSpec::o2(), 11, 400).unwrap().with_profile(p);
+        let mut overridden = preset("C5", Profile::LiftBatch);
+        overridden.ppo.target_kl = Some(0.01);
+        overridden.ppo.target_kl_updates = Some(75);
+        overridden.ppo.log_std_range = Some([-2.0, 0.5]);
+        overridden.ppo.learning_rate = 0.1 + 0.2;
+        overridden.world.planar_body_locks = false;
+        overridden.lr_schedule = LrSchedule::Piecewise;
+        overridden.lr_phase_scales = vec![0.5, 1.25];
+        overridden.checkpoint_every = 50;
+        overridden.variant = "kl".into();
+        let mut custom = preset("C1", Profile::LiftNorm);
+        custom.curriculum = Curriculum { id: "lift only, 'then' both".into(), phases: custom.curriculum.phases.clone() };
+        custom.curriculum.phases[0].episodes = 150;
+        custom.curriculum.phases[1].episodes = 250;
+        custom.object = ObjectSpec { id: "my ball".into(), mass_kg: 0.07, ..ObjectSpec::o3() };
+        custom.steps_per_episode = 300;
+        let adaptive = preset("C1a", Profile::Lift);
+        for spec in [preset("C3", Profile::Paper), preset("C2", Profile::Authors), overridden, custom, adaptive] {
+            assert!(spec.validate().is_empty(), "{:?}", spec.validate());
+            assert_eq!(rebuilt(&spec), as_run_locally(&spec), "{}", train_command(&spec));
+        }
+    }
 }

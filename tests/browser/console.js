@@ -240,6 +240,10 @@ async function main() {
     check(policyHref === `/api/trials/${trial.id}/policy.safetensors` && policy.status() === 200, `the trial links to its policy (${policyHref}: ${policy.status()})`);
     await page.screenshot({ path: path.join(shots, "4-trial.png"), fullPage: true });
     check((await page.locator("#trial-switches").count()) === 0, "a fixed curriculum's trial has no switch line of its own");
+    const command = (await get(`/api/trials/${trial.id}`)).train_command;
+    const shownCommand = await page.locator("#trial-command").innerText();
+    check(command.startsWith("waddington train --profile ") && command.includes(` --seed ${trial.seed} `) && shownCommand === command,
+      `the trial page shows the command that reruns it locally ("${shownCommand}")`);
 
     // 4b. A trial of an adaptive curriculum: the switch it made, as the coordinator reports it.
     const [adaptiveTrial] = (await get(`/api/sweeps/${adaptiveId}/trials`)).trials;

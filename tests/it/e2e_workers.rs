@@ -390,3 +390,53 @@ fn adaptive_phases_switch_on_their_criterion_or_at_their_longest_and_survive_kil
     assert_eq!(disturbed.len(), 48);
     assert_eq!(disturbed, rows_by_key(&undisturbed_csv("adaptive-calm", &sweep)), "resumed adaptive trials must give the same rows");
 }
+
+/// A CSV's rows as (episode → column → value bits), for the columns named in `columns`.
+fn rows_as_bits(csv: &str, columns: &[String]) -> BTreeMap<u32, Vec<(String, u64)>> {
+    let (header, rows) = parse_csv(csv);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"));
+    let ep = col("episode");
+    rows.iter()
+        .map(|r| {
+            let values = columns.iter().map(|c| (c.clone(), r[col(c)].parse::<f64>().map_or(u64::MAX, f64::to_bits))).collect();
+            (r[ep].parse().unwrap(), values)
+        })
+        .collect()
+}
+
+#[test]
+fn each_trials_train_command_reruns_it_locally_with_the_services_rows_bit_for_bit() {
+    // A profile with overrides, a preset forked from a shared first half, a custom curriculum, a
+    // custom ball and the piecewise scheduler with its own phase scales: what a study stores.
+    let sweep = json!({
+        "name": "rerun", "profile": "lift-norm", "ppo": {"target_kl": 0.01, "epochs": 3}, "world": {"link_mass_kg": 0.06},
+        "curricula": ["C3", "C4", {"id": "mine 'two'", "phases": [{"episodes": 2, "c_r": 0.1, "c_l": 0.49}, {"episodes": 4, "c_r": 0.27, "c_l": 0.2}]}],
+        "tactile": ["3d"], "objects": [{"id": "heavy", "mass_kg": 0.08, "radius_m": 0.035, "x_stiffness_n_per_m": 5.0,
+            "x_damping_ns_per_m": 0.35, "z_damping_ns_per_m": 0.5, "rot_damping_nms_per_rad": 0.005}],
+        "seeds": [9], "episodes": 6, "steps_per_episode": 200, "lr_schedule": "piecewise", "lr_phase_scales": [0.5, 1.5], "checkpoint_every": 2
+    });
+    let dir = temp_dir("rerun");
+    let c = Coordinator::start(&dir, free_port(), &[]);
+    let id = c.post_sweep(&sweep);
+    let mut w = c.worker("runner", &[]);
+    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
+    assert_eq!(s["state"], "done", "{s}");
+    let trials = c.get(&format!("/api/sweeps/{id}/trials"));
+    let list = trials.as_array().or_else(|| trials["trials"].as_array()).unwrap().clone();
+    assert_eq!(list.len(), 3);
+    assert!(list.iter().any(|t| t["fork_state"] == "forked"), "C4 ran from C3's first half: {list:?}");
+    let columns: Vec<String> = experiment::EpisodeMetrics::COLUMNS.iter().filter(|c| **c != "episode").map(|c| c.to_string()).collect();
+    for t in &list {
+        let trial = t["id"].as_i64().unwrap();
+        let command = c.get(&format!("/api/trials/{trial}"))["train_command"].as_str().expect("a train command").to_string();
+        let words = shlex::split(&command).expect("a POSIX shell reads it");
+        assert_eq!(words[..2], ["waddington", "train"], "{command}");
+        let out = dir.join(format!("local-{trial}.csv"));
+        let run = std::process::Command::new(BIN).args(&words[1..]).arg("--out").arg(&out).output().unwrap();
+        assert!(run.status.success(), "{command}\n{}", String::from_utf8_lossy(&run.stderr));
+        let local = rows_as_bits(&std::fs::read_to_string(&out).unwrap(), &columns);
+        let stored = rows_as_bits(&c.get_text(&format!("/api/sweeps/{id}/episodes.csv?trial={trial}")), &columns);
+        assert_eq!(local.len(), 6, "{command}");
+        assert_eq!(local, stored, "the command's rows are the service's, bit for bit: {command}");
+    }
+}
