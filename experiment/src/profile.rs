@@ -34,10 +34,17 @@ pub enum Profile {
     /// screen's candidate (docs/reproduction/hold/); not the paper's Table 3.
     #[serde(rename = "lift-batch")]
     LiftBatch,
+    /// `lift-batch` with a limit on how far each update moves the policy (SB3's `target_kl`):
+    /// 0.01 on the first 75 updates (episodes 1–300), 0.03 after. Of the learners screened, the
+    /// one that holds the ball most often on fresh seeds (C1's lift-only half: 34 of 40
+    /// No-tactile, 19 of 20 3D-force; docs/reproduction.md §1.11, §1.13); the default learner.
+    /// Not the paper's Table 3.
+    #[serde(rename = "lift-kl")]
+    LiftKl,
 }
 
 impl Profile {
-    pub const ALL: [Profile; 5] = [Profile::Paper, Profile::Authors, Profile::Lift, Profile::LiftNorm, Profile::LiftBatch];
+    pub const ALL: [Profile; 6] = [Profile::Paper, Profile::Authors, Profile::Lift, Profile::LiftNorm, Profile::LiftBatch, Profile::LiftKl];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -46,6 +53,7 @@ impl Profile {
             Profile::Lift => "lift",
             Profile::LiftNorm => "lift-norm",
             Profile::LiftBatch => "lift-batch",
+            Profile::LiftKl => "lift-kl",
         }
     }
 
@@ -59,7 +67,7 @@ impl Profile {
         match self {
             Profile::Paper => paper,
             Profile::Authors => SimConfig::authors(),
-            Profile::Lift | Profile::LiftNorm | Profile::LiftBatch => SimConfig { link_mass_kg: AUTHORS_LINK_MASS_KG, ..paper },
+            Profile::Lift | Profile::LiftNorm | Profile::LiftBatch | Profile::LiftKl => SimConfig { link_mass_kg: AUTHORS_LINK_MASS_KG, ..paper },
         }
     }
 
@@ -93,12 +101,25 @@ impl Profile {
             },
             Profile::LiftNorm => PpoConfig { obs_norm: true, reward_scale: LIFT_NORM_REWARD_SCALE, ..Profile::Lift.ppo() },
             Profile::LiftBatch => PpoConfig { rollout_steps: LIFT_BATCH_ROLLOUT_STEPS, ..Profile::LiftNorm.ppo() },
+            Profile::LiftKl => PpoConfig {
+                target_kl: Some(LIFT_KL_EARLY),
+                target_kl_updates: Some(LIFT_KL_EARLY_UPDATES),
+                target_kl_after: Some(LIFT_KL_LATE),
+                ..Profile::LiftBatch.ppo()
+            },
         }
     }
 }
 
 /// The `lift-batch` learner's rollout: four of the paper's 1,000-step episodes per update.
 pub const LIFT_BATCH_ROLLOUT_STEPS: u32 = 4000;
+
+/// The `lift-kl` learner's KL limits: `target_kl` 0.01 on the first 75 updates (300 episodes at
+/// four per update), where a large step leaves the ball on the floor, then 0.03, where a
+/// tighter one makes the climb to the hold too slow (screens S11 and S12, docs/reproduction.md).
+pub const LIFT_KL_EARLY: f64 = 0.01;
+pub const LIFT_KL_EARLY_UPDATES: u64 = 75;
+pub const LIFT_KL_LATE: f64 = 0.03;
 
 /// The `lift-norm` learner's reward scale: returns at rest are ≈ −116 (1.16 per step over
 /// γ = 0.99's horizon), so its value targets are ≈ −12, of the order of its normalised
@@ -145,5 +166,14 @@ mod tests {
         // under the profile's name.
         assert_eq!(Profile::LiftBatch.ppo(), PpoConfig { rollout_steps: 4000, ..Profile::LiftNorm.ppo() });
         assert_eq!(Profile::LiftBatch.world(), Profile::LiftNorm.world());
+    }
+
+    #[test]
+    fn lift_kl_is_lift_batch_with_the_screened_kl_limits_only() {
+        // Screen S12 ran as `lift-batch` with exactly these three overrides; this keeps it
+        // reproducible under the profile's name.
+        let screened = PpoConfig { target_kl: Some(0.01), target_kl_updates: Some(75), target_kl_after: Some(0.03), ..Profile::LiftBatch.ppo() };
+        assert_eq!(Profile::LiftKl.ppo(), screened);
+        assert_eq!(Profile::LiftKl.world(), Profile::LiftBatch.world());
     }
 }

@@ -201,7 +201,7 @@ impl Labels {
 pub const DEFAULT_REPLAYS_PER_TRIAL: u32 = 5;
 
 /// The presets' names.
-pub const PRESETS: [&str; 4] = ["paper", "paper-lift", "paper-lift-norm", "quick"];
+pub const PRESETS: [&str; 5] = ["paper", "paper-lift", "paper-lift-kl", "paper-lift-norm", "quick"];
 
 impl SweepRequest {
     /// The full study of specification §3–4: C1–C5 × none/3d × O1–O4 × 60 seeds × 2,000 episodes.
@@ -250,14 +250,21 @@ impl SweepRequest {
         SweepRequest { name: Some("paper (lift-norm profile)".to_string()), profile: Some("lift-norm".to_string()), ..Self::paper_lift() }
     }
 
+    /// The paper's full study in the `lift-kl` profile: `paper-lift` with the default learner,
+    /// the one that holds the ball most often (docs/reproduction.md §1.11–1.13).
+    pub fn paper_lift_kl() -> Self {
+        SweepRequest { name: Some("paper (lift-kl profile)".to_string()), profile: Some("lift-kl".to_string()), ..Self::paper_lift() }
+    }
+
     /// A small sweep that shows both skills within minutes on a laptop. Tune it here: this is
     /// the one place its values live.
     ///
-    /// C1 ([L | L+R]) and C2 ([R | L+R]) × No-tactile × O1 × seed 1 × 1,200 episodes of 1,000
-    /// steps in the `lift-norm` profile at a constant step size: 2.4 M samples, a few minutes on
-    /// 2 cores. C1 holds the ball in the band in its lift-only half (the study's C1 trial, whose
-    /// first 600 episodes are these: 71 % lift success in episodes 201–400, 97 % in 401–600) and
-    /// then adds rotation while holding it; C2 rolls the ball along the floor and never lifts.
+    /// C1 ([L | L+R]) and C2 ([R | L+R]) × No-tactile × O1 × seed 1 × 2,000 episodes of 1,000
+    /// steps in the `lift-kl` profile at a constant step size: 4 M samples, a few minutes on 2
+    /// cores. Its C1 trial is the documented command's (docs/reproduction.md §6): the learner
+    /// finds the hold within the paper's 1,000-episode lift-only half on most seeds (first at
+    /// 85 % between episodes 300 and 900 in its screens, so a shorter half would often cut it
+    /// off), then, rewarded for both, turns the ball; C2 rolls the ball along the floor.
     /// So the Waddington figure shows one path leaving the rotation axis and one along it.
     pub fn quick() -> Self {
         SweepRequest {
@@ -267,10 +274,10 @@ impl SweepRequest {
             tactile: Some(vec!["none".to_string()]),
             objects: Some(vec![ObjectRef::Preset("O1".to_string())]),
             seeds: Some(Seeds::Count(1)),
-            episodes: Some(1200),
+            episodes: Some(2000),
             steps_per_episode: Some(1000),
             lr_schedule: Some(OneOrMany::One("constant".to_string())),
-            profile: Some("lift-norm".to_string()),
+            profile: Some("lift-kl".to_string()),
             world: None,
             ppo: None,
             variants: None,
@@ -289,6 +296,7 @@ impl SweepRequest {
             "paper" => Some(Self::paper()),
             "paper-lift" => Some(Self::paper_lift()),
             "paper-lift-norm" => Some(Self::paper_lift_norm()),
+            "paper-lift-kl" => Some(Self::paper_lift_kl()),
             "quick" => Some(Self::quick()),
             _ => None,
         }
@@ -921,6 +929,14 @@ mod tests {
         let norm = SweepRequest { preset: Some("paper-lift-norm".into()), ..Default::default() }.resolve().unwrap();
         assert_eq!((norm.trial_count(), norm.variants[0].profile), (2400, Profile::LiftNorm));
         assert!(norm.variants[0].ppo.obs_norm && norm.variants[0].ppo.reward_scale == 0.1);
+        let kl = SweepRequest { preset: Some("paper-lift-kl".into()), ..Default::default() }.resolve().unwrap();
+        assert_eq!((kl.trial_count(), kl.variants[0].profile, kl.lr_schedules.clone()), (2400, Profile::LiftKl, vec![LrSchedule::Constant]));
+        let quick = SweepRequest { preset: Some("quick".into()), ..Default::default() }.resolve().unwrap();
+        assert_eq!(
+            (quick.trial_count(), quick.episodes, quick.variants[0].profile),
+            (2, 2000, Profile::LiftKl),
+            "quick's C1 is the documented command's trial"
+        );
     }
 
     #[test]

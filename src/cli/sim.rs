@@ -12,8 +12,9 @@ use sim::{BallState, Controller, HandEnv, ObjectSpec, SimConfig, TactileMode, TR
 
 #[derive(clap::Args)]
 pub struct SimArgs {
-    /// Study profile whose world to simulate: paper (the default), authors, lift, lift-norm or
-    /// lift-batch (the last two have lift's world). A policy that names its trial brings its own.
+    /// Study profile whose world to simulate: paper (the default), authors, lift, lift-norm,
+    /// lift-batch or lift-kl (the last three have lift's world). A policy that names its trial
+    /// brings its own.
     #[arg(long)]
     pub profile: Option<String>,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
@@ -91,7 +92,7 @@ pub struct SimArgs {
 
 #[derive(clap::Args)]
 pub struct BenchSimArgs {
-    /// Study profile whose world to measure: paper, authors, lift, lift-norm or lift-batch.
+    /// Study profile whose world to measure: paper, authors, lift, lift-norm, lift-batch or lift-kl.
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Physics sub-steps per control step (default: the profile's).
@@ -140,7 +141,9 @@ fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
 }
 
 fn world_from(profile: &str) -> anyhow::Result<SimConfig> {
-    Ok(Profile::parse(profile).with_context(|| format!("unknown profile {profile:?} (paper, authors, lift, lift-norm, lift-batch)"))?.world())
+    Ok(Profile::parse(profile)
+        .with_context(|| format!("unknown profile {profile:?} (paper, authors, lift, lift-norm, lift-batch, lift-kl)"))?
+        .world())
 }
 
 /// Both step-response tables: the profile's world, and the same world without joint friction.

@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""One study's tables and figures, read from the coordinator that ran it.
+
+Usage: analyse.py URL SWEEP_NAME_PREFIX OUT_DIR COMMIT
+
+Writes OUT_DIR/trials.csv (one row per trial: its factors, the means of its last 100 episodes,
+the commit whose binary ran it and the `waddington train` line that reruns it, from the
+coordinator's `train_command`), OUT_DIR/summary.json (the coordinator's summary) and the
+coordinator's figures as OUT_DIR/<name>.svg. COMMIT is the build the workers ran (the service
+does not record it). Standard library only.
+"""
+
+import csv
+import json
+import sys
+import urllib.request
+
+FIGURES = ("waddington", "joint", "reward-boxplots", "violins", "scheduler", "hold")
+LAST = 100
+METRICS = ("lift_success_pct", "rotations", "mean_lift_mm", "contact_pct", "grasp_pct", "cumulative_reward")
+
+
+def get(url, raw=False):
+    with urllib.request.urlopen(url, timeout=300) as r:
+        return r.read().decode() if raw else json.load(r)
+
+
+def mean(xs):
+    xs = [x for x in xs if x is not None]
+    return sum(xs) / len(xs) if xs else None
+
+
+def main():
+    base, prefix, out, commit = sys.argv[1].rstrip("/"), sys.argv[2], sys.argv[3], sys.argv[4]
+    sweep = next(s for s in get(f"{base}/api/sweeps")["sweeps"] if s["name"].startswith(prefix))
+    sid = sweep["id"]
+    rows = []
+    for t in get(f"{base}/api/sweeps/{sid}/trials")["trials"]:
+        trial = get(f"{base}/api/trials/{t['id']}")
+        spec = trial["spec"]
+        eps = get(f"{base}/api/trials/{t['id']}/episodes")["episodes"]
+        last = [e for e in eps if e["episode"] > spec["episodes"] - LAST]
+        row = {
+            "profile": spec.get("profile", "paper"),
+            "world": "planar" if spec.get("world", {}).get("planar_body_locks", True) else "joint-row",
+            "curriculum": t["curriculum"], "tactile": t["tactile"], "object": t["object"], "seed": t["seed"],
+            "lr_schedule": t["lr_schedule"], "episodes": spec["episodes"], "state": t["state"], "episodes_stored": len(eps),
+        }
+        for m in METRICS:
+            v = mean([e.get(m) for e in last]) if len(last) == LAST else None
+            row[f"{m}_last{LAST}"] = None if v is None else round(v, 4)
+        row["commit"] = commit
+        row["command"] = trial["train_command"] + f" --out c{t['curriculum']}-{t['tactile']}-s{t['seed']}.csv"
+        rows.append(row)
+    rows.sort(key=lambda r: (r["object"], r["curriculum"], r["tactile"], r["seed"], r["lr_schedule"]))
+    with open(f"{out}/trials.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    with open(f"{out}/summary.json", "w") as f:
+        json.dump(get(f"{base}/api/sweeps/{sid}/summary"), f, indent=1)
+    for name in FIGURES:
+        try:
+            svg = get(f"{base}/api/sweeps/{sid}/figures/{name}.svg", raw=True)
+        except Exception as e:  # a figure without data (e.g. the scheduler for one schedule)
+            print(f"{name}.svg: {e}")
+            continue
+        with open(f"{out}/{name}.svg", "w") as f:
+            f.write(svg)
+    print(f"{len(rows)} trials of sweep {sid} ({sweep['name']}) -> {out}")
+
+
+if __name__ == "__main__":
+    main()
