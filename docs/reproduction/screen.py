@@ -136,5 +136,17 @@ def main_both_modes(prefix):
     print("advances:", summary["advances"])
 
 
+def main_stage(screen_id):
+    """A screen run in stages, one tactile mode each (S12, S13): screen.py's tables for the sweep
+    named "screen SCREEN_ID stage STAGE:…", judged by S9's rule for that stage's mode.
+    Usage of the caller: analyse.py URL STAGE [OUT_DIR] (OUT_DIR: ./stageSTAGE)."""
+    import os
+    url, stage = sys.argv[1], sys.argv[2]
+    out = sys.argv[3] if len(sys.argv) > 3 else os.path.join(".", f"stage{stage}")
+    os.makedirs(out, exist_ok=True)
+    sys.argv = [sys.argv[0], url, f"screen {screen_id} stage {stage}:", out]
+    main()
+
+
 if __name__ == "__main__":
     main()

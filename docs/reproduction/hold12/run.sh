@@ -1,12 +1,5 @@
 #!/usr/bin/env bash
-# Runs screen S12 as pre-registered (../run_screen.sh with one stage's sweep).
-# Usage: run.sh BINARY DIR 1   (stage 1, No-tactile), or run.sh BINARY DIR 2 (stage 2, 3D-force;
-# only if stage 1 advanced, in a fresh DIR), or run.sh BINARY DIR --resume after a stop.
+# Runs screen S12 as pre-registered. Usage: run.sh BINARY DIR 1 (stage 1, No-tactile), run.sh
+# BINARY DIR 2 (stage 2, 3D-force; only if stage 1 advanced, in a fresh DIR), or --resume.
 here=$(cd "$(dirname "$0")" && pwd)
-case $3 in
-  1) sweep="$here/as-run/s12-stage1-none.json" ;;
-  2) sweep="$here/as-run/s12-stage2-3d.json" ;;
-  --resume) sweep=--resume ;;
-  *) echo "usage: run.sh BINARY DIR 1|2|--resume" >&2; exit 2 ;;
-esac
-exec "$here/../run_screen.sh" "$1" "$2" "$sweep"
+exec "$here/../run_stage.sh" "$here" "$@"

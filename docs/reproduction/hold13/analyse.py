@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Screen S13's tables (preregistration.md): ../screen.py on one stage's sweep, judged by S9's rule
 for that stage's tactile mode (>= 18 of 20 holds; for No-tactile also Fisher p < 0.05 against
-lift-norm's 16 of 30).
+lift-norm's 16 of 30), by screen.main_stage.
 
 Usage: analyse.py URL STAGE [OUT_DIR]   (STAGE 1: No-tactile, 2: 3D-force).
 """
@@ -13,8 +13,4 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import screen  # noqa: E402
 
 if __name__ == "__main__":
-    url, stage = sys.argv[1], sys.argv[2]
-    out = sys.argv[3] if len(sys.argv) > 3 else os.path.join(".", f"stage{stage}")
-    os.makedirs(out, exist_ok=True)
-    sys.argv = [sys.argv[0], url, f"screen S13 stage {stage}:", out]
-    screen.main()
+    screen.main_stage("S13")
