@@ -12,7 +12,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::palette::hex_colour;
+use crate::palette::{curriculum_rank, hex_colour, schedule_rank, tactile_label, tactile_rank};
 use crate::{FigureData, FigureError};
 
 pub(crate) type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
@@ -295,6 +295,38 @@ pub(crate) fn panel_caption(what: &str, object: &str, several_objects: bool, sch
         c.push_str(&format!(" · {schedule} LR"));
     }
     c
+}
+
+/// The panels of a figure drawn per tactile mode: a row per (object, LR schedule), a column per
+/// tactile mode, and the curricula present for the legend, each in the palette's order.
+pub(crate) struct TactileGrid {
+    pub rows: Vec<(String, String)>,
+    pub tactiles: Vec<String>,
+    pub curricula: Vec<String>,
+    several_objects: bool,
+    several_schedules: bool,
+}
+
+impl TactileGrid {
+    /// The grid of `items`, given each one's (object, LR schedule, tactile mode, curriculum).
+    pub fn of<T>(items: &[T], factors: impl Fn(&T) -> [&str; 4]) -> Self {
+        let rows = distinct(items, |p| {
+            let [o, s, ..] = factors(p);
+            (o.to_string(), schedule_rank(s))
+        });
+        TactileGrid {
+            rows: rows.into_iter().map(|(o, (_, s))| (o, s)).collect(),
+            tactiles: distinct(items, |p| tactile_rank(factors(p)[2])).into_iter().map(|(_, t)| t).collect(),
+            curricula: distinct(items, |p| curriculum_rank(factors(p)[3])).into_iter().map(|(_, c)| c).collect(),
+            several_objects: distinct(items, |p| factors(p)[0].to_string()).len() > 1,
+            several_schedules: distinct(items, |p| factors(p)[1].to_string()).len() > 1,
+        }
+    }
+
+    /// The caption of the panel of `tactile` in the row of (`object`, `schedule`).
+    pub fn caption(&self, tactile: &str, object: &str, schedule: &str) -> String {
+        panel_caption(&tactile_label(tactile), object, self.several_objects, schedule, self.several_schedules)
+    }
 }
 
 #[cfg(test)]

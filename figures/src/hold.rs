@@ -12,8 +12,8 @@
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::canvas::{self, Area, DrawResult, Glyph, LegendEntry, Marks, FONT};
-use crate::palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, curriculum_rank, schedule_rank, tactile_label, tactile_rank};
+use crate::canvas::{self, Area, DrawResult, Glyph, LegendEntry, Marks, TactileGrid, FONT};
+use crate::palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, curriculum_rank};
 use crate::{FigureData, FigureError, TrialPoint};
 
 const PANEL_W: u32 = 440;
@@ -36,12 +36,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     if measured.is_empty() {
         return Err(FigureError::NoData);
     }
-    let rows: Vec<(String, String)> =
-        canvas::distinct(&measured, |p| (p.object.clone(), schedule_rank(&p.lr_schedule))).into_iter().map(|(o, (_, s))| (o, s)).collect();
-    let several_objects = canvas::distinct(&measured, |p| p.object.clone()).len() > 1;
-    let several_schedules = canvas::distinct(&measured, |p| p.lr_schedule.clone()).len() > 1;
-    let tactiles: Vec<String> = canvas::distinct(&measured, |p| tactile_rank(&p.tactile)).into_iter().map(|(_, t)| t).collect();
-    let curricula: Vec<String> = canvas::distinct(&measured, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
+    let layout = TactileGrid::of(&measured, |p| [&p.object, &p.lr_schedule, &p.tactile, &p.curriculum]);
+    let (rows, tactiles, curricula) = (&layout.rows, &layout.tactiles, &layout.curricula);
 
     let cols = tactiles.len() as u32;
     let note_h = if unmeasured.is_empty() { 0 } else { NOTE_H };
@@ -62,7 +58,7 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
                 let mut pts: Vec<&TrialPoint> = measured.iter().filter(in_cell).copied().collect();
                 pts.sort_by_key(|p| (curriculum_rank(&p.curriculum), p.trial_id));
                 let left_out = unmeasured.iter().filter(in_cell).count();
-                let caption = canvas::panel_caption(&tactile_label(tactile), object, several_objects, schedule, several_schedules);
+                let caption = layout.caption(tactile, object, schedule);
                 let panel = Panel { caption: &caption, object, schedule, tactile, left_out };
                 draw_panel(&panels[r * cols as usize + c], marks, &panel, &pts)?;
             }

@@ -8,8 +8,8 @@ use std::collections::BTreeMap;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::canvas::{self, arrowhead, diamond, Area, DrawResult, Glyph, LegendEntry, Marks, FONT};
-use crate::palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, curriculum_rank, schedule_rank, tactile_label, tactile_rank};
+use crate::canvas::{self, arrowhead, diamond, Area, DrawResult, Glyph, LegendEntry, Marks, TactileGrid, FONT};
+use crate::palette::{curriculum_colour, curriculum_colour_hex, curriculum_label, curriculum_rank, schedule_rank, tactile_rank};
 use crate::{FigureData, FigureError, TrialPoint};
 
 const PANEL_W: u32 = 480;
@@ -72,12 +72,8 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     if paths.is_empty() {
         return Err(FigureError::NoData);
     }
-    let rows: Vec<(String, String)> =
-        canvas::distinct(&paths, |p| (p.object.clone(), schedule_rank(&p.lr_schedule))).into_iter().map(|(o, (_, s))| (o, s)).collect();
-    let several_objects = canvas::distinct(&paths, |p| p.object.clone()).len() > 1;
-    let several_schedules = canvas::distinct(&paths, |p| p.lr_schedule.clone()).len() > 1;
-    let tactiles: Vec<String> = canvas::distinct(&paths, |p| tactile_rank(&p.tactile)).into_iter().map(|(_, t)| t).collect();
-    let curricula: Vec<String> = canvas::distinct(&paths, |p| curriculum_rank(&p.curriculum)).into_iter().map(|(_, c)| c).collect();
+    let layout = TactileGrid::of(&paths, |p| [&p.object, &p.lr_schedule, &p.tactile, &p.curriculum]);
+    let (rows, tactiles, curricula) = (&layout.rows, &layout.tactiles, &layout.curricula);
 
     let all = paths.iter().flat_map(|p| &p.points);
     let max_rot = all.clone().map(|p| p.rotations).fold(0.0, f64::max);
@@ -104,7 +100,7 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
                 let area = &panels[r * cols as usize + c];
                 let in_panel: Vec<&Path> =
                     paths.iter().filter(|p| &p.object == object && &p.lr_schedule == schedule && &p.tactile == tactile).collect();
-                let caption = canvas::panel_caption(&tactile_label(tactile), object, several_objects, schedule, several_schedules);
+                let caption = layout.caption(tactile, object, schedule);
                 let panel = Panel { caption: &caption, object, schedule, tactile };
                 draw_panel(root, area, marks, &panel, &in_panel, data, x_range.clone(), y_range.clone())?;
             }
