@@ -53,7 +53,9 @@ pub fn train_command(spec: &TrialSpec) -> String {
     words.iter().map(|w| quote(w)).collect::<Vec<_>>().join(" ")
 }
 
-/// A word as a POSIX shell reads it back: bare when it is plain, else in single quotes.
+/// A word as a POSIX shell reads it back: bare when it is plain, else in single quotes. (shlex's
+/// quoter would also quote `=` and `,`, so every `--ppo KEY=VALUE` of the line; after the
+/// command name a POSIX shell reads them as plain characters.)
 fn quote(word: &str) -> String {
     let plain = !word.is_empty() && word.chars().all(|c| c.is_ascii_alphanumeric() || "-_.,:=/+@%".contains(c));
     if plain {

@@ -91,8 +91,14 @@ pub struct TrialSpec {
 impl TrialSpec {
     /// A paper trial: preset curriculum over `episodes`, 1,000 steps per episode, the specification's PPO.
     pub fn paper(curriculum: &str, tactile: TactileMode, object: ObjectSpec, seed: u64, episodes: u32) -> Option<Self> {
-        Some(TrialSpec {
-            curriculum: Curriculum::preset(curriculum, episodes)?,
+        Some(Self::of(Curriculum::preset(curriculum, episodes)?, tactile, object, seed, episodes))
+    }
+
+    /// A trial of any curriculum (its phases should add up to `episodes`) with the paper's
+    /// other defaults, as [`TrialSpec::paper`].
+    pub fn of(curriculum: Curriculum, tactile: TactileMode, object: ObjectSpec, seed: u64, episodes: u32) -> Self {
+        TrialSpec {
+            curriculum,
             tactile,
             object,
             seed,
@@ -106,7 +112,7 @@ impl TrialSpec {
             profile: Profile::Paper,
             variant: String::new(),
             world: SimConfig::default(),
-        })
+        }
     }
 
     /// The same trial under another profile's world and learner.

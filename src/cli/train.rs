@@ -73,30 +73,27 @@ pub struct TrainArgs {
     pub stop_after: Option<u32>,
 }
 
+/// A preset by its id, or the JSON a sweep would carry for one (`{…}`).
+fn preset_or_json<T: serde::de::DeserializeOwned>(text: &str, preset: impl Fn(&str) -> Option<T>, flag: &str, what: &str) -> anyhow::Result<T> {
+    if text.trim_start().starts_with('{') {
+        serde_json::from_str(text).with_context(|| format!("{flag}: not a {what}: {text}"))
+    } else {
+        preset(text).with_context(|| format!("unknown {what} {text:?}"))
+    }
+}
+
 /// Builds the trial a `train` invocation describes.
 fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     let tactile = TactileMode::parse(&a.tactile).with_context(|| format!("unknown tactile mode {:?}", a.tactile))?;
-    let object = match a.object.trim_start().starts_with('{') {
-        true => serde_json::from_str(&a.object).with_context(|| format!("--object: not a ball: {}", a.object))?,
-        false => ObjectSpec::preset(&a.object).with_context(|| format!("unknown object {:?}", a.object))?,
-    };
+    let object = preset_or_json(&a.object, ObjectSpec::preset, "--object", "ball")?;
     let lr_schedule = LrSchedule::parse(&a.lr_schedule).with_context(|| format!("unknown LR schedule {:?}", a.lr_schedule))?;
     if a.episodes < 2 {
         bail!("--episodes must be at least 2 (one per curriculum half)");
     }
     let profile = Profile::parse(&a.profile)
         .with_context(|| format!("unknown profile {:?}; expected one of {:?}", a.profile, Profile::ALL.map(Profile::as_str)))?;
-    let custom: Option<Curriculum> = match a.curriculum.trim_start().starts_with('{') {
-        true => Some(serde_json::from_str(&a.curriculum).with_context(|| format!("--curriculum: not a curriculum: {}", a.curriculum))?),
-        false => None,
-    };
-    let preset = if custom.is_some() { "C1" } else { &a.curriculum };
-    let mut spec = TrialSpec::paper(preset, tactile, object, a.seed, a.episodes)
-        .with_context(|| format!("unknown curriculum {:?}", a.curriculum))?
-        .with_profile(profile);
-    if let Some(c) = custom {
-        spec.curriculum = c;
-    }
+    let curriculum = preset_or_json(&a.curriculum, |id| Curriculum::preset(id, a.episodes), "--curriculum", "curriculum")?;
+    let mut spec = TrialSpec::of(curriculum, tactile, object, a.seed, a.episodes).with_profile(profile);
     if let Some(scales) = &a.lr_phase_scales {
         spec.lr_phase_scales = serde_json::from_str(scales).with_context(|| format!("--lr-phase-scales: not a JSON list of numbers: {scales}"))?;
     }
