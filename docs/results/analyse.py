@@ -48,9 +48,9 @@ def main():
         }
         for m in METRICS:
             v = mean([e.get(m) for e in last]) if len(last) == LAST else None
-            row[f"{m}_last{LAST}"] = None if v is None else round(v, 4)
+            row[f"{m}_last{LAST}"] = v  # full precision: a rerun's mean must equal it exactly
         row["commit"] = commit
-        row["command"] = trial["train_command"] + f" --out c{t['curriculum']}-{t['tactile']}-s{t['seed']}.csv"
+        row["command"] = trial["train_command"] + f" --out {t['curriculum']}-{t['tactile']}-{t['object']}-s{t['seed']}-{t['lr_schedule']}.csv"
         rows.append(row)
     rows.sort(key=lambda r: (r["object"], r["curriculum"], r["tactile"], r["seed"], r["lr_schedule"]))
     with open(f"{out}/trials.csv", "w", newline="") as f:
