@@ -173,6 +173,13 @@ def seeds_text(n):
     return f"≈ {n} seeds per cell for 80 % power" + (" (more than the paper's 60: not detectable)" if n > 60 else "")
 
 
+def reverse_note(tests, label, key="mean_difference"):
+    """"; the reverse for …" naming the one-sided tests whose 95 % interval lies wholly on the
+    other side of 0 (a claim contradicted there, not merely undecided)."""
+    rev = [label(t) for t in tests if t["ci95"][1] < 0]
+    return f"; the reverse (95 % interval below 0) for {', '.join(rev)}" if rev else ""
+
+
 def fmt_p(p):
     return "< 0.0001" if p < 1e-4 else f"{p:.4f}"
 
@@ -358,6 +365,7 @@ def claim_d(core, seeds):
         t["p_holm"] = q
     per_mode = {m: all(t["p_holm"] < ALPHA for t in tests if t["tactile"] == m) for m in MODES}
     verdict = "holds in " + " and ".join(MODE_NAME[m] for m in MODES if per_mode[m]) if any(per_mode.values()) else f"not decided at n = {len(seeds)}"
+    verdict += reverse_note(tests, lambda t: f"{MODE_NAME[t['tactile']]} {t['curriculum']}")
     effect = "; ".join(f"{MODE_NAME[t['tactile']]} {t['curriculum']} − C2: {t['mean_difference']:+.2f} [{t['ci95'][0]:+.2f}, {t['ci95'][1]:+.2f}] turns"
                        + ("" if t["p_holm"] < ALPHA else f" ({seeds_text(t['seeds_for_power'])})") for t in tests)
     return {"tests": tests, "verdict": verdict, "effect": effect, "p": ", ".join(f"{t['tactile']} {t['curriculum']} {fmt_p(t['p_holm'])}" for t in tests),
@@ -417,6 +425,7 @@ def claim_f(core, seeds):
         t["p_holm"] = q
     held = [t["p_holm"] < ALPHA for t in tests]
     verdict = "holds" if all(held) else ("holds for " + ", ".join(t["curriculum"] for t, h in zip(tests, held) if h) if any(held) else f"not decided at n = {len(seeds)}")
+    verdict += reverse_note(tests, lambda t: t["curriculum"])
     effect = "; ".join(f"{t['curriculum']} {t['direction'].replace('3d', '3D').replace('none', 'None')}: {t['mean_difference']:+.1f} [{t['ci95'][0]:+.1f}, {t['ci95'][1]:+.1f}] points"
                        + ("" if t["p_holm"] < ALPHA else f" ({seeds_text(t['seeds_for_power'])})") for t in tests)
     return {"tests": tests, "verdict": verdict, "effect": effect, "p": ", ".join(f"{t['curriculum']} {fmt_p(t['p_holm'])}" for t in tests),
@@ -438,6 +447,7 @@ def claim_g(core, seeds):
         t["p_holm"] = q
     held = [t["p_holm"] < ALPHA for t in tests]
     verdict = "holds" if all(held) else ("holds for " + ", ".join(t["curriculum"] for t, h in zip(tests, held) if h) if any(held) else f"not decided at n = {len(seeds)}")
+    verdict += reverse_note(tests, lambda t: t["curriculum"])
     unit = {"lift": "points", "rot": "turns"}
     effect = "; ".join(f"{t['curriculum']} {METRIC_NAME[t['metric']]}: None − 3D gap {t['gap_early']:+.2f} at 1,001–1,100, {t['gap_late']:+.2f} at 1,901–2,000; "
                        f"shrinks by {t['shrink']:+.2f} [{t['ci95'][0]:+.2f}, {t['ci95'][1]:+.2f}] {unit[t['metric']]}"
