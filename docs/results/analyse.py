@@ -1,19 +1,25 @@
 #!/usr/bin/env python3
-"""One study's tables and figures, read from the coordinator that ran it.
+"""The studies' tables, figures and claim table, read from the coordinator that ran them.
 
-Usage: analyse.py URL SWEEP_NAME_PREFIX OUT_DIR COMMIT
+Usage: analyse.py URL COMMIT [STUDY ...]
 
-Writes OUT_DIR/trials.csv (one row per trial: its factors, the means of its last 100 episodes,
+For each study folder beside this script (default: every folder with a `sweep.json`), finds the
+sweep of the same name on the coordinator and writes, in the folder, trials.csv (one row per trial: its factors, the means of its last 100 episodes,
 the commit whose binary ran it and the `waddington train` line that reruns it, from the
 coordinator's `train_command`), OUT_DIR/summary.json (the coordinator's summary) and the
-coordinator's figures as OUT_DIR/<name>.svg. COMMIT is the build the workers ran (the service
-does not record it). Standard library only.
+coordinator's figures as <name>.svg; a study not on the coordinator is skipped. Then the claim
+table (claims.py: claims.md and claims.json here). COMMIT is the build the workers ran (the
+service does not record it). The claim table needs numpy and scipy; the rest only the standard
+library.
 """
 
 import csv
 import json
+import os
 import sys
 import urllib.request
+
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 FIGURES = ("waddington", "joint", "reward-boxplots", "violins", "scheduler", "hold")
 LAST = 100
@@ -30,9 +36,13 @@ def mean(xs):
     return sum(xs) / len(xs) if xs else None
 
 
-def main():
-    base, prefix, out, commit = sys.argv[1].rstrip("/"), sys.argv[2], sys.argv[3], sys.argv[4]
-    sweep = next(s for s in get(f"{base}/api/sweeps")["sweeps"] if s["name"].startswith(prefix))
+def study(base, out, commit):
+    with open(os.path.join(out, "sweep.json")) as f:
+        name = json.load(f)["name"]
+    sweep = next((s for s in get(f"{base}/api/sweeps")["sweeps"] if s["name"] == name), None)
+    if sweep is None:
+        print(f"{out}: no sweep named {name!r} on this coordinator; skipped")
+        return
     sid = sweep["id"]
     rows = []
     for t in get(f"{base}/api/sweeps/{sid}/trials")["trials"]:
@@ -68,6 +78,16 @@ def main():
         with open(f"{out}/{name}.svg", "w") as f:
             f.write(svg)
     print(f"{len(rows)} trials of sweep {sid} ({sweep['name']}) -> {out}")
+
+
+def main():
+    base, commit = sys.argv[1].rstrip("/"), sys.argv[2]
+    names = sys.argv[3:] or sorted(d for d in os.listdir(HERE) if os.path.isfile(os.path.join(HERE, d, "sweep.json")))
+    for name in names:
+        study(base, os.path.join(HERE, name), commit)
+    sys.argv = [os.path.join(HERE, "claims.py"), base, HERE]
+    import claims
+    claims.main()
 
 
 if __name__ == "__main__":

@@ -4,8 +4,8 @@ coordinator that ran them, by the tests fixed in claims-plan.md.
 
 Usage: claims.py URL OUT_DIR [--core PREFIX] [--scheduler PREFIX] [--balls PREFIX]
 
-URL is the coordinator; each PREFIX starts the name of a study's sweep (defaults: the
-definitions under docs/results/). Writes OUT_DIR/claims.md (one row per claim: the paper's
+URL is the coordinator; each PREFIX starts the name of a study's sweep (defaults: the names in
+the studies' sweep.json files beside this script). Writes OUT_DIR/claims.md (one row per claim: the paper's
 words, the test, the effect size with its interval, the p-value, the verdict) and
 OUT_DIR/claims.json (every number behind it). A study not found, or with trials still
 running, is reported as such; its claims are "not decided" until it has finished.
@@ -15,6 +15,7 @@ Needs numpy and scipy (`pip install numpy scipy`).
 import argparse
 import json
 import math
+import os
 import urllib.request
 
 import numpy as np
@@ -481,13 +482,19 @@ def claim_h(core, balls):
             "test": "per ball, the ordering of C1, C3, C5 by mean final lift and by mean final rotations; Kendall's τ against O1's"}
 
 
+def sweep_name(study):
+    """The name in docs/results/STUDY/sweep.json (the study's definition as run)."""
+    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), study, "sweep.json")) as f:
+        return json.load(f)["name"]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("url")
     ap.add_argument("out")
-    ap.add_argument("--core", default="O1 core, lift-kl profile, seeds 1-10")
-    ap.add_argument("--scheduler", default="Scheduler comparison, C5 No-tactile, lift-kl")
-    ap.add_argument("--balls", default="Four balls, C1/C3/C5, lift-kl")
+    ap.add_argument("--core", default=sweep_name("core-o1"))
+    ap.add_argument("--scheduler", default=sweep_name("scheduler"))
+    ap.add_argument("--balls", default=sweep_name("balls"))
     ap.add_argument("--partial", action="store_true", help="test the finished trials of unfinished studies too (to check the script; not for the page)")
     args = ap.parse_args()
     base = args.url.rstrip("/")
