@@ -1,6 +1,8 @@
 # One image for both services: `waddington serve` (coordinator) and `waddington work` (worker).
 FROM rust:1.95-bookworm AS build
 WORKDIR /src
+# The context keeps .git (not in .dockerignore), so worker/build.rs names the commit in the
+# binary; a context without it builds too, its commit "unknown".
 COPY . .
 RUN cargo build --release --locked --bin waddington
 

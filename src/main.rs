@@ -6,7 +6,7 @@ mod cli;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "waddington", version, about = "Curriculum studies of dexterous manipulation: simulator, PPO, coordinator and workers")]
+#[command(name = "waddington", version = worker::BUILD, about = "Curriculum studies of dexterous manipulation: simulator, PPO, coordinator and workers")]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -159,7 +159,7 @@ impl Coordinator {
 
     /// Adds the worker's name and build (what the coordinator lists in `GET /api/workers`).
     fn identify<B>(&self, r: ureq::RequestBuilder<B>) -> ureq::RequestBuilder<B> {
-        let r = r.header(BUILD_HEADER, env!("CARGO_PKG_VERSION"));
+        let r = r.header(BUILD_HEADER, crate::BUILD);
         match &self.name {
             Some(name) => r.header(WORKER_HEADER, name),
             None => r,
