@@ -511,7 +511,16 @@ paths:
                       checkpoint_episode: {type: [integer, 'null']}
                       switch_episodes: {type: array, items: {type: integer}, description: 'episodes done at each curriculum switch the trial has made so far (an adaptive phase''s replayed over its rows with the worker''s rule; the CSV''s c_r, c_l change on the next row)'}
                       train_command: {type: string, description: 'the `waddington train …` line (POSIX-shell quoted) that runs this trial again locally and writes the same rows bit for bit on the same build: the profile, then only the world and PPO fields that differ from it, a custom curriculum or ball as JSON'}
-                    required: [spec, switch_episodes, train_command]
+                      builds:
+                        type: array
+                        description: 'the builds of the workers that stored the trial''s episode rows (each lease''s, from its claim''s `X-Waddington-Build`), in the order they began storing: one for a trial run by one build, two when another build resumed it; a branch (`fork_parent`, `started_from`) lists first the builds of the rows it copied. Empty before any row is stored. Rows stored before builds were recorded, or by a worker that sent no header, count as a build with neither field'
+                        items:
+                          type: object
+                          required: [version, commit]
+                          properties:
+                            version: {type: [string, 'null'], description: 'the worker''s version (`0.1.0`); null when unknown'}
+                            commit: {type: [string, 'null'], description: 'the git commit the worker was built from (40 hex digits, `-dirty` when a tracked source file differed from it); null when unknown: built without git, or a worker from before commits were sent (its header is the version alone)'}
+                    required: [spec, switch_episodes, train_command, builds]
         '404': {$ref: '#/components/responses/Error'}
         '400': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
@@ -659,7 +668,7 @@ paths:
                         name: {type: string}
                         slots: {type: array, items: {type: integer}}
                         protocol: {type: [integer, 'null'], description: its lease-protocol version (X-Waddington-Protocol)}
-                        build: {type: [string, 'null'], description: its build's version (X-Waddington-Build)}
+                        build: {type: [string, 'null'], description: 'its build (X-Waddington-Build): `<version>+<commit>`, or the version alone from builds before commits were sent'}
                         trials:
                           type: array
                           items:
@@ -694,6 +703,11 @@ paths:
           required: false
           description: the worker's lease-protocol version; the worker of this build sends 2
           schema: {type: integer, minimum: 0, maximum: 4294967295}
+        - name: X-Waddington-Build
+          in: header
+          required: false
+          description: 'the worker''s build, `<version>+<commit>` (`0.1.0+<40 hex digits>`, `-dirty` when its tree differed from the commit, `unknown` for a commit built without git); the version alone from older builds, still accepted. The lease keeps it: the trial''s `builds` (`GET /api/trials/{id}`) are its leases'' that stored rows. At most 128 printable characters; otherwise ignored'
+          schema: {type: string}
       requestBody:
         required: true
         content:

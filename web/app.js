@@ -1075,6 +1075,8 @@ async function viewTrial(id, gen) {
           trial.state === "done" ? null : h("span", {}, " (uploaded at the trial's end)")),
         trial.train_command ? h("p", { class: "muted run-locally" }, "Run it again locally (the same rows on the same build): ",
           h("code", { id: "trial-command" }, trial.train_command)) : null,
+        (trial.builds || []).length ? h("p", { class: "muted builds" }, "Its rows were written by the build of commit ",
+          h("code", { id: "trial-builds" }, trial.builds.map((b) => b.commit || (b.version ? `unknown (version ${b.version})` : "unknown")).join(", then "))) : null,
         trial.fail_reason ? h("div", { class: "error-box" }, `Failed: ${trial.fail_reason}`) : null),
       eps.episodes.length === 0
         ? h("p", { class: "muted" }, "No episodes stored yet.")

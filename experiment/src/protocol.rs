@@ -30,9 +30,31 @@ pub const OLDEST_WORKER_PROTOCOL: u32 = 2;
 pub const PROTOCOL_HEADER: &str = "x-waddington-protocol";
 
 /// Request headers a worker also sends on every lease call: its name (as in its claims) and
-/// its build's version, so the coordinator can list its workers (`GET /api/workers`).
+/// its build ([`Build`]), so the coordinator can list its workers (`GET /api/workers`) and
+/// record, per trial, the builds that stored its rows (the claim's header is the lease's).
 pub const WORKER_HEADER: &str = "x-waddington-worker";
 pub const BUILD_HEADER: &str = "x-waddington-build";
+
+/// A worker's build as its [`BUILD_HEADER`] names it: `<version>+<commit>` (semver build
+/// metadata; the commit is git's, `-dirty` when the tree differed from it, "unknown" when built
+/// without git), or the version alone from builds before the commit was sent. Both fields are
+/// None when no header was sent (or the rows predate builds being recorded).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Build {
+    pub version: Option<String>,
+    pub commit: Option<String>,
+}
+
+impl Build {
+    /// Reads a [`BUILD_HEADER`] value; the empty string is no header.
+    pub fn parse(header: &str) -> Build {
+        let known = |s: &str| Some(s.trim().to_string()).filter(|s| !s.is_empty() && s != "unknown");
+        match header.split_once('+') {
+            Some((version, commit)) => Build { version: known(version), commit: known(commit) },
+            None => Build { version: known(header), commit: None },
+        }
+    }
+}
 
 /// Whether a coordinator of this build leases to a worker speaking `worker` (None: a worker
 /// from before versions, which sends no header: protocol 1).
@@ -304,6 +326,15 @@ mod tests {
         assert!(accepts_worker_protocol(Some(PROTOCOL_VERSION)));
         assert!(!accepts_worker_protocol(None));
         assert!(!accepts_worker_protocol(Some(PROTOCOL_VERSION + 1)));
+    }
+
+    #[test]
+    fn a_build_header_names_its_version_and_commit_and_an_old_one_its_version_alone() {
+        let some = |s: &str| Some(s.to_string());
+        assert_eq!(Build::parse("0.1.0+4f6d3a8d-dirty"), Build { version: some("0.1.0"), commit: some("4f6d3a8d-dirty") });
+        assert_eq!(Build::parse("0.1.0"), Build { version: some("0.1.0"), commit: None }, "a worker from before commits were sent");
+        assert_eq!(Build::parse("0.1.0+unknown"), Build { version: some("0.1.0"), commit: None }, "built without git");
+        assert_eq!(Build::parse(""), Build { version: None, commit: None }, "no header");
     }
 
     #[test]

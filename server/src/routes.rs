@@ -385,6 +385,7 @@ pub async fn trial(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> 
     let parsed: experiment::TrialSpec = serde_json::from_value(spec.clone()).map_err(|e| ApiError::Internal(format!("stored spec: {e}")))?;
     v["switch_episodes"] = json!(state.store.switches_of(TrialId(id), &parsed, row.episodes_stored).await?);
     v["train_command"] = json!(experiment::command::train_command(&parsed));
+    v["builds"] = json!(state.store.builds_of(TrialId(id)).await?);
     v["spec"] = spec;
     v["fail_reason"] = json!(row.fail_reason);
     Ok(Json(v))
@@ -550,8 +551,9 @@ pub async fn claim_lease(
     if req.slot > 1023 {
         return Err(ApiError::field("slot", format!("must be 0 to 1023, got {}", req.slot)));
     }
-    let (grant, expired) = state.store.claim_as(&req.worker, req.slot, protocol.unwrap_or(OLDEST_WORKER_PROTOCOL), now_s()).await?;
-    state.events.workers.contact(&req.worker, Some(req.slot), protocol, worker_headers(&headers).1.as_deref(), now_s());
+    let build = worker_headers(&headers).1;
+    let (grant, expired) = state.store.claim_as(&req.worker, req.slot, protocol.unwrap_or(OLDEST_WORKER_PROTOCOL), build.as_deref(), now_s()).await?;
+    state.events.workers.contact(&req.worker, Some(req.slot), protocol, build.as_deref(), now_s());
     for c in &expired {
         state.events.trial_changed(c, None);
     }

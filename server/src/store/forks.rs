@@ -55,15 +55,25 @@ impl Store {
         Ok(())
     }
 
-    /// Makes `source`'s rows and replays up to `episode` the branch's, sets its counters and
-    /// latest row from them and marks it forked (its checkpoint and summary points are the
-    /// caller's: a fork copies the parent's, a start from another sweep rebuilds them).
+    /// Makes `source`'s rows, their builds and replays up to `episode` the branch's, sets its
+    /// counters and latest row from them and marks it forked (its checkpoint and summary points
+    /// are the caller's: a fork copies the parent's, a start from another sweep rebuilds them).
     pub(super) async fn adopt_prefix(&self, tx: &mut WriteTx, branch: TrialId, source: TrialId, episode: u32, now: f64) -> StoreResult<()> {
         let columns = episode_columns();
         let copy_rows = format!(
             "INSERT INTO episodes (trial_id, {columns}) SELECT ?1, {columns} FROM episodes WHERE trial_id = ?2 AND episode <= ?3 ON CONFLICT DO NOTHING"
         );
         sqlx::query(&copy_rows).bind(branch).bind(source).bind(episode as i64).execute(&mut **tx).await?;
+        // The builds that stored those rows: the source's that began at or before the boundary.
+        sqlx::query(
+            "INSERT INTO trial_builds (trial_id, build, first_episode) SELECT ?1, build, first_episode FROM trial_builds
+             WHERE trial_id = ?2 AND first_episode <= ?3 ON CONFLICT DO NOTHING",
+        )
+        .bind(branch)
+        .bind(source)
+        .bind(episode as i64)
+        .execute(&mut **tx)
+        .await?;
         sqlx::query(
             "INSERT INTO replays (trial_id, episode, lift_success_pct, rotations, mean_lift_mm, frames, replay, created_at)
              SELECT ?1, episode, lift_success_pct, rotations, mean_lift_mm, frames, replay, ?4 FROM replays

@@ -139,7 +139,7 @@ impl Store {
         let lease = self.current_lease(tx, job.lease_id, &job.token, now).await?;
         validate_batch(batch, lease.episodes as u32)?;
 
-        let mut inserted = 0u64;
+        let (mut inserted, mut first_inserted) = (0u64, None::<i64>);
         let insert_episodes = format!("INSERT INTO episodes (trial_id, {}) ", episode_columns());
         for chunk in batch.chunks(INSERT_CHUNK) {
             let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(&insert_episodes);
@@ -150,8 +150,20 @@ impl Store {
                     b.push_bind(Some(*v).filter(|v| !v.is_nan()));
                 }
             });
-            q.push(" ON CONFLICT DO NOTHING");
-            inserted += q.build().execute(&mut **tx).await?.rows_affected();
+            q.push(" ON CONFLICT DO NOTHING RETURNING episode");
+            let new: Vec<i64> = q.build_query_scalar().fetch_all(&mut **tx).await?;
+            inserted += new.len() as u64;
+            first_inserted = new.into_iter().chain(first_inserted).min();
+        }
+
+        if let Some(first) = first_inserted {
+            // The lease's build stored rows of this trial; the first time, from `first` on.
+            sqlx::query("INSERT INTO trial_builds (trial_id, build, first_episode) VALUES (?, ?, ?) ON CONFLICT DO NOTHING")
+                .bind(lease.trial_id)
+                .bind(&lease.build)
+                .bind(first)
+                .execute(&mut **tx)
+                .await?;
         }
 
         let every = lease.point_every.max(1) as u32;

@@ -63,6 +63,8 @@ pub(super) struct CurrentLease {
     pub cell: i64,
     /// Unix seconds.
     pub expires_at: f64,
+    /// The claiming worker's `X-Waddington-Build` ('' when it sent none).
+    pub build: String,
 }
 
 #[derive(sqlx::FromRow)]
@@ -77,6 +79,7 @@ struct LeaseRecord {
     trial_lease: Option<LeaseId>,
     point_every: i64,
     cell: i64,
+    build: Option<String>,
 }
 
 /// How a worker ends a lease other than by completing it.
@@ -125,16 +128,24 @@ struct AttemptEnd {
 }
 
 impl Store {
-    /// [`Store::claim_as`] for a worker of this build's protocol.
+    /// [`Store::claim_as`] for a worker of this build's protocol that names no build.
     pub async fn claim(&self, worker: &str, slot: u32, now: f64) -> StoreResult<(Option<LeaseGrant>, Vec<TrialChange>)> {
-        self.claim_as(worker, slot, experiment::protocol::PROTOCOL_VERSION, now).await
+        self.claim_as(worker, slot, experiment::protocol::PROTOCOL_VERSION, None, now).await
     }
 
     /// Claims the next queued trial for `worker`'s `slot` (skipping trials this worker refused
     /// and those that need a newer lease protocol than the worker's `protocol`), or None when
-    /// nothing is queued. Leases that expired meanwhile are requeued first; their changes come
-    /// back too.
-    pub async fn claim_as(&self, worker: &str, slot: u32, protocol: u32, now: f64) -> StoreResult<(Option<LeaseGrant>, Vec<TrialChange>)> {
+    /// nothing is queued; the lease keeps the worker's `build` (its `X-Waddington-Build`), which
+    /// the rows it stores are recorded under. Leases that expired meanwhile are requeued first;
+    /// their changes come back too.
+    pub async fn claim_as(
+        &self,
+        worker: &str,
+        slot: u32,
+        protocol: u32,
+        build: Option<&str>,
+        now: f64,
+    ) -> StoreResult<(Option<LeaseGrant>, Vec<TrialChange>)> {
         let mut tx = self.begin_immediate().await?;
         let changes = self.expire_stale_in(&mut tx, now).await?;
         let next: Option<QueuedTrial> = sqlx::query_as(
@@ -157,7 +168,7 @@ impl Store {
         let token = new_token();
         let expires_at = now + self.policy.ttl_s;
         let lease_id: LeaseId = sqlx::query_scalar(
-            "INSERT INTO leases (trial_id, token, worker, slot, state, created_at, expires_at) VALUES (?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            "INSERT INTO leases (trial_id, token, worker, slot, state, created_at, expires_at, build) VALUES (?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
         )
         .bind(t.id)
         .bind(&token)
@@ -166,6 +177,7 @@ impl Store {
         .bind(LeaseState::Active)
         .bind(now)
         .bind(expires_at)
+        .bind(build)
         .fetch_one(&mut *tx)
         .await?;
         sqlx::query("UPDATE trials SET state = ?, lease_id = ?, worker = ?, slot = ?, updated_at = ? WHERE id = ?")
@@ -224,7 +236,7 @@ impl Store {
     /// or on a read connection).
     pub(super) async fn current_lease(&self, conn: &mut SqliteConnection, lease_id: LeaseId, token: &str, now: f64) -> StoreResult<CurrentLease> {
         let row: Option<LeaseRecord> = sqlx::query_as(
-            "SELECT l.trial_id, l.token, l.state, l.expires_at, t.sweep_id, t.episodes, t.lease_id AS trial_lease, s.point_every, t.cell
+            "SELECT l.trial_id, l.token, l.state, l.expires_at, l.build, t.sweep_id, t.episodes, t.lease_id AS trial_lease, s.point_every, t.cell
              FROM leases l JOIN trials t ON t.id = l.trial_id JOIN sweeps s ON s.id = t.sweep_id WHERE l.id = ?",
         )
         .bind(lease_id)
@@ -254,6 +266,7 @@ impl Store {
             point_every: l.point_every,
             cell: l.cell,
             expires_at: l.expires_at,
+            build: l.build.unwrap_or_default(),
         })
     }
 

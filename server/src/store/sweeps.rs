@@ -386,7 +386,9 @@ impl Store {
             Some(_) => {}
         }
         let mut episodes = 0;
-        for (table, column) in [("episodes", "trial_id"), ("replays", "trial_id"), ("checkpoints", "trial_id"), ("leases", "trial_id")] {
+        for (table, column) in
+            [("episodes", "trial_id"), ("trial_builds", "trial_id"), ("replays", "trial_id"), ("checkpoints", "trial_id"), ("leases", "trial_id")]
+        {
             let r = sqlx::query(&format!("DELETE FROM {table} WHERE {column} IN (SELECT id FROM trials WHERE sweep_id = ?)"))
                 .bind(id)
                 .execute(&mut *tx)

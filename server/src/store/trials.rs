@@ -1,5 +1,6 @@
 //! Reads of trials and their episode rows.
 
+use experiment::protocol::Build;
 use experiment::EpisodeMetrics;
 use serde::Serialize;
 
@@ -76,6 +77,16 @@ impl Store {
         let t: TrialWithSpec =
             sqlx::query_as(&sql).bind(id).fetch_optional(&self.reads).await?.ok_or_else(|| StoreError::NotFound(format!("trial {id}")))?;
         Ok((t.row, serde_json::from_str(&t.spec).unwrap_or(serde_json::Value::Null)))
+    }
+
+    /// The builds that stored the trial's rows, in the order they began (a resumed trial's
+    /// first build, then the one that resumed it); unknown builds have neither field.
+    pub async fn builds_of(&self, id: TrialId) -> StoreResult<Vec<Build>> {
+        let builds: Vec<String> = sqlx::query_scalar("SELECT build FROM trial_builds WHERE trial_id = ? ORDER BY first_episode, build")
+            .bind(id)
+            .fetch_all(&self.reads)
+            .await?;
+        Ok(builds.iter().map(|b| Build::parse(b)).collect())
     }
 
     /// Every stored episode of one trial, in order.

@@ -1209,3 +1209,44 @@ fn a_repeated_field_in_a_worker_call_is_refused() {
     let (st, v) = s.send("POST", "/api/leases", &[], "application/json", br#"{"worker": "a", "worker": "b", "slot": 0}"#);
     assert_eq!((st, v["code"].as_str()), (400, Some("malformed_json")), "{v}");
 }
+
+/// A trial reports the build each of its leases' claims named, for the leases that stored rows:
+/// one build, then a second when another build resumes it (a lease that stores nothing adds
+/// none); a worker that sends its version alone (older builds) or no header is still leased,
+/// and its rows' build is reported as far as it is known.
+#[test]
+fn a_trial_lists_the_builds_that_stored_its_rows_in_order_and_old_headers_still_claim() {
+    let s = TestServer::start();
+    create_tiny(&s);
+    let (a, b, c) = (format!("0.1.0+{}", "a".repeat(40)), format!("0.1.0+{}-dirty", "b".repeat(40)), format!("0.1.0+{}", "c".repeat(40)));
+    let rows = |r: std::ops::RangeInclusive<u32>| json!({"episodes": r.map(|e| episode(e, 1.0, 10.0, 0.5, -300.0)).collect::<Vec<_>>()});
+    let builds = |trial: i64| s.get(&format!("/api/trials/{trial}"), &[]).1["builds"].clone();
+    let claim = |build: Option<&str>, worker: &str| {
+        let headers: Vec<(&str, &str)> = build.map(|b| ("x-waddington-build", b)).into_iter().collect();
+        let (lease, token, grant) = s.claim(&headers, worker, 0).expect("a queued trial");
+        (lease, token, grant["trial"]["id"].as_i64().unwrap(), grant["episodes_stored"].as_i64().unwrap())
+    };
+    let release = |lease: i64, token: &str| assert_eq!(s.post(&format!("/api/leases/{lease}/release"), &lease_hdr(token), &json!({})).0, 200);
+
+    let (lease, token, trial, _) = claim(Some(&a), "host-a");
+    assert_eq!(builds(trial), json!([]), "no rows, no build");
+    assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &rows(1..=3)).0, 200);
+    assert_eq!(builds(trial), json!([{"version": "0.1.0", "commit": "a".repeat(40)}]));
+    release(lease, &token);
+    let (lease, token, again, _) = claim(Some(&c), "host-c");
+    assert_eq!(again, trial, "the released trial is first in the queue");
+    release(lease, &token);
+    let (lease, token, again, stored) = claim(Some(&b), "host-b");
+    assert_eq!((again, stored), (trial, 3));
+    assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &rows(4..=6)).0, 200);
+    assert_eq!(s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({})).0, 200);
+    let both = json!([{"version": "0.1.0", "commit": "a".repeat(40)}, {"version": "0.1.0", "commit": format!("{}-dirty", "b".repeat(40))}]);
+    assert_eq!(builds(trial), both, "the first build, then the one that resumed it; not the one that stored nothing");
+
+    for (header, reported) in [(Some("0.1.0"), json!([{"version": "0.1.0", "commit": null}])), (None, json!([{"version": null, "commit": null}]))] {
+        let (lease, token, other, _) = claim(header, "host-old");
+        assert_ne!(other, trial);
+        assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &rows(1..=2)).0, 200);
+        assert_eq!(builds(other), reported, "header {header:?}");
+    }
+}

@@ -782,6 +782,52 @@ fn branches_wait_for_the_parents_checkpoint_at_the_boundary_then_start_from_a_co
     });
 }
 
+/// The commits of the builds that stored trial `id`'s rows, in order.
+async fn commits(s: &Store, id: server::store::TrialId) -> Vec<String> {
+    s.builds_of(id).await.unwrap().into_iter().map(|b| b.commit.unwrap_or_default()).collect()
+}
+
+/// A forking sweep whose parent stores episodes 1..=`first` under build `a`, is released and
+/// resumed by build `b`, which stores up to 8 and then the checkpoint at the boundary (5).
+async fn parent_of_two_builds(s: &Store, first: u32) -> Vec<server::store::TrialRow> {
+    let sw = c345(s, 10, true).await;
+    let rows = |r: std::ops::RangeInclusive<u32>| r.map(|e| metrics(e, e as f64)).collect::<Vec<_>>();
+    let protocol = experiment::protocol::PROTOCOL_VERSION;
+    let a = s.claim_as("a", 0, protocol, Some("0.1.0+a"), 1000.0).await.unwrap().0.unwrap();
+    s.ingest(a.lease.id, &a.lease.token, &rows(1..=first), 1001.0).await.unwrap();
+    s.release(a.lease.id, &a.lease.token, 1002.0).await.unwrap();
+    let b = s.claim_as("b", 0, protocol, Some("0.1.0+b"), 1003.0).await.unwrap().0.unwrap();
+    assert_eq!(b.trial.id, a.trial.id, "the parent is resumed; its branches wait");
+    s.ingest(b.lease.id, &b.lease.token, &rows(first + 1..=8), 1004.0).await.unwrap();
+    assert!(s.put_checkpoint(b.lease.id, &b.lease.token, 5, b"after-5", 1005.0).await.unwrap().stored);
+    let trials = s.trials_of(sw).await.unwrap();
+    assert!(trials[1..].iter().all(|t| t.fork_state.as_deref() == Some("forked")), "{trials:?}");
+    trials
+}
+
+/// A branch's first rows are its parent's, and so are their builds: the parent's builds that
+/// began storing at or before the boundary, then the branch's own.
+#[test]
+fn a_branch_lists_the_builds_of_its_parents_rows_up_to_the_boundary_then_its_own() {
+    rt().block_on(async {
+        let dir = tempfile::tempdir().unwrap();
+        let s = store(&dir).await;
+        let trials = parent_of_two_builds(&s, 3).await;
+        assert_eq!(commits(&s, trials[0].id).await, ["a", "b"]);
+        assert_eq!(commits(&s, trials[1].id).await, ["a", "b"], "b stored episodes 4 and 5 of the prefix");
+        let own = s.claim_as("c", 0, experiment::protocol::PROTOCOL_VERSION, Some("0.1.0+c"), 1006.0).await.unwrap().0.unwrap();
+        assert_eq!(own.trial.id, trials[1].id);
+        s.ingest(own.lease.id, &own.lease.token, &[metrics(6, 6.0)], 1007.0).await.unwrap();
+        assert_eq!(commits(&s, trials[1].id).await, ["a", "b", "c"]);
+
+        let dir = tempfile::tempdir().unwrap();
+        let s = store(&dir).await;
+        let trials = parent_of_two_builds(&s, 6).await;
+        assert_eq!(commits(&s, trials[0].id).await, ["a", "b"]);
+        assert_eq!(commits(&s, trials[1].id).await, ["a"], "b began past the boundary");
+    });
+}
+
 #[test]
 fn branches_whose_parent_passes_or_ends_without_the_boundarys_checkpoint_run_whole() {
     let dir = tempfile::tempdir().unwrap();
