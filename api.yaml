@@ -701,7 +701,7 @@ paths:
         - name: X-Waddington-Protocol
           in: header
           required: false
-          description: the worker's lease-protocol version; the worker of this build sends 2
+          description: the worker's lease-protocol version; the worker of this build sends 3
           schema: {type: integer, minimum: 0, maximum: 4294967295}
         - name: X-Waddington-Build
           in: header

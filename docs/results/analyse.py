@@ -8,8 +8,9 @@ sweep of the same name on the coordinator and writes, in the folder, trials.csv 
 the commit whose binary ran it and the `waddington train` line that reruns it, from the
 coordinator's `train_command`), OUT_DIR/summary.json (the coordinator's summary) and the
 coordinator's figures as <name>.svg; a study not on the coordinator is skipped. Then the claim
-table (claims.py: claims.md and claims.json here). COMMIT is the build the workers ran (the
-service does not record it). The claim table needs numpy and scipy; the rest only the standard
+table (claims.py: claims.md and claims.json here). A row's `commit` is the service's record of
+the builds that stored its rows (`builds` of GET /api/trials/{id}); COMMIT stands in for trials
+whose rows were stored before the service kept that record. The claim table needs numpy and scipy; the rest only the standard
 library.
 """
 
@@ -59,7 +60,10 @@ def study(base, out, commit):
         for m in METRICS:
             v = mean([e.get(m) for e in last]) if len(last) == LAST else None
             row[f"{m}_last{LAST}"] = v  # full precision: a rerun's mean must equal it exactly
-        row["commit"] = commit
+        # The service's record of the builds that stored the rows (coordinators from migration
+        # 0013 on); for rows stored before it, the commit given on the command line.
+        commits = [b.get("commit") for b in trial.get("builds", [])]
+        row["commit"] = " ".join(c for c in commits if c) if commits and all(commits) else commit
         row["command"] = trial["train_command"] + f" --out {t['curriculum']}-{t['tactile']}-{t['object']}-s{t['seed']}-{t['lr_schedule']}.csv"
         rows.append(row)
     rows.sort(key=lambda r: (r["object"], r["curriculum"], r["tactile"], r["seed"], r["lr_schedule"]))
