@@ -304,8 +304,12 @@ def claim_b(core, seeds):
             cells.append({"curriculum": c, "metric": metric, "mean_none_minus_3d": m, "ci90": [lo, hi], "p_tost": p_tost, "equivalent": equiv, "seeds_for_power": need})
             all_equiv &= equiv
     verdict = "holds in every curriculum" if all_equiv else "equivalent in " + (", ".join(f"{x['curriculum']} {x['metric']}" for x in cells if x["equivalent"]) or "no cell")
+    def undecided(x):
+        if np.isfinite(x["seeds_for_power"]):
+            return f" ({seeds_text(x['seeds_for_power'])})"
+        return " (the observed difference is beyond the margin: not equivalent at any number of seeds unless it shrinks)"
     effect = "; ".join(f"{x['curriculum']} {x['metric']}: {x['mean_none_minus_3d']:+.1f} [{x['ci90'][0]:+.1f}, {x['ci90'][1]:+.1f}]"
-                       + ("" if x["equivalent"] else f" ({seeds_text(x['seeds_for_power'])})") for x in cells)
+                       + ("" if x["equivalent"] else undecided(x)) for x in cells)
     return {"tests": cells, "verdict": verdict, "effect": "None − 3D, mean and 90 % interval: " + effect,
             "p": "TOST p per cell: " + ", ".join(f"{x['curriculum']} {x['metric']} {fmt_p(x['p_tost'])}" for x in cells),
             "test": f"per curriculum, paired by seed, TOST on No-tactile − 3D-force; margins ±{MARGIN['lift']:.0f} points of lift success, ±{MARGIN['rot']:.1f} turn"}
@@ -392,12 +396,16 @@ def saturation_episode(t, metric, first, last):
 def claim_e(core):
     groups = {}
     for t in core.trials:
-        # Phases from the rows' reward weights: episodes 1-1,000 and 1,001-2,000.
+        # Phases from the rows' reward weights: episodes 1-1,000 and 1,001-2,000. C4's and C5's
+        # first phases are C3's rows (the same computation, forked): counted once, as "C3–C5".
         for phase, (first, last) in enumerate(((1, SWITCH), (SWITCH + 1, len(t.lift))), start=1):
+            if phase == 1 and t.curriculum in ("C4", "C5"):
+                continue
+            label = "C3–C5" if phase == 1 and t.curriculum == "C3" else t.curriculum
             for metric, weight in (("lift", t.c_l[first - 1]), ("rot", t.c_r[first - 1])):
                 if weight <= 0:
                     continue
-                groups.setdefault((t.curriculum, phase, metric), []).append(saturation_episode(t, metric, first, last))
+                groups.setdefault((label, phase, metric), []).append(saturation_episode(t, metric, first, last))
     rows = []
     for (c, phase, metric), eps in sorted(groups.items()):
         learnt = [e for e in eps if e is not None]
@@ -451,10 +459,11 @@ def claim_g(core, seeds):
     verdict += reverse_note(tests, lambda t: t["curriculum"])
     unit = {"lift": "points", "rot": "turns"}
     effect = "; ".join(f"{t['curriculum']} {METRIC_NAME[t['metric']]}: None − 3D gap {t['gap_early']:+.2f} at 1,001–1,100, {t['gap_late']:+.2f} at 1,901–2,000; "
-                       f"shrinks by {t['shrink']:+.2f} [{t['ci95'][0]:+.2f}, {t['ci95'][1]:+.2f}] {unit[t['metric']]}"
+                       f"3D-force gains {t['shrink']:+.2f} [{t['ci95'][0]:+.2f}, {t['ci95'][1]:+.2f}] {unit[t['metric']]}"
+                       + (" (3D-force was not behind at 1,001–1,100)" if t["gap_early"] <= 0 else "")
                        + ("" if t["p_holm"] < ALPHA else f" ({seeds_text(t['seeds_for_power'])})") for t in tests)
     return {"tests": tests, "verdict": verdict, "effect": effect, "p": ", ".join(f"{t['curriculum']} {fmt_p(t['p_holm'])}" for t in tests),
-            "test": "per curriculum, paired by seed, the None − 3D gap in the second phase's only rewarded skill (C4: rotations, C5: lift) at episodes 1,001–1,100 against 1,901–2,000; one-sided t-test that it shrinks, Holm over 2"}
+            "test": "per curriculum, paired by seed, the None − 3D gap in the second phase's only rewarded skill (C4: rotations, C5: lift) at episodes 1,001–1,100 against 1,901–2,000; one-sided t-test that 3D-force gains (the gap falls), Holm over 2"}
 
 
 def claim_h(core, balls):
