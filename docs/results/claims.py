@@ -168,6 +168,12 @@ def n_for_power_anova(eta2, k):
     return math.inf
 
 
+def one_sided_note(mean, n):
+    """What an undecided one-sided test needs: seeds for 80 % power, or, when the observed
+    effect points the other way, that more seeds would not help the claim."""
+    return "observed in the opposite direction" if mean <= 0 else seeds_text(n)
+
+
 def seeds_text(n):
     if not np.isfinite(n):
         return "not detectable at any number of seeds"
@@ -372,7 +378,7 @@ def claim_d(core, seeds):
     verdict = "holds in " + " and ".join(MODE_NAME[m] for m in MODES if per_mode[m]) if any(per_mode.values()) else f"not decided at n = {len(seeds)}"
     verdict += reverse_note(tests, lambda t: f"{MODE_NAME[t['tactile']]} {t['curriculum']}")
     effect = "; ".join(f"{MODE_NAME[t['tactile']]} {t['curriculum']} − C2: {t['mean_difference']:+.2f} [{t['ci95'][0]:+.2f}, {t['ci95'][1]:+.2f}] turns"
-                       + ("" if t["p_holm"] < ALPHA else f" ({seeds_text(t['seeds_for_power'])})") for t in tests)
+                       + ("" if t["p_holm"] < ALPHA else f" ({one_sided_note(t['mean_difference'], t['seeds_for_power'])})") for t in tests)
     return {"tests": tests, "verdict": verdict, "effect": effect, "p": ", ".join(f"{t['tactile']} {t['curriculum']} {fmt_p(t['p_holm'])}" for t in tests),
             "test": "final rotations, C3/C4/C5 − C2 paired by seed, per tactile mode, one-sided t-test (6 tests, Holm)"}
 
@@ -436,7 +442,7 @@ def claim_f(core, seeds):
     verdict = "holds" if all(held) else ("holds for " + ", ".join(t["curriculum"] for t, h in zip(tests, held) if h) if any(held) else f"not decided at n = {len(seeds)}")
     verdict += reverse_note(tests, lambda t: t["curriculum"])
     effect = "; ".join(f"{t['curriculum']} {t['direction'].replace('3d', '3D').replace('none', 'None')}: {t['mean_difference']:+.1f} [{t['ci95'][0]:+.1f}, {t['ci95'][1]:+.1f}] points"
-                       + ("" if t["p_holm"] < ALPHA else f" ({seeds_text(t['seeds_for_power'])})") for t in tests)
+                       + ("" if t["p_holm"] < ALPHA else f" ({one_sided_note(t['mean_difference'], t['seeds_for_power'])})") for t in tests)
     return {"tests": tests, "verdict": verdict, "effect": effect, "p": ", ".join(f"{t['curriculum']} {fmt_p(t['p_holm'])}" for t in tests),
             "test": "final lift success, paired by seed: 3D − None in C1, None − 3D in C3, one-sided t-tests, Holm over 2"}
 
@@ -461,7 +467,7 @@ def claim_g(core, seeds):
     effect = "; ".join(f"{t['curriculum']} {METRIC_NAME[t['metric']]}: None − 3D gap {t['gap_early']:+.2f} at 1,001–1,100, {t['gap_late']:+.2f} at 1,901–2,000; "
                        f"3D-force gains {t['shrink']:+.2f} [{t['ci95'][0]:+.2f}, {t['ci95'][1]:+.2f}] {unit[t['metric']]}"
                        + (" (3D-force was not behind at 1,001–1,100)" if t["gap_early"] <= 0 else "")
-                       + ("" if t["p_holm"] < ALPHA else f" ({seeds_text(t['seeds_for_power'])})") for t in tests)
+                       + ("" if t["p_holm"] < ALPHA else f" ({one_sided_note(t['shrink'], t['seeds_for_power'])})") for t in tests)
     return {"tests": tests, "verdict": verdict, "effect": effect, "p": ", ".join(f"{t['curriculum']} {fmt_p(t['p_holm'])}" for t in tests),
             "test": "per curriculum, paired by seed, the None − 3D gap in the second phase's only rewarded skill (C4: rotations, C5: lift) at episodes 1,001–1,100 against 1,901–2,000; one-sided t-test that 3D-force gains (the gap falls), Holm over 2"}
 
