@@ -421,6 +421,12 @@ def claim_e(core):
     ok = [r for r in rows if r["median"] == r["median"]]
     held = sum(r["saturated_within_250"] for r in ok)
     verdict = "holds" if held == len(ok) and ok else f"holds in {held} of {len(ok)} curriculum × phase × skill groups"
+    # A group whose median is the phase's first few episodes was at its end level already.
+    carried = sum(r["saturated_within_250"] and r["median"] <= 5 for r in ok)
+    if carried and held < len(ok):
+        rest = [r["median"] for r in ok if not r["saturated_within_250"]]
+        verdict += (f" ({carried} of them already at their end level when the phase began, median episode ≤ 5; "
+                    f"the other {len(rest)} saturate at medians {min(rest):.0f}–{max(rest):.0f})")
     effect = "; ".join(f"{r['curriculum']} phase {r['phase']} {r['metric']}: {r['median']:.0f} [{r['iqr'][0]:.0f}–{r['iqr'][1]:.0f}]"
                        + (f", {r['never_learnt']} of {r['trials']} never learnt" if r["never_learnt"] else "") for r in rows)
     return {"tests": rows, "verdict": verdict, "effect": "median [IQR] episode of the phase: " + effect, "p": "descriptive",
