@@ -2,13 +2,14 @@
 """Screen S15's tables (preregistration.md): ../screen.py's per-trial measures for each world of
 the sweep, and the world decision (exact McNemar test on the seeds' paired holds).
 
-Usage: analyse.py URL [OUT_DIR]. Writes OUT_DIR/trials.csv and OUT_DIR/summary.json.
+Usage: analyse.py URL [OUT_DIR]. Writes OUT_DIR/trials.csv and OUT_DIR/summary.json. Needs scipy.
 """
 
 import json
-import math
 import os
 import sys
+
+from scipy.stats import binomtest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 import screen  # noqa: E402
@@ -18,17 +19,13 @@ POOLED = {"S12": (18, 20), "S14 (episodes 901-1,000)": (16, 20)}  # earlier fres
 
 
 def mcnemar_exact(b, c):
-    """Two-sided exact p of b against c discordant pairs (binomial, p = 1/2)."""
-    n, k = b + c, min(b, c)
-    if n == 0:
-        return 1.0
-    return min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2 ** n)
+    """Two-sided exact McNemar p of b against c discordant pairs (binomial, p = 1/2)."""
+    return float(binomtest(min(b, c), b + c).pvalue) if b + c else 1.0
 
 
-def wilson(k, n, z=1.959964):
-    p = k / n
-    centre, half = (p + z * z / (2 * n)) / (1 + z * z / n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return [round(centre - half, 4), round(centre + half, 4)]
+def wilson(k, n):
+    ci = binomtest(k, n).proportion_ci(method="wilson")
+    return [round(ci.low, 4), round(ci.high, 4)]
 
 
 def main():
