@@ -7,12 +7,17 @@ Usage: claims.py URL OUT_DIR [--core PREFIX] [--scheduler PREFIX] [--balls PREFI
 URL is the coordinator; each PREFIX starts the name of a study's sweep (defaults: the names in
 the studies' sweep.json files beside this script). Writes OUT_DIR/claims.md (one row per claim: the paper's
 words, the test, the effect size with its interval, the p-value, the verdict) and
-OUT_DIR/claims.json (every number behind it). A study not found, or with trials still
-running, is reported as such; its claims are "not decided" until it has finished.
+OUT_DIR/claims.json (every number behind it). A study with trials still running is reported
+as such; its claims are "not decided" until it has finished. A study this coordinator does not
+hold at all (its database was on another machine) keeps its rows from the committed
+OUT_DIR/claims.json, marked as such; (h) then takes O1's final values from the core's committed
+trials.csv (its last-100 means, rotations unclipped, so the balls' rotations are then unclipped
+too and the clipped ordering is reported beside them).
 Needs numpy and scipy (`pip install numpy scipy`).
 """
 
 import argparse
+import csv
 import json
 import math
 import os
@@ -92,7 +97,8 @@ class Trial:
         self.desired_lift_mm = listing["desired_lift_mm"]
         eps = sorted(episodes, key=lambda e: e["episode"])
         self.lift = np.array([e["lift_success_pct"] for e in eps], dtype=float)
-        self.rot = np.array([max(e["rotations"], 0.0) for e in eps], dtype=float)
+        self.rot_raw = np.array([e["rotations"] for e in eps], dtype=float)
+        self.rot = np.maximum(self.rot_raw, 0.0)
         self.mean_lift_mm = np.array([e["mean_lift_mm"] for e in eps], dtype=float)
         self.c_l = np.array([e["c_l"] for e in eps], dtype=float)
         self.c_r = np.array([e["c_r"] for e in eps], dtype=float)
@@ -124,6 +130,8 @@ class Study:
 
     @property
     def status(self):
+        if getattr(self, "kept_status", None):
+            return self.kept_status
         if self.sweep is None:
             return f"no sweep named “{self.prefix}…” on this coordinator"
         done = len(self.trials)
@@ -478,29 +486,56 @@ def claim_g(core, seeds):
             "test": "per curriculum, paired by seed, the None − 3D gap in the second phase's only rewarded skill (C4: rotations, C5: lift) at episodes 1,001–1,100 against 1,901–2,000; one-sided t-test that 3D-force gains (the gap falls), Holm over 2"}
 
 
-def claim_h(core, balls):
-    if not (core.finished and balls.finished):
+def core_csv_finals(path):
+    """(curriculum, tactile, seed) -> {"lift", "rot"}: the last-100 means of the core's committed
+    trials.csv (rotations there are not clipped per episode)."""
+    with open(path) as f:
+        return {(r["curriculum"], r["tactile"], int(r["seed"])): {"lift": float(r["lift_success_pct_last100"]), "rot": float(r["rotations_last100"])}
+                for r in csv.DictReader(f) if r["object"] == "O1" and r["state"] == "done"}
+
+
+def claim_h(core, balls, core_csv):
+    """Per ball, C1, C3, C5 ordered by mean final value; O1 from the core on this coordinator,
+    or from its committed trials.csv (then rotations are unclipped for every ball alike)."""
+    if not balls.finished or not (core.finished or (core.sweep is None and os.path.isfile(core_csv))):
         return None
     seeds = sorted({t.seed for t in balls.trials})
-    order = {}
-    for obj in ("O1", "O2", "O3", "O4"):
-        src = core if obj == "O1" else balls
-        for metric in ("lift", "rot"):
-            means = []
-            for c in ("C1", "C3", "C5"):
-                vals = [t.final(metric) for t in src.trials if t.object == obj and t.curriculum == c and t.seed in seeds]
-                means.append(float(np.mean(vals)))
-            order[(obj, metric)] = means
+    from_csv = core.sweep is None
+    o1 = core_csv_finals(core_csv) if from_csv else None
+    unclipped_rot = lambda t: float(np.mean(t.rot_raw[-LAST:]))
+
+    def means(obj, metric, clipped=not from_csv):
+        out = []
+        for c in ("C1", "C3", "C5"):
+            if obj == "O1" and from_csv:
+                vals = [o1[(c, m, s)][metric] for m in MODES for s in seeds]
+            else:
+                src = core if obj == "O1" else balls
+                ts = [t for t in src.trials if t.object == obj and t.curriculum == c and t.seed in seeds]
+                vals = [t.final(metric) if metric == "lift" or clipped else unclipped_rot(t) for t in ts]
+            out.append(float(np.mean(vals)))
+        return out
+
     rows = []
     for obj in ("O2", "O3", "O4"):
         for metric in ("lift", "rot"):
-            tau = float(stats.kendalltau(order[("O1", metric)], order[(obj, metric)]).statistic)
-            rows.append({"object": obj, "metric": metric, "tau": tau, "means_C1_C3_C5": order[(obj, metric)], "o1_means": order[("O1", metric)]})
+            ref, mine = means("O1", metric), means(obj, metric)
+            row = {"object": obj, "metric": metric, "tau": float(stats.kendalltau(ref, mine).statistic), "means_C1_C3_C5": mine, "o1_means": ref}
+            if from_csv and metric == "rot":
+                clipped = means(obj, metric, clipped=True)
+                row["means_C1_C3_C5_clipped"] = clipped
+                row["same_order_clipped"] = bool(np.array_equal(np.argsort(clipped), np.argsort(mine)))
+            rows.append(row)
     held = all(r["tau"] == 1.0 for r in rows)
     verdict = "holds (descriptive)" if held else f"holds in {sum(r['tau'] == 1.0 for r in rows)} of {len(rows)} ball × metric orderings (descriptive)"
-    effect = "; ".join(f"{r['object']} {r['metric']}: τ {r['tau']:+.2f}" for r in rows) + f" (O1 from the core's seeds {seeds[0]}–{seeds[-1]}, both tactile modes pooled)"
-    return {"tests": rows, "verdict": verdict, "effect": effect, "p": "descriptive (no test at 3 seeds)",
-            "test": "per ball, the ordering of C1, C3, C5 by mean final lift and by mean final rotations; Kendall's τ against O1's"}
+    source = "the core's committed trials.csv, rotations unclipped for every ball" if from_csv else "the core"
+    effect = "; ".join(f"{r['object']} {r['metric']}: τ {r['tau']:+.2f}" for r in rows) + f" (O1 from {source}, seeds {seeds[0]}–{seeds[-1]}, both tactile modes pooled)"
+    test = "per ball, the ordering of C1, C3, C5 by mean final lift and by mean final rotations; Kendall's τ against O1's"
+    if from_csv:
+        same = all(r["same_order_clipped"] for r in rows if r["metric"] == "rot")
+        test += ("; O1's values are the last-100 means of the core's trials.csv (rotations not clipped per episode), so the balls' "
+                 f"rotations are unclipped too; clipped per episode, O2–O4's rotation orderings are {'the same' if same else 'not all the same'}")
+    return {"tests": rows, "verdict": verdict, "effect": effect, "p": "descriptive (no test at 3 seeds)", "test": test}
 
 
 def sweep_name(study):
@@ -534,8 +569,21 @@ def main():
         rows["f"] = claim_f(core, seeds)
         rows["g"] = claim_g(core, seeds)
     rows["c"] = claim_c(core, sched)
-    rows["h"] = claim_h(core, balls)
+    rows["h"] = claim_h(core, balls, os.path.join(args.out, "core-o1", "trials.csv"))
     pending = {"c": sched.status, "h": balls.status}
+    # A study this coordinator does not hold keeps the rows and status of the committed table.
+    committed_path = os.path.join(args.out, "claims.json")
+    committed = json.load(open(committed_path)) if os.path.isfile(committed_path) else {"claims": {}, "studies": {}}
+    kept = set()
+    for study, name, keys in ((core, "core", ("a", "a′", "b", "d", "e", "f", "g")), (sched, "scheduler", ("c",))):
+        if study.sweep is None and committed["studies"].get(name):
+            for key in keys:
+                if committed["claims"].get(key):
+                    rows[key] = committed["claims"][key]
+                    kept.add(key)
+            study.kept_status = committed["studies"][name] + " (on the coordinator that ran it; rows from the committed claims.json)"
+    if core.sweep is None and committed.get("seeds"):
+        seeds = committed["seeds"]
     lines = [
         "# The claim table",
         "",
