@@ -73,10 +73,13 @@ def study(base, out, commit):
         w.writerows(rows)
     with open(f"{out}/summary.json", "w") as f:
         json.dump(get(f"{base}/api/sweeps/{sid}/summary"), f, indent=1)
+    schedules = {r["lr_schedule"] for r in rows}
     for name in FIGURES:
+        if name == "scheduler" and len(schedules) < 2:
+            continue  # the scheduler figure compares schedules; one schedule has nothing to show
         try:
             svg = get(f"{base}/api/sweeps/{sid}/figures/{name}.svg", raw=True)
-        except Exception as e:  # a figure without data (e.g. the scheduler for one schedule)
+        except Exception as e:  # a figure without data
             print(f"{name}.svg: {e}")
             continue
         with open(f"{out}/{name}.svg", "w") as f:
