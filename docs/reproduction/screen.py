@@ -42,6 +42,13 @@ def sigma(entropy_nats):
     return math.exp(entropy_nats / ACTION_DIM - 0.5 * math.log(2 * math.pi * math.e))
 
 
+def wilson(k, n):
+    """The Wilson 95 % interval of k successes in n, rounded to 4 places (scipy's binomtest)."""
+    from scipy.stats import binomtest  # only the scripts that report an interval need scipy
+    ci = binomtest(k, n).proportion_ci(method="wilson")
+    return [round(ci.low, 4), round(ci.high, 4)]
+
+
 def fisher_one_sided(a, n1, b, n2):
     """P(X >= a) for the first group's successes under the hypergeometric null (a of n1 vs b of n2)."""
     k, n = a + b, n1 + n2

@@ -9,7 +9,7 @@ import json
 import os
 import sys
 
-from scipy.stats import binomtest, fisher_exact
+from scipy.stats import fisher_exact
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 import screen  # noqa: E402
@@ -17,11 +17,6 @@ import screen  # noqa: E402
 PREFIX = "screen S16 stage "
 LIFT_KL = (51, 60)   # lift-kl's holds on fresh No-tactile seeds (S12, S14, S15 planar)
 WIN_HOLDS = 18       # of 20, stage 1's bar for a winner and stage 2's for adoption
-
-
-def wilson(k, n):
-    ci = binomtest(k, n).proportion_ci(method="wilson")
-    return [round(ci.low, 4), round(ci.high, 4)]
 
 
 def stage_rows(base, sweep):
@@ -62,7 +57,7 @@ def main():
         summary["adopted"] = s2["holds"] >= WIN_HOLDS
         k = s1[winner]["holds"] + s2["holds"]
         _, p = fisher_exact([[k, 40 - k], [LIFT_KL[0], LIFT_KL[1] - LIFT_KL[0]]], alternative="greater")
-        summary["winner_pooled"] = {"holds": k, "seeds": 40, "wilson95": wilson(k, 40),
+        summary["winner_pooled"] = {"holds": k, "seeds": 40, "wilson95": screen.wilson(k, 40),
                                     "fisher_one_sided_p_vs_lift_kl_51_of_60": round(float(p), 4)}
     elif winner:
         summary["adopted"] = "no verdict: stage 2 has not finished"

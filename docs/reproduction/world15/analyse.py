@@ -23,11 +23,6 @@ def mcnemar_exact(b, c):
     return float(binomtest(min(b, c), b + c).pvalue) if b + c else 1.0
 
 
-def wilson(k, n):
-    ci = binomtest(k, n).proportion_ci(method="wilson")
-    return [round(ci.low, 4), round(ci.high, 4)]
-
-
 def main():
     base = sys.argv[1].rstrip("/")
     out = sys.argv[2] if len(sys.argv) > 2 else os.path.dirname(os.path.abspath(__file__))
@@ -58,7 +53,7 @@ def main():
                            "default_world": ("joint rows" if only_joint > only_planar and p < 0.05 else "planar locks") if complete else "no verdict: the screen has not finished"}
     k = summary["worlds"].get("planar locks", {}).get("holds", 0) + sum(h for h, _ in POOLED.values())
     n = summary["worlds"].get("planar locks", {}).get("finished", 0) + sum(n for _, n in POOLED.values())
-    summary["lift_kl_fresh_no_tactile_pooled"] = {"sets": ["S15 planar", *POOLED], "holds": k, "seeds": n, "wilson95": wilson(k, n) if n else None}
+    summary["lift_kl_fresh_no_tactile_pooled"] = {"sets": ["S15 planar", *POOLED], "holds": k, "seeds": n, "wilson95": screen.wilson(k, n) if n else None}
     with open(os.path.join(out, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
     print(json.dumps(summary, indent=1))
