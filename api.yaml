@@ -405,7 +405,7 @@ paths:
       summary: Every stored episode row of the sweep with its trial's factors (streamed CSV).
       description: |
         Header: `trial_id,curriculum,tactile,object,seed,episode,lr_schedule,` then the rest of
-        `EpisodeMetrics::COLUMNS` (`c_r,c_l,lr_mult,cumulative_reward,…,clip_frac`).
+        `EpisodeMetrics::COLUMNS` (`c_r,c_l,lr_mult,cumulative_reward,…,clip_frac,minibatch_steps`).
         Rows ordered by trial id, then episode. Filters keep the trials that match every one given;
         a filter no trial of the sweep matches is a 422 naming it and the values the sweep has.
       parameters:
@@ -1448,7 +1448,7 @@ components:
         rot_damping_nms_per_rad: {type: number}
     EpisodeMetrics:
       type: object
-      description: experiment::EpisodeMetrics; every number finite and |v| ≤ 1e9; lift_success_pct, contact_pct and grasp_pct in [0, 100] (grasp_pct is the % of steps with the ball in the band and at least two fingers touching it, any of their links; null or absent when the worker's build does not measure it), clip_frac in [0, 1], lr_mult ≥ 0, reward_lift ≤ 0; `episode` 1-based in 1..=episodes and unique within a batch
+      description: experiment::EpisodeMetrics; every number finite and |v| ≤ 1e9; lift_success_pct, contact_pct and grasp_pct in [0, 100] (grasp_pct is the % of steps with the ball in the band and at least two fingers touching it, any of their links; null or absent when the worker's build does not measure it), clip_frac in [0, 1], minibatch_steps an integer in [0, 1e8] (the Adam steps the update after the episode took; fewer than epochs × minibatches when a KL limit ended it early; null or absent when the worker's build does not record it), lr_mult ≥ 0, reward_lift ≤ 0; `episode` 1-based in 1..=episodes and unique within a batch
       required: [episode, c_r, c_l, lr_mult, cumulative_reward, reward_rot, reward_lift, mean_lift_mm, max_lift_mm, lift_success_pct, rotations, contact_pct, policy_loss, value_loss, entropy, approx_kl, clip_frac]
       properties:
         episode: {type: integer, minimum: 1, maximum: 100000}
@@ -1469,6 +1469,7 @@ components:
         entropy: {type: number, minimum: -1000000000, maximum: 1000000000}
         approx_kl: {type: number, minimum: -1000000000, maximum: 1000000000}
         clip_frac: {type: number, minimum: 0, maximum: 1}
+        minibatch_steps: {type: [integer, "null"], minimum: 0, maximum: 100000000}
     ReplayListing:
       type: object
       required: [episode, lift_success_pct, rotations, mean_lift_mm, frames, has_policy]

@@ -43,11 +43,17 @@ pub struct EpisodeMetrics {
     pub entropy: f64,
     pub approx_kl: f64,
     pub clip_frac: f64,
+    /// Adam steps (minibatches) the update after this episode took: epochs × ⌊rollout /
+    /// minibatch⌋, or fewer when a KL limit (`ppo.target_kl`) ended its epochs early. With
+    /// rollouts of several episodes, the rows between two updates repeat the latest one's.
+    /// `None` in rows of builds that did not record it.
+    #[serde(default)]
+    pub minibatch_steps: Option<u32>,
 }
 
 impl EpisodeMetrics {
     /// Column names, in CSV order, matching [`EpisodeMetrics::values`].
-    pub const COLUMNS: [&'static str; 18] = [
+    pub const COLUMNS: [&'static str; 19] = [
         "episode",
         "c_r",
         "c_l",
@@ -66,11 +72,12 @@ impl EpisodeMetrics {
         "entropy",
         "approx_kl",
         "clip_frac",
+        "minibatch_steps",
     ];
 
-    /// The values in [`EpisodeMetrics::COLUMNS`] order (the episode as a float; a grasp that
-    /// was not measured as NaN).
-    pub fn values(&self) -> [f64; 18] {
+    /// The values in [`EpisodeMetrics::COLUMNS`] order (the episode as a float; a
+    /// column that was not measured as NaN).
+    pub fn values(&self) -> [f64; 19] {
         [
             self.episode as f64,
             self.c_r,
@@ -90,11 +97,23 @@ impl EpisodeMetrics {
             self.entropy,
             self.approx_kl,
             self.clip_frac,
+            self.minibatch_steps.map_or(f64::NAN, f64::from),
         ]
     }
 
-    /// True when every value is finite (a grasp that was not measured is no value).
+    /// Whether the named column was left unmeasured: `grasp_pct` and `minibatch_steps` may be,
+    /// in rows of builds older than the measure (NaN in [`EpisodeMetrics::values`], NULL in the
+    /// database, an empty CSV field).
+    pub fn unmeasured(&self, column: &str) -> bool {
+        match column {
+            "grasp_pct" => self.grasp_pct.is_none(),
+            "minibatch_steps" => self.minibatch_steps.is_none(),
+            _ => false,
+        }
+    }
+
+    /// True when every value is finite (an optional column that was not measured is no value).
     pub fn is_finite(&self) -> bool {
-        self.values().iter().zip(Self::COLUMNS).all(|(v, c)| v.is_finite() || (c == "grasp_pct" && self.grasp_pct.is_none()))
+        self.values().iter().zip(Self::COLUMNS).all(|(v, c)| v.is_finite() || self.unmeasured(c))
     }
 }

@@ -32,7 +32,7 @@ pub fn rows(t: &TrialRow, episodes: &[EpisodeMetrics]) -> String {
         chunk.push_str(&format!(",{},{},{}", m.episode, f.lr_schedule, variant));
         for x in &m.values()[1..] {
             if x.is_nan() {
-                chunk.push(','); // an unmeasured grasp: an empty field
+                chunk.push(','); // an unmeasured column: an empty field
             } else {
                 chunk.push_str(&format!(",{x}"));
             }

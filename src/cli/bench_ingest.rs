@@ -109,6 +109,7 @@ pub(super) fn synthetic_episode(trial: i64, episode: u32, total: u32) -> Episode
         entropy: 9.9,
         approx_kl: 0.001,
         clip_frac: 0.05,
+        minibatch_steps: Some(620),
     }
 }
 

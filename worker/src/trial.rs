@@ -94,6 +94,10 @@ struct Pending {
     terminal: Vec<bool>,
     /// lr_mult, policy_loss, value_loss, entropy, approx_kl, clip_frac of the latest update.
     last_update: [u64; 6],
+    /// Its minibatch steps; absent in checkpoints of builds that did not record them (the
+    /// rows up to the next update then leave the column unmeasured).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    last_minibatch_steps: Option<u32>,
 }
 
 impl Pending {
@@ -113,6 +117,7 @@ impl Pending {
                 last.stats.clip_frac,
             ]
             .map(f64::to_bits),
+            last_minibatch_steps: last.minibatch_steps_known.then_some(last.stats.minibatch_steps),
         }
     }
 
@@ -134,15 +139,26 @@ impl Pending {
             );
         }
         let [lr_mult, policy_loss, value_loss, entropy, approx_kl, clip_frac] = self.last_update.map(f64::from_bits);
-        Ok(LastUpdate { lr_mult, stats: UpdateStats { policy_loss, value_loss, entropy, approx_kl, clip_frac, minibatch_steps: 0 } })
+        let minibatch_steps = self.last_minibatch_steps.unwrap_or(0);
+        let stats = UpdateStats { policy_loss, value_loss, entropy, approx_kl, clip_frac, minibatch_steps };
+        Ok(LastUpdate { lr_mult, stats, minibatch_steps_known: self.last_minibatch_steps.is_some() })
     }
 }
 
 /// The multiplier and figures of the most recent update (what an episode's row reports).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 struct LastUpdate {
     lr_mult: f64,
     stats: UpdateStats,
+    /// False only after resuming from a checkpoint that did not record the minibatch steps.
+    minibatch_steps_known: bool,
+}
+
+impl Default for LastUpdate {
+    /// Before the first update: zeros (no step taken yet).
+    fn default() -> Self {
+        LastUpdate { lr_mult: 0.0, stats: UpdateStats::default(), minibatch_steps_known: true }
+    }
 }
 
 /// The full training state after `episodes_done` episodes, as one self-contained blob:
@@ -380,7 +396,7 @@ impl Learner {
         let stats = self.agent.update(&self.rollout, lr_mult)?;
         self.rollout.clear();
         *time += t.elapsed();
-        self.last = LastUpdate { lr_mult, stats };
+        self.last = LastUpdate { lr_mult, stats, minibatch_steps_known: true };
         Ok(())
     }
 
@@ -445,6 +461,7 @@ impl Learner {
             entropy: upd.entropy,
             approx_kl: upd.approx_kl,
             clip_frac: upd.clip_frac,
+            minibatch_steps: self.last.minibatch_steps_known.then_some(upd.minibatch_steps),
         };
         if self.tracker.after_episode(&spec.curriculum, self.episodes_done, &row) {
             self.phase_ends = spec.phase_end_samples_after(&self.tracker.switches);

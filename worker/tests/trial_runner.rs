@@ -2,7 +2,7 @@
 //! checkpoints that resume bit for bit; the sink's control.
 
 use experiment::replay::{Replay, EVAL_SEED, REPLAY_COLUMNS};
-use experiment::{Curriculum, EpisodeMetrics, ObjectSpec, TactileMode, TrialSpec};
+use experiment::{Curriculum, EpisodeMetrics, LrSchedule, ObjectSpec, TactileMode, TrialSpec};
 use ppo::Policy;
 use worker::trial::{evaluate, run_trial, Checkpoint, Control, TrialError, TrialSink};
 
@@ -315,4 +315,46 @@ fn adaptive_phase_switches_on_its_criterion_or_at_its_longest_and_resumes_bit_fo
             assert_eq!(run(spec, Some(&ck)).metrics, straight.metrics[k..], "resumed after {k} episodes");
         }
     }
+}
+
+#[test]
+fn each_row_counts_its_updates_minibatch_steps_fewer_when_a_kl_limit_ends_the_epochs() {
+    // 120-step episodes, one update each: ⌊120 / 64⌋ = 1 minibatch per epoch, 8 epochs; a
+    // constant rate (the paper's scheduler is at 0 where a phase ends, and a step of size 0
+    // moves nothing).
+    let mut spec = short_trial(3, 1);
+    spec.lr_schedule = LrSchedule::Constant;
+    let plain = run(&spec, None).metrics;
+    assert!(plain.iter().all(|m| m.minibatch_steps == Some(8)), "{:?}", plain.iter().map(|m| m.minibatch_steps).collect::<Vec<_>>());
+    // A limit no second minibatch can meet: each update takes its first step only.
+    let mut tight = spec.clone();
+    tight.ppo.target_kl = Some(1e-9);
+    let limited = run(&tight, None).metrics;
+    assert!(limited.iter().all(|m| m.minibatch_steps == Some(1)), "{:?}", limited.iter().map(|m| m.minibatch_steps).collect::<Vec<_>>());
+}
+
+#[test]
+fn a_checkpoint_of_a_build_without_minibatch_steps_resumes_with_the_column_unmeasured_until_the_next_update() {
+    // 200-step rollouts across 120-step episodes: updates after steps 200 and 400. The
+    // checkpoint after episode 2 (step 240) holds 40 steps of a rollout and the figures of the
+    // update after step 200, which episode 3's row (steps 241–360) repeats.
+    let mut spec = segmented_trial(4, 2);
+    spec.ppo.rollout_steps = 200;
+    let straight = run(&spec, None);
+    let steps: Vec<_> = straight.metrics.iter().map(|m| m.minibatch_steps).collect();
+    assert_eq!(steps, [Some(0), Some(24), Some(24), Some(24)], "none before the first update, then 8 epochs × ⌊200 / 64⌋");
+    let bytes = straight.checkpoints[1].to_bytes();
+    let len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let mut header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + len]).unwrap();
+    assert_eq!(header["pending"]["last_minibatch_steps"], 24, "{header}");
+    header["pending"].as_object_mut().unwrap().remove("last_minibatch_steps");
+    let old_header = serde_json::to_vec(&header).unwrap();
+    let mut old = (old_header.len() as u64).to_le_bytes().to_vec();
+    old.extend_from_slice(&old_header);
+    old.extend_from_slice(&bytes[8 + len..]);
+    let resumed = run(&spec, Some(&Checkpoint::from_bytes(&old).unwrap()));
+    assert_eq!(resumed.metrics.iter().map(|m| m.minibatch_steps).collect::<Vec<_>>(), [None, Some(24)]);
+    // Every other column is exactly the undisturbed run's.
+    let without = |m: &EpisodeMetrics| EpisodeMetrics { minibatch_steps: None, ..*m };
+    assert_eq!(resumed.metrics.iter().map(without).collect::<Vec<_>>(), straight.metrics[2..].iter().map(without).collect::<Vec<_>>());
 }

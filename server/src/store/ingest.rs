@@ -146,7 +146,7 @@ impl Store {
             q.push_values(chunk, |mut b, m| {
                 b.push_bind(lease.trial_id).push_bind(m.episode as i64);
                 for v in &m.values()[1..] {
-                    // NaN is only ever an unmeasured grasp (validated below): stored as NULL.
+                    // NaN is only ever an unmeasured column (validated below): stored as NULL.
                     b.push_bind(Some(*v).filter(|v| !v.is_nan()));
                 }
             });
@@ -300,8 +300,13 @@ pub(super) async fn stored_prefix(tx: &mut WriteTx, trial_id: TrialId) -> StoreR
 /// that the summary's sums of squares stay finite.
 const MAX_METRIC_ABS: f64 = 1e9;
 
+/// The most minibatch steps an update can take: `ppo.epochs` ≤ 100 times a rollout of at most
+/// 1,000,000 steps in minibatches of at least 1 (experiment::PpoConfig::validate).
+const MAX_MINIBATCH_STEPS: f64 = 1e8;
+
 /// Every row's episode in 1..=total and unique in the batch, every value finite and of a
-/// sane size, percentages in [0, 100], the clip fraction in [0, 1], the LR multiplier not
+/// sane size, percentages in [0, 100], the clip fraction in [0, 1], the minibatch steps in
+/// [0, 1e8] (or unmeasured, as the grasp may be), the LR multiplier not
 /// negative and the lift part of the reward not positive; field names are JSON paths.
 fn validate_batch(batch: &[EpisodeMetrics], total: u32) -> StoreResult<()> {
     let mut errors = Vec::new();
@@ -313,12 +318,13 @@ fn validate_batch(batch: &[EpisodeMetrics], total: u32) -> StoreResult<()> {
             errors.push(FieldError { field: format!("episodes[{i}].episode"), message: format!("episode {} appears twice in the batch", m.episode) });
         }
         for (name, v) in EpisodeMetrics::COLUMNS.iter().zip(m.values()).skip(1) {
-            if *name == "grasp_pct" && m.grasp_pct.is_none() {
+            if m.unmeasured(name) {
                 continue; // not measured by the worker's build: stored as NULL
             }
             let range = match *name {
                 "lift_success_pct" | "contact_pct" | "grasp_pct" => Some((0.0, 100.0)),
                 "clip_frac" => Some((0.0, 1.0)),
+                "minibatch_steps" => Some((0.0, MAX_MINIBATCH_STEPS)),
                 "lr_mult" => Some((0.0, MAX_METRIC_ABS)),
                 "reward_lift" => Some((-MAX_METRIC_ABS, 0.0)),
                 _ => None,

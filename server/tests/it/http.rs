@@ -125,6 +125,35 @@ fn worker_protocol_runs_a_sweep_to_done_over_http() {
     assert_eq!(trial["spec"]["episodes"], 6);
     let (_, eps) = s.get("/api/trials/1/episodes", &[]);
     assert_eq!(eps["episodes"].as_array().unwrap().len(), 6);
+    assert!(eps["episodes"][0]["minibatch_steps"].is_null(), "a row without the column reads back as null");
+}
+
+/// The update's minibatch steps: stored from builds that record them, null (JSON) and empty
+/// (CSV) in rows of builds that do not.
+#[test]
+fn minibatch_steps_are_stored_where_sent_and_null_where_not() {
+    let s = TestServer::start();
+    let id = create_tiny(&s);
+    let (lease, token, grant) = s.claim(&[], "w", 0).unwrap();
+    let rows: Vec<Value> = (1..=6)
+        .map(|e| {
+            let mut row = episode(e, 1.0, 1.0, 1.0, -1.0);
+            if e > 3 {
+                row["minibatch_steps"] = json!(620 - e);
+            }
+            row
+        })
+        .collect();
+    let (st, r) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({ "episodes": rows }));
+    assert_eq!(st, 200, "{r}");
+    let (_, eps) = s.get(&format!("/api/trials/{}/episodes", grant["trial"]["id"]), &[]);
+    let steps: Vec<Value> = eps["episodes"].as_array().unwrap().iter().map(|m| m["minibatch_steps"].clone()).collect();
+    assert_eq!(steps, [json!(null), json!(null), json!(null), json!(616), json!(615), json!(614)]);
+    let (_, csv) = s.get_text(&format!("/api/sweeps/{id}/episodes.csv"), &[]);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].ends_with(",clip_frac,minibatch_steps"), "{}", lines[0]);
+    let last = |l: &str| l.rsplit(',').next().unwrap().to_string();
+    assert_eq!(lines[1..].iter().map(|l| last(l)).collect::<Vec<_>>(), ["", "", "", "616", "615", "614"]);
 }
 
 #[test]
@@ -336,7 +365,15 @@ fn bad_worker_calls_are_refused_and_change_nothing() {
     let path = format!("/api/leases/{lease}/episodes");
     let mut nan_row = episode(2, 1.0, 1.0, 1.0, 1.0);
     nan_row["rotations"] = json!("NaN");
+    let with_steps = |steps: Value| {
+        let mut row = episode(2, 1.0, 1.0, 1.0, 1.0);
+        row["minibatch_steps"] = steps;
+        json!({"episodes": [row]})
+    };
     let cases: Vec<(Value, u16, &str)> = vec![
+        (with_steps(json!(-1)), 422, "episodes[0].minibatch_steps"),
+        (with_steps(json!(2.5)), 422, "episodes[0].minibatch_steps"),
+        (with_steps(json!(200_000_000)), 422, "episodes[0].minibatch_steps"),
         (json!({"episodes": [episode(7, 1.0, 1.0, 1.0, 1.0)]}), 422, "episodes[0].episode"),
         (json!({"episodes": [episode(0, 1.0, 1.0, 1.0, 1.0)]}), 422, "episodes[0].episode"),
         (json!({"episodes": [nan_row]}), 422, "episodes[0].rotations"),
