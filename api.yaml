@@ -1091,7 +1091,7 @@ components:
         - required: [name, curricula, tactile, objects, seeds]
       properties:
         name: {type: string, minLength: 1, maxLength: 100}
-        preset: {type: string, enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, quick]}
+        preset: {type: string, enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, paper-lift-wide, quick]}
         curricula:
           type: array
           minItems: 1
@@ -1135,7 +1135,7 @@ components:
             - {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
         profile:
           type: string
-          enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl]
+          enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide]
           description: |
             The study profile: the world and learner every trial starts from (docs/profiles.md).
             `paper` (default) is the paper's text; `authors` the authors' released code as it ran;
@@ -1159,7 +1159,7 @@ components:
             required: [name]
             properties:
               name: {type: string, minLength: 1, maxLength: 64, description: 'printable; not starting with = + - @'}
-              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl]}
+              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide]}
               world: {$ref: '#/components/schemas/WorldOverrides'}
               ppo: {$ref: '#/components/schemas/PpoOverrides'}
         checkpoint_every: {type: integer, minimum: 0, description: the worker checkpoints after every this many episodes (default 10)}
@@ -1280,7 +1280,7 @@ components:
             type: object
             properties:
               name: {type: string}
-              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl]}
+              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide]}
               world: {type: object}
               ppo: {type: object}
         checkpoint_every: {type: integer}
@@ -1726,7 +1726,7 @@ components:
             additionalProperties: false
             required: [id, summary, name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedule, checkpoint_every]
             properties:
-              id: {type: string, enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, quick]}
+              id: {type: string, enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, paper-lift-wide, quick]}
               summary: {type: string}
               name: {type: string}
               curricula: {type: array, items: {type: string}}

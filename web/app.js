@@ -260,11 +260,12 @@ async function viewSweeps(gen) {
 // the request key by key (variants, custom curricula, world and ppo overrides), and every
 // change is checked by POST /api/sweeps/validate, which answers with the cost or the errors.
 
-/** The study profiles (experiment::Profile), lift-kl first: the one that holds the ball most
+/** The study profiles (experiment::Profile), lift-wide first: the one that holds the ball most
  *  often. GET /api/vocabulary does not list them; the coordinator refuses an
  *  unknown one. */
 const PROFILES = [
-  ["lift-kl", "lift-batch with a limit on each update's step: holds the ball on most seeds (34 of 40)"],
+  ["lift-wide", "lift-kl with a wider start and a looser late limit: holds the ball on most seeds (37 of 40 fresh No-tactile seeds)"],
+  ["lift-kl", "lift-batch with a limit on each update's step"],
   ["lift-norm", "lift with observation and reward normalisation"],
   ["lift-batch", "lift-norm with four episodes per PPO update"],
   ["lift", "the paper's world with the authors' link masses and a standard PPO"],
@@ -310,7 +311,7 @@ function viewNew(gen) {
     ...row("lr_schedule", "LR schedules", choices("lr_schedule", vocab.lr_schedules.map((x) => x.id), (x) => x), "More than one adds the scheduler comparison figure."),
     ...row("checkpoint_every", "Checkpoint every", h("input", { type: "number", id: "f-checkpoint_every", name: "checkpoint_every", step: 1 }), "episodes"),
     ...row("profile", "Profile", h("select", { id: "f-profile", name: "profile" },
-      PROFILES.map(([id, what]) => h("option", { value: id, selected: id === "lift-kl" }, `${id} — ${what}`))),
+      PROFILES.map(([id, what]) => h("option", { value: id, selected: id === "lift-wide" }, `${id} — ${what}`))),
       "The world and learner every trial starts from (docs/profiles.md); with a preset, the preset's own until you change it."),
     ...row("advanced", "Advanced (JSON)", h("textarea", { id: "f-advanced", name: "advanced", spellcheck: "false", placeholder: `for example:\n${ADVANCED_EXAMPLE}` }),
       "An object laid over the request, key by key: variants, custom curricula, world and ppo overrides (api.yaml, SweepDefinition)."),

@@ -37,14 +37,21 @@ pub enum Profile {
     /// `lift-batch` with a limit on how far each update moves the policy (SB3's `target_kl`):
     /// 0.01 on the first 75 updates (episodes 1–300), 0.03 after. Of the learners screened, the
     /// one that holds the ball most often on fresh seeds (C1's lift-only half: 34 of 40
-    /// No-tactile, 19 of 20 3D-force; docs/reproduction.md §1.11, §1.13); the default learner.
+    /// No-tactile, 19 of 20 3D-force; docs/reproduction.md §1.11, §1.13) until `lift-wide`.
     /// Not the paper's Table 3.
     #[serde(rename = "lift-kl")]
     LiftKl,
+    /// `lift-kl` with a wider start, σ₀ = e^0.3 ≈ 1.35 instead of 1, and the late KL limit 0.05
+    /// instead of 0.03: screen S17's winner (C1's lift-only half on fresh seeds: 18 of 20
+    /// No-tactile, then 19 of 20 No-tactile and 18 of 20 3D-force; docs/reproduction.md §1.16);
+    /// the default learner. Not the paper's Table 3.
+    #[serde(rename = "lift-wide")]
+    LiftWide,
 }
 
 impl Profile {
-    pub const ALL: [Profile; 6] = [Profile::Paper, Profile::Authors, Profile::Lift, Profile::LiftNorm, Profile::LiftBatch, Profile::LiftKl];
+    pub const ALL: [Profile; 7] =
+        [Profile::Paper, Profile::Authors, Profile::Lift, Profile::LiftNorm, Profile::LiftBatch, Profile::LiftKl, Profile::LiftWide];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -54,6 +61,7 @@ impl Profile {
             Profile::LiftNorm => "lift-norm",
             Profile::LiftBatch => "lift-batch",
             Profile::LiftKl => "lift-kl",
+            Profile::LiftWide => "lift-wide",
         }
     }
 
@@ -67,7 +75,9 @@ impl Profile {
         match self {
             Profile::Paper => paper,
             Profile::Authors => SimConfig::authors(),
-            Profile::Lift | Profile::LiftNorm | Profile::LiftBatch | Profile::LiftKl => SimConfig { link_mass_kg: AUTHORS_LINK_MASS_KG, ..paper },
+            Profile::Lift | Profile::LiftNorm | Profile::LiftBatch | Profile::LiftKl | Profile::LiftWide => {
+                SimConfig { link_mass_kg: AUTHORS_LINK_MASS_KG, ..paper }
+            }
         }
     }
 
@@ -107,6 +117,9 @@ impl Profile {
                 target_kl_after: Some(LIFT_KL_LATE),
                 ..Profile::LiftBatch.ppo()
             },
+            Profile::LiftWide => {
+                PpoConfig { log_std_init: LIFT_WIDE_LOG_STD_INIT, target_kl_after: Some(LIFT_WIDE_KL_LATE), ..Profile::LiftKl.ppo() }
+            }
         }
     }
 }
@@ -120,6 +133,11 @@ pub const LIFT_BATCH_ROLLOUT_STEPS: u32 = 4000;
 pub const LIFT_KL_EARLY: f64 = 0.01;
 pub const LIFT_KL_EARLY_UPDATES: u64 = 75;
 pub const LIFT_KL_LATE: f64 = 0.03;
+
+/// The `lift-wide` learner's start and late limit: log σ₀ = 0.3 (σ₀ ≈ 1.35 in the action's
+/// units, where actions are clipped to [−1, 1]) and `target_kl_after` 0.05 (screen S17).
+pub const LIFT_WIDE_LOG_STD_INIT: f64 = 0.3;
+pub const LIFT_WIDE_KL_LATE: f64 = 0.05;
 
 /// The `lift-norm` learner's reward scale: returns at rest are ≈ −116 (1.16 per step over
 /// γ = 0.99's horizon), so its value targets are ≈ −12, of the order of its normalised
@@ -175,5 +193,14 @@ mod tests {
         let screened = PpoConfig { target_kl: Some(0.01), target_kl_updates: Some(75), target_kl_after: Some(0.03), ..Profile::LiftBatch.ppo() };
         assert_eq!(Profile::LiftKl.ppo(), screened);
         assert_eq!(Profile::LiftKl.world(), Profile::LiftBatch.world());
+    }
+
+    #[test]
+    fn lift_wide_is_lift_kl_with_the_screened_start_and_late_limit_only() {
+        // Screen S17 ran as `lift-kl` with exactly these two overrides (its W2); this keeps it
+        // reproducible under the profile's name.
+        let screened = PpoConfig { log_std_init: 0.3, target_kl_after: Some(0.05), ..Profile::LiftKl.ppo() };
+        assert_eq!(Profile::LiftWide.ppo(), screened);
+        assert_eq!(Profile::LiftWide.world(), Profile::LiftKl.world());
     }
 }

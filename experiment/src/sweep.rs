@@ -201,7 +201,7 @@ impl Labels {
 pub const DEFAULT_REPLAYS_PER_TRIAL: u32 = 5;
 
 /// The presets' names.
-pub const PRESETS: [&str; 5] = ["paper", "paper-lift", "paper-lift-kl", "paper-lift-norm", "quick"];
+pub const PRESETS: [&str; 6] = ["paper", "paper-lift", "paper-lift-kl", "paper-lift-norm", "paper-lift-wide", "quick"];
 
 impl SweepRequest {
     /// The full study of specification §3–4: C1–C5 × none/3d × O1–O4 × 60 seeds × 2,000 episodes.
@@ -250,17 +250,23 @@ impl SweepRequest {
         SweepRequest { name: Some("paper (lift-norm profile)".to_string()), profile: Some("lift-norm".to_string()), ..Self::paper_lift() }
     }
 
-    /// The paper's full study in the `lift-kl` profile: `paper-lift` with the default learner,
-    /// the one that holds the ball most often (docs/reproduction.md §1.11–1.13).
+    /// The paper's full study in the `lift-kl` profile: `paper-lift` with the learner that was
+    /// the default before `lift-wide` (docs/reproduction.md §1.11–1.13).
     pub fn paper_lift_kl() -> Self {
         SweepRequest { name: Some("paper (lift-kl profile)".to_string()), profile: Some("lift-kl".to_string()), ..Self::paper_lift() }
+    }
+
+    /// The paper's full study in the `lift-wide` profile: `paper-lift` with the default learner,
+    /// the one that holds the ball most often (docs/reproduction.md §1.16).
+    pub fn paper_lift_wide() -> Self {
+        SweepRequest { name: Some("paper (lift-wide profile)".to_string()), profile: Some("lift-wide".to_string()), ..Self::paper_lift() }
     }
 
     /// A small sweep that shows both skills within minutes on a laptop. Tune it here: this is
     /// the one place its values live.
     ///
     /// C1 ([L | L+R]) and C2 ([R | L+R]) × No-tactile × O1 × seed 1 × 2,000 episodes of 1,000
-    /// steps in the `lift-kl` profile at a constant step size: 4 M samples, a few minutes on 2
+    /// steps in the `lift-wide` profile at a constant step size: 4 M samples, a few minutes on 2
     /// cores. Its C1 trial is the documented command's (docs/reproduction.md §6): the learner
     /// finds the hold within the paper's 1,000-episode lift-only half on most seeds (first at
     /// 85 % between episodes 300 and 900 in its screens, so a shorter half would often cut it
@@ -277,7 +283,7 @@ impl SweepRequest {
             episodes: Some(2000),
             steps_per_episode: Some(1000),
             lr_schedule: Some(OneOrMany::One("constant".to_string())),
-            profile: Some("lift-kl".to_string()),
+            profile: Some("lift-wide".to_string()),
             world: None,
             ppo: None,
             variants: None,
@@ -297,6 +303,7 @@ impl SweepRequest {
             "paper-lift" => Some(Self::paper_lift()),
             "paper-lift-norm" => Some(Self::paper_lift_norm()),
             "paper-lift-kl" => Some(Self::paper_lift_kl()),
+            "paper-lift-wide" => Some(Self::paper_lift_wide()),
             "quick" => Some(Self::quick()),
             _ => None,
         }
@@ -931,10 +938,12 @@ mod tests {
         assert!(norm.variants[0].ppo.obs_norm && norm.variants[0].ppo.reward_scale == 0.1);
         let kl = SweepRequest { preset: Some("paper-lift-kl".into()), ..Default::default() }.resolve().unwrap();
         assert_eq!((kl.trial_count(), kl.variants[0].profile, kl.lr_schedules.clone()), (2400, Profile::LiftKl, vec![LrSchedule::Constant]));
+        let wide = SweepRequest { preset: Some("paper-lift-wide".into()), ..Default::default() }.resolve().unwrap();
+        assert_eq!((wide.trial_count(), wide.variants[0].profile, wide.lr_schedules.clone()), (2400, Profile::LiftWide, vec![LrSchedule::Constant]));
         let quick = SweepRequest { preset: Some("quick".into()), ..Default::default() }.resolve().unwrap();
         assert_eq!(
             (quick.trial_count(), quick.episodes, quick.variants[0].profile),
-            (2, 2000, Profile::LiftKl),
+            (2, 2000, Profile::LiftWide),
             "quick's C1 is the documented command's trial"
         );
     }

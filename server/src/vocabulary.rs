@@ -15,12 +15,13 @@ use experiment::ObjectSpec;
 use serde::Serialize;
 
 /// The presets in the order the form offers them, each with its one-line description.
-pub const PRESET_SUMMARIES: [(&str, &str); 5] = [
+pub const PRESET_SUMMARIES: [(&str, &str); 6] = [
     ("quick", "minutes on a laptop"),
     ("paper", "the full study (2,400 trials), the paper's text"),
     ("paper-lift", "the full study in the lift profile"),
     ("paper-lift-norm", "the full study in the lift-norm profile"),
-    ("paper-lift-kl", "the full study in the lift-kl profile (the default learner)"),
+    ("paper-lift-kl", "the full study in the lift-kl profile"),
+    ("paper-lift-wide", "the full study in the lift-wide profile (the default learner)"),
 ];
 
 #[derive(Debug, Clone, Serialize)]

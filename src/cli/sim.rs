@@ -13,7 +13,7 @@ use sim::{BallState, Controller, HandEnv, ObjectSpec, SimConfig, TactileMode, TR
 #[derive(clap::Args)]
 pub struct SimArgs {
     /// Study profile whose world to simulate: paper (the default), authors, lift, lift-norm,
-    /// lift-batch or lift-kl (the last three have lift's world). A policy that names its trial
+    /// lift-batch, lift-kl or lift-wide (the last four have lift's world). A policy that names its trial
     /// brings its own.
     #[arg(long)]
     pub profile: Option<String>,
@@ -92,7 +92,7 @@ pub struct SimArgs {
 
 #[derive(clap::Args)]
 pub struct BenchSimArgs {
-    /// Study profile whose world to measure: paper, authors, lift, lift-norm, lift-batch or lift-kl.
+    /// Study profile whose world to measure: paper, authors, lift, lift-norm, lift-batch, lift-kl or lift-wide.
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Physics sub-steps per control step (default: the profile's).
@@ -142,7 +142,7 @@ fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
 
 fn world_from(profile: &str) -> anyhow::Result<SimConfig> {
     Ok(Profile::parse(profile)
-        .with_context(|| format!("unknown profile {profile:?} (paper, authors, lift, lift-norm, lift-batch, lift-kl)"))?
+        .with_context(|| format!("unknown profile {profile:?} (paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide)"))?
         .world())
 }
 

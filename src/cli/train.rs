@@ -23,7 +23,7 @@ pub struct TrainArgs {
     /// Ball preset O1–O4, or a ball as JSON (every field of a sweep's custom object).
     #[arg(long, default_value = "O1")]
     pub object: String,
-    /// Study profile: the world and learner (paper, authors, lift, lift-norm, lift-batch or lift-kl; docs/profiles.md).
+    /// Study profile: the world and learner (paper, authors, lift, lift-norm, lift-batch, lift-kl or lift-wide; docs/profiles.md).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
@@ -253,7 +253,7 @@ pub struct BenchTrialArgs {
     pub episodes: u32,
     #[arg(long, default_value_t = 1000)]
     pub steps_per_episode: u32,
-    /// Study profile whose world and learner to time (paper, authors, lift, lift-norm, lift-batch or lift-kl).
+    /// Study profile whose world and learner to time (paper, authors, lift, lift-norm, lift-batch, lift-kl or lift-wide).
     #[arg(long, default_value = "paper")]
     pub profile: String,
     /// Trials run at once, one thread each (seeds 1..=slots), as a worker's slots run them.

@@ -268,19 +268,19 @@ async function main() {
     check(reads - first >= 2, `the workers page re-reads /api/workers every few seconds (${reads - first} reads in 8 s)`);
     await page.screenshot({ path: path.join(shots, "5-workers.png"), fullPage: true });
 
-    // 6. The form: the profiles, lift-kl (quick's) by default; the advanced JSON validated live.
+    // 6. The form: the profiles, lift-wide (quick's) by default; the advanced JSON validated live.
     let validations = 0;
     page.on("request", (r) => { if (r.url() === `${base}/api/sweeps/validate`) validations += 1; });
     await page.click("a[data-nav=new]");
     await page.locator("#estimate.valid").waitFor();
     const offeredProfiles = await page.$$eval("#f-profile option", (os) => os.map((o) => o.value));
     check(JSON.stringify([...offeredProfiles].sort()) === JSON.stringify([...profiles].sort()), `the form offers every profile (${offeredProfiles})`);
-    check((await page.inputValue("#f-profile")) === "lift-kl", "the profile is lift-kl by default");
+    check((await page.inputValue("#f-profile")) === "lift-wide", "the profile is lift-wide by default");
     await page.selectOption("#f-preset", "paper");
     await page.waitForFunction(() => document.getElementById("f-profile").value === "paper");
     check(true, "choosing the paper preset shows its own profile, as the coordinator resolves it");
     await page.selectOption("#f-preset", "quick");
-    await page.waitForFunction(() => document.getElementById("f-profile").value === "lift-kl");
+    await page.waitForFunction(() => document.getElementById("f-profile").value === "lift-wide");
     const advanced = JSON.stringify({ variants: [{ name: "lr-3e-4", ppo: { learning_rate: 0.0003 } }, { name: "lr-1e-3", ppo: { learning_rate: 0.001 } }] });
     // Typing is checked once it stops, not at every keystroke.
     await page.locator("#estimate.valid").waitFor();
@@ -314,7 +314,7 @@ async function main() {
     await page.waitForFunction(() => /^#\/sweep\/\d+$/.test(location.hash));
     const newId = (await page.evaluate(() => location.hash)).split("/").pop();
     const def = (await get(`/api/sweeps/${newId}`)).definition;
-    check(JSON.stringify(def.variants.map((v) => [v.name, v.ppo.learning_rate, v.profile])) === JSON.stringify([["lr-3e-4", 0.0003, "lift-kl"], ["lr-1e-3", 0.001, "lift-kl"]]) && def.episodes === 2,
+    check(JSON.stringify(def.variants.map((v) => [v.name, v.ppo.learning_rate, v.profile])) === JSON.stringify([["lr-3e-4", 0.0003, "lift-wide"], ["lr-1e-3", 0.001, "lift-wide"]]) && def.episodes === 2,
       `the advanced JSON reached the created sweep (${def.variants.map((v) => `${v.name} ${v.ppo.learning_rate} ${v.profile}`)}, ${def.episodes} episodes)`);
 
     // The refusals above are the only errors Chromium logs (the 422 answers).
