@@ -142,7 +142,7 @@ fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
 
 fn world_from(profile: &str) -> anyhow::Result<SimConfig> {
     Ok(Profile::parse(profile)
-        .with_context(|| format!("unknown profile {profile:?} (paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide)"))?
+        .with_context(|| format!("unknown profile {profile:?}; expected one of {:?}", Profile::ALL.map(Profile::as_str)))?
         .world())
 }
 

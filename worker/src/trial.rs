@@ -117,7 +117,7 @@ impl Pending {
                 last.stats.clip_frac,
             ]
             .map(f64::to_bits),
-            last_minibatch_steps: last.minibatch_steps_known.then_some(last.stats.minibatch_steps),
+            last_minibatch_steps: last.minibatch_steps(),
         }
     }
 
@@ -141,23 +141,23 @@ impl Pending {
         let [lr_mult, policy_loss, value_loss, entropy, approx_kl, clip_frac] = self.last_update.map(f64::from_bits);
         let minibatch_steps = self.last_minibatch_steps.unwrap_or(0);
         let stats = UpdateStats { policy_loss, value_loss, entropy, approx_kl, clip_frac, minibatch_steps };
-        Ok(LastUpdate { lr_mult, stats, minibatch_steps_known: self.last_minibatch_steps.is_some() })
+        Ok(LastUpdate { lr_mult, stats, steps_unrecorded: self.last_minibatch_steps.is_none() })
     }
 }
 
 /// The multiplier and figures of the most recent update (what an episode's row reports).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct LastUpdate {
     lr_mult: f64,
     stats: UpdateStats,
-    /// False only after resuming from a checkpoint that did not record the minibatch steps.
-    minibatch_steps_known: bool,
+    /// True only after resuming from a checkpoint that did not record the minibatch steps.
+    steps_unrecorded: bool,
 }
 
-impl Default for LastUpdate {
-    /// Before the first update: zeros (no step taken yet).
-    fn default() -> Self {
-        LastUpdate { lr_mult: 0.0, stats: UpdateStats::default(), minibatch_steps_known: true }
+impl LastUpdate {
+    /// The update's minibatch steps as a row reports them (0 before the first update).
+    fn minibatch_steps(&self) -> Option<u32> {
+        (!self.steps_unrecorded).then_some(self.stats.minibatch_steps)
     }
 }
 
@@ -396,7 +396,7 @@ impl Learner {
         let stats = self.agent.update(&self.rollout, lr_mult)?;
         self.rollout.clear();
         *time += t.elapsed();
-        self.last = LastUpdate { lr_mult, stats, minibatch_steps_known: true };
+        self.last = LastUpdate { lr_mult, stats, steps_unrecorded: false };
         Ok(())
     }
 
@@ -461,7 +461,7 @@ impl Learner {
             entropy: upd.entropy,
             approx_kl: upd.approx_kl,
             clip_frac: upd.clip_frac,
-            minibatch_steps: self.last.minibatch_steps_known.then_some(upd.minibatch_steps),
+            minibatch_steps: self.last.minibatch_steps(),
         };
         if self.tracker.after_episode(&spec.curriculum, self.episodes_done, &row) {
             self.phase_ends = spec.phase_end_samples_after(&self.tracker.switches);
