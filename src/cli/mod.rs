@@ -10,6 +10,14 @@ pub mod sim;
 pub mod train;
 pub mod work;
 
+/// `--profile`'s parser: one of `Profile::ALL`, so `--help` lists them and a wrong name is
+/// refused with the list, from one place.
+pub fn profile_parser() -> impl clap::builder::TypedValueParser<Value = experiment::Profile> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(experiment::Profile::ALL.map(experiment::Profile::as_str))
+        .map(|name| experiment::Profile::parse(&name).expect("every possible value names a profile"))
+}
+
 /// Logs to stderr, filtered by `RUST_LOG` (default `info`).
 pub fn init_tracing() {
     init_tracing_at("info");

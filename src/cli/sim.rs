@@ -12,11 +12,10 @@ use sim::{BallState, Controller, HandEnv, ObjectSpec, SimConfig, TactileMode, TR
 
 #[derive(clap::Args)]
 pub struct SimArgs {
-    /// Study profile whose world to simulate: paper (the default), authors, lift, lift-norm,
-    /// lift-batch, lift-kl or lift-wide (the last four have lift's world). A policy that names its trial
-    /// brings its own.
-    #[arg(long)]
-    pub profile: Option<String>,
+    /// Study profile whose world to simulate (paper by default; lift-norm, lift-batch, lift-kl
+    /// and lift-wide have lift's world). A policy that names its trial brings its own.
+    #[arg(long, value_parser = super::profile_parser())]
+    pub profile: Option<Profile>,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
     /// repeatable.
     #[arg(long = "world", value_name = "KEY=VALUE")]
@@ -92,9 +91,9 @@ pub struct SimArgs {
 
 #[derive(clap::Args)]
 pub struct BenchSimArgs {
-    /// Study profile whose world to measure: paper, authors, lift, lift-norm, lift-batch, lift-kl or lift-wide.
-    #[arg(long, default_value = "paper")]
-    pub profile: String,
+    /// Study profile whose world to measure.
+    #[arg(long, default_value = "paper", value_parser = super::profile_parser())]
+    pub profile: Profile,
     /// Physics sub-steps per control step (default: the profile's).
     #[arg(long)]
     pub substeps: Option<u32>,
@@ -140,18 +139,13 @@ fn tactile_from(s: &str) -> anyhow::Result<TactileMode> {
     TactileMode::parse(s).with_context(|| format!("unknown tactile mode {s:?} (none, 3d, normal, binary)"))
 }
 
-fn world_from(profile: &str) -> anyhow::Result<SimConfig> {
-    Ok(Profile::parse(profile)
-        .with_context(|| format!("unknown profile {profile:?}; expected one of {:?}", Profile::ALL.map(Profile::as_str)))?
-        .world())
-}
-
 /// Both step-response tables: the profile's world, and the same world without joint friction.
-fn print_step_response(profile: &str, config: &SimConfig) {
+fn print_step_response(profile: Profile, config: &SimConfig) {
     let frictionless = SimConfig { slide_frictionloss_n: 0.0, finger_frictionloss_nm: 0.0, ..config.clone() };
     for (label, c) in [("with the profile's joint friction", config), ("without joint friction", &frictionless)] {
         println!(
-            "profile {profile}, {label} (slide {} N / {} N·s/m, fingers {} N·m, MCP {} / PIP {} N·m·s/rad); sub-step {} s",
+            "profile {}, {label} (slide {} N / {} N·s/m, fingers {} N·m, MCP {} / PIP {} N·m·s/rad); sub-step {} s",
+            profile.as_str(),
             c.slide_frictionloss_n,
             c.slide_friction_damping_ns_per_m,
             c.finger_frictionloss_nm,
@@ -204,8 +198,8 @@ fn from_policy_trial(args: &SimArgs, spec: &experiment::TrialSpec) -> anyhow::Re
     let config = spec.sim_config();
     let mut clashes = Vec::new();
     if let Some(p) = &args.profile {
-        if p != spec.profile.as_str() {
-            clashes.push(format!("--profile {p} (the policy was trained in {})", spec.profile.as_str()));
+        if *p != spec.profile {
+            clashes.push(format!("--profile {} (the policy was trained in {})", p.as_str(), spec.profile.as_str()));
         }
     }
     if let Some(t) = &args.tactile {
@@ -240,9 +234,9 @@ fn from_policy_trial(args: &SimArgs, spec: &experiment::TrialSpec) -> anyhow::Re
 }
 
 pub fn run(args: SimArgs) -> anyhow::Result<()> {
-    let profile = args.profile.clone().unwrap_or_else(|| "paper".to_string());
+    let profile = args.profile.unwrap_or(Profile::Paper);
     let world = || -> anyhow::Result<SimConfig> {
-        let c = experiment::params::apply_assignments(&world_from(&profile)?, &args.world, "world").map_err(anyhow::Error::msg)?;
+        let c = experiment::params::apply_assignments(&profile.world(), &args.world, "world").map_err(anyhow::Error::msg)?;
         let errors = c.validate();
         if !errors.is_empty() {
             bail!("invalid world: {}", errors.iter().map(|(f, m)| format!("world.{f}: {m}")).collect::<Vec<_>>().join("; "));
@@ -250,7 +244,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
         Ok(c)
     };
     if args.step_response {
-        print_step_response(&profile, &world()?);
+        print_step_response(profile, &world()?);
         return Ok(());
     }
     let policy = match (args.controller.as_str(), &args.policy) {
@@ -352,7 +346,7 @@ impl Driver {
 
 pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
     let object = ObjectSpec::preset(&args.object).with_context(|| format!("unknown object {:?} (O1–O4)", args.object))?;
-    let mut config = experiment::params::apply_assignments(&world_from(&args.profile)?, &args.world, "world").map_err(anyhow::Error::msg)?;
+    let mut config = experiment::params::apply_assignments(&args.profile.world(), &args.world, "world").map_err(anyhow::Error::msg)?;
     if let Some(n) = args.substeps {
         config.substeps = n;
     }
@@ -362,7 +356,7 @@ pub fn bench(args: BenchSimArgs) -> anyhow::Result<()> {
     }
     println!(
         "profile={} object={} joints={:?} control_dt_ms={} substep_ms={} substeps={} solver_iterations={} steps={} (one thread, random controller)",
-        args.profile,
+        args.profile.as_str(),
         object.id,
         config.joints,
         config.control_dt_s * 1000.0,

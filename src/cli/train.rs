@@ -23,9 +23,9 @@ pub struct TrainArgs {
     /// Ball preset O1–O4, or a ball as JSON (every field of a sweep's custom object).
     #[arg(long, default_value = "O1")]
     pub object: String,
-    /// Study profile: the world and learner (paper, authors, lift, lift-norm, lift-batch, lift-kl or lift-wide; docs/profiles.md).
-    #[arg(long, default_value = "paper")]
-    pub profile: String,
+    /// Study profile: the world and learner (docs/profiles.md).
+    #[arg(long, default_value = "paper", value_parser = super::profile_parser())]
+    pub profile: Profile,
     /// Override one world parameter (any `SimConfig` field), e.g. `--world link_mass_kg=0.068`;
     /// repeat for more. VALUE is JSON (numbers, true/false, [a, b]) or a bare string.
     #[arg(long = "world", value_name = "KEY=VALUE")]
@@ -90,8 +90,7 @@ fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     if a.episodes < 2 {
         bail!("--episodes must be at least 2 (one per curriculum half)");
     }
-    let profile = Profile::parse(&a.profile)
-        .with_context(|| format!("unknown profile {:?}; expected one of {:?}", a.profile, Profile::ALL.map(Profile::as_str)))?;
+    let profile = a.profile;
     let curriculum = preset_or_json(&a.curriculum, |id| Curriculum::preset(id, a.episodes), "--curriculum", "curriculum")?;
     let mut spec = TrialSpec::of(curriculum, tactile, object, a.seed, a.episodes).with_profile(profile);
     if let Some(scales) = &a.lr_phase_scales {
@@ -253,9 +252,9 @@ pub struct BenchTrialArgs {
     pub episodes: u32,
     #[arg(long, default_value_t = 1000)]
     pub steps_per_episode: u32,
-    /// Study profile whose world and learner to time (paper, authors, lift, lift-norm, lift-batch, lift-kl or lift-wide).
-    #[arg(long, default_value = "paper")]
-    pub profile: String,
+    /// Study profile whose world and learner to time.
+    #[arg(long, default_value = "paper", value_parser = super::profile_parser())]
+    pub profile: Profile,
     /// Trials run at once, one thread each (seeds 1..=slots), as a worker's slots run them.
     /// With more than one, the single-slot rate is measured first and the per-slot rate is
     /// compared with it.
@@ -284,7 +283,7 @@ impl TrialSink for Discard {
 /// The benchmark's trial: C3, 3D force, O1, in a profile's world and learner (the paper's by
 /// default: 1,000-step rollouts, 8 epochs, minibatch 64), no checkpoints.
 fn bench_spec(args: &BenchTrialArgs, seed: u64) -> anyhow::Result<TrialSpec> {
-    let profile = Profile::parse(&args.profile).with_context(|| format!("unknown profile {:?}", args.profile))?;
+    let profile = args.profile;
     let mut spec =
         TrialSpec::paper("C3", TactileMode::Force3d, ObjectSpec::o1(), seed, args.episodes.max(2)).expect("C3 is a preset").with_profile(profile);
     spec.steps_per_episode = args.steps_per_episode;
@@ -319,7 +318,7 @@ pub fn bench_trial(args: BenchTrialArgs) -> anyhow::Result<()> {
     for _ in 0..args.repeat.max(1) {
         let (times, wall) = bench_slots(&args, 1)?;
         let t = &times[0];
-        println!("profile={} episodes={} samples={samples} wall_s={wall:.2} (one thread)", args.profile, args.episodes.max(2));
+        println!("profile={} episodes={} samples={samples} wall_s={wall:.2} (one thread)", args.profile.as_str(), args.episodes.max(2));
         println!(
             "us_per_sample: physics={:.1} policy={:.1} update={:.1} other={:.1} total={:.1}",
             us(t.physics),

@@ -35,7 +35,10 @@ fn train_in_the_authors_profile_is_its_own_world_and_bit_identical_across_runs()
     let (ok, _, err) = train(&dir, "y.csv", &["--ppo", "epochs=0"]);
     assert!(!ok && err.contains("ppo.epochs"), "{err}");
     let (ok, _, err) = train(&dir, "z.csv", &["--profile", "nope"]);
-    assert!(!ok && err.contains("unknown profile"), "{err}");
+    assert!(!ok && err.contains("invalid value 'nope' for '--profile"), "{err}");
+    for p in experiment::Profile::ALL {
+        assert!(err.contains(p.as_str()), "the refusal lists every profile, {} among them: {err}", p.as_str());
+    }
 }
 
 #[test]
