@@ -116,7 +116,7 @@ class Trial:
 
 class Study:
     def __init__(self, base, prefix):
-        self.prefix, self.sweep, self.trials, self.unfinished = prefix, None, [], 0
+        self.prefix, self.sweep, self.trials, self.unfinished, self.partial = prefix, None, [], 0, False
         sweep = next((s for s in get(f"{base}/api/sweeps")["sweeps"] if s["name"].startswith(prefix)), None)
         if sweep is None:
             return
@@ -135,11 +135,12 @@ class Study:
         if self.sweep is None:
             return f"no sweep named “{self.prefix}…” on this coordinator"
         done = len(self.trials)
-        return f"sweep {self.sweep['id']}, {done} of {done + self.unfinished} trials finished"
+        tested = " (--partial: tested as if finished)" if self.partial and self.unfinished else ""
+        return f"sweep {self.sweep['id']}, {done} of {done + self.unfinished} trials finished{tested}"
 
     @property
     def finished(self):
-        return self.sweep is not None and self.unfinished == 0 and bool(self.trials)
+        return self.sweep is not None and (self.unfinished == 0 or self.partial) and bool(self.trials)
 
     def cell(self, **factors):
         """Trials matching `factors`, by seed."""
@@ -551,13 +552,14 @@ def main():
     ap.add_argument("--core", default=sweep_name("core-o1"))
     ap.add_argument("--scheduler", default=sweep_name("scheduler"))
     ap.add_argument("--balls", default=sweep_name("balls"))
+    ap.add_argument("--core-folder", default="core-o1", help="the core's folder under OUT_DIR, whose committed trials.csv (h) falls back on")
     ap.add_argument("--partial", action="store_true", help="test the finished trials of unfinished studies too (to check the script; not for the page)")
     args = ap.parse_args()
     base = args.url.rstrip("/")
     core, sched, balls = Study(base, args.core), Study(base, args.scheduler), Study(base, args.balls)
     if args.partial:
         for study in (core, sched, balls):
-            study.unfinished = 0
+            study.partial = True
     seeds = complete_seeds(core)
     rows = {}
     if core.finished:
@@ -569,7 +571,7 @@ def main():
         rows["f"] = claim_f(core, seeds)
         rows["g"] = claim_g(core, seeds)
     rows["c"] = claim_c(core, sched)
-    rows["h"] = claim_h(core, balls, os.path.join(args.out, "core-o1", "trials.csv"))
+    rows["h"] = claim_h(core, balls, os.path.join(args.out, args.core_folder, "trials.csv"))
     pending = {"c": sched.status, "h": balls.status}
     # A study this coordinator does not hold keeps the rows and status of the committed table.
     committed_path = os.path.join(args.out, "claims.json")
