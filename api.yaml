@@ -8,7 +8,10 @@ info:
 
     Errors: every 4xx/5xx answer is `application/json` shaped as `Error`
     (`{"code": "...", "message": "...", ...}`); validation errors (422) add `fields`, one entry
-    per bad field, named by JSON path (`episodes`, `curricula[1].phases[0].c_r`, `ppo.gamma`).
+    per bad field (at most 100; `fields_total` counts them all), named by JSON path
+    (`episodes`, `curricula[1].phases[0].c_r`, `ppo.gamma`). Every JSON body is an object (an
+    array or a bare value is a 422 naming `body`). A GET that declares no query parameters
+    answers 400 `bad_request` to any, and one that declares some refuses the others.
     A refused request changes nothing.
 
     Auth: when the coordinator has a worker token, every `/api/leases…` call needs
@@ -1052,23 +1055,26 @@ components:
           type: string
           description: |
             Stable: `malformed_json` (400), `bad_request` (400), `unauthorized` (401),
-            `not_found` (404), `method_not_allowed` (405), `lease_not_current` (409),
+            `not_found` (404), `no_route` (404: no such route), `method_not_allowed` (405), `lease_not_current` (409),
             `conflict` (409), `no_data` (409), `protocol_mismatch` (409: a claim from a worker
             protocol this coordinator does not lease to), `payload_too_large` (413),
             `unsupported_media_type` (415), `invalid` (422), `incomplete_trial` (422), `internal` (500),
             `timeout` (503: the request took over 30 s; retry), `busy` (503: too many event
-            streams open; retry after `Retry-After`), `forbidden` (403: only without both
+            streams open; retry after `Retry-After`), `too_many_streams` (429: this client
+            has the most event streams it may open; close one), `forbidden` (403: only without both
             tokens — a Host or Origin that is not this machine, or a cancel without a JSON body
             or `X-Requested-With`).
         message: {type: string}
         fields:
           type: array
-          description: with `invalid`, one entry per bad field
+          maxItems: 100
+          description: with `invalid`, one entry per bad field, the first 100
           items:
             type: object
             properties:
               field: {type: string}
               message: {type: string}
+        fields_total: {type: integer, minimum: 0, description: 'with `invalid`, how many bad fields there are (more than `fields` lists when over 100)'}
         lease_state: {type: string, description: with `lease_not_current`, e.g. expired, released, completed, cancelled}
         episodes_stored: {type: integer, description: with `incomplete_trial`}
         episodes_total: {type: integer, description: with `incomplete_trial`}
@@ -1102,7 +1108,7 @@ components:
                 required: [id, phases]
                 additionalProperties: false
                 properties:
-                  id: {type: string}
+                  id: {type: string, description: '1 to 32 printable characters, not starting with = + - @; a preset''s id (C1 … C5a) only when the phases are that preset''s exactly'}
                   phases:
                     type: array
                     items:
@@ -1439,7 +1445,7 @@ components:
       type: object
       required: [id, mass_kg, radius_m, x_stiffness_n_per_m, x_damping_ns_per_m, z_damping_ns_per_m, rot_damping_nms_per_rad]
       properties:
-        id: {type: string}
+        id: {type: string, minLength: 1, maxLength: 32, description: 'printable, not starting with = + - @ (it is a CSV column); a preset''s id (O1 … O4) only when every value is that preset''s'}
         mass_kg: {type: number}
         radius_m: {type: number}
         x_stiffness_n_per_m: {type: number}
@@ -1494,7 +1500,7 @@ components:
       properties:
         episode: {type: integer, minimum: 1}
         eval_seed: {type: integer}
-        steps: {type: integer, minimum: 1, maximum: 100000}
+        steps: {type: integer, minimum: 1, maximum: 100000, description: at most the trial's steps per episode (422 naming `steps`)}
         control_dt_s: {type: number}
         every: {type: integer, minimum: 1, maximum: 1000}
         lift_success_pct: {type: number, minimum: 0, maximum: 100}

@@ -93,8 +93,9 @@ impl ObjectSpec {
         check("x_damping_ns_per_m", self.x_damping_ns_per_m, 0.0, 1e2);
         check("z_damping_ns_per_m", self.z_damping_ns_per_m, 0.0, 1e2);
         check("rot_damping_nms_per_rad", self.rot_damping_nms_per_rad, 0.0, 1.0);
-        if self.id.is_empty() || self.id.len() > 32 {
-            errors.push(("id", "must be 1 to 32 characters".to_string()));
+        // The id is a column of the CSV export and a label of the figures, as a curriculum's is.
+        if self.id.chars().count() > 32 || !crate::names::is_printable_id(&self.id) {
+            errors.push(("id", "must be 1 to 32 printable characters, not starting with = + - @".to_string()));
         }
         errors
     }

@@ -175,9 +175,11 @@ impl Labels {
         let mut err = |field: String, message: String| errors.push(FieldError { field, message });
         let tags = self.tags.as_deref().unwrap_or_default();
         if tags.len() > MAX_TAGS {
+            // One error for the list, not one per entry: a long list must not make a longer answer.
             err("tags".into(), format!("at most {MAX_TAGS} tags, got {}", tags.len()));
         }
-        for (i, tag) in tags.iter().enumerate() {
+        let checked = if tags.len() > MAX_TAGS { &[][..] } else { tags };
+        for (i, tag) in checked.iter().enumerate() {
             let chars = tag.chars().count();
             if chars == 0 || chars > MAX_TAG_CHARS || !tag.chars().all(|c| c.is_ascii_alphanumeric() || "-_.:/".contains(c)) {
                 err(format!("tags[{i}]"), format!("must be 1 to {MAX_TAG_CHARS} letters, digits or -_.:/, got {tag:?}"));
@@ -447,6 +449,7 @@ fn resolve_lengths(req: &SweepRequest, err: &mut impl FnMut(&str, String)) -> (u
 fn resolve_lr_phase_scales(scales: Vec<f64>, err: &mut impl FnMut(&str, String)) -> Vec<f64> {
     if scales.len() > 16 {
         err("lr_phase_scales", format!("at most 16 scales, got {}", scales.len()));
+        return scales;
     }
     for (i, v) in scales.iter().enumerate() {
         if !v.is_finite() || !(0.0..=10.0).contains(v) {
@@ -506,6 +509,12 @@ fn resolve_curriculum(i: usize, c: &CurriculumRef, episodes: u32, err: &mut impl
                 err(&format!("curricula[{i}].phases"), format!("phase lengths sum to {total}, but episodes is {episodes}"));
                 return None;
             }
+            // A custom schedule under a preset's name would be reported as that preset (a
+            // definition as stored spells its presets out, and is accepted again).
+            if Curriculum::preset(&c.id, episodes).is_some_and(|preset| preset != *c) {
+                err(&format!("curricula[{i}].id"), format!("{:?} names a preset curriculum and these phases differ from it; give it its own id", c.id));
+                return None;
+            }
             Some(c.clone())
         }
     }
@@ -515,7 +524,9 @@ fn resolve_tactile(list: Option<&[String]>, err: &mut impl FnMut(&str, String)) 
     let mut tactile = Vec::new();
     match list {
         None => err("tactile", "is required".to_string()),
-        Some([]) => err("tactile", "must list at least one tactile mode".to_string()),
+        Some(list) if list.is_empty() || list.len() > TactileMode::ALL.len() => {
+            err("tactile", format!("must list 1 to {} tactile modes, got {}", TactileMode::ALL.len(), list.len()))
+        }
         Some(list) => {
             for (i, t) in list.iter().enumerate() {
                 match TactileMode::parse(t) {
@@ -563,6 +574,11 @@ fn resolve_object(i: usize, o: &ObjectRef, err: &mut impl FnMut(&str, String)) -
             for (f, m) in &problems {
                 err(&format!("objects[{i}].{f}"), m.clone());
             }
+            // A custom ball under a preset's name would be reported as that preset.
+            if ObjectSpec::preset(&o.id).is_some_and(|preset| preset != *o) {
+                err(&format!("objects[{i}].id"), format!("{:?} names a preset ball and this one differs from it; give it its own id", o.id));
+                return None;
+            }
             problems.is_empty().then(|| o.clone())
         }
     }
@@ -596,8 +612,9 @@ fn resolve_seeds(given: Option<&Seeds>, err: &mut impl FnMut(&str, String)) -> V
 fn resolve_lr_schedules(given: Option<&OneOrMany<String>>, err: &mut impl FnMut(&str, String)) -> Vec<LrSchedule> {
     let mut lr_schedules = Vec::new();
     let names = given.map(|l| l.to_vec()).unwrap_or_else(|| vec!["piecewise".to_string()]);
-    if names.is_empty() {
-        err("lr_schedule", "must name at least one schedule".to_string());
+    if names.is_empty() || names.len() > LrSchedule::ALL.len() {
+        err("lr_schedule", format!("must name 1 to {} schedules, got {}", LrSchedule::ALL.len(), names.len()));
+        return lr_schedules;
     }
     for (i, s) in names.iter().enumerate() {
         let field = if matches!(given, Some(OneOrMany::Many(_))) { format!("lr_schedule[{i}]") } else { "lr_schedule".to_string() };

@@ -142,7 +142,10 @@ impl IntoResponse for ApiError {
         }
         let mut body = json!({ "code": self.code(), "message": self.to_string() });
         match &self {
-            ApiError::Invalid(fields) => body["fields"] = json!(fields),
+            ApiError::Invalid(fields) => {
+                body["fields"] = json!(&fields[..fields.len().min(crate::model::MAX_REPORTED_FIELDS)]);
+                body["fields_total"] = json!(fields.len());
+            }
             ApiError::LeaseNotCurrent { state, .. } => body["lease_state"] = json!(state.as_str()),
             ApiError::ProtocolMismatch { worker, oldest, current } => {
                 body["worker_protocol"] = json!(worker.unwrap_or(1));

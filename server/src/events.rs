@@ -93,6 +93,7 @@ impl Events {
     }
 
     /// A stream for `client` unless it holds `cap` already (an unknown client is not counted).
+    /// `client` is a [`client_key`].
     pub fn client_stream(&self, client: Option<std::net::IpAddr>, cap: usize) -> Option<ClientStream> {
         if let Some(ip) = client {
             let mut inner = self.lock();
@@ -205,5 +206,42 @@ pub async fn progress_loop(state: AppState) {
                 state.events.send_status(state.events.with_rates(status));
             }
         }
+    }
+}
+
+/// Who counts as one client for the per-client stream limit: every loopback address is one
+/// client (a local process can connect from any of 127.0.0.0/8), an IPv6 address counts by its
+/// /64 (what one host is usually given), an IPv4-mapped address as its IPv4 address.
+pub fn client_key(ip: std::net::IpAddr) -> std::net::IpAddr {
+    use std::net::{IpAddr, Ipv4Addr, Ipv6Addr};
+    let ip = match ip {
+        IpAddr::V6(v6) => v6.to_ipv4_mapped().map_or(ip, IpAddr::V4),
+        v4 => v4,
+    };
+    match ip {
+        _ if ip.is_loopback() => IpAddr::V4(Ipv4Addr::LOCALHOST),
+        IpAddr::V6(v6) => {
+            let s = v6.segments();
+            IpAddr::V6(Ipv6Addr::new(s[0], s[1], s[2], s[3], 0, 0, 0, 0))
+        }
+        v4 => v4,
+    }
+}
+
+#[cfg(test)]
+mod client_key_tests {
+    use super::client_key;
+
+    #[test]
+    fn loopback_addresses_are_one_client_and_ipv6_counts_by_its_64() {
+        let key = |s: &str| client_key(s.parse().unwrap()).to_string();
+        assert_eq!(key("127.0.0.1"), "127.0.0.1");
+        assert_eq!(key("127.0.0.9"), "127.0.0.1");
+        assert_eq!(key("::1"), "127.0.0.1");
+        assert_eq!(key("::ffff:127.0.0.5"), "127.0.0.1");
+        assert_eq!(key("::ffff:10.1.2.3"), "10.1.2.3");
+        assert_eq!(key("10.1.2.3"), "10.1.2.3");
+        assert_eq!(key("2001:db8:1:2:aaaa::1"), key("2001:db8:1:2:bbbb::7"));
+        assert_ne!(key("2001:db8:1:2::1"), key("2001:db8:1:3::1"));
     }
 }

@@ -130,6 +130,13 @@ pub async fn discard_body(req: Request, limit: usize) {
 const TREE_REREAD_MAX_BYTES: usize = 1 << 20;
 
 pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    // Every body is an object; serde would also fill a struct from an array, field by field.
+    if bytes.iter().find(|b| !b.is_ascii_whitespace()) != Some(&b'{') {
+        return Err(match serde_json::from_slice::<serde::de::IgnoredAny>(bytes) {
+            Ok(_) => ApiError::field("body", "must be a JSON object"),
+            Err(e) => ApiError::MalformedJson(e.to_string()),
+        });
+    }
     // The fast path; tracking the path of every value costs ~2x on large episode batches, so
     // it is paid only to name the field of a body that failed.
     if let Ok(v) = serde_json::from_slice(bytes) {
@@ -268,6 +275,24 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequestParts<S> for ApiQuery<T> {
             .await
             .map(|Query(v)| ApiQuery(v))
             .map_err(|r| ApiError::BadRequest(format!("bad query: {}", r.body_text())))
+    }
+}
+
+/// For the reads that take no query parameters: one given is a 400 naming it, since a filter
+/// the route does not have would otherwise be ignored (`?state=done` on a trial list).
+pub struct NoQuery;
+
+impl<S: Send + Sync> FromRequestParts<S> for NoQuery {
+    type Rejection = ApiError;
+
+    async fn from_request_parts(parts: &mut Parts, _: &S) -> Result<Self, ApiError> {
+        match parts.uri.query().filter(|q| !q.is_empty()) {
+            None => Ok(NoQuery),
+            Some(q) => {
+                let shown: String = q.chars().take(100).collect();
+                Err(ApiError::BadRequest(format!("bad query: this route takes no query parameters, got {shown:?}")))
+            }
+        }
     }
 }
 

@@ -223,5 +223,13 @@ pub struct TrialChange {
 
 /// `field: message; …`, for a message that names every bad field.
 pub fn describe_fields(fields: &[FieldError]) -> String {
-    fields.iter().map(|f| format!("{}: {}", f.field, f.message)).collect::<Vec<_>>().join("; ")
+    let shown = fields.iter().take(MAX_REPORTED_FIELDS).map(|f| format!("{}: {}", f.field, f.message)).collect::<Vec<_>>().join("; ");
+    match fields.len().saturating_sub(MAX_REPORTED_FIELDS) {
+        0 => shown,
+        more => format!("{shown}; and {more} more"),
+    }
 }
+
+/// A 422 names at most this many fields (and counts them all in `fields_total`): an answer
+/// stays small however many entries of a long list are wrong.
+pub const MAX_REPORTED_FIELDS: usize = 100;

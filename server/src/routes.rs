@@ -19,7 +19,7 @@ use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
-use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth, WorkerProtocol};
+use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NoQuery, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth, WorkerProtocol};
 use crate::model::{LeaseId, SweepId, SweepState, TrialChange, TrialId, TrialState};
 use crate::store::{now_s, LeaseEnded, StoreError, SweepStatus, TrialRow};
 use crate::{summary, AppState};
@@ -229,7 +229,7 @@ pub async fn list_sweeps(State(state): State<AppState>, ApiQuery(q): ApiQuery<Li
     Ok(Json(json!({ "sweeps": sweeps })))
 }
 
-pub async fn sweep_status(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+pub async fn sweep_status(State(state): State<AppState>, _: NoQuery, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let status = state.events.with_rates(state.store.sweep_status(SweepId(id)).await?);
     Ok(Json(status).into_response())
 }
@@ -254,7 +254,7 @@ pub async fn prune_sweep(
     Ok(Json(json!({ "sweep_id": id, "checkpoints_deleted": checkpoints, "bytes_freed": bytes })))
 }
 
-pub async fn sweep_trials(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
+pub async fn sweep_trials(State(state): State<AppState>, _: NoQuery, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
     let trials = state.store.trials_of(SweepId(id)).await?;
     Ok(Json(json!({ "trials": trials })))
 }
@@ -323,6 +323,7 @@ pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i6
 }
 
 #[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SummaryQuery {
     pub every: Option<u32>,
 }
@@ -339,6 +340,7 @@ pub async fn summary(
 }
 
 #[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FigureQuery {
     /// Which variant of a sweep with variants to draw (default: the first).
     pub variant: Option<String>,
@@ -379,7 +381,7 @@ pub async fn figure(
     Ok(svg_response(svg))
 }
 
-pub async fn trial(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
+pub async fn trial(State(state): State<AppState>, _: NoQuery, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
     let (row, spec) = state.store.trial(TrialId(id)).await?;
     let mut v = serde_json::to_value(&row).map_err(|e| ApiError::Internal(e.to_string()))?;
     let parsed: experiment::TrialSpec = serde_json::from_value(spec.clone()).map_err(|e| ApiError::Internal(format!("stored spec: {e}")))?;
@@ -391,23 +393,23 @@ pub async fn trial(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> 
     Ok(Json(v))
 }
 
-pub async fn trial_episodes(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
+pub async fn trial_episodes(State(state): State<AppState>, _: NoQuery, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
     let episodes = state.store.trial_episodes(TrialId(id)).await?;
     Ok(Json(json!({"trial_id": id, "episodes": episodes})))
 }
 
-pub async fn trial_replays(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
+pub async fn trial_replays(State(state): State<AppState>, _: NoQuery, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<serde_json::Value>> {
     let replays = state.store.replays_of(TrialId(id)).await?;
     Ok(Json(json!({"trial_id": id, "replays": replays})))
 }
 
 /// The replay as the worker sent it (validated then), without parsing it again.
-pub async fn trial_replay(State(state): State<AppState>, ApiPath((id, episode)): ApiPath<(i64, u32)>) -> ApiResult<Response> {
+pub async fn trial_replay(State(state): State<AppState>, _: NoQuery, ApiPath((id, episode)): ApiPath<(i64, u32)>) -> ApiResult<Response> {
     let text = state.store.replay(TrialId(id), episode).await?;
     Ok(([(header::CONTENT_TYPE, "application/json")], text).into_response())
 }
 
-pub async fn trial_policy(State(state): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
+pub async fn trial_policy(State(state): State<AppState>, _: NoQuery, ApiPath(id): ApiPath<i64>) -> ApiResult<Response> {
     let (episode, bytes) = state.store.final_policy(TrialId(id)).await?;
     Ok((
         [
@@ -428,7 +430,7 @@ pub async fn events_stream(
     if open >= state.config.max_event_subscribers {
         return Err(ApiError::Busy(format!("{open} event streams are open already; try again later")));
     }
-    let client = peer.map(|axum::Extension(axum::extract::ConnectInfo(addr))| addr.ip());
+    let client = peer.map(|axum::Extension(axum::extract::ConnectInfo(addr))| crate::events::client_key(addr.ip()));
     let slot = state.events.client_stream(client, state.config.max_event_streams_per_client).ok_or_else(|| {
         ApiError::TooManyStreams(format!(
             "this client has {} event streams open already, the most per client; close one",
@@ -484,9 +486,19 @@ pub async fn note_worker(State(state): State<AppState>, req: axum::extract::Requ
     let lease_call = req.uri().path().starts_with("/api/leases/");
     let (name, build) = if lease_call { worker_headers(req.headers()) } else { (None, None) };
     let protocol = req.headers().get(experiment::protocol::PROTOCOL_HEADER).and_then(|v| v.to_str().ok()).and_then(|v| v.trim().parse().ok());
+    let lease = lease_call.then(|| req.uri().path().split('/').nth(3).and_then(|id| id.parse::<i64>().ok())).flatten();
     let resp = next.run(req).await;
     if let Some(name) = name.filter(|_| resp.status().is_success()) {
-        state.events.workers.contact(&name, None, protocol, build.as_deref(), now_s());
+        // A name not heard before counts only if the lease was claimed under it (a worker
+        // after the coordinator's restart), not whatever a header says.
+        let known = state.events.workers.knows(&name)
+            || match lease {
+                Some(id) => state.store.lease_worker(LeaseId(id)).await.ok().flatten().is_some_and(|w| w == name),
+                None => false,
+            };
+        if known {
+            state.events.workers.contact(&name, None, protocol, build.as_deref(), now_s());
+        }
     }
     resp
 }

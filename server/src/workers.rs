@@ -1,6 +1,7 @@
 //! The workers a coordinator has heard from, in memory: every claim (busy or idle: an idle
 //! worker claims every few seconds) and every successful lease call that names its worker
-//! (`X-Waddington-Worker`) is a contact. What `GET /api/workers` lists and what
+//! (`X-Waddington-Worker`) is a contact — from a name heard before, or the name the lease was
+//! claimed under (so a header cannot add a worker that never claimed). What `GET /api/workers` lists and what
 //! `workers_connected` counts; after a restart it refills within one claim interval, and the
 //! trials a worker holds come from the store, not from here.
 
@@ -66,6 +67,11 @@ impl Workers {
         if let Some(b) = build {
             w.build = Some(b.chars().take(64).collect());
         }
+    }
+
+    /// Whether `name` is remembered.
+    pub fn knows(&self, name: &str) -> bool {
+        self.lock().contains_key(name)
     }
 
     /// Every worker remembered, most recent contact first.

@@ -284,6 +284,12 @@ impl Store {
         self.current_lease(&mut conn, lease_id, token, now).await.map(|_| ())
     }
 
+    /// The worker name lease `lease_id` was claimed under, if there is such a lease.
+    pub async fn lease_worker(&self, lease_id: LeaseId) -> StoreResult<Option<String>> {
+        let mut conn = self.lease_reads.acquire().await?;
+        Ok(sqlx::query_scalar("SELECT worker FROM leases WHERE id = ?").bind(lease_id).fetch_optional(&mut *conn).await?)
+    }
+
     /// Renews the lease unless it has more than [`RENEWED_RECENTLY`] of its TTL left (a batch
     /// every second need not write the lease row every second); returns its expiry.
     pub(super) async fn renew_if_due(&self, tx: &mut WriteTx, lease: &CurrentLease, now: f64) -> StoreResult<f64> {

@@ -2,6 +2,7 @@
 //! way in), and the final policy stored with the trial's last replay.
 
 use experiment::replay::{CheckedFrames, Replay, ReplayListing};
+use experiment::sweep::FieldError;
 
 use super::{Store, StoreError, StoreResult};
 use crate::model::{LeaseId, TrialId};
@@ -29,7 +30,15 @@ impl Store {
     pub async fn put_replay(&self, lease_id: LeaseId, token: &str, replay: &Replay<CheckedFrames>, json: &str, now: f64) -> StoreResult<()> {
         let mut tx = self.begin_immediate().await?;
         let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
-        let errors = replay.validate(lease.episodes as u32);
+        let steps_per_episode: Option<i64> = sqlx::query_scalar("SELECT json_extract(spec, '$.steps_per_episode') FROM trials WHERE id = ?")
+            .bind(lease.trial_id)
+            .fetch_one(&mut *tx)
+            .await?;
+        let mut errors = replay.validate(lease.episodes as u32);
+        // A replay records one of the trial's episodes: no more steps than they have.
+        if let Some(limit) = steps_per_episode.filter(|&n| replay.steps as i64 > n) {
+            errors.push(FieldError { field: "steps".into(), message: format!("the trial's episodes have {limit} steps, got {}", replay.steps) });
+        }
         if !errors.is_empty() {
             return Err(StoreError::Invalid(errors));
         }

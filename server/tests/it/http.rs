@@ -1287,3 +1287,84 @@ fn a_trial_lists_the_builds_that_stored_its_rows_in_order_and_old_headers_still_
         assert_eq!(builds(other), reported, "header {header:?}");
     }
 }
+
+#[test]
+fn careless_clients_get_small_answers_and_cannot_mislabel_or_misfile_data() {
+    let s = TestServer::start();
+    create_tiny(&s);
+    let tiny: Value = serde_json::from_str(TINY).unwrap();
+    let with = |k: &str, v: Value| {
+        let mut t = tiny.clone();
+        t[k] = v;
+        t
+    };
+    let validate = |body: &Value| s.post("/api/sweeps/validate", &[], body);
+    let fields = |v: &Value| v["fields"].as_array().unwrap().iter().map(|f| f["field"].as_str().unwrap().to_string()).collect::<Vec<_>>();
+    let before = snapshot(&s);
+
+    // 500 bad entries of a list: 100 of them named, all counted, the message as short.
+    let (st, v) = validate(&with("seeds", json!(vec![1; 500])));
+    assert_eq!(st, 422, "{v}");
+    assert_eq!((fields(&v).len(), v["fields_total"].as_u64()), (100, Some(499)), "{v}");
+    assert!(v["message"].as_str().unwrap().ends_with("and 399 more"), "{v}");
+    // A list longer than there are values is one error, not one per entry.
+    let (st, v) = validate(&with("tactile", json!(vec!["none"; 1000])));
+    assert_eq!((st, fields(&v)), (422, vec!["tactile".to_string()]), "{v}");
+    let (st, v) = validate(&with("tags", json!(vec![" "; 1000])));
+    assert_eq!((st, fields(&v)), (422, vec!["tags".to_string()]), "{v}");
+
+    // A body is an object: an array is not read field by field.
+    let (st, v) = s.send("POST", "/api/sweeps/validate", &[], "application/json", br#"["tiny", null]"#);
+    assert_eq!((st, fields(&v)), (422, vec!["body".to_string()]), "{v}");
+    let (st, v) = s.send("POST", "/api/leases", &[], "application/json", br#"["w", 0]"#);
+    assert_eq!((st, fields(&v)), (422, vec!["body".to_string()]), "{v}");
+
+    // A custom ball's id is a CSV column: no formulas, no line breaks; a preset's id names the preset.
+    let ball = |id: &str, mass_kg: f64| {
+        json!({"id": id, "mass_kg": mass_kg, "radius_m": 0.035, "x_stiffness_n_per_m": 5.0, "x_damping_ns_per_m": 0.35,
+               "z_damping_ns_per_m": 0.5, "rot_damping_nms_per_rad": 0.005})
+    };
+    for id in ["=HYPERLINK(\"http://x\")", "a\r\nb,c", "@sum"] {
+        let (st, v) = validate(&with("objects", json!([ball(id, 0.05)])));
+        assert_eq!((st, fields(&v)), (422, vec!["objects[0].id".to_string()]), "{id:?}: {v}");
+    }
+    let o1 = serde_json::to_value(experiment::ObjectSpec::o1()).unwrap();
+    let (st, v) = validate(&with("objects", json!([o1])));
+    assert_eq!(st, 200, "O1 spelt out as it is stored: {v}");
+    let (st, v) = validate(&with("objects", json!([ball("O1", 0.5)])));
+    assert_eq!((st, fields(&v)), (422, vec!["objects[0].id".to_string()]), "{v}");
+    // A custom curriculum under a preset's id must be that preset.
+    let c1 = serde_json::to_value(experiment::Curriculum::preset("C1", 6).unwrap()).unwrap();
+    let (st, v) = validate(&with("curricula", json!([c1])));
+    assert_eq!(st, 200, "C1 spelt out as it is stored: {v}");
+    let mut posing = c1.clone();
+    posing["id"] = json!("c3");
+    let (st, v) = validate(&with("curricula", json!([posing])));
+    assert_eq!((st, fields(&v)), (422, vec!["curricula[0].id".to_string()]), "{v}");
+
+    // A read that takes no filters says so rather than ignoring one.
+    let (st, v) = s.get("/api/sweeps/1/trials?state=done", &[]);
+    assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")), "{v}");
+    let (st, v) = s.get("/api/sweeps/1/summary?foo=1", &[]);
+    assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")), "{v}");
+    assert_eq!(s.get("/api/sweeps/1/trials", &[]).0, 200);
+    assert_eq!(snapshot(&s), before, "refused requests changed the database");
+
+    // A replay has at most the trial's steps per episode (50 here).
+    let (lease, token, _) = s.claim(&[], "w", 0).unwrap();
+    let mut long = tiny_replay(2);
+    long.steps = 1000;
+    long.every = 80;
+    long.frames.truncate(experiment::replay::frame_steps(1000, 80).count());
+    let (st, v) = s.send("PUT", &format!("/api/leases/{lease}/replays/2"), &lease_hdr(&token), "application/json", &serde_json::to_vec(&long).unwrap());
+    assert_eq!((st, fields(&v)), (422, vec!["steps".to_string()]), "{v}");
+    // A header cannot add a worker that never claimed; the lease's own worker is listed.
+    let hb = |name: &str| {
+        let headers = [("x-lease-token", token.as_str()), ("x-waddington-worker", name)];
+        s.send("POST", &format!("/api/leases/{lease}/heartbeat"), &headers, "application/json", b"{}").0
+    };
+    assert_eq!((hb("ghost"), hb("w")), (200, 200));
+    let (_, workers) = s.get("/api/workers", &[]);
+    let names: Vec<&str> = workers["workers"].as_array().unwrap().iter().map(|w| w["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["w"], "{workers}");
+}
