@@ -512,7 +512,10 @@ fn resolve_curriculum(i: usize, c: &CurriculumRef, episodes: u32, err: &mut impl
             // A custom schedule under a preset's name would be reported as that preset (a
             // definition as stored spells its presets out, and is accepted again).
             if Curriculum::preset(&c.id, episodes).is_some_and(|preset| preset != *c) {
-                err(&format!("curricula[{i}].id"), format!("{:?} names a preset curriculum and these phases differ from it; give it its own id", c.id));
+                err(
+                    &format!("curricula[{i}].id"),
+                    format!("{:?} names a preset curriculum and these phases differ from it; give it its own id", c.id),
+                );
                 return None;
             }
             Some(c.clone())

@@ -19,7 +19,9 @@ use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
-use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NoQuery, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth, WorkerProtocol};
+use crate::extract::{
+    AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NoQuery, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth, WorkerProtocol,
+};
 use crate::model::{LeaseId, SweepId, SweepState, TrialChange, TrialId, TrialState};
 use crate::store::{now_s, LeaseEnded, StoreError, SweepStatus, TrialRow};
 use crate::{summary, AppState};

@@ -1356,7 +1356,8 @@ fn careless_clients_get_small_answers_and_cannot_mislabel_or_misfile_data() {
     long.steps = 1000;
     long.every = 80;
     long.frames.truncate(experiment::replay::frame_steps(1000, 80).count());
-    let (st, v) = s.send("PUT", &format!("/api/leases/{lease}/replays/2"), &lease_hdr(&token), "application/json", &serde_json::to_vec(&long).unwrap());
+    let (st, v) =
+        s.send("PUT", &format!("/api/leases/{lease}/replays/2"), &lease_hdr(&token), "application/json", &serde_json::to_vec(&long).unwrap());
     assert_eq!((st, fields(&v)), (422, vec!["steps".to_string()]), "{v}");
     // A header cannot add a worker that never claimed; the lease's own worker is listed.
     let hb = |name: &str| {
