@@ -210,12 +210,20 @@ pub fn router(state: AppState) -> Router {
         .with_state(state)
 }
 
+/// The longest file name (bytes) of the usual file systems (ext4, XFS, APFS, NTFS: 255).
+const MAX_FILE_NAME_BYTES: usize = 255;
+
 /// A file of the dashboard's directory; any path it cannot open (missing, a name too long for
 /// the file system, not a file) is a JSON 404, never a 500.
 async fn static_file(mut files: ServeDir, req: axum::extract::Request) -> axum::response::Response {
     use axum::response::IntoResponse;
     use tower_service::Service;
     let path = req.uri().path().to_string();
+    // A segment no file system has a name for is not asked of it (ServeDir logs an ERROR for
+    // each, so anyone could fill the log).
+    if path.split('/').any(|segment| segment.len() > MAX_FILE_NAME_BYTES) {
+        return ApiError::NoRoute(path).into_response();
+    }
     match files.call(req).await {
         Ok(resp) if !resp.status().is_server_error() && resp.status() != axum::http::StatusCode::NOT_FOUND => resp.map(axum::body::Body::new),
         _ => ApiError::NoRoute(path).into_response(),
