@@ -1730,7 +1730,7 @@ components:
           items:
             type: object
             additionalProperties: false
-            required: [id, summary, name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedule, checkpoint_every]
+            required: [id, summary, name, curricula, tactile, objects, seeds, episodes, steps_per_episode, lr_schedule, checkpoint_every, profile]
             properties:
               id: {type: string, enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, paper-lift-wide, quick]}
               summary: {type: string}
@@ -1743,6 +1743,7 @@ components:
               steps_per_episode: {type: integer, minimum: 1}
               lr_schedule: {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
               checkpoint_every: {type: integer, minimum: 0}
+              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide], description: the study profile its trials run in}
     VocabularyEntry:
       type: object
       additionalProperties: false

@@ -4,7 +4,7 @@
 //! The episode runs the policy's mean action in a fresh world built from the trial's spec,
 //! reset with [`EVAL_SEED`], so `waddington sim --controller policy --trial-spec SPEC --seed
 //! EVAL_SEED` reproduces it. Frames are kept every [`REPLAY_EVERY_STEPS`]-th control step (and
-//! the last), as f32 in [`REPLAY_COLUMNS`] order: a 1,000-step episode is 201 frames × 19
+//! the last), as f32 in [`REPLAY_COLUMNS`] order: a 1,000-step episode is 200 frames × 19
 //! values, about 63 kB of JSON (measured: 320 bytes a frame, 0.4 kB of the rest).
 
 use serde::{Deserialize, Serialize};

@@ -16,12 +16,12 @@ use serde::Serialize;
 
 /// The presets in the order the form offers them, each with its one-line description.
 pub const PRESET_SUMMARIES: [(&str, &str); 6] = [
-    ("quick", "minutes on a laptop"),
+    ("quick", "C1 and C2, one seed: a few minutes on 2 cores"),
     ("paper", "the full study (2,400 trials), the paper's text"),
     ("paper-lift", "the full study in the lift profile"),
     ("paper-lift-norm", "the full study in the lift-norm profile"),
     ("paper-lift-kl", "the full study in the lift-kl profile"),
-    ("paper-lift-wide", "the full study in the lift-wide profile (the default learner)"),
+    ("paper-lift-wide", "the full study in the lift-wide profile (the learner that holds the ball most often)"),
 ];
 
 #[derive(Debug, Clone, Serialize)]
@@ -71,13 +71,17 @@ pub struct Preset {
     pub steps_per_episode: u32,
     pub lr_schedule: Vec<&'static str>,
     pub checkpoint_every: u32,
+    /// The study profile (world and learner) its trials run in.
+    pub profile: &'static str,
 }
 
 impl Preset {
     fn of(id: &'static str, summary: &'static str) -> Self {
         let def = SweepRequest::preset_named(id).and_then(|r| r.resolve().ok()).unwrap_or_else(|| panic!("preset {id} resolves"));
+        let profile = def.variants.first().map_or(experiment::Profile::Paper, |v| v.profile).as_str();
         Preset {
             id,
+            profile,
             summary,
             name: def.name,
             curricula: def.curricula.into_iter().map(|c| c.id).collect(),

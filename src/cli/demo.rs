@@ -140,10 +140,18 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let exe = std::env::current_exe()?;
     let slots = args.slots.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
 
+    // The demo's coordinator and worker are its own, on loopback: the tokens of a shell set up
+    // for a real study (README, "Running a real study") must not lock the demo out of them.
+    let private = |mut c: Command| {
+        for var in ["WADDINGTON_ADMIN_TOKEN", "WADDINGTON_WORKER_TOKEN", "WADDINGTON_READ_TOKEN", "WADDINGTON_SERVER"] {
+            c.env_remove(var);
+        }
+        c
+    };
     let mut children = Children::new()?;
     children.spawn(
         "coordinator",
-        Command::new(&exe)
+        private(Command::new(&exe))
             .args(["serve", "--db"])
             .arg(&db)
             .args(["--listen", &format!("127.0.0.1:{port}")])
@@ -155,7 +163,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
 
     children.spawn(
         "worker",
-        Command::new(&exe)
+        private(Command::new(&exe))
             .args(["work", "--server", &base, "--slots", &slots.to_string(), "--name", "demo"])
             .stdout(Stdio::null())
             .stderr(log_file(out, "worker.log")?),

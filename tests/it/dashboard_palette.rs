@@ -62,6 +62,7 @@ fn vocabulary_presets_show_what_the_coordinator_applies() {
             assert_eq!(p[key], def[key], "{id}: {key}");
         }
         assert_eq!(p["lr_schedule"], def["lr_schedules"], "{id}");
+        assert_eq!(p["profile"], def["variants"][0]["profile"], "{id}: the profile it runs in");
         assert!(!p["summary"].as_str().unwrap().is_empty());
     }
     let _ = std::fs::remove_dir_all(&dir);

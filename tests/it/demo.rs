@@ -1,6 +1,6 @@
 //! `waddington demo` end to end, on a tiny sweep so it takes seconds: it must start its own
-//! coordinator and worker, follow the sweep to the end, and leave the CSV, the summary and the
-//! figures where it says.
+//! coordinator and worker (whatever tokens the shell exports), follow the sweep to the end, and
+//! leave the CSV, the summary and the figures where it says.
 
 use crate::common;
 
@@ -17,8 +17,13 @@ fn demo_runs_a_sweep_to_the_end_and_saves_csv_summary_and_figures() {
     )
     .unwrap();
     let out_dir = dir.join("out");
+    // In a shell set up for a real study (the README's tokens exported): the demo's own
+    // coordinator and worker must not take them.
     let out = Command::new(common::BIN)
         .args(["demo", "--port", "0", "--slots", "2", "--out-dir", out_dir.to_str().unwrap(), "--sweep", sweep.to_str().unwrap()])
+        .env("WADDINGTON_ADMIN_TOKEN", "an-admin-token")
+        .env("WADDINGTON_WORKER_TOKEN", "a-worker-token")
+        .env("WADDINGTON_READ_TOKEN", "a-read-token")
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);

@@ -804,7 +804,10 @@ impl TrialSink for UploadSink<'_> {
         let last = replay.episode == self.episodes_total;
         self.pending_replays.push((replay.clone(), last.then(|| policy.to_bytes())));
         self.flush_if_due(true);
-        self.next(Control::Stop)
+        // A shutdown that came during the evaluation or the flush is not a stop here: this
+        // episode's checkpoint may have been skipped as not due, so the runner goes on to the
+        // next episode, which ends with the checkpoint and the stop.
+        self.next(Control::Continue)
     }
 
     fn on_episode(&mut self, metrics: &EpisodeMetrics) -> Control {
@@ -826,12 +829,18 @@ impl TrialSink for UploadSink<'_> {
     fn on_checkpoint(&mut self, checkpoint: &Checkpoint) -> Control {
         // The one taken at shutdown, the one a fork starts from and the last always go.
         let always = self.shutdown.load(Ordering::Relaxed) || self.checkpoint_wanted(checkpoint.episodes_done());
-        if checkpoint_due(self.last_checkpoint, Instant::now(), self.config.checkpoint_interval, always) {
+        let taken = checkpoint_due(self.last_checkpoint, Instant::now(), self.config.checkpoint_interval, always);
+        if taken {
             self.pending_checkpoint = Some(checkpoint.clone());
             self.last_checkpoint = Some(Instant::now());
         }
         self.flush_if_due(true);
-        // On shutdown the runner stops after this checkpoint; the caller drains and releases.
+        // A shutdown that came during the flush still gets this checkpoint: the runner stops
+        // after it (below), and the caller drains it with the rows and releases the lease.
+        if !taken && self.shutdown.load(Ordering::Relaxed) {
+            self.pending_checkpoint = Some(checkpoint.clone());
+            self.last_checkpoint = Some(Instant::now());
+        }
         self.next(Control::Stop)
     }
 }

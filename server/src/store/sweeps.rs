@@ -82,6 +82,13 @@ struct StateCount {
     episodes_done: Option<i64>,
 }
 
+/// The id a new sweep gets: past every sweep there is and every one deleted (migrations/0015).
+const NEXT_SWEEP_ID: &str =
+    "SELECT MAX(COALESCE((SELECT MAX(id) FROM sweeps), 0), COALESCE((SELECT max_id FROM retired_ids WHERE tbl = 'sweeps'), 0)) + 1";
+/// The id a new trial gets, likewise.
+const NEXT_TRIAL_ID: &str =
+    "SELECT MAX(COALESCE((SELECT MAX(id) FROM trials), 0), COALESCE((SELECT max_id FROM retired_ids WHERE tbl = 'trials'), 0)) + 1";
+
 impl Store {
     /// Stores a validated sweep and its trials; returns its id.
     pub async fn create_sweep(&self, def: &SweepDef, now: f64) -> StoreResult<SweepId> {
@@ -96,10 +103,10 @@ impl Store {
         let definition = json_text(def)?;
         let switch_after = serde_json::to_string(&def.switch_after_episodes()).unwrap_or_else(|_| "[]".into());
         let mut tx = self.begin_immediate().await?;
-        let id: SweepId = sqlx::query_scalar(
-            "INSERT INTO sweeps (name, definition, episodes_per_trial, trial_count, point_every, switch_after, created_at, tags, note)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
-        )
+        let id: SweepId = sqlx::query_scalar(&format!(
+            "INSERT INTO sweeps (id, name, definition, episodes_per_trial, trial_count, point_every, switch_after, created_at, tags, note)
+             VALUES (({NEXT_SWEEP_ID}), ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id"
+        ))
         .bind(&def.name)
         .bind(&definition)
         .bind(def.episodes as i64)
@@ -398,6 +405,16 @@ impl Store {
             }
         }
         sqlx::query("DELETE FROM trial_points WHERE sweep_id = ?").bind(id).execute(&mut *tx).await?;
+        // Its ids are not given out again (migrations/0015).
+        for (tbl, max) in [("trials", "SELECT MAX(id) AS m FROM trials WHERE sweep_id = ?"), ("sweeps", "SELECT ? AS m")] {
+            sqlx::query(&format!(
+                "INSERT INTO retired_ids (tbl, max_id) SELECT '{tbl}', m FROM ({max}) WHERE m IS NOT NULL
+                 ON CONFLICT (tbl) DO UPDATE SET max_id = MAX(max_id, excluded.max_id)"
+            ))
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        }
         let trials = sqlx::query("DELETE FROM trials WHERE sweep_id = ?").bind(id).execute(&mut *tx).await?.rows_affected();
         sqlx::query("DELETE FROM sweeps WHERE id = ?").bind(id).execute(&mut *tx).await?;
         tx.commit().await?;
@@ -477,11 +494,11 @@ async fn insert_trials(
         }
         let spec_json = json_text(spec)?;
         let parent = fork.and_then(|f| ids[f.parent]);
-        let trial_id: TrialId = sqlx::query_scalar(
-            "INSERT INTO trials (sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at,
+        let trial_id: TrialId = sqlx::query_scalar(&format!(
+            "INSERT INTO trials (id, sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at,
                  fork_parent, fork_episode, fork_state, needs_protocol)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
-        )
+             VALUES (({NEXT_TRIAL_ID}), ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id"
+        ))
         .bind(id)
         .bind(idx as i64)
         .bind(cell as i64)

@@ -42,7 +42,7 @@ fn validate_reports_trials_forks_and_cost_and_stores_nothing() {
 }
 
 #[test]
-fn a_cancelled_sweep_resumes_and_a_finished_one_is_deleted_with_its_rows() {
+fn a_cancelled_sweep_resumes_and_a_finished_one_is_deleted_with_its_rows_and_ids() {
     let s = TestServer::start();
     let (_, created) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
     let id = created["id"].as_i64().unwrap();
@@ -82,6 +82,18 @@ fn a_cancelled_sweep_resumes_and_a_finished_one_is_deleted_with_its_rows() {
     let (_, list) = s.get("/api/sweeps", &[]);
     assert_eq!(list["sweeps"].as_array().unwrap().iter().map(|x| x["id"].as_i64().unwrap()).collect::<Vec<_>>(), [other]);
     assert_eq!(s.delete(&format!("/api/sweeps/{id}"), &XRW).0, 404);
+
+    // The newest sweep deleted: the next one does not take its id, nor its trials' ids, so a
+    // `start_from` or a link that named the deleted one cannot mean the new one.
+    assert_eq!(s.post(&format!("/api/sweeps/{other}/cancel"), &[], &json!({})).0, 200);
+    let (_, t) = s.get(&format!("/api/sweeps/{other}/trials"), &[]);
+    let newest_trial = t["trials"].as_array().unwrap().iter().map(|x| x["id"].as_i64().unwrap()).max().unwrap();
+    assert_eq!(s.delete(&format!("/api/sweeps/{other}"), &XRW).0, 200);
+    let (_, again) = s.send("POST", "/api/sweeps", &[], "application/json", TINY.as_bytes());
+    assert_eq!(again["id"].as_i64(), Some(other + 1), "{again}");
+    let (_, t) = s.get(&format!("/api/sweeps/{}/trials", other + 1), &[]);
+    let first_trial = t["trials"].as_array().unwrap().iter().map(|x| x["id"].as_i64().unwrap()).min().unwrap();
+    assert_eq!(first_trial, newest_trial + 1);
 }
 
 #[test]
