@@ -24,8 +24,8 @@ enum Command {
     Serve(cli::serve::ServeArgs),
     /// Run a worker that leases trials from a coordinator.
     Work(cli::work::WorkArgs),
-    /// A client of a coordinator: submit, validate, list, watch, cancel, resume, delete and
-    /// download sweeps over HTTP.
+    /// A client of a coordinator: submit, validate, list, label, watch, cancel, resume, extend,
+    /// delete and download sweeps over HTTP (`status` for one).
     #[command(subcommand)]
     Sweep(cli::client::SweepCommand),
     /// The workers a coordinator has heard from, idle and busy.

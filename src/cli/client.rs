@@ -457,10 +457,10 @@ pub fn workers(server: ServerArgs) -> Result<()> {
         let trials: Vec<String> =
             w["trials"].as_array().into_iter().flatten().map(|t| format!("trial {} (sweep {})", t["trial_id"], t["sweep_id"])).collect();
         println!(
-            "{} {}: slots {}, protocol {}, build {}, last contact {:.0} s ago{}",
+            "{} {}: slot ids {}, protocol {}, build {}, last contact {:.0} s ago{}",
             w["name"].as_str().unwrap_or("?"),
             w["state"].as_str().unwrap_or("?"),
-            w["slots"],
+            w["slots"].as_array().map_or("?".to_string(), |s| s.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")),
             w["protocol"],
             w["build"].as_str().unwrap_or("?"),
             w["last_contact_s_ago"].as_f64().unwrap_or(f64::NAN),

@@ -18,7 +18,8 @@ pub struct ServeArgs {
     /// Bearer token workers must present (leases, metrics, checkpoints).
     #[arg(long, env = "WADDINGTON_WORKER_TOKEN", hide_env_values = true)]
     pub worker_token: Option<String>,
-    /// Bearer token needed to create and cancel sweeps.
+    /// Bearer token needed to change sweeps: create, validate, label, cancel, resume, extend,
+    /// delete and prune.
     #[arg(long, env = "WADDINGTON_ADMIN_TOKEN", hide_env_values = true)]
     pub admin_token: Option<String>,
     /// Bearer token (or `waddington_read` cookie) every read of `/api/…` needs, when set;
