@@ -34,8 +34,11 @@ impl TestServer {
         let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
         let running = rt.block_on(server::start(c)).expect("server starts");
         let base = format!("http://{}", running.addr);
+        // A fresh connection per request: a refusal sent before the body is read (a 401) ends
+        // its connection, and a pooled one reused in that instant fails as "peer disconnected"
+        // (seen once in `tokens_guard_worker_and_admin_endpoints` on a loaded machine).
         let agent = ureq::Agent::new_with_config(
-            ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(30))).build(),
+            ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(30))).max_idle_connections(0).build(),
         );
         TestServer { base, agent, dir, db, running: Some(running), rt }
     }
