@@ -179,12 +179,8 @@ pub async fn label_sweep(
     _: NotCrossSite,
     State(state): State<AppState>,
     ApiPath(id): ApiPath<i64>,
-    RawJson(text, labels): RawJson<experiment::sweep::Labels>,
+    ApiJson(labels): ApiJson<experiment::sweep::Labels>,
 ) -> ApiResult<Json<SweepStatus>> {
-    // serde also reads a struct from an array (`[tags, note]`): the body must be an object.
-    if !text.trim_start().starts_with('{') {
-        return Err(ApiError::field("body", "must be a JSON object with `tags` and/or `note`"));
-    }
     let errors = labels.validate();
     if !errors.is_empty() {
         return Err(ApiError::Invalid(errors));

@@ -340,7 +340,12 @@ impl Store {
             Seeds::List(list) => list.clone(),
             Seeds::Count(n) => {
                 let largest = def.seeds.iter().copied().max().unwrap_or(0);
-                (largest + 1..=largest.saturating_add(*n)).collect()
+                if largest.saturating_add(*n) > MAX_SEED {
+                    return Err(field(format!(
+                        "{n} seeds after the sweep's largest, {largest}, would pass the largest allowed, {MAX_SEED}; give a list of seeds instead"
+                    )));
+                }
+                (largest + 1..=largest + n).collect()
             }
         };
         if let Some(s) = seeds.iter().find(|&&s| s > MAX_SEED) {

@@ -1368,4 +1368,12 @@ fn careless_clients_get_small_answers_and_cannot_mislabel_or_misfile_data() {
     let (_, workers) = s.get("/api/workers", &[]);
     let names: Vec<&str> = workers["workers"].as_array().unwrap().iter().map(|w| w["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["w"], "{workers}");
+
+    // Seeds counted past the largest allowed: the answer says what to do instead.
+    let top = with("seeds", json!([experiment::sweep::MAX_SEED]));
+    let (st, created) = s.post("/api/sweeps", &[], &top);
+    assert_eq!(st, 201, "{created}");
+    let (st, v) = s.post(&format!("/api/sweeps/{}/seeds", created["id"]), &[], &json!({"seeds": 2}));
+    assert_eq!((st, fields(&v)), (422, vec!["seeds".to_string()]), "{v}");
+    assert!(v["message"].as_str().unwrap().contains("give a list of seeds"), "{v}");
 }
