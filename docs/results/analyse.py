@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
 """The studies' tables, figures and claim table, read from the coordinator that ran them.
 
-Usage: analyse.py URL COMMIT [STUDY ...]
+Usage: analyse.py URL COMMIT [STUDY ...] [--no-claims]
 
 For each study folder beside this script (default: every folder with a `sweep.json`), finds the
 sweep of the same name on the coordinator and writes, in the folder, trials.csv (one row per trial: its factors, the means of its last 100 episodes,
 the commit whose binary ran it and the `waddington train` line that reruns it, from the
 coordinator's `train_command`), OUT_DIR/summary.json (the coordinator's summary) and the
 coordinator's figures as <name>.svg; a study not on the coordinator is skipped. Then the claim
-table (claims.py: claims.md and claims.json here). A row's `commit` is the service's record of
+table (claims.py: claims.md and claims.json here), unless `--no-claims` (a study whose claims
+are tabled on their own, as core-o1-wide's are in its folder). A row's `commit` is the service's record of
 the builds that stored its rows (`builds` of GET /api/trials/{id}); COMMIT stands in for trials
 whose rows were stored before the service kept that record. The claim table needs numpy and scipy; the rest only the standard
 library.
@@ -88,10 +89,13 @@ def study(base, out, commit):
 
 
 def main():
-    base, commit = sys.argv[1].rstrip("/"), sys.argv[2]
-    names = sys.argv[3:] or sorted(d for d in os.listdir(HERE) if os.path.isfile(os.path.join(HERE, d, "sweep.json")))
+    args = [a for a in sys.argv[1:] if a != "--no-claims"]
+    base, commit = args[0].rstrip("/"), args[1]
+    names = args[2:] or sorted(d for d in os.listdir(HERE) if os.path.isfile(os.path.join(HERE, d, "sweep.json")))
     for name in names:
         study(base, os.path.join(HERE, name), commit)
+    if "--no-claims" in sys.argv:
+        return
     sys.argv = [os.path.join(HERE, "claims.py"), base, HERE]
     import claims
     claims.main()
