@@ -315,7 +315,7 @@ def claim_b(core, seeds):
             df = len(d) - 1
             p_tost = float(max(stats.t.sf((m + margin) / se, df), stats.t.cdf((m - margin) / se, df))) if se > 0 else (0.0 if abs(m) < margin else 1.0)
             equiv = -margin < lo and hi < margin
-            need = math.inf if abs(m) >= margin else math.ceil(((Z95 + Z80) * sd / (margin - abs(m))) ** 2)
+            need = math.inf if abs(m) >= margin or not np.isfinite(sd) else math.ceil(((Z95 + Z80) * sd / (margin - abs(m))) ** 2)
             cells.append({"curriculum": c, "metric": metric, "mean_none_minus_3d": m, "ci90": [lo, hi], "p_tost": p_tost, "equivalent": equiv, "seeds_for_power": need})
             all_equiv &= equiv
     verdict = "holds in every curriculum" if all_equiv else "equivalent in " + (", ".join(f"{x['curriculum']} {x['metric']}" for x in cells if x["equivalent"]) or "no cell")
@@ -572,7 +572,7 @@ def main():
         rows["g"] = claim_g(core, seeds)
     rows["c"] = claim_c(core, sched)
     rows["h"] = claim_h(core, balls, os.path.join(args.out, args.core_folder, "trials.csv"))
-    pending = {"c": sched.status, "h": balls.status}
+    pending = {"c": sched, "h": balls}
     # A study this coordinator does not hold keeps the rows and status of the committed table.
     committed_path = os.path.join(args.out, "claims.json")
     committed = json.load(open(committed_path)) if os.path.isfile(committed_path) else {"claims": {}, "studies": {}}
@@ -603,8 +603,9 @@ def main():
     for key in ("a", "a′", "b", "c", "d", "e", "f", "g", "h"):
         r = rows.get(key)
         if r is None:
-            status = pending.get(key, core.status)
-            lines.append(f"| ({key}) | “{QUOTES[key]}” | — | — | — | not decided: its study has not finished ({status}) |")
+            study = pending.get(key, core)
+            why = "its study is not on this coordinator" if study.sweep is None else "its study has not finished"
+            lines.append(f"| ({key}) | “{QUOTES[key]}” | — | — | — | not decided: {why} ({study.status}) |")
         else:
             lines.append(f"| ({key}) | “{QUOTES[key]}” | {SHORT_TEST[key]} | {r['effect']} | {r['p']} | **{r['verdict']}** |")
     lines += ["", "## The tests in full", ""]
