@@ -82,12 +82,11 @@ struct StateCount {
     episodes_done: Option<i64>,
 }
 
-/// The id a new sweep gets: past every sweep there is and every one deleted (migrations/0015).
-const NEXT_SWEEP_ID: &str =
-    "SELECT MAX(COALESCE((SELECT MAX(id) FROM sweeps), 0), COALESCE((SELECT max_id FROM retired_ids WHERE tbl = 'sweeps'), 0)) + 1";
-/// The id a new trial gets, likewise.
-const NEXT_TRIAL_ID: &str =
-    "SELECT MAX(COALESCE((SELECT MAX(id) FROM trials), 0), COALESCE((SELECT max_id FROM retired_ids WHERE tbl = 'trials'), 0)) + 1";
+/// The query for the id a new row of `table` (`sweeps` or `trials`) gets: past every row there
+/// is and every one deleted (migrations/0015).
+fn next_id_query(table: &str) -> String {
+    format!("SELECT MAX(COALESCE((SELECT MAX(id) FROM {table}), 0), COALESCE((SELECT max_id FROM retired_ids WHERE tbl = '{table}'), 0)) + 1")
+}
 
 impl Store {
     /// Stores a validated sweep and its trials; returns its id.
@@ -105,7 +104,8 @@ impl Store {
         let mut tx = self.begin_immediate().await?;
         let id: SweepId = sqlx::query_scalar(&format!(
             "INSERT INTO sweeps (id, name, definition, episodes_per_trial, trial_count, point_every, switch_after, created_at, tags, note)
-             VALUES (({NEXT_SWEEP_ID}), ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id"
+             VALUES (({}), ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            next_id_query("sweeps")
         ))
         .bind(&def.name)
         .bind(&definition)
@@ -502,7 +502,8 @@ async fn insert_trials(
         let trial_id: TrialId = sqlx::query_scalar(&format!(
             "INSERT INTO trials (id, sweep_id, idx, cell, variant, curriculum, tactile, object, seed, lr_schedule, desired_lift_mm, spec, episodes, updated_at,
                  fork_parent, fork_episode, fork_state, needs_protocol)
-             VALUES (({NEXT_TRIAL_ID}), ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id"
+             VALUES (({}), ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            next_id_query("trials")
         ))
         .bind(id)
         .bind(idx as i64)
