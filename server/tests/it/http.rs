@@ -906,6 +906,10 @@ fn without_tokens_foreign_hosts_origins_and_cross_site_posts_are_refused() {
     assert_eq!(get(&addr, "Origin: http://localhost:5173\r\n"), 200);
     let r = raw(&addr, "GET /api/sweeps HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n");
     assert!(r.contains("\"forbidden\""), "{r}");
+    // An absolute-form request line names the host as well as Host does.
+    let absolute = |target: &str| status_of(&raw(&addr, &format!("GET {target} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n")));
+    assert_eq!(absolute("http://evil.example/api/sweeps"), 403);
+    assert_eq!(absolute(&format!("http://{addr}/api/sweeps")), 200);
 
     let cancel = format!("/api/sweeps/{id}/cancel");
     let (st, v) = s.send("POST", &cancel, &[], "application/x-www-form-urlencoded", b"a=1");
