@@ -1258,7 +1258,7 @@ components:
         max_grad_norm: {type: [number, 'null']}
         minibatch_adv_norm: {type: boolean}
         clip_value: {type: boolean}
-        rollout_steps: {type: integer, description: 'steps per rollout; 0 = one episode (specification §4), otherwise PPO1 segments across episode ends'}
+        rollout_steps: {type: integer, description: 'steps per rollout; 0 = one episode (specification §4), otherwise PPO1 segments across episode ends. More than a trial''s episodes × steps_per_episode is a 422 naming ppo.rollout_steps (the policy would never be updated)'}
         lr_phase_end_samples: {type: array, items: {type: integer}, description: 'LR phase ends fixed in samples (the authors: [1000000, 2000000]); empty = the curriculum''s'}
         log_std_range: {type: [array, 'null'], items: {type: number}, description: '[low, high] bounds on log σ; null = unbounded'}
         target_kl: {type: [number, 'null'], description: 'stop the update''s epochs at the first minibatch whose approximate KL exceeds 1.5 × this (SB3''s target_kl); null = never'}

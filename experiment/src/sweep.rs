@@ -365,6 +365,12 @@ impl SweepRequest {
         if let Some(from) = req.start_from {
             resolve_start_from(from, &curricula, &mut err);
         }
+        for (i, v) in variants.iter().enumerate() {
+            if let Some(why) = crate::trial::rollout_longer_than_trial(v.ppo.rollout_steps, episodes, steps_per_episode) {
+                let field = if req.variants.is_some() { format!("variants[{i}].ppo.rollout_steps") } else { "ppo.rollout_steps".to_string() };
+                err(&field, format!("(profile {}) {why}", v.profile.as_str()));
+            }
+        }
 
         let trials = variants.len() as u64
             * curricula.len() as u64
@@ -966,6 +972,21 @@ mod tests {
             (2, 2000, Profile::LiftWide),
             "quick's C1 is the documented command's trial"
         );
+    }
+
+    #[test]
+    fn a_sweep_whose_rollouts_are_longer_than_its_trials_is_refused_by_name() {
+        // quick's lift-wide learns from 4,000-step rollouts: 12 episodes of 60 steps never fill one.
+        let resolve = |json: &str| serde_json::from_str::<SweepRequest>(json).unwrap().resolve();
+        let errors = resolve(r#"{"preset": "quick", "episodes": 12, "steps_per_episode": 60}"#).unwrap_err();
+        assert_eq!(errors.iter().map(|e| e.field.as_str()).collect::<Vec<_>>(), ["ppo.rollout_steps"]);
+        assert!(errors[0].message.contains("lift-wide") && errors[0].message.contains("720"), "{}", errors[0].message);
+        assert!(resolve(r#"{"preset": "quick", "episodes": 12, "steps_per_episode": 60, "ppo": {"rollout_steps": 0}}"#).is_ok());
+        assert!(resolve(r#"{"preset": "quick", "episodes": 4, "steps_per_episode": 1000}"#).is_ok(), "exactly one update is enough");
+        let errors =
+            resolve(r#"{"preset": "quick", "name": "v", "episodes": 4, "steps_per_episode": 50, "profile": "lift", "variants": [{"name": "a"}, {"name": "b", "profile": "lift-kl"}]}"#)
+                .unwrap_err();
+        assert_eq!(errors.iter().map(|e| e.field.as_str()).collect::<Vec<_>>(), ["variants[1].ppo.rollout_steps"]);
     }
 
     #[test]

@@ -107,7 +107,8 @@ fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
     if let Some(c) = a.ent_coef {
         spec.ppo.ent_coef = c;
     }
-    let errors = spec.validate();
+    let mut errors = spec.validate();
+    errors.extend(spec.never_updates().map(|why| format!("ppo.rollout_steps {why}")));
     if !errors.is_empty() {
         bail!("invalid trial: {}", errors.join("; "));
     }

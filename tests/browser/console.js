@@ -308,6 +308,14 @@ async function main() {
     await page.fill("#f-name", "console-form");
     await page.fill("#f-episodes", "2");
     await page.fill("#f-steps_per_episode", "50");
+    // lift-wide's 4,000-step rollouts never fill in 2 × 50 steps: refused, saying so.
+    await page.locator('[data-field="advanced"].invalid .field-error', { hasText: "rollout_steps" }).waitFor();
+    const neverUpdates = await page.locator('[data-field="advanced"] .field-error').innerText();
+    check(/variants\[0\]\.ppo\.rollout_steps/.test(neverUpdates) && /never be updated/.test(neverUpdates),
+      `a sweep whose policy would never update is refused, naming ppo.rollout_steps ("${neverUpdates}")`);
+    const oneUpdatePerEpisode = JSON.parse(advanced);
+    for (const v of oneUpdatePerEpisode.variants) v.ppo.rollout_steps = 0;
+    await page.fill("#f-advanced", JSON.stringify(oneUpdatePerEpisode));
     await page.locator("#estimate.valid").waitFor();
     await page.screenshot({ path: path.join(shots, "6-form.png"), fullPage: true });
     await page.click("#create-sweep");
