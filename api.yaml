@@ -15,8 +15,9 @@ info:
     A refused request changes nothing.
 
     Auth: when the coordinator has a worker token, every `/api/leases…` call needs
-    `Authorization: Bearer <worker token>`; when it has an admin token, `POST /api/sweeps` and
-    `POST /api/sweeps/{id}/cancel` need `Authorization: Bearer <admin token>`. Reads are open
+    `Authorization: Bearer <worker token>`; when it has an admin token, every write of sweeps
+    (`POST /api/sweeps`, `…/validate`, `PATCH` and `DELETE /api/sweeps/{id}`, `…/cancel`,
+    `…/resume`, `…/seeds`, `…/prune`) needs `Authorization: Bearer <admin token>`. Reads are open
     unless the coordinator has a read token (`--read-token`, `WADDINGTON_READ_TOKEN`): then every
     GET under `/api/` but the workers' needs the read (or admin) token as a bearer token or as the
     cookie `waddington_read=<token>` (what the dashboard sets), and answers 401 without it;
@@ -407,7 +408,7 @@ paths:
     get:
       summary: Every stored episode row of the sweep with its trial's factors (streamed CSV).
       description: |
-        Header: `trial_id,curriculum,tactile,object,seed,episode,lr_schedule,` then the rest of
+        Header: `trial_id,curriculum,tactile,object,seed,episode,lr_schedule,variant,` then the rest of
         `EpisodeMetrics::COLUMNS` (`c_r,c_l,lr_mult,cumulative_reward,…,clip_frac,minibatch_steps`).
         Rows ordered by trial id, then episode. Filters keep the trials that match every one given;
         a filter no trial of the sweep matches is a 422 naming it and the values the sweep has.
@@ -554,7 +555,7 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/trials/{id}/replays:
     get:
-      summary: The trial's evaluation replays (one per checkpoint and one at the end), by episode.
+      summary: The trial's evaluation replays (one every `replay_every` episodes and one at the end), by episode.
       parameters: [{$ref: '#/components/parameters/TrialId'}]
       responses:
         '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
@@ -609,7 +610,8 @@ paths:
         with its `definition` only when the definition is new or changed (the sweep was created or
         extended by seeds; otherwise keep the one read from GET /api/sweeps/{id});
         `event: trial` with `{"sweep_id", "trial_id", "state", "attempts", "worker"}` when a trial
-        changes state. A keep-alive comment every 15 s.
+        changes state; `event: deleted` with `{"sweep_id"}` when a sweep is deleted (no event
+        about it follows). A keep-alive comment every 15 s.
       responses:
         '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '429': {$ref: '#/components/responses/Error', description: 'too_many_streams: this client address holds --max-event-streams-per-client streams already'}
@@ -641,6 +643,18 @@ paths:
                             state: {type: string, enum: [queued, running, done, failed, cancelled]}
                             attempts: {type: integer}
                             worker: {type: [string, 'null']}
+                  - type: object
+                    required: [event, data]
+                    properties:
+                      event: {const: deleted}
+                      data:
+                        type: string
+                        contentMediaType: application/json
+                        contentSchema:
+                          type: object
+                          required: [sweep_id]
+                          properties:
+                            sweep_id: {type: integer}
         '403': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}

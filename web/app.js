@@ -163,6 +163,12 @@ function connectEvents() {
     try { t = JSON.parse(ev.data); } catch (_) { return; }
     for (const fn of live.listeners) fn({ type: "trial", data: t });
   });
+  source.addEventListener("deleted", (ev) => {
+    let d;
+    try { d = JSON.parse(ev.data); } catch (_) { return; }
+    live.sweeps.delete(d.sweep_id);
+    for (const fn of live.listeners) fn({ type: "deleted", data: d });
+  });
 }
 
 /** Subscribes `fn` to live events until the route changes. */
@@ -237,6 +243,12 @@ async function viewSweeps(gen) {
   const empty = h("p", { class: "muted empty" }, "No sweeps yet. ", h("a", { href: "#/new" }, "Start one."));
   app.replaceChildren(h("h1", {}, "Sweeps"), sweeps.length ? list : empty);
   onLive((ev) => {
+    if (ev.type === "deleted") {
+      const gone = cards.get(ev.data.sweep_id);
+      if (gone) { gone.remove(); cards.delete(ev.data.sweep_id); }
+      if (!cards.size && list.isConnected) list.replaceWith(empty);
+      return;
+    }
     if (ev.type !== "sweep") return;
     const st = ev.data;
     const fresh = card(st);
@@ -651,7 +663,13 @@ async function viewSweep(id, gen) {
   let lastState = status.state;
   let lastRefresh = Date.now();
   onLive((ev) => {
-    if (ev.type === "sweep" && ev.data.id === Number(id)) {
+    if (ev.type === "deleted" && ev.data.sweep_id === Number(id)) {
+      running.hidden = true;
+      if (!document.getElementById("sweep-deleted")) {
+        app.prepend(h("div", { class: "error-box", id: "sweep-deleted" },
+          "This sweep has been deleted: its trials, episodes and figures are gone. ", h("a", { href: "#/sweeps" }, "All sweeps")));
+      }
+    } else if (ev.type === "sweep" && ev.data.id === Number(id)) {
       status = { ...status, ...ev.data };
       drawHead();
       running.hidden = status.state !== "running" && status.state !== "queued";

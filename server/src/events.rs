@@ -1,6 +1,6 @@
 //! Progress for the dashboard: an in-memory ingestion rate per sweep, and a broadcast of
-//! server-sent events (`sweep` status snapshots, at most once a second per changed sweep, and
-//! `trial` state changes as they happen). A `sweep` event carries the sweep's definition only
+//! server-sent events (`sweep` status snapshots, at most once a second per changed sweep,
+//! `trial` state changes as they happen, and `deleted` when a sweep is deleted). A `sweep` event carries the sweep's definition only
 //! when the definition is new or changed (created, extended by seeds); otherwise the counts,
 //! rates, state and labels, ≈ 0.5 kB instead of ≈ 3 kB.
 
@@ -20,7 +20,7 @@ const RATE_WINDOW: Duration = Duration::from_secs(60);
 
 #[derive(Debug, Clone)]
 pub struct Event {
-    /// SSE event name: "sweep" or "trial".
+    /// SSE event name: "sweep", "trial" or "deleted".
     pub kind: &'static str,
     pub data: serde_json::Value,
 }
@@ -177,6 +177,19 @@ impl Events {
             kind: "trial",
             data: json!({"sweep_id": c.sweep_id, "trial_id": c.trial_id, "state": c.state, "attempts": c.attempts, "worker": worker}),
         });
+    }
+
+    /// The sweep is gone: a `deleted` event at once, and nothing more about it.
+    pub fn sweep_deleted(&self, sweep: SweepId) {
+        {
+            let mut inner = self.lock();
+            inner.dirty.remove(&sweep);
+            inner.definitions.remove(&sweep);
+            inner.rates.remove(&sweep);
+            // Cached figures are keyed by the version: a bump leaves none of the sweep's current.
+            *inner.versions.entry(sweep).or_default() += 1;
+        }
+        let _ = self.tx.send(Event { kind: "deleted", data: json!({ "sweep_id": sweep }) });
     }
 
     fn take_dirty(&self) -> Vec<SweepId> {

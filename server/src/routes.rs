@@ -200,7 +200,7 @@ pub async fn delete_sweep(
     ApiPath(id): ApiPath<i64>,
 ) -> ApiResult<Json<serde_json::Value>> {
     let (trials, episodes) = state.store.delete_sweep(SweepId(id)).await?;
-    state.events.touch(SweepId(id));
+    state.events.sweep_deleted(SweepId(id));
     tracing::info!(sweep = id, trials, episodes, "sweep deleted");
     Ok(Json(json!({ "deleted": id, "trials": trials, "episodes": episodes })))
 }

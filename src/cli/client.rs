@@ -17,8 +17,8 @@ pub struct ServerArgs {
     /// The coordinator's URL.
     #[arg(long, env = "WADDINGTON_SERVER", default_value = "http://127.0.0.1:8080")]
     pub server: String,
-    /// Admin token: needed to submit, validate, cancel, resume and delete when the coordinator
-    /// sets one; it also reads.
+    /// Admin token: needed to submit, validate, label, cancel, resume, extend and delete when
+    /// the coordinator sets one; it also reads.
     #[arg(long, env = "WADDINGTON_ADMIN_TOKEN", hide_env_values = true)]
     pub admin_token: Option<String>,
     /// Read token, when the coordinator sets one (`WADDINGTON_READ_TOKEN`).
@@ -61,10 +61,13 @@ pub enum SweepCommand {
     /// them) and/or its note (`--note`); what is not given stays as it is.
     Label {
         id: i64,
+        /// A tag (1 to 32 letters, digits or -_.:/); repeat it for several.
         #[arg(long, conflicts_with = "no_tags")]
         tag: Vec<String>,
+        /// Remove every tag.
         #[arg(long)]
         no_tags: bool,
+        /// The sweep's note (an empty string clears it).
         #[arg(long)]
         note: Option<String>,
         #[command(flatten)]
@@ -102,8 +105,10 @@ pub enum SweepCommand {
     /// repeatable).
     Extend {
         id: i64,
+        /// This many new seeds, numbered after the sweep's largest.
         #[arg(long, conflicts_with = "seed")]
         more: Option<u64>,
+        /// A seed to add (not already in the sweep); repeat it for several.
         #[arg(long)]
         seed: Vec<u64>,
         #[command(flatten)]
@@ -116,9 +121,10 @@ pub enum SweepCommand {
         server: ServerArgs,
     },
     /// Write a sweep's episodes.csv, summary.json, trials.json, status.json and its figures
-    /// (SVG) into a directory.
+    /// (SVG) into a directory; a sweep of several variants gets a folder of figures per variant.
     Download {
         id: i64,
+        /// The directory to write into (created if missing; files in it are replaced).
         #[arg(long)]
         out: PathBuf,
         #[command(flatten)]
@@ -184,10 +190,14 @@ impl Coordinator {
 
     /// Streams a GET's body into `file`; false when the coordinator has nothing there (404,
     /// or a sweep with no rows yet).
-    fn download(&self, path: &str, file: &Path) -> Result<bool> {
-        let mut resp = with_auth(self.agent.get(&self.url(path)), self.bearer()).call().with_context(|| format!("GET {path}"))?;
+    fn download(&self, path: &str, query: &[(&str, &str)], file: &Path) -> Result<bool> {
+        let mut resp = with_auth(self.agent.get(&self.url(path)), self.bearer())
+            .query_pairs(query.iter().copied())
+            .call()
+            .with_context(|| format!("GET {path}"))?;
         let status = resp.status().as_u16();
-        if status == 404 || status == 422 {
+        // 409: a sweep with no rows yet has no figure to draw.
+        if status == 404 || status == 409 || status == 422 {
             return Ok(false);
         }
         if !(200..300).contains(&status) {
@@ -216,7 +226,7 @@ fn explain(status: u16, v: &Value) -> String {
         }
     }
     if status == 401 {
-        out.push_str(" (give --admin-token or --read-token, or set WADDINGTON_ADMIN_TOKEN / WADDINGTON_READ_TOKEN)");
+        out.push_str(" (give --admin-token or set WADDINGTON_ADMIN_TOKEN; for reads a --read-token / WADDINGTON_READ_TOKEN is enough)");
     }
     out
 }
@@ -323,6 +333,9 @@ pub fn run(cmd: SweepCommand) -> Result<()> {
                 return print_json(&v);
             }
             println!("{}", status_line(&v));
+            if let Some(note) = v["note"].as_str().filter(|n| !n.is_empty()) {
+                println!("note: {note}");
+            }
         }
         SweepCommand::Watch { id, interval_s, server } => return watch_sweep(&Coordinator::new(&server), id, interval_s),
         SweepCommand::Cancel { id, server } => lifecycle(&server, "POST", &format!("/api/sweeps/{id}/cancel"), status_line)?,
@@ -431,19 +444,52 @@ fn download(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
     std::fs::write(out.join("status.json"), serde_json::to_string_pretty(&status)?)?;
     std::fs::write(out.join("trials.json"), serde_json::to_string_pretty(&trials)?)?;
     let mut written = vec!["status.json".to_string(), "trials.json".to_string()];
-    let mut files: Vec<(String, String)> =
-        vec![("episodes.csv".into(), format!("/api/sweeps/{id}/episodes.csv")), ("summary.json".into(), format!("/api/sweeps/{id}/summary"))];
+    let mut skipped = Vec::new();
+    let mut files: Vec<(PathBuf, String, Option<&str>)> = vec![
+        ("episodes.csv".into(), format!("/api/sweeps/{id}/episodes.csv"), None),
+        ("summary.json".into(), format!("/api/sweeps/{id}/summary"), None),
+    ];
+    // A figure draws one variant; with several, each gets its own folder of figures.
+    let variants: Vec<&str> = status["definition"]["variants"].as_array().into_iter().flatten().filter_map(|v| v["name"].as_str()).collect();
     for f in figures::Figure::ALL {
-        files.push((format!("{}.svg", f.name()), format!("/api/sweeps/{id}/figures/{}.svg", f.name())));
+        let figure = format!("/api/sweeps/{id}/figures/{}.svg", f.name());
+        if variants.len() > 1 {
+            for v in &variants {
+                files.push((Path::new(&file_name_for(v)).join(format!("{}.svg", f.name())), figure.clone(), Some(v)));
+            }
+        } else {
+            files.push((format!("{}.svg", f.name()).into(), figure, None));
+        }
     }
-    for (name, path) in files {
-        if c.download(&path, &out.join(&name))? {
-            written.push(name);
+    for (name, path, variant) in files {
+        let file = out.join(&name);
+        if let Some(dir) = file.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("create {}", dir.display()))?;
+        }
+        let shown = name.display().to_string();
+        let query: Vec<(&str, &str)> = variant.map(|v| ("variant", v)).into_iter().collect();
+        if c.download(&path, &query, &file)? {
+            written.push(shown);
+        } else {
+            skipped.push(shown);
         }
     }
     let mut stdout = std::io::stdout();
     writeln!(stdout, "wrote {} files to {}: {}", written.len(), out.display(), written.join(", "))?;
+    if !skipped.is_empty() {
+        writeln!(stdout, "not yet there (no rows to draw or count): {}", skipped.join(", "))?;
+    }
     Ok(())
+}
+
+/// A variant's name as a folder name: letters, digits, `-`, `_` and `.` kept, anything else `_`.
+fn file_name_for(variant: &str) -> String {
+    let name: String = variant.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+    if name.chars().all(|c| c == '.') {
+        format!("variant-{name}")
+    } else {
+        name
+    }
 }
 
 /// `waddington workers`: the workers the coordinator has heard from.

@@ -172,7 +172,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let sweep = post_json(&http, &format!("{base}/api/sweeps"), &definition)?;
     let id = sweep["id"].as_str().map(str::to_string).unwrap_or_else(|| sweep["id"].to_string());
     println!("Dashboard: {base}/#/sweep/{id}");
-    println!("Sweep {id}: {} trials, {} worker slots; logs in {}", sweep["trials"], slots, out.display());
+    let slots_text = if slots == 1 { "1 worker slot".to_string() } else { format!("{slots} worker slots") };
+    println!("Sweep {id}: {} trials, {slots_text}; logs in {}", sweep["trials"], out.display());
 
     let status = follow(&http, &base, &id, &mut children)?;
     let state = status["state"].as_str().unwrap_or("?").to_string();

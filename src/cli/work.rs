@@ -17,7 +17,8 @@ pub struct WorkArgs {
     /// Trials run in parallel, one thread each (default: one per core).
     #[arg(long)]
     pub slots: Option<usize>,
-    /// Name shown in the coordinator's tables (default: host name and process id).
+    /// Name shown in the coordinator's tables, followed by `:` and the process id so that two
+    /// workers given one name stay apart (default: the host name).
     #[arg(long)]
     pub name: Option<String>,
     /// Send metrics once this many episodes are buffered…

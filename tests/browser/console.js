@@ -325,6 +325,18 @@ async function main() {
     check(JSON.stringify(def.variants.map((v) => [v.name, v.ppo.learning_rate, v.profile])) === JSON.stringify([["lr-3e-4", 0.0003, "lift-wide"], ["lr-1e-3", 0.001, "lift-wide"]]) && def.episodes === 2,
       `the advanced JSON reached the created sweep (${def.variants.map((v) => `${v.name} ${v.ppo.learning_rate} ${v.profile}`)}, ${def.episodes} episodes)`);
 
+    // Deleted elsewhere (the CLI, another tab): the list drops its card at once, from the
+    // coordinator's `deleted` event, without a reload.
+    await page.goto(`${base}/#/sweeps`);
+    const created = page.locator(`.sweep-card[data-sweep-id="${newId}"]`);
+    await created.waitFor();
+    const csrf = { "X-Requested-With": "console-test" };
+    await page.request.post(`${base}/api/sweeps/${newId}/cancel`, { headers: csrf });
+    const gone = await page.request.delete(`${base}/api/sweeps/${newId}`, { headers: csrf });
+    check(gone.status() === 200, `the form's sweep is deleted (${gone.status()})`);
+    await created.waitFor({ state: "detached", timeout: 10000 });
+    check(await page.locator(`.sweep-card[data-sweep-id="${variantsId}"]`).count() === 1, "a sweep deleted elsewhere leaves the list live; the others stay");
+
     // The refusals above are the only errors Chromium logs (the 422 answers).
     const unexpected = errors.filter((e) => !/status of 422/.test(e));
     check(unexpected.length === 0, `no other console errors (${unexpected.join(" | ")})`);

@@ -119,6 +119,24 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("tags[0]"), "{}", String::from_utf8_lossy(&bad.stderr));
     let v: Value = serde_json::from_str(&ok(&cli(&b, None, &["sweep", "status", &id2, "--json"]))).unwrap();
     assert_eq!((v["tags"].clone(), v["note"].clone()), (json!(["pilot", "c1"]), json!("first look")), "the refused label changed nothing");
+    assert!(ok(&cli(&b, None, &["sweep", "status", &id2])).ends_with("\nnote: first look\n"), "status shows the note");
+
+    // A sweep of two variants: its figures are downloaded per variant, each in its own folder.
+    let two = dir.join("variants.json");
+    std::fs::write(
+        &two,
+        json!({"name": "cli-v", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 50,
+               "variants": [{"name": "a"}, {"name": "b/2", "ppo": {"epochs": 2}}]})
+        .to_string(),
+    )
+    .unwrap();
+    let id3 = ok(&cli(&b, Some(ADMIN), &["sweep", "submit", two.to_str().unwrap(), "--watch"])).lines().next().unwrap().trim().to_string();
+    let out3 = dir.join("download-variants");
+    let said = ok(&cli(&b, None, &["sweep", "download", &id3, "--out", out3.to_str().unwrap()]));
+    let (a, b2) = (std::fs::read_to_string(out3.join("a/waddington.svg")), std::fs::read_to_string(out3.join("b_2/waddington.svg")));
+    let (a, b2) = (a.expect(&said), b2.expect(&said));
+    assert!(a.starts_with("<svg") && b2.starts_with("<svg") && a != b2, "one figure per variant: {said}");
+    assert!(!out3.join("waddington.svg").exists(), "no figure of an unnamed variant: {said}");
 
     // Logs written to files are plain text, with values as users write them.
     for log in [c.proc.log_text(), _w1.log_text(), _w2.log_text()] {

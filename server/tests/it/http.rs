@@ -532,6 +532,17 @@ fn event_stream_reports_sweep_progress_with_the_definition_only_when_it_changes(
     assert_eq!(s.post(&format!("/api/sweeps/{id}/seeds"), &[("x-requested-with", "t")], &json!({"seeds": 1})).0, 200);
     let (v, _) = sweep_event(&mut next, 1);
     assert_eq!(v["definition"]["seeds"].as_array().map(Vec::len), Some(3), "{v}");
+    // Deleted: one `deleted` event naming it, so a dashboard drops it.
+    let csrf = [("x-requested-with", "t")];
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/cancel"), &csrf, &json!({})).0, 200);
+    assert_eq!(s.delete(&format!("/api/sweeps/{id}"), &csrf).0, 200);
+    let v = loop {
+        let (event, data) = next();
+        if event == "deleted" {
+            break serde_json::from_str::<Value>(&data).unwrap();
+        }
+    };
+    assert_eq!(v, json!({"sweep_id": id}));
 }
 
 /// The paths and methods of api.yaml, read with a small indentation-based reader.
