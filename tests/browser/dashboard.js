@@ -276,6 +276,8 @@ async function main() {
     await page.fill("#f-name", "from-the-form");
     await page.fill("#f-episodes", "2");
     await page.fill("#f-steps_per_episode", "50");
+    // quick's lift-wide updates every 4,000 steps, more than 2 × 50: one update per episode instead.
+    await page.fill("#f-advanced", JSON.stringify({ ppo: { rollout_steps: 0 } }));
     for (const box of await page.locator("input[name=curricula]").all()) {
       // C1 and C3: not the quick preset's own choice (C1, C2), so the change must travel.
       if (["C1", "C3"].includes(await box.getAttribute("value"))) await box.check(); else await box.uncheck();
