@@ -357,11 +357,12 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/prune:
     post:
-      summary: Delete the checkpoints of the sweep's finished trials (done, failed, cancelled).
+      summary: Delete the checkpoints of the sweep's done trials.
       description: |
-        A finished trial is never resumed, and its final policy is kept with its last replay, so
+        A done trial is never resumed, and its final policy is kept with its last replay, so
         its checkpoint (≈ 133 kB at 1,000 steps per episode) is storage the study no longer
-        needs. Queued and running trials keep theirs. Idempotent. SQLite reuses the freed pages;
+        needs. Queued and running trials keep theirs, and so do failed and cancelled ones,
+        which `resume` requeues from their checkpoints. Idempotent. SQLite reuses the freed pages;
         `VACUUM` with the coordinator stopped shrinks the file.
       security: [{admin: []}]
       parameters: [{$ref: '#/components/parameters/SweepId'}]
@@ -916,8 +917,11 @@ paths:
   /api/leases/{id}/replays/{episode}/policy:
     put:
       summary: >-
-        Upload the policy that played the replay of `episode` (ppo's safetensors; the worker sends the
-        trial's last). The replay must be stored first (else 404); a body that is not a safetensors file is a 422.
+        Upload the policy that played the replay of `episode` (ppo's safetensors), the trial's
+        last episode (else 422 naming `episode`). The replay must be stored first (else 404); a
+        body that is not a safetensors file, whose header is over 1 MiB, or whose `trial_spec`
+        metadata names another trial is a 422 naming `body`. The lease is checked before the
+        body is read.
       security: [{worker: []}]
       parameters:
         - {$ref: '#/components/parameters/LeaseId'}

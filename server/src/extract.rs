@@ -56,17 +56,6 @@ impl<S: Send + Sync, T: DeserializeOwned + Default> FromRequest<S> for OptionalJ
     }
 }
 
-/// Raw body bytes with the size limit mapped to 413.
-pub struct RawBody(pub Bytes);
-
-impl<S: Send + Sync> FromRequest<S> for RawBody {
-    type Rejection = ApiError;
-
-    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
-        body_bytes(req, state).await.map(RawBody)
-    }
-}
-
 /// 415 unless the request says its body is JSON.
 fn require_json(req: &Request) -> Result<(), ApiError> {
     if is_json(req.headers()) {
@@ -109,6 +98,24 @@ pub async fn large_json<T: DeserializeOwned>(req: Request, limit: usize) -> Resu
     let value = parse_json(&buf)?;
     let text = String::from_utf8(buf).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
     Ok((text, value))
+}
+
+/// The raw body, at most `limit` bytes: read until it passes the limit, then 413 (as axum's
+/// own limit does, so a client still sending hears the answer rather than a reset).
+pub async fn large_bytes(req: Request, limit: usize) -> Result<Vec<u8>, ApiError> {
+    use futures_util::StreamExt;
+    let too_large = || ApiError::PayloadTooLarge(format!("the body is larger than {limit} bytes"));
+    let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<usize>().ok());
+    let mut buf = Vec::with_capacity(declared.unwrap_or(0).min(limit));
+    let mut stream = req.into_body().into_data_stream();
+    while let Some(chunk) = stream.next().await {
+        let chunk = chunk.map_err(|e| ApiError::BadRequest(format!("reading the body: {e}")))?;
+        if buf.len() + chunk.len() > limit {
+            return Err(too_large());
+        }
+        buf.extend_from_slice(&chunk);
+    }
+    Ok(buf)
 }
 
 /// Reads and drops up to `limit` bytes of the body, a chunk at a time.

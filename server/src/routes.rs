@@ -19,16 +19,14 @@ use serde::Deserialize;
 use serde_json::json;
 
 use crate::error::ApiError;
-use crate::extract::{
-    AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NoQuery, NotCrossSite, OptionalJson, RawBody, RawJson, WorkerAuth, WorkerProtocol,
-};
+use crate::extract::{AdminAuth, ApiJson, ApiPath, ApiQuery, LeaseToken, NoQuery, NotCrossSite, OptionalJson, RawJson, WorkerAuth, WorkerProtocol};
 use crate::model::{LeaseId, SweepId, SweepState, TrialChange, TrialId, TrialState};
 use crate::store::{now_s, LeaseEnded, StoreError, SweepStatus, TrialRow};
 use crate::{summary, AppState};
 
 type ApiResult<T> = Result<T, ApiError>;
 
-pub async fn healthz(State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+pub async fn healthz(_: NoQuery, State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
     state.store.ping().await?;
     use experiment::protocol::{OLDEST_WORKER_PROTOCOL, PROTOCOL_VERSION};
     Ok(Json(json!({
@@ -40,7 +38,7 @@ pub async fn healthz(State(state): State<AppState>) -> ApiResult<Json<serde_json
 }
 
 /// The study's names, colours and presets for the dashboard ([`crate::vocabulary`]).
-pub async fn vocabulary() -> Json<&'static crate::vocabulary::Vocabulary> {
+pub async fn vocabulary(_: NoQuery) -> Json<&'static crate::vocabulary::Vocabulary> {
     Json(crate::vocabulary::vocabulary())
 }
 
@@ -240,7 +238,7 @@ pub async fn cancel_sweep(_: AdminAuth, _: NotCrossSite, State(state): State<App
     Ok(Json(status).into_response())
 }
 
-/// Deletes the checkpoints of the sweep's finished trials (the storage a study no longer needs).
+/// Deletes the checkpoints of the sweep's done trials (the storage a study no longer needs).
 pub async fn prune_sweep(
     _: AdminAuth,
     _: NotCrossSite,
@@ -350,7 +348,7 @@ pub async fn figure(
     ApiPath((id, name)): ApiPath<(i64, String)>,
     ApiQuery(q): ApiQuery<FigureQuery>,
 ) -> ApiResult<Response> {
-    let Some(fig) = name.strip_suffix(".svg").and_then(figures::Figure::parse) else {
+    let Some(fig) = name.strip_suffix(".svg").and_then(|stem| figures::Figure::ALL.into_iter().find(|f| f.name() == stem)) else {
         let names: Vec<_> = figures::Figure::ALL.iter().map(|f| format!("{}.svg", f.name())).collect();
         return Err(ApiError::NotFound(format!("figure {name:?} (figures are {})", names.join(", "))));
     };
@@ -421,6 +419,7 @@ pub async fn trial_policy(State(state): State<AppState>, _: NoQuery, ApiPath(id)
 }
 
 pub async fn events_stream(
+    _: NoQuery,
     State(state): State<AppState>,
     peer: Option<axum::Extension<axum::extract::ConnectInfo<std::net::SocketAddr>>>,
 ) -> ApiResult<Sse<impl Stream<Item = Result<SseEvent, Infallible>>>> {
@@ -502,7 +501,7 @@ pub async fn note_worker(State(state): State<AppState>, req: axum::extract::Requ
 }
 
 /// The workers heard from (claims and lease calls) and the trials they hold.
-pub async fn list_workers(State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+pub async fn list_workers(_: NoQuery, State(state): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
     let now = now_s();
     let ttl = state.store.policy.ttl_s;
     let held = state.store.running_trials_by_worker().await?;
@@ -606,14 +605,16 @@ pub struct CheckpointQuery {
     pub episode: u32,
 }
 
+/// The lease is checked before the body is read, as for replays.
 pub async fn put_checkpoint(
     _: WorkerAuth,
     State(state): State<AppState>,
     ApiPath(id): ApiPath<i64>,
     LeaseToken(token): LeaseToken,
     ApiQuery(q): ApiQuery<CheckpointQuery>,
-    RawBody(bytes): RawBody,
+    req: axum::extract::Request,
 ) -> ApiResult<Json<CheckpointReply>> {
+    let bytes = lease_then_body(&state, id, &token, req).await?;
     let reply = state.store.put_checkpoint(LeaseId(id), &token, q.episode, &bytes, now_s()).await?;
     if let Some(why) = reply.ignored {
         tracing::warn!(lease = id, episode = q.episode, ?why, "checkpoint not kept");
@@ -660,15 +661,29 @@ pub async fn put_replay(
     Ok(Json(json!({"episode": episode, "frames": replay.frames.0, "bytes": text.len()})))
 }
 
+/// The lease is checked before the body is read; the file is checked before the write
+/// transaction begins, so a large header holds up no other writer.
 pub async fn put_policy(
     _: WorkerAuth,
     State(state): State<AppState>,
     ApiPath((id, episode)): ApiPath<(i64, u32)>,
     LeaseToken(token): LeaseToken,
-    RawBody(bytes): RawBody,
+    req: axum::extract::Request,
 ) -> ApiResult<Json<serde_json::Value>> {
-    state.store.put_policy(LeaseId(id), &token, episode, &bytes, now_s()).await?;
+    let bytes = lease_then_body(&state, id, &token, req).await?;
+    let named = crate::store::check_policy_file(&bytes)?;
+    state.store.put_policy(LeaseId(id), &token, episode, &bytes, named.as_ref(), now_s()).await?;
     Ok(Json(json!({"episode": episode, "bytes": bytes.len()})))
+}
+
+/// A lease upload's body once the lease is known to be current; for one that is not, the
+/// body is read and dropped chunk by chunk (the client hears the 409, not a reset).
+async fn lease_then_body(state: &AppState, id: i64, token: &str, req: axum::extract::Request) -> ApiResult<Vec<u8>> {
+    if let Err(e) = state.store.check_lease(LeaseId(id), token, now_s()).await {
+        crate::extract::discard_body(req, state.config.max_checkpoint_bytes).await;
+        return Err(e.into());
+    }
+    crate::extract::large_bytes(req, state.config.max_checkpoint_bytes).await
 }
 
 /// Tells the dashboard, and answers the worker.
@@ -729,13 +744,15 @@ pub async fn refuse(
     end_with_reason(&state, id, &token, &req, LeaseEnding::Refuse).await
 }
 
-/// A failure or refusal with the worker's reason (its first 2,000 characters).
+/// A failure or refusal with the worker's reason: its first 2,000 characters, control
+/// characters other than newline and tab shown as U+FFFD (no forged log lines or terminal
+/// escapes in the log or on the trial page).
 async fn end_with_reason(state: &AppState, id: i64, token: &str, req: &FailRequest, how: LeaseEnding) -> ApiResult<Json<LeaseEnd>> {
-    let reason: String = req.reason.chars().take(2000).collect();
+    let reason: String = req.reason.chars().take(2000).map(|c| if c.is_control() && c != '\n' && c != '\t' { '\u{FFFD}' } else { c }).collect();
     let end = match how {
         LeaseEnding::Refuse => state.store.refuse(LeaseId(id), token, &reason, now_s()).await?,
         _ => state.store.fail(LeaseId(id), token, &reason, now_s()).await?,
     };
-    tracing::warn!(trial = end.reply.trial_id.0, lease = id, reason = %reason, state = %end.reply.trial_state, "trial attempt ended: {how}");
+    tracing::warn!(trial = end.reply.trial_id.0, lease = id, reason = ?reason, state = %end.reply.trial_state, "trial attempt ended: {how}");
     Ok(ended(state, end))
 }

@@ -12,6 +12,12 @@ use std::time::Duration;
 use experiment::replay::{frame_steps, Replay, EVAL_SEED, REPLAY_COLUMNS};
 use serde_json::json;
 
+/// The coordinator reads a policy's trial under the learner's metadata key without linking it.
+#[test]
+fn the_coordinator_reads_a_policys_trial_under_the_learners_key() {
+    assert_eq!(server::store::POLICY_TRIAL_SPEC_KEY, ppo::policy::TRIAL_SPEC_KEY);
+}
+
 fn run(args: &[&str]) -> std::process::Output {
     Command::new(common::BIN).args(args).output().unwrap()
 }

@@ -39,6 +39,7 @@ mod trials;
 pub use crate::model::{LeaseId, SweepId, TrialChange, TrialId};
 pub use ingest::{IngestJob, Ingested, MAX_BATCH, MAX_GROUP};
 pub use leases::{LeaseEnded, NotCurrent};
+pub use replays::{check_policy_file, PolicyTrial, POLICY_TRIAL_SPEC_KEY};
 pub use sweeps::{SweepStatus, TrialCounts};
 pub use tokens::same_secret;
 pub use trials::{HeldTrial, TrialRow};

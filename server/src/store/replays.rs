@@ -66,10 +66,35 @@ impl Store {
     }
 
     /// Stores the policy that played the replay of `episode` (which must be stored already).
-    pub async fn put_policy(&self, lease_id: LeaseId, token: &str, episode: u32, policy: &[u8], now: f64) -> StoreResult<()> {
+    /// Stores the final policy with the trial's last replay. `named` is the trial the file's
+    /// metadata names (from [`check_policy_file`]); it must be the lease's.
+    pub async fn put_policy(
+        &self,
+        lease_id: LeaseId,
+        token: &str,
+        episode: u32,
+        policy: &[u8],
+        named: Option<&PolicyTrial>,
+        now: f64,
+    ) -> StoreResult<()> {
         let mut tx = self.begin_immediate().await?;
         let lease = self.current_lease(&mut tx, lease_id, token, now).await?;
-        check_safetensors(policy)?;
+        if episode as i64 != lease.episodes {
+            return Err(StoreError::field(
+                "episode",
+                format!("a policy goes with the trial's last replay, episode {}; got {episode}", lease.episodes),
+            ));
+        }
+        if let Some(named) = named {
+            let spec: String = sqlx::query_scalar("SELECT spec FROM trials WHERE id = ?").bind(lease.trial_id).fetch_one(&mut *tx).await?;
+            let ours = serde_json::from_str(&spec).map(|v: serde_json::Value| PolicyTrial::of(&v)).unwrap_or_default();
+            if *named != ours {
+                return Err(StoreError::field(
+                    "body",
+                    format!("the policy's trial_spec is another trial's ({}), not this lease's ({})", named.describe(), ours.describe()),
+                ));
+            }
+        }
         let r = sqlx::query("UPDATE replays SET policy = ? WHERE trial_id = ? AND episode = ?")
             .bind(policy)
             .bind(lease.trial_id)
@@ -136,14 +161,61 @@ impl Store {
     }
 }
 
+/// What a policy file's `trial_spec` metadata says of its trial: enough to tell one trial
+/// of a sweep from another.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PolicyTrial {
+    curriculum: Option<String>,
+    tactile: Option<String>,
+    object: Option<String>,
+    seed: Option<u64>,
+    variant: Option<String>,
+    lr_schedule: Option<String>,
+}
+
+impl PolicyTrial {
+    fn of(spec: &serde_json::Value) -> Self {
+        let text = |v: &serde_json::Value| v.as_str().map(str::to_string);
+        PolicyTrial {
+            curriculum: text(&spec["curriculum"]["id"]),
+            tactile: text(&spec["tactile"]),
+            object: text(&spec["object"]["id"]),
+            seed: spec["seed"].as_u64(),
+            variant: text(&spec["variant"]).filter(|v| !v.is_empty()),
+            lr_schedule: text(&spec["lr_schedule"]),
+        }
+    }
+
+    fn describe(&self) -> String {
+        let s = |v: &Option<String>| v.clone().unwrap_or_else(|| "?".into());
+        format!(
+            "{} {} {} seed {} {}{}",
+            s(&self.curriculum),
+            s(&self.tactile),
+            s(&self.object),
+            self.seed.map_or("?".into(), |n| n.to_string()),
+            s(&self.lr_schedule),
+            self.variant.as_ref().map_or(String::new(), |v| format!(" variant {v}"))
+        )
+    }
+}
+
+/// The largest safetensors header a policy may have: a policy's names its few tensors and its
+/// trial (a few kB); a larger one is not a policy, and is refused before it is parsed.
+const MAX_POLICY_HEADER_BYTES: u64 = 1 << 20;
+
 /// The coordinator does not link the learner, so it checks only the container: a safetensors
-/// file (an 8-byte little-endian header length, a JSON object header, tensors whose offsets
-/// lie inside the data).
-fn check_safetensors(bytes: &[u8]) -> StoreResult<()> {
+/// file (an 8-byte little-endian header length, a JSON object header of at most
+/// [`MAX_POLICY_HEADER_BYTES`], tensors whose offsets lie inside the data). Returns the trial
+/// its `trial_spec` metadata names, when it has one. Run outside any transaction.
+pub fn check_policy_file(bytes: &[u8]) -> StoreResult<Option<PolicyTrial>> {
     let bad = |m: &str| Err(StoreError::field("body", format!("not a safetensors policy: {m}")));
     let Some(len) = bytes.get(..8).map(|b| u64::from_le_bytes(b.try_into().unwrap())) else {
         return bad("shorter than its header length");
     };
+    if len > MAX_POLICY_HEADER_BYTES {
+        return bad(&format!("a header of {len} bytes; a policy's is at most {MAX_POLICY_HEADER_BYTES}"));
+    }
     let Some(end) = usize::try_from(len).ok().and_then(|l| l.checked_add(8)).filter(|&e| e <= bytes.len()) else {
         return bad("header longer than the file");
     };
@@ -162,5 +234,16 @@ fn check_safetensors(bytes: &[u8]) -> StoreResult<()> {
     if tensors == 0 {
         return bad("no tensors");
     }
-    Ok(())
+    match header.get("__metadata__").and_then(|m| m.get(POLICY_TRIAL_SPEC_KEY)) {
+        None => Ok(None),
+        Some(serde_json::Value::String(spec)) => match serde_json::from_str::<serde_json::Value>(spec) {
+            Ok(v) if v.is_object() => Ok(Some(PolicyTrial::of(&v))),
+            _ => bad("its trial_spec metadata is not a trial spec's JSON"),
+        },
+        Some(_) => bad("its trial_spec metadata is not a string"),
+    }
 }
+
+/// The metadata key the learner writes a policy's trial under: `ppo::policy::TRIAL_SPEC_KEY`
+/// (the coordinator does not link the learner; a test holds the two equal).
+pub const POLICY_TRIAL_SPEC_KEY: &str = "trial_spec";

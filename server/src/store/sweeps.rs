@@ -426,6 +426,8 @@ impl Store {
         Ok((trials, episodes))
     }
 
+    /// Deletes the checkpoints of the sweep's done trials; returns how many and their bytes.
+    /// Failed and cancelled trials keep theirs: `resume` requeues them from there.
     pub async fn prune_checkpoints(&self, id: SweepId) -> StoreResult<(u64, u64)> {
         let mut tx = self.begin_immediate().await?;
         let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
@@ -433,12 +435,10 @@ impl Store {
             return Err(StoreError::NotFound(format!("sweep {id}")));
         }
         let sizes: Vec<i64> = sqlx::query_scalar(
-            "DELETE FROM checkpoints WHERE trial_id IN (SELECT id FROM trials WHERE sweep_id = ? AND state IN (?, ?, ?)) RETURNING length(bytes)",
+            "DELETE FROM checkpoints WHERE trial_id IN (SELECT id FROM trials WHERE sweep_id = ? AND state = ?) RETURNING length(bytes)",
         )
         .bind(id)
         .bind(TrialState::Done)
-        .bind(TrialState::Failed)
-        .bind(TrialState::Cancelled)
         .fetch_all(&mut *tx)
         .await?;
         tx.commit().await?;

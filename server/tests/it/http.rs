@@ -856,9 +856,30 @@ fn replays_are_uploaded_on_the_lease_idempotently_listed_and_served_with_the_fin
         s.send("PUT", &format!("/api/leases/{lease}/replays/{episode}/policy"), &lease_hdr(&token), "application/octet-stream", bytes)
     };
     let (st, v) = policy(5, &tiny_safetensors());
-    assert_eq!((st, v["code"].as_str()), (404, Some("not_found")), "no replay of episode 5: {v}");
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("episode")), "episode 5 is not the trial's last: {v}");
     let (st, v) = policy(6, b"\x00\x01weights");
     assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("body")), "{v}");
+    // Only with the trial's last replay; only a file that names this trial, if it names one;
+    // a header too large for a policy is refused unread.
+    let (st, v) = policy(3, &tiny_safetensors());
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("episode")), "episode 3 is not the trial's last: {v}");
+    let named = |spec: &Value| {
+        let header =
+            json!({"w": {"dtype": "F32", "shape": [1], "data_offsets": [0, 4]}, "__metadata__": {"trial_spec": spec.to_string()}}).to_string();
+        let mut b = (header.len() as u64).to_le_bytes().to_vec();
+        b.extend_from_slice(header.as_bytes());
+        b.extend_from_slice(&1.0f32.to_le_bytes());
+        b
+    };
+    let mut other = grant["spec"].clone();
+    other["seed"] = json!(other["seed"].as_u64().unwrap() + 1);
+    let (st, v) = policy(6, &named(&other));
+    assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("body")), "another trial's policy: {v}");
+    assert!(v["fields"][0]["message"].as_str().unwrap().contains("another trial's"), "{v}");
+    let mut huge = (2u64 << 20).to_le_bytes().to_vec();
+    huge.resize(8 + (2 << 20) + 4, b' ');
+    let (st, v) = policy(6, &huge);
+    assert!(st == 422 && v["fields"][0]["message"].as_str().unwrap().contains("at most"), "{v}");
     let (st, v) = s.get(&format!("/api/trials/{trial}/policy.safetensors"), &[]);
     assert_eq!((st, v["code"].as_str()), (404, Some("not_found")), "no policy yet: {v}");
     for _ in 0..2 {
@@ -871,6 +892,8 @@ fn replays_are_uploaded_on_the_lease_idempotently_listed_and_served_with_the_fin
     assert_eq!((st, bytes), (200, tiny_safetensors()));
     let (_, v) = s.get(&format!("/api/trials/{trial}/replays"), &[]);
     assert_eq!(v["replays"][1]["has_policy"], true);
+    let (st, v) = policy(6, &named(&grant["spec"]));
+    assert_eq!(st, 200, "a policy that names this trial: {v}");
 
     // A spent lease can upload nothing more; unknown trials and episodes are 404s.
     let _ = s.post(&format!("/api/leases/{lease}/release"), &lease_hdr(&token), &json!({}));
@@ -1152,17 +1175,19 @@ fn a_trial_every_worker_refuses_goes_to_the_others_then_fails_with_every_reason(
     refuse(lease, &token, "unknown field `future` in world");
     let (lease, token, to_c) = s.claim(&[], "old-c", 0).unwrap();
     assert_eq!(to_c["trial"]["id"].as_i64(), Some(trial));
-    let v = refuse(lease, &token, "invalid spec: steps_per_episode");
+    let v = refuse(lease, &token, "invalid spec: steps_per_episode\u{1b}[31m\r\u{0}forged\nsecond line");
     assert_eq!((v["trial_state"].as_str(), v["attempts"].as_i64()), (Some("failed"), Some(3)), "{v}");
     let (_, t) = s.get(&format!("/api/trials/{trial}"), &[]);
     let reason = t["fail_reason"].as_str().unwrap_or_default();
     for part in ["failed after 3 attempts", "old-a: refused: unknown field", "old-b: refused", "old-c: refused: invalid spec"] {
         assert!(reason.contains(part), "{part:?} not in {reason:?}");
     }
+    // Control characters but newline and tab reach neither the log nor the stored reason.
+    assert!(reason.contains("\u{FFFD}[31m\u{FFFD}\u{FFFD}forged\nsecond line"), "{reason:?}");
 }
 
 #[test]
-fn pruning_deletes_only_finished_trials_checkpoints() {
+fn pruning_deletes_only_done_trials_checkpoints() {
     let s = TestServer::start();
     let id = create_tiny(&s);
     let checkpoint = |lease: i64, token: &str, episode: u32| {
@@ -1190,6 +1215,12 @@ fn pruning_deletes_only_finished_trials_checkpoints() {
     assert_eq!(trial["checkpoint_episode"], Value::Null, "{trial}");
     let (st, ck, _) = s.get_bytes(&format!("/api/leases/{running}/checkpoint"), &lease_hdr(&running_token));
     assert_eq!((st, ck.len()), (200, 1000), "the running trial's checkpoint is kept");
+    // Cancelled, the running trial keeps its checkpoint too: resume goes on from it.
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/cancel"), &[("x-requested-with", "t")], &json!({})).0, 200);
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/prune"), &[], &json!({})).1["checkpoints_deleted"], 0, "a cancelled trial's checkpoint is kept");
+    assert_eq!(s.post(&format!("/api/sweeps/{id}/resume"), &[("x-requested-with", "t")], &json!({})).0, 200);
+    let (_, _, again) = s.claim(&[], "w", 2).unwrap();
+    assert_eq!(again["checkpoint"]["episode"].as_u64(), Some(1), "resumed from its checkpoint: {again}");
     assert_eq!(s.post("/api/sweeps/999/prune", &[], &json!({})).0, 404);
 }
 
@@ -1362,6 +1393,10 @@ fn careless_clients_get_small_answers_and_cannot_mislabel_or_misfile_data() {
     assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")), "{v}");
     let (st, v) = s.get("/api/sweeps/1/summary?foo=1", &[]);
     assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")), "{v}");
+    for path in ["/healthz?zz=1", "/api/vocabulary?zz=1", "/api/workers?zz=1", "/api/events?zz=1"] {
+        let (st, v) = s.get(path, &[]);
+        assert_eq!((st, v["code"].as_str()), (400, Some("bad_request")), "{path}: {v}");
+    }
     assert_eq!(s.get("/api/sweeps/1/trials", &[]).0, 200);
     assert_eq!(snapshot(&s), before, "refused requests changed the database");
 
