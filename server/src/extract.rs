@@ -79,39 +79,34 @@ async fn body_bytes<S: Send + Sync>(req: Request, state: &S) -> Result<Bytes, Ap
 /// collector holds the chunks and a copy at once), refused past `limit` bytes, then parsed as
 /// [`parse_json`] parses, its text kept: the upload costs little more than its size.
 pub async fn large_json<T: DeserializeOwned>(req: Request, limit: usize) -> Result<(String, T), ApiError> {
-    use futures_util::StreamExt;
     require_json(&req)?;
-    let too_large = || ApiError::PayloadTooLarge(format!("the body is larger than {limit} bytes"));
-    let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<usize>().ok());
-    if declared.is_some_and(|n| n > limit) {
-        return Err(too_large());
+    if declared_length(&req).is_some_and(|n| n > limit) {
+        return Err(too_large(limit));
     }
-    let mut buf = Vec::with_capacity(declared.unwrap_or(0));
-    let mut stream = req.into_body().into_data_stream();
-    while let Some(chunk) = stream.next().await {
-        let chunk = chunk.map_err(|e| ApiError::BadRequest(format!("reading the body: {e}")))?;
-        if buf.len() + chunk.len() > limit {
-            return Err(too_large());
-        }
-        buf.extend_from_slice(&chunk);
-    }
+    let buf = large_bytes(req, limit).await?;
     let value = parse_json(&buf)?;
     let text = String::from_utf8(buf).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
     Ok((text, value))
+}
+
+fn declared_length(req: &Request) -> Option<usize> {
+    req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<usize>().ok())
+}
+
+fn too_large(limit: usize) -> ApiError {
+    ApiError::PayloadTooLarge(format!("the body is larger than {limit} bytes"))
 }
 
 /// The raw body, at most `limit` bytes: read until it passes the limit, then 413 (as axum's
 /// own limit does, so a client still sending hears the answer rather than a reset).
 pub async fn large_bytes(req: Request, limit: usize) -> Result<Vec<u8>, ApiError> {
     use futures_util::StreamExt;
-    let too_large = || ApiError::PayloadTooLarge(format!("the body is larger than {limit} bytes"));
-    let declared = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<usize>().ok());
-    let mut buf = Vec::with_capacity(declared.unwrap_or(0).min(limit));
+    let mut buf = Vec::with_capacity(declared_length(&req).unwrap_or(0).min(limit));
     let mut stream = req.into_body().into_data_stream();
     while let Some(chunk) = stream.next().await {
         let chunk = chunk.map_err(|e| ApiError::BadRequest(format!("reading the body: {e}")))?;
         if buf.len() + chunk.len() > limit {
-            return Err(too_large());
+            return Err(too_large(limit));
         }
         buf.extend_from_slice(&chunk);
     }
