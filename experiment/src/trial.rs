@@ -154,14 +154,6 @@ impl TrialSpec {
         errors
     }
 
-    /// Why the trial's policy would never be updated, if so: a rollout of `ppo.rollout_steps`
-    /// longer than the whole trial (a profile's 4,000 steps with a few short episodes). The
-    /// sweep's checks and `train` refuse such a trial; the worker and `sim` still run stored
-    /// ones.
-    pub fn never_updates(&self) -> Option<String> {
-        rollout_longer_than_trial(self.ppo.rollout_steps, self.episodes, self.steps_per_episode)
-    }
-
     /// The piecewise scheduler's scale for each phase (1 where none is given).
     pub fn lr_scales(&self) -> Vec<f64> {
         (0..self.curriculum.phases.len()).map(|k| self.lr_phase_scales.get(k).copied().unwrap_or(1.0)).collect()
@@ -208,6 +200,8 @@ impl TrialSpec {
 
 /// The reason a trial of `episodes` × `steps_per_episode` steps never updates its policy with
 /// rollouts of `rollout_steps` (0: one episode each), or None when it updates at least once.
+/// The sweep's checks and `train` refuse such a trial; the worker and `sim` still run stored
+/// ones (not part of [`TrialSpec::validate`]).
 pub fn rollout_longer_than_trial(rollout_steps: u32, episodes: u32, steps_per_episode: u32) -> Option<String> {
     let trial_steps = episodes as u64 * steps_per_episode as u64;
     (rollout_steps as u64 > trial_steps).then(|| {

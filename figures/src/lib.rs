@@ -149,8 +149,12 @@ impl Figure {
     }
 
     pub fn parse(name: &str) -> Option<Self> {
-        let stem = name.strip_suffix(".svg").unwrap_or(name);
-        Self::ALL.into_iter().find(|f| f.name() == stem)
+        Self::named(name.strip_suffix(".svg").unwrap_or(name))
+    }
+
+    /// The figure called `name` exactly (no `.svg`).
+    pub fn named(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.name() == name)
     }
 }
 

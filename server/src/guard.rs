@@ -42,13 +42,10 @@ pub async fn check_host_and_origin(State(state): State<AppState>, req: Request, 
     let read_on_loopback = state.config.listen.ip().is_loopback() && is_read(req.method());
     if open || read_on_loopback {
         let headers = req.headers();
-        let host = headers.get(header::HOST).and_then(|v| v.to_str().ok()).or_else(|| req.uri().authority().map(|a| a.as_str()));
-        // An absolute-form request line (`GET http://name/… HTTP/1.1`) names its host too; both must be this machine.
+        // An absolute-form request line (`GET http://name/… HTTP/1.1`) names a host too: the
+        // first of it and `Host` that is not this machine is refused.
         let target = req.uri().authority().map(|a| a.as_str());
-        let host = match target {
-            Some(t) if !is_loopback_authority(t) => Some(t),
-            _ => host,
-        };
+        let host = target.filter(|t| !is_loopback_authority(t)).or_else(|| headers.get(header::HOST).and_then(|v| v.to_str().ok())).or(target);
         if !host.is_some_and(is_loopback_authority) {
             return ApiError::Forbidden(format!(
                 "Host {:?} is not this machine; this coordinator answers reads (and, without tokens, everything) only for localhost",

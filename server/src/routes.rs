@@ -348,7 +348,7 @@ pub async fn figure(
     ApiPath((id, name)): ApiPath<(i64, String)>,
     ApiQuery(q): ApiQuery<FigureQuery>,
 ) -> ApiResult<Response> {
-    let Some(fig) = name.strip_suffix(".svg").and_then(|stem| figures::Figure::ALL.into_iter().find(|f| f.name() == stem)) else {
+    let Some(fig) = name.strip_suffix(".svg").and_then(figures::Figure::named) else {
         let names: Vec<_> = figures::Figure::ALL.iter().map(|f| format!("{}.svg", f.name())).collect();
         return Err(ApiError::NotFound(format!("figure {name:?} (figures are {})", names.join(", "))));
     };

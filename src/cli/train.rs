@@ -108,7 +108,8 @@ fn trial_spec(a: &TrainArgs) -> anyhow::Result<TrialSpec> {
         spec.ppo.ent_coef = c;
     }
     let mut errors = spec.validate();
-    errors.extend(spec.never_updates().map(|why| format!("ppo.rollout_steps {why}")));
+    let never = experiment::trial::rollout_longer_than_trial(spec.ppo.rollout_steps, spec.episodes, spec.steps_per_episode);
+    errors.extend(never.map(|why| format!("ppo.rollout_steps {why}")));
     if !errors.is_empty() {
         bail!("invalid trial: {}", errors.join("; "));
     }

@@ -32,6 +32,9 @@ fn train_in_the_authors_profile_is_its_own_world_and_bit_identical_across_runs()
     assert_ne!(light, authors);
     let (ok, _, err) = train(&dir, "x.csv", &["--profile", "authors", "--world", "link_mass=1"]);
     assert!(!ok && err.contains("world.link_mass"), "{err}");
+    // 4 × 300 steps never fill lift-wide's 4,000-step rollout: refused, naming the setting.
+    let (ok, _, err) = train(&dir, "w.csv", &["--profile", "lift-wide"]);
+    assert!(!ok && err.contains("ppo.rollout_steps") && err.contains("never be updated"), "{err}");
     let (ok, _, err) = train(&dir, "y.csv", &["--ppo", "epochs=0"]);
     assert!(!ok && err.contains("ppo.epochs"), "{err}");
     let (ok, _, err) = train(&dir, "z.csv", &["--profile", "nope"]);

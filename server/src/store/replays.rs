@@ -17,6 +17,17 @@ struct ListingRow {
     has_policy: bool,
 }
 
+/// The factors of a trial, as its columns hold them (what a policy's `trial_spec` must match).
+#[derive(sqlx::FromRow)]
+struct TrialNames {
+    curriculum: String,
+    tactile: String,
+    object: String,
+    seed: i64,
+    variant: String,
+    lr_schedule: String,
+}
+
 #[derive(sqlx::FromRow)]
 struct PolicyRow {
     episode: i64,
@@ -86,8 +97,18 @@ impl Store {
             ));
         }
         if let Some(named) = named {
-            let spec: String = sqlx::query_scalar("SELECT spec FROM trials WHERE id = ?").bind(lease.trial_id).fetch_one(&mut *tx).await?;
-            let ours = serde_json::from_str(&spec).map(|v: serde_json::Value| PolicyTrial::of(&v)).unwrap_or_default();
+            let t: TrialNames = sqlx::query_as("SELECT curriculum, tactile, object, seed, variant, lr_schedule FROM trials WHERE id = ?")
+                .bind(lease.trial_id)
+                .fetch_one(&mut *tx)
+                .await?;
+            let ours = PolicyTrial {
+                curriculum: Some(t.curriculum),
+                tactile: Some(t.tactile),
+                object: Some(t.object),
+                seed: u64::try_from(t.seed).ok(),
+                variant: Some(t.variant).filter(|v| !v.is_empty()),
+                lr_schedule: Some(t.lr_schedule),
+            };
             if *named != ours {
                 return Err(StoreError::field(
                     "body",
@@ -163,7 +184,7 @@ impl Store {
 
 /// What a policy file's `trial_spec` metadata says of its trial: enough to tell one trial
 /// of a sweep from another.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PolicyTrial {
     curriculum: Option<String>,
     tactile: Option<String>,
