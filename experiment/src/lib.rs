@@ -8,9 +8,11 @@
 pub mod command;
 pub mod curriculum;
 pub mod fork;
+pub mod hypothesis;
 pub mod metrics;
 pub mod names;
 pub mod object;
+pub mod paper_claims;
 pub mod params;
 pub mod ppo_config;
 pub mod profile;

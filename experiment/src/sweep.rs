@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 pub use crate::names::is_printable_id;
+use crate::hypothesis::{self, Correction, Design, Hypothesis, Registration, SequentialRequest};
 use crate::params::{self, Overrides};
 use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig, Profile, SimConfig, TactileMode, TrialSpec};
 
@@ -147,6 +148,19 @@ pub struct SweepRequest {
     /// A free-text note on the sweep; not part of what runs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// Registered hypotheses (`experiment::hypothesis`): fixed at creation, decided by the
+    /// coordinator at each look.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hypotheses: Option<Vec<Hypothesis>>,
+    /// The family-wise error rate of the hypotheses (default 0.05).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<f64>,
+    /// `holm` (default) or `none`, across the hypotheses.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub correction: Option<Correction>,
+    /// Looks and α spending; without it the hypotheses are decided once, when every trial is done.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sequential: Option<SequentialRequest>,
 }
 
 /// A sweep's tags and note: how a researcher finds and remembers it, changeable after it is
@@ -203,7 +217,7 @@ impl Labels {
 pub const DEFAULT_REPLAYS_PER_TRIAL: u32 = 5;
 
 /// The presets' names.
-pub const PRESETS: [&str; 6] = ["paper", "paper-lift", "paper-lift-kl", "paper-lift-norm", "paper-lift-wide", "quick"];
+pub const PRESETS: [&str; 7] = ["paper", "paper-claims", "paper-lift", "paper-lift-kl", "paper-lift-norm", "paper-lift-wide", "quick"];
 
 impl SweepRequest {
     /// The full study of specification §3–4: C1–C5 × none/3d × O1–O4 × 60 seeds × 2,000 episodes.
@@ -229,6 +243,10 @@ impl SweepRequest {
             start_from: None,
             tags: None,
             note: None,
+            hypotheses: None,
+            alpha: None,
+            correction: None,
+            sequential: None,
         }
     }
 
@@ -296,12 +314,17 @@ impl SweepRequest {
             start_from: None,
             tags: None,
             note: None,
+            hypotheses: None,
+            alpha: None,
+            correction: None,
+            sequential: None,
         }
     }
 
     pub fn preset_named(name: &str) -> Option<Self> {
         match name.to_ascii_lowercase().as_str() {
             "paper" => Some(Self::paper()),
+            "paper-claims" => Some(crate::paper_claims::request()),
             "paper-lift" => Some(Self::paper_lift()),
             "paper-lift-norm" => Some(Self::paper_lift_norm()),
             "paper-lift-kl" => Some(Self::paper_lift_kl()),
@@ -334,6 +357,10 @@ impl SweepRequest {
             start_from: self.start_from.or(base.start_from),
             tags: self.tags.or(base.tags),
             note: self.note.or(base.note),
+            hypotheses: self.hypotheses.or(base.hypotheses),
+            alpha: self.alpha.or(base.alpha),
+            correction: self.correction.or(base.correction),
+            sequential: self.sequential.or(base.sequential),
         }
     }
 
@@ -372,11 +399,17 @@ impl SweepRequest {
             }
         }
 
+        let variant_names: Vec<String> = variants.iter().map(|v| v.name.clone()).collect();
+        let levels = hypothesis::Levels::new(&curricula, &tactile, &objects, &lr_schedules, &variant_names);
+        let hypotheses = hypothesis::resolve_hypotheses(req.hypotheses.as_deref().unwrap_or_default(), &levels, &curricula, episodes, &mut err);
+        let design = hypothesis::resolve_design(hypotheses.len(), req.alpha, req.correction, req.sequential.as_ref(), seeds.len(), &mut err);
+        // A sequential sweep may grow to its last look's seeds in every cell.
+        let seeds_at_most = design.as_ref().map_or(seeds.len() as u64, |d| (d.max_seeds() as u64).max(seeds.len() as u64));
         let trials = variants.len() as u64
             * curricula.len() as u64
             * tactile.len() as u64
             * objects.len() as u64
-            * seeds.len() as u64
+            * seeds_at_most
             * lr_schedules.len() as u64;
         if trials > MAX_TRIALS {
             err("trials", format!("the sweep expands into {trials} trials; at most {MAX_TRIALS} are allowed"));
@@ -402,6 +435,10 @@ impl SweepRequest {
             lr_phase_scales,
             fork: req.fork.unwrap_or(true),
             start_from: req.start_from,
+            hypotheses,
+            design,
+            registration: None,
+            seed_blocks: Vec::new(),
         })
     }
 
@@ -774,6 +811,26 @@ pub struct SweepDef {
     /// Where the trials start, when not from their first episode ([`StartFrom`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start_from: Option<StartFrom>,
+    /// Registered hypotheses, in the order posted, their defaults filled in.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hypotheses: Vec<Hypothesis>,
+    /// How they are decided; present exactly when there are hypotheses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design: Option<Design>,
+    /// Set by the coordinator when it stores the sweep.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub registration: Option<Registration>,
+    /// Seeds added to some cells only (a sequential look extends the cells an open hypothesis
+    /// still needs), after the full product of `seeds`, in the order added.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seed_blocks: Vec<SeedBlock>,
+}
+
+/// Seeds run in some cells only: each listed cell (every factor fixed) gets every seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedBlock {
+    pub seeds: Vec<u64>,
+    pub cells: Vec<hypothesis::Cells>,
 }
 
 /// A bifurcation from stored states: every trial of the sweep starts from the trial of sweep
@@ -819,7 +876,15 @@ pub const ESTIMATED_SAMPLES_PER_CORE_S: f64 = 8_900.0;
 
 impl SweepDef {
     pub fn trial_count(&self) -> u64 {
-        (self.variants.len() * self.curricula.len() * self.tactile.len() * self.objects.len() * self.seeds.len() * self.lr_schedules.len()) as u64
+        let full = self.variants.len() * self.curricula.len() * self.tactile.len() * self.objects.len() * self.seeds.len() * self.lr_schedules.len();
+        (full + self.seed_blocks.iter().map(|b| b.seeds.len() * b.cells.len()).sum::<usize>()) as u64
+    }
+
+    /// Every seed of the sweep in the order added: the full product's, then each block's.
+    pub fn all_seeds(&self) -> Vec<u64> {
+        let mut out = self.seeds.clone();
+        out.extend(self.seed_blocks.iter().flat_map(|b| b.seeds.iter().copied()));
+        out
     }
 
     /// 1-based episodes after which a curriculum switches phase, common to all curricula of the
@@ -847,13 +912,14 @@ impl SweepDef {
     /// every cell before the second seed of any: partial results already compare curricula.
     pub fn expand(&self) -> Vec<TrialSpec> {
         let mut out = Vec::with_capacity(self.trial_count() as usize);
-        for &seed in &self.seeds {
+        let blocks = self.seed_blocks.iter().flat_map(|b| b.seeds.iter().map(move |&s| (s, Some(&b.cells))));
+        for (seed, only) in self.seeds.iter().map(|&s| (s, None)).chain(blocks) {
             for variant in &self.variants {
                 for object in &self.objects {
                     for &tactile in &self.tactile {
                         for curriculum in &self.curricula {
                             for &lr_schedule in &self.lr_schedules {
-                                out.push(TrialSpec {
+                                let spec = TrialSpec {
                                     curriculum: curriculum.clone(),
                                     tactile,
                                     object: object.clone(),
@@ -868,7 +934,10 @@ impl SweepDef {
                                     profile: variant.profile,
                                     variant: variant.name.clone(),
                                     world: variant.world.clone(),
-                                });
+                                };
+                                if only.is_none_or(|cells: &Vec<hypothesis::Cells>| cells.iter().any(|c| c.matches(&spec))) {
+                                    out.push(spec);
+                                }
                             }
                         }
                     }

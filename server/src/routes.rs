@@ -63,7 +63,7 @@ pub async fn create_sweep(
     let id = state.store.create_labelled_sweep(&def, &labels, now_s()).await?;
     state.events.definition_changed(id);
     // As the store planned the forks: the status reads them back.
-    let simulated = state.store.sweep_status(id).await?.episodes_simulated;
+    let status = state.store.sweep_status(id).await?;
     tracing::info!(sweep = id.0, name = %def.name, trials = def.trial_count(), "sweep created");
     Ok((
         StatusCode::CREATED,
@@ -72,8 +72,9 @@ pub async fn create_sweep(
             "name": def.name,
             "trials": def.trial_count(),
             "episodes_total": def.trial_count() * def.episodes as u64,
-            "episodes_simulated": simulated,
-            "definition": def,
+            "episodes_simulated": status.episodes_simulated,
+            // As stored: with the hypotheses' registration, if any.
+            "definition": status.definition,
         })),
     ))
 }

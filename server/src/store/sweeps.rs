@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 
-use experiment::sweep::{Labels, Seeds, SweepDef, MAX_SEED, MAX_TRIALS};
+use experiment::sweep::{Labels, SeedBlock, Seeds, SweepDef, MAX_SEED, MAX_TRIALS};
 use serde::Serialize;
 
 use super::{json_text, Store, StoreError, StoreResult, WriteTx};
@@ -88,6 +88,18 @@ fn next_id_query(table: &str) -> String {
     format!("SELECT MAX(COALESCE((SELECT MAX(id) FROM {table}), 0), COALESCE((SELECT max_id FROM retired_ids WHERE tbl = '{table}'), 0)) + 1")
 }
 
+/// `def` with its hypotheses' registration stamped (their SHA-256 and `now`), if it has any
+/// and was not stamped before.
+fn registered(def: &SweepDef, now: f64) -> SweepDef {
+    use sha2::Digest;
+    let mut def = def.clone();
+    if let (Some(design), None) = (&def.design, &def.registration) {
+        let digest = sha2::Sha256::digest(experiment::hypothesis::registration_text(&def.hypotheses, design).as_bytes());
+        def.registration = Some(experiment::hypothesis::Registration { sha256: format!("{digest:x}"), registered_at: now });
+    }
+    def
+}
+
 impl Store {
     /// Stores a validated sweep and its trials; returns its id.
     pub async fn create_sweep(&self, def: &SweepDef, now: f64) -> StoreResult<SweepId> {
@@ -96,6 +108,7 @@ impl Store {
 
     /// A new sweep with its tags and note (checked by the caller: `Labels::validate`).
     pub async fn create_labelled_sweep(&self, def: &SweepDef, labels: &Labels, now: f64) -> StoreResult<SweepId> {
+        let def = &registered(def, now);
         let trials = def.expand();
         let forks = def.forks(&trials);
         let point_every = (def.episodes / 40).max(1);
@@ -331,6 +344,11 @@ impl Store {
             return Err(StoreError::Conflict(format!("sweep {id} is cancelled: resume it before adding seeds")));
         }
         let mut def: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        if def.design.is_some() {
+            return Err(StoreError::Conflict(format!(
+                "sweep {id} registers hypotheses: its design adds seeds at its looks, to the cells an open hypothesis needs"
+            )));
+        }
         let field = |message: String| StoreError::field("seeds", message);
         let seeds: Vec<u64> = match given {
             Seeds::Count(n) if *n == 0 || *n > MAX_TRIALS => return Err(field(format!("a count must be 1 to {MAX_TRIALS}, got {n}"))),
@@ -339,7 +357,7 @@ impl Store {
             }
             Seeds::List(list) => list.clone(),
             Seeds::Count(n) => {
-                let largest = def.seeds.iter().copied().max().unwrap_or(0);
+                let largest = def.all_seeds().into_iter().max().unwrap_or(0);
                 if largest.saturating_add(*n) > MAX_SEED {
                     return Err(field(format!(
                         "{n} seeds after the sweep's largest, {largest}, would pass the largest allowed, {MAX_SEED}; give a list of seeds instead"
@@ -351,7 +369,7 @@ impl Store {
         if let Some(s) = seeds.iter().find(|&&s| s > MAX_SEED) {
             return Err(field(format!("a seed must be at most {MAX_SEED}, got {s}")));
         }
-        if let Some(s) = seeds.iter().find(|s| def.seeds.contains(s)) {
+        if let Some(s) = seeds.iter().find(|s| def.all_seeds().contains(s)) {
             return Err(field(format!("seed {s} is already in the sweep")));
         }
         let mut unique = seeds.to_vec();
@@ -362,30 +380,47 @@ impl Store {
         }
         let first = def.expand().len();
         def.seeds.extend_from_slice(&seeds);
+        let added = self.append_trials(&mut tx, id, &def, first, now).await?;
+        tx.commit().await?;
+        Ok((added, seeds))
+    }
+
+    /// Appends `block` to a sweep's seed blocks (a look's seeds for the cells still needed) and
+    /// queues their trials, in the caller's transaction; the trials added.
+    pub(crate) async fn add_seed_block(&self, tx: &mut WriteTx, id: SweepId, block: SeedBlock, now: f64) -> StoreResult<u64> {
+        let definition: String = sqlx::query_scalar("SELECT definition FROM sweeps WHERE id = ?").bind(id).fetch_one(&mut **tx).await?;
+        let mut def: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        let first = def.expand().len();
+        def.seed_blocks.push(block);
+        self.append_trials(tx, id, &def, first, now).await
+    }
+
+    /// Stores `def` (grown from `first` trials) as the sweep's definition, inserts its trials
+    /// from index `first` with their forks, and opens the sweep again if it had ended.
+    async fn append_trials(&self, tx: &mut WriteTx, id: SweepId, def: &SweepDef, first: usize, now: f64) -> StoreResult<u64> {
         let trials = def.expand();
         if trials.len() as u64 > MAX_TRIALS {
-            return Err(field(format!("the sweep would have {} trials; at most {MAX_TRIALS} are allowed", trials.len())));
+            return Err(StoreError::field("seeds", format!("the sweep would have {} trials; at most {MAX_TRIALS} are allowed", trials.len())));
         }
         let forks = def.forks(&trials);
-        insert_trials(&mut tx, id, &trials, &forks, first, now).await?;
+        insert_trials(tx, id, &trials, &forks, first, now).await?;
         if let Some(from) = def.start_from {
-            self.start_trials(&mut tx, id, from, &trials, first, now).await?;
+            self.start_trials(tx, id, from, &trials, first, now).await?;
         }
         sqlx::query(
             "UPDATE sweeps SET definition = ?, trial_count = ?, finished_at = NULL,
                  state = CASE WHEN state IN (?, ?) THEN ? ELSE state END
              WHERE id = ?",
         )
-        .bind(json_text(&def)?)
+        .bind(json_text(def)?)
         .bind(trials.len() as i64)
         .bind(SweepState::Done)
         .bind(SweepState::Failed)
         .bind(SweepState::Running)
         .bind(id)
-        .execute(&mut *tx)
+        .execute(&mut **tx)
         .await?;
-        tx.commit().await?;
-        Ok(((trials.len() - first) as u64, seeds))
+        Ok((trials.len() - first) as u64)
     }
 
     /// Deletes a sweep that is not open, with everything stored for it; (trials, episode rows).

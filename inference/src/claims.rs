@@ -1,0 +1,1 @@
+//! Evaluation of registered hypotheses at a look (placeholder: being written).
