@@ -98,7 +98,11 @@ impl Cells {
         parts.extend(self.tactile.map(|m| m.as_str().to_string()));
         parts.extend(self.object.clone());
         parts.extend(self.lr_schedule.map(|s| s.as_str().to_string()));
-        if parts.is_empty() { "all cells".to_string() } else { parts.join(" · ") }
+        if parts.is_empty() {
+            "all cells".to_string()
+        } else {
+            parts.join(" · ")
+        }
     }
 }
 
@@ -194,10 +198,10 @@ fn is_all(c: &Cells) -> bool {
 }
 
 /// The α-spending function of a sequential design (Lan–DeMets).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Spending {
     /// O'Brien–Fleming type: almost nothing spent early, nearly α at the last look.
-    #[serde(rename = "obrien-fleming")]
+    #[serde(rename = "obrien-fleming", alias = "o-brien-fleming")]
     OBrienFleming,
     /// Pocock type: α spent evenly.
     #[serde(rename = "pocock")]
@@ -360,7 +364,13 @@ pub fn window_or_default(given: Option<[u32; 2]>, episodes: u32) -> [u32; 2] {
 
 /// Checks `given` hypotheses against the sweep's levels and fills their defaults; every
 /// problem is reported through `err`, named by its path (`hypotheses[3].compare[1].curriculum`).
-pub fn resolve_hypotheses(given: &[Hypothesis], levels: &Levels, curricula: &[Curriculum], episodes: u32, err: &mut impl FnMut(&str, String)) -> Vec<Hypothesis> {
+pub fn resolve_hypotheses(
+    given: &[Hypothesis],
+    levels: &Levels,
+    curricula: &[Curriculum],
+    episodes: u32,
+    err: &mut impl FnMut(&str, String),
+) -> Vec<Hypothesis> {
     if given.len() > MAX_HYPOTHESES {
         err("hypotheses", format!("at most {MAX_HYPOTHESES} hypotheses, got {}", given.len()));
     }
@@ -411,9 +421,13 @@ pub fn resolve_hypotheses(given: &[Hypothesis], levels: &Levels, curricula: &[Cu
         resolve_test(&mut h, levels, &mut e);
         if to_band {
             for (j, c) in h.compare.iter().flatten().enumerate() {
-                let has_switch = curricula.iter().filter(|k| c.curriculum.as_ref().is_none_or(|id| *id == k.id)).all(|k| !k.fixed_switch_episodes().is_empty());
+                let has_switch =
+                    curricula.iter().filter(|k| c.curriculum.as_ref().is_none_or(|id| *id == k.id)).all(|k| !k.fixed_switch_episodes().is_empty());
                 if !has_switch {
-                    e(&format!("compare[{j}].curriculum"), format!("{EPISODES_TO_BAND} counts from a phase switch; this cell's curriculum has no fixed switch"));
+                    e(
+                        &format!("compare[{j}].curriculum"),
+                        format!("{EPISODES_TO_BAND} counts from a phase switch; this cell's curriculum has no fixed switch"),
+                    );
                 }
             }
         }
@@ -581,8 +595,10 @@ mod tests {
 
     #[test]
     fn a_paired_hypothesis_gets_the_last_hundred_episodes_and_seed_pairing_by_default() {
-        let def = request(r#"[{"id": "d", "says": "C3 turns more than C2", "test": "paired-t", "metric": "rotations", "clip_below": 0,
-              "compare": [{"curriculum": "C3", "tactile": "none"}, {"curriculum": "C2", "tactile": "none"}], "expect": "greater"}]"#)
+        let def = request(
+            r#"[{"id": "d", "says": "C3 turns more than C2", "test": "paired-t", "metric": "rotations", "clip_below": 0,
+              "compare": [{"curriculum": "C3", "tactile": "none"}, {"curriculum": "C2", "tactile": "none"}], "expect": "greater"}]"#,
+        )
         .resolve()
         .unwrap();
         let h = &def.hypotheses[0];
@@ -625,7 +641,11 @@ mod tests {
 
     #[test]
     fn an_anova_must_fix_the_other_factors_and_a_design_needs_hypotheses() {
-        let anova = |within: &str| request(&format!(r#"[{{"id": "a", "says": "s", "test": "anova", "metric": "rotations", "across": "curriculum", "within": {within}, "expect": "differ"}}]"#));
+        let anova = |within: &str| {
+            request(&format!(
+                r#"[{{"id": "a", "says": "s", "test": "anova", "metric": "rotations", "across": "curriculum", "within": {within}, "expect": "differ"}}]"#
+            ))
+        };
         assert!(anova(r#"{"tactile": "none"}"#).resolve().is_ok());
         assert_eq!(fields(anova("{}").resolve()), vec!["hypotheses[0].within"]);
         assert_eq!(fields(anova(r#"{"curriculum": "C1", "tactile": "none"}"#).resolve()), vec!["hypotheses[0].within"]);
@@ -638,7 +658,9 @@ mod tests {
         let seq = |looks: &str, seeds: u64| SweepRequest {
             sequential: Some(serde_json::from_str(&format!(r#"{{"looks": {looks}}}"#)).unwrap()),
             seeds: Some(crate::sweep::Seeds::Count(seeds)),
-            ..request(r#"[{"id": "d", "says": "s", "test": "paired-t", "metric": "rotations", "compare": [{"curriculum": "C3", "tactile": "none"}, {"curriculum": "C2", "tactile": "none"}], "expect": "greater"}]"#)
+            ..request(
+                r#"[{"id": "d", "says": "s", "test": "paired-t", "metric": "rotations", "compare": [{"curriculum": "C3", "tactile": "none"}, {"curriculum": "C2", "tactile": "none"}], "expect": "greater"}]"#,
+            )
         };
         let def = seq("[4, 8, 12]", 4).resolve().unwrap();
         let d = def.design.unwrap();

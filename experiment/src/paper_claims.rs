@@ -51,11 +51,19 @@ fn paired(id: String, says: String, test: Test, metric: &str, a: Cells, b: Cells
 }
 
 fn short(metric: &str) -> &'static str {
-    if metric == LIFT { "lift" } else { "rot" }
+    if metric == LIFT {
+        "lift"
+    } else {
+        "rot"
+    }
 }
 
 fn words(metric: &str) -> &'static str {
-    if metric == LIFT { "lift success" } else { "rotations" }
+    if metric == LIFT {
+        "lift success"
+    } else {
+        "rotations"
+    }
 }
 
 /// The registered hypotheses: (a) ×4, (a′) ×2, (b) ×10, (d) ×6, (f) ×2, (g) ×2.
@@ -118,8 +126,24 @@ pub fn hypotheses() -> Vec<Hypothesis> {
             ));
         }
     }
-    out.push(paired("f-C1".into(), "(f) In C1, 3D-force lifts more at the end than No-tactile.".into(), Test::PairedT, LIFT, cell("C1", Force3d), cell("C1", NoTouch), Expect::Greater));
-    out.push(paired("f-C3".into(), "(f) In C3, No-tactile lifts more at the end than 3D-force.".into(), Test::PairedT, LIFT, cell("C3", NoTouch), cell("C3", Force3d), Expect::Greater));
+    out.push(paired(
+        "f-C1".into(),
+        "(f) In C1, 3D-force lifts more at the end than No-tactile.".into(),
+        Test::PairedT,
+        LIFT,
+        cell("C1", Force3d),
+        cell("C1", NoTouch),
+        Expect::Greater,
+    ));
+    out.push(paired(
+        "f-C3".into(),
+        "(f) In C3, No-tactile lifts more at the end than 3D-force.".into(),
+        Test::PairedT,
+        LIFT,
+        cell("C3", NoTouch),
+        cell("C3", Force3d),
+        Expect::Greater,
+    ));
     for (c, metric) in [("C4", ROT), ("C5", LIFT)] {
         out.push(Hypothesis {
             baseline_episodes: Some([1001, 1100]),

@@ -4,8 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::names::is_printable_id;
 use crate::hypothesis::{self, Correction, Design, Hypothesis, Registration, SequentialRequest};
+pub use crate::names::is_printable_id;
 use crate::params::{self, Overrides};
 use crate::{Curriculum, LrSchedule, ObjectSpec, PpoConfig, Profile, SimConfig, TactileMode, TrialSpec};
 
@@ -405,12 +405,8 @@ impl SweepRequest {
         let design = hypothesis::resolve_design(hypotheses.len(), req.alpha, req.correction, req.sequential.as_ref(), seeds.len(), &mut err);
         // A sequential sweep may grow to its last look's seeds in every cell.
         let seeds_at_most = design.as_ref().map_or(seeds.len() as u64, |d| (d.max_seeds() as u64).max(seeds.len() as u64));
-        let trials = variants.len() as u64
-            * curricula.len() as u64
-            * tactile.len() as u64
-            * objects.len() as u64
-            * seeds_at_most
-            * lr_schedules.len() as u64;
+        let trials =
+            variants.len() as u64 * curricula.len() as u64 * tactile.len() as u64 * objects.len() as u64 * seeds_at_most * lr_schedules.len() as u64;
         if trials > MAX_TRIALS {
             err("trials", format!("the sweep expands into {trials} trials; at most {MAX_TRIALS} are allowed"));
         } else if trials * episodes as u64 > MAX_EPISODE_ROWS {

@@ -465,7 +465,8 @@ mod tests {
     // for alt in ["two-sided", "greater", "less"]: r = scipy.stats.ttest_1samp(D10, 0.0, alternative=alt); print(r.statistic, r.pvalue)
     #[test]
     fn paired_t_matches_scipy_ttest_1samp_for_each_alternative() {
-        let want = [(Alternative::TwoSided, 0.029676557685497075), (Alternative::Greater, 0.014838278842748538), (Alternative::Less, 0.9851617211572514)];
+        let want =
+            [(Alternative::TwoSided, 0.029676557685497075), (Alternative::Greater, 0.014838278842748538), (Alternative::Less, 0.9851617211572514)];
         for (alternative, p) in want {
             let r = paired_t(&D10, alternative).unwrap();
             assert!(close(r.t, 2.5804119986306775, 1e-12) && r.df == 9.0 && r.n == 10, "{r:?}");
@@ -599,7 +600,11 @@ mod tests {
     #[test]
     fn wilcoxon_is_exact_up_to_50_differences_and_normal_above() {
         let u = |n: usize| -> Vec<f64> { (0..n).map(|i| i as f64 * 0.37 - 7.3).collect() };
-        let exact = [(Alternative::TwoSided, 420.0, 0.03539143616493412), (Alternative::Greater, 855.0, 0.01769571808246706), (Alternative::Less, 855.0, 0.9827345940147927)];
+        let exact = [
+            (Alternative::TwoSided, 420.0, 0.03539143616493412),
+            (Alternative::Greater, 855.0, 0.01769571808246706),
+            (Alternative::Less, 855.0, 0.9827345940147927),
+        ];
         assert_wilcoxon(&u(50), exact, 1e-12);
         let normal = [
             (Alternative::TwoSided, 420.0, 0.022741330882136368),

@@ -19,41 +19,30 @@ use std::fmt;
 
 use statrs::function::erf::{erfc, erfc_inv};
 
-/// A Lan–DeMets α-spending function: how much of a two-sided level has been spent by information fraction t.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Spending {
-    /// O'Brien–Fleming type: spends almost nothing early, keeping the final boundary near the fixed-sample z.
-    #[serde(rename = "obrien-fleming", alias = "o-brien-fleming")]
-    OBrienFleming,
-    /// Pocock type: spends at a near-constant rate, giving nearly equal boundaries.
-    Pocock,
-}
+pub use experiment::hypothesis::Spending;
 
-impl Spending {
-    /// α spent by information fraction `t` for a symmetric two-sided test of level `alpha`.
-    ///
-    /// O'Brien–Fleming type (Lan–DeMets 1983) in the gsDesign/ldbounds convention: each side spends
-    /// α/2 by sfLDOF, 2 − 2Φ(z_{1−α/4}/√t), so both together spend 4 − 4Φ(z_{1−α/4}/√t). This is what
-    /// reproduces the published boundaries (4.333, 2.963, 2.359, 2.014 for four equal looks at 0.05);
-    /// putting the two-sided α straight into 2 − 2Φ(z_{1−α/2}/√t) is also a spending function, but a
-    /// different one that spends more early (3.920, 2.774, 2.298, 2.043).
-    /// Pocock type: α ln(1 + (e − 1) t).
-    ///
-    /// `t` is clamped to [0, 1]; spent(0) = 0 and spent(1) = `alpha` exactly. NaN if `alpha` is outside
-    /// (0, 1) or `t` is NaN ([`boundaries`] validates both before it gets here).
-    pub fn spent(self, alpha: f64, t: f64) -> f64 {
-        if !(alpha > 0.0 && alpha < 1.0) || t.is_nan() {
-            return f64::NAN;
-        }
-        match t.clamp(0.0, 1.0) {
-            0.0 => 0.0,
-            1.0 => alpha,
-            t => match self {
-                Spending::OBrienFleming => 4.0 * upper_tail(z_of_p(alpha / 4.0) / t.sqrt()),
-                Spending::Pocock => alpha * (1.0 + (E - 1.0) * t).ln(),
-            },
-        }
+/// α spent by information fraction `t` for a symmetric two-sided test of level `alpha`.
+///
+/// O'Brien–Fleming type (Lan–DeMets 1983) in the gsDesign/ldbounds convention: each side spends
+/// α/2 by sfLDOF, 2 − 2Φ(z_{1−α/4}/√t), so both together spend 4 − 4Φ(z_{1−α/4}/√t). This is what
+/// reproduces the published boundaries (4.333, 2.963, 2.359, 2.014 for four equal looks at 0.05);
+/// putting the two-sided α straight into 2 − 2Φ(z_{1−α/2}/√t) is also a spending function, but a
+/// different one that spends more early (3.920, 2.774, 2.298, 2.043).
+/// Pocock type: α ln(1 + (e − 1) t).
+///
+/// `t` is clamped to [0, 1]; spent(0) = 0 and spent(1) = `alpha` exactly. NaN if `alpha` is outside
+/// (0, 1) or `t` is NaN ([`boundaries`] validates both before it gets here).
+pub fn spent(spending: Spending, alpha: f64, t: f64) -> f64 {
+    if !(alpha > 0.0 && alpha < 1.0) || t.is_nan() {
+        return f64::NAN;
+    }
+    match t.clamp(0.0, 1.0) {
+        0.0 => 0.0,
+        1.0 => alpha,
+        t => match spending {
+            Spending::OBrienFleming => 4.0 * upper_tail(z_of_p(alpha / 4.0) / t.sqrt()),
+            Spending::Pocock => alpha * (1.0 + (E - 1.0) * t).ln(),
+        },
     }
 }
 
@@ -111,7 +100,7 @@ pub fn boundaries(spending: Spending, alpha: f64, information: &[f64]) -> Result
     let mut t_prev = 0.0;
     for (k, &t) in information.iter().enumerate() {
         let sd = (t - t_prev).sqrt();
-        let share = spending.spent(alpha, t) - spending.spent(alpha, t_prev);
+        let share = spent(spending, alpha, t) - spent(spending, alpha, t_prev);
         let exit = |c: f64| exit_probability(&running, c * t.sqrt(), sd);
         let c = if exit(MAX_BOUNDARY) >= share { MAX_BOUNDARY } else { bisect_decreasing(exit, share, 0.0, MAX_BOUNDARY) };
         bounds.push(c);
@@ -243,7 +232,7 @@ mod tests {
         // python3 -c "import math; print([a*math.log(1+(math.e-1)*t) for a,t in ((0.05,0.1),(0.05,0.25),(0.05,0.5),(0.01,0.9))])"
         let pocock = [0.007928253937021455, 0.01786870097543942, 0.031005725347913876, 0.009347016640011661];
         for (i, (alpha, t)) in [(0.05, 0.1), (0.05, 0.25), (0.05, 0.5), (0.01, 0.9)].into_iter().enumerate() {
-            let (got_obf, got_pocock) = (OBrienFleming.spent(alpha, t), Pocock.spent(alpha, t));
+            let (got_obf, got_pocock) = (spent(OBrienFleming, alpha, t), spent(Pocock, alpha, t));
             assert!((got_obf / obf[i] - 1.0).abs() < 1e-9, "OBF at {t}: {got_obf} vs {}", obf[i]);
             assert!((got_pocock / pocock[i] - 1.0).abs() < 1e-12, "Pocock at {t}: {got_pocock} vs {}", pocock[i]);
         }
@@ -252,11 +241,11 @@ mod tests {
     #[test]
     fn spending_starts_at_zero_ends_at_alpha_and_never_decreases() {
         for spending in [OBrienFleming, Pocock] {
-            assert_eq!((spending.spent(0.05, 0.0), spending.spent(0.05, -1.0)), (0.0, 0.0));
-            assert_eq!((spending.spent(0.05, 1.0), spending.spent(0.05, 2.0)), (0.05, 0.05));
-            let values: Vec<f64> = (0..=100).map(|i| spending.spent(0.05, i as f64 / 100.0)).collect();
+            assert_eq!((spent(spending, 0.05, 0.0), spent(spending, 0.05, -1.0)), (0.0, 0.0));
+            assert_eq!((spent(spending, 0.05, 1.0), spent(spending, 0.05, 2.0)), (0.05, 0.05));
+            let values: Vec<f64> = (0..=100).map(|i| spent(spending, 0.05, i as f64 / 100.0)).collect();
             assert!(values.windows(2).all(|w| w[1] >= w[0]), "{spending:?}: {values:?}");
-            assert!(spending.spent(1.5, 0.5).is_nan() && spending.spent(0.05, f64::NAN).is_nan());
+            assert!(spent(spending, 1.5, 0.5).is_nan() && spent(spending, 0.05, f64::NAN).is_nan());
         }
     }
 
@@ -326,7 +315,7 @@ mod tests {
             let mut crossed = 0;
             for (k, &t) in information.iter().enumerate() {
                 crossed += stopped_at[k];
-                let (p_hat, p) = (crossed as f64 / PATHS as f64, spending.spent(0.05, t));
+                let (p_hat, p) = (crossed as f64 / PATHS as f64, spent(spending, 0.05, t));
                 let se = (p * (1.0 - p) / PATHS as f64).sqrt();
                 assert!((p_hat - p).abs() <= 4.0 * se, "{spending:?} look {k}: simulated {p_hat}, designed {p} (se {se})");
             }
