@@ -17,7 +17,7 @@ info:
     Auth: when the coordinator has a worker token, every `/api/leases…` call needs
     `Authorization: Bearer <worker token>`; when it has an admin token, every write of sweeps
     (`POST /api/sweeps`, `…/validate`, `PATCH` and `DELETE /api/sweeps/{id}`, `…/cancel`,
-    `…/resume`, `…/seeds`, `…/prune`) needs `Authorization: Bearer <admin token>`. Reads are open
+    `…/resume`, `…/seeds`, `…/prune`) and `POST /api/backup` need `Authorization: Bearer <admin token>`. Reads are open
     unless the coordinator has a read token (`--read-token`, `WADDINGTON_READ_TOKEN`): then every
     GET under `/api/` but the workers' needs the read (or admin) token as a bearer token or as the
     cookie `waddington_read=<token>` (what the dashboard sets), and answers 401 without it;
@@ -198,6 +198,26 @@ paths:
                             trial: {type: integer}
                             episode: {type: integer}
                   trial_list_truncated: {type: boolean}
+                  design:
+                    type: [object, 'null']
+                    description: 'with hypotheses: their count, α, correction, spending, futility threshold, each look''s seeds per cell, information fraction and boundary (z and nominal two-sided p at the full α), the most seeds per cell and trials the sweep may grow to'
+                    properties:
+                      hypotheses: {type: integer}
+                      alpha: {type: number}
+                      correction: {type: string}
+                      spending: {type: string}
+                      futility_below: {type: number}
+                      looks:
+                        type: array
+                        items:
+                          type: object
+                          properties:
+                            seeds_per_cell: {type: integer}
+                            information: {type: number}
+                            boundary_z: {type: number}
+                            boundary_p: {type: number}
+                      max_seeds_per_cell: {type: integer}
+                      trials_at_most: {type: integer}
                   definition: {$ref: '#/components/schemas/ResolvedSweep'}
         '400': {$ref: '#/components/responses/Error'}
         '401': {$ref: '#/components/responses/Error'}
@@ -317,7 +337,7 @@ paths:
   /api/sweeps/{id}/seeds:
     post:
       summary: Add seeds to a sweep that is not cancelled; their trials join its queue (forks planned among them as at creation).
-      description: '`seeds` is a list of new seeds, or a count of seeds after the sweep''s largest. A seed already in the sweep, a repeated seed, or a sweep past 10,000 trials is a 422 naming `seeds`; a cancelled sweep answers 409 (resume it first). A finished sweep is open again.'
+      description: '`seeds` is a list of new seeds, or a count of seeds after the sweep''s largest. A seed already in the sweep, a repeated seed, or a sweep past 10,000 trials is a 422 naming `seeds`; a cancelled sweep answers 409 (resume it first), as does a sweep that registers hypotheses (its looks add its seeds). A finished sweep is open again.'
       security: [{admin: []}]
       parameters: [{$ref: '#/components/parameters/SweepId'}]
       requestBody:
@@ -465,6 +485,49 @@ paths:
         '400': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '403': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/claims:
+    get:
+      summary: The registered hypotheses' claims, computed from the finished trials' rows (docs/statistics.md).
+      description: |
+        Per hypothesis: the verdict (holds, opposite, equivalent, not_equivalent, futile,
+        undecided), the look that decided it, n (seeds per cell), effect and interval, p and the
+        Holm-adjusted p, z and the boundary it was held against, the conditional power and the
+        seeds for 80 % power; every look's test; the design's looks and their boundaries; what the
+        next look adds. Between looks the figures of open hypotheses are interim (`interim`). 404
+        when the sweep registers no hypotheses.
+      parameters:
+        - {$ref: '#/components/parameters/SweepId'}
+      responses:
+        '200':
+          description: Claims
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Claims'}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
+        '403': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '422': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/claims.md:
+    get:
+      summary: The same claims as a Markdown table, one row per hypothesis.
+      parameters:
+        - {$ref: '#/components/parameters/SweepId'}
+      responses:
+        '200':
+          description: Markdown
+          content:
+            text/markdown:
+              schema: {type: string}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
+        '403': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
@@ -706,6 +769,29 @@ paths:
         '403': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /api/backup:
+    post:
+      summary: A consistent copy of the whole database, made while the coordinator serves (`waddington backup`).
+      description: |
+        The coordinator writes the copy with SQLite's `VACUUM INTO` to a temporary file beside its
+        database (`<db>.backup.tmp`), in one read transaction: workers go on writing while it is
+        made, and the copy holds every row committed before it began. The answer is that file,
+        streamed with its `Content-Length`; the temporary file is deleted once it has been sent or
+        its client has gone. The copy is a whole SQLite database with no `-wal` of its own:
+        `waddington serve --db COPY` serves it. One backup at a time: another asked for while one
+        is made or sent is answered 409 `conflict`. The 30 s request timeout does not apply to it.
+        The request needs no body; one, if sent, is ignored.
+      security: [{admin: []}]
+      responses:
+        '200':
+          description: The copy, an SQLite database file (it begins with `SQLite format 3\0`).
+          content:
+            application/vnd.sqlite3:
+              schema: {type: string, contentEncoding: binary}
+        '401': {$ref: '#/components/responses/Error', description: 'with an admin token set: no or another bearer token'}
+        '403': {$ref: '#/components/responses/Error', description: 'without an admin token: a request with neither Content-Type application/json nor X-Requested-With (a cross-site form), or from a host that is not this machine'}
+        '409': {$ref: '#/components/responses/Error', description: another backup is being made or sent}
+        '500': {$ref: '#/components/responses/Error'}
   /api/leases:
     post:
       summary: Claim the next queued trial (atomically) for one worker slot.
@@ -1115,7 +1201,7 @@ components:
         - required: [name, curricula, tactile, objects, seeds]
       properties:
         name: {type: string, minLength: 1, maxLength: 100}
-        preset: {type: string, enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, paper-lift-wide, quick]}
+        preset: {type: string, enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, paper-lift-wide, quick, paper-claims]}
         curricula:
           type: array
           minItems: 1
@@ -1211,6 +1297,120 @@ components:
             every trial from its first episode.
         start_from:
           $ref: '#/components/schemas/StartFrom'
+        hypotheses:
+          type: array
+          maxItems: 64
+          description: |
+            Registered hypotheses (docs/statistics.md), stored with the SHA-256 of them and the
+            design at creation and never changed afterwards (PATCH, extend and resume cannot).
+            Every bad field is a 422 naming it (`hypotheses[3].compare[1].curriculum`).
+          items: {$ref: '#/components/schemas/Hypothesis'}
+        alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.5, description: 'family-wise two-sided α of the hypotheses (default 0.05); only with hypotheses'}
+        correction: {type: string, enum: [holm, none], description: 'across the hypotheses (default holm); only with hypotheses'}
+        sequential:
+          type: object
+          additionalProperties: false
+          required: [looks]
+          description: 'the looks, in seeds per cell (the first = the sweep''s seeds); only with hypotheses. Without it, one look at the sweep''s seeds.'
+          properties:
+            looks: {type: array, minItems: 1, maxItems: 10, items: {type: integer, minimum: 2}}
+            spending: {type: string, enum: [obrien-fleming, pocock], description: 'Lan–DeMets spending function (default obrien-fleming)'}
+            futility_below: {type: number, minimum: 0, exclusiveMaximum: 1, description: 'close a hypothesis as futile when its conditional power at the last look is below this (default 0.1)'}
+    Cells:
+      type: object
+      additionalProperties: false
+      description: a selection of cells; the factors named are fixed
+      properties:
+        curriculum: {type: string}
+        tactile: {type: string, enum: [none, 3d, normal, binary]}
+        object: {type: string}
+        lr_schedule: {type: string, enum: [constant, linear, piecewise]}
+        variant: {type: string}
+    Hypothesis:
+      type: object
+      additionalProperties: false
+      required: [id, says, test, metric, expect]
+      properties:
+        id: {type: string, minLength: 1, maxLength: 40}
+        says: {type: string, minLength: 1, maxLength: 500}
+        test: {type: string, enum: [anova, two-way-anova, tost, paired-t, wilcoxon, gap-change]}
+        metric: {type: string, description: 'an episode-row column (lift_success_pct, rotations, …) or episodes_to_band'}
+        episodes: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}, description: 'the window [first, last] whose mean is a trial''s value (default the last 100 episodes)'}
+        baseline_episodes: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}, description: 'gap-change only: the window the gap is compared against'}
+        clip_below: {type: number, description: 'per-episode values below this count as this (rotations: 0)'}
+        compare: {type: array, minItems: 2, maxItems: 2, items: {$ref: '#/components/schemas/Cells'}, description: 'paired tests: cells A and B, each one cell; the effect is A − B'}
+        across: {type: string, enum: [curriculum, tactile, object, lr_schedule, variant], description: 'anova: the factor compared'}
+        factors: {type: array, minItems: 2, maxItems: 2, items: {type: string, enum: [curriculum, tactile, object, lr_schedule, variant]}, description: 'two-way-anova: effect = partial η² of the first minus the second'}
+        within: {$ref: '#/components/schemas/Cells'}
+        paired_by: {type: string, enum: [seed]}
+        expect: {type: string, enum: [greater, less, differ, equivalent]}
+        margin: {type: number, exclusiveMinimum: 0, description: 'tost only, in the metric''s units'}
+    Claims:
+      type: object
+      required: [sweep_id, name, state, design, trials_done, looks, claims, open, looks_reached, decided]
+      properties:
+        sweep_id: {type: integer}
+        name: {type: string}
+        state: {type: string}
+        registration:
+          type: [object, 'null']
+          properties:
+            sha256: {type: string}
+            registered_at: {type: number, description: Unix seconds}
+        design: {type: object}
+        trials_done: {type: integer}
+        looks:
+          type: array
+          items:
+            type: object
+            required: [look, seeds_per_cell, reached, boundary_z, boundary_p]
+            properties:
+              look: {type: integer}
+              seeds_per_cell: {type: integer}
+              reached: {type: boolean}
+              boundary_z: {type: [number, 'null'], description: 'at the full two-sided α (one hypothesis)'}
+              boundary_p: {type: [number, 'null']}
+        claims:
+          type: array
+          items:
+            type: object
+            required: [id, says, test, metric, expect, cells, verdict, decided_at_look, interim, p_adjusted, looks]
+            properties:
+              id: {type: string}
+              says: {type: string}
+              test: {type: string}
+              metric: {type: string}
+              expect: {type: string}
+              cells: {type: array, items: {type: string}}
+              verdict: {type: string, enum: [holds, opposite, equivalent, not_equivalent, futile, undecided]}
+              decided_at_look: {type: [integer, 'null']}
+              interim: {type: boolean, description: 'the figures are of the seeds finished so far, between looks, not a look''s test'}
+              n: {type: integer, description: seeds per cell used}
+              effect: {type: [number, 'null']}
+              interval: {type: [array, 'null'], items: {type: number}}
+              interval_level: {type: number}
+              p: {type: [number, 'null']}
+              p_adjusted: {type: [number, 'null'], description: 'Holm over every hypothesis''s latest p (descriptive; the verdict follows the boundaries)'}
+              z: {type: [number, 'null']}
+              z_against: {type: [number, 'null']}
+              alpha: {type: number, description: the hypothesis's share of α at its latest look}
+              boundary_z: {type: [number, 'null']}
+              boundary_p: {type: [number, 'null']}
+              conditional_power: {type: [number, 'null']}
+              seeds_for_80pct_power: {type: [integer, 'null']}
+              look: {type: integer}
+              pairs: {type: array, items: {type: object}}
+              two_way: {type: object}
+              looks: {type: array, items: {type: object}}
+        open: {type: integer}
+        looks_reached: {type: integer}
+        next:
+          type: [object, 'null']
+          properties:
+            look: {type: integer}
+            seeds_per_cell: {type: integer}
+            cells: {type: array, items: {$ref: '#/components/schemas/Cells'}}
+        decided: {type: boolean}
     WorldOverrides:
       type: object
       description: |
@@ -1311,6 +1511,23 @@ components:
         replay_every: {type: integer, description: absent only in definitions stored before the field existed (their trials replay at every checkpoint)}
         fork: {type: boolean, description: whether shared first phases run once (false in definitions stored before forks existed)}
         start_from: {$ref: '#/components/schemas/StartFrom'}
+        hypotheses: {type: array, items: {$ref: '#/components/schemas/Hypothesis'}, description: 'the registered hypotheses, resolved (windows filled in)'}
+        design:
+          type: object
+          description: 'the sequential design: alpha, correction, looks, spending, futility_below'
+        registration:
+          type: object
+          properties:
+            sha256: {type: string, description: 'SHA-256 of the hypotheses and design as registered'}
+            registered_at: {type: number, description: Unix seconds}
+        seed_blocks:
+          type: array
+          description: 'the seeds each look added, for the cells an open hypothesis needed'
+          items:
+            type: object
+            properties:
+              seeds: {type: array, items: {type: integer}}
+              cells: {type: array, items: {$ref: '#/components/schemas/Cells'}}
     StartFrom:
       type: object
       additionalProperties: false

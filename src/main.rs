@@ -30,6 +30,9 @@ enum Command {
     Sweep(cli::client::SweepCommand),
     /// The workers a coordinator has heard from, idle and busy.
     Workers(cli::client::ServerArgs),
+    /// A consistent copy of a running coordinator's database (`POST /api/backup`), written to
+    /// `--out`; `serve --db` that file to restore it.
+    Backup(cli::client::BackupArgs),
     /// Benchmarks that print measured figures.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -64,6 +67,7 @@ fn main() -> anyhow::Result<()> {
         Command::Work(args) => cli::work::run(args),
         Command::Sweep(cmd) => cli::client::run(cmd),
         Command::Workers(args) => cli::client::workers(args),
+        Command::Backup(args) => cli::client::backup(args),
         Command::Bench(BenchCommand::Sim(args)) => cli::sim::bench(args),
         Command::Bench(BenchCommand::PpoPendulum(args)) => cli::train::bench_pendulum(args),
         Command::Bench(BenchCommand::Trial(args)) => cli::train::bench_trial(args),

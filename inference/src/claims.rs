@@ -480,18 +480,17 @@ pub fn statistics(h: &Hypothesis, levels: &Levels, rows: &[Vec<f64>], resamples:
     Some(stats)
 }
 
-/// The p of a test whose differences are all the same (no variance): 0 when they lie on the
-/// expected side, 1 otherwise.
+/// The p of a test whose differences are all the same (no variance, where t is undefined): 0
+/// when they lie on the expected side, 1 on the other, and ½ one-sided (1 two-sided) when they
+/// are all 0 — no evidence either way.
 fn constant_p(mean: f64, alternative: Alternative) -> f64 {
-    let shown = match alternative {
-        Alternative::Greater => mean > 0.0,
-        Alternative::Less => mean < 0.0,
-        Alternative::TwoSided => mean != 0.0,
-    };
-    if shown {
-        0.0
-    } else {
-        1.0
+    match alternative {
+        _ if mean == 0.0 && alternative == Alternative::TwoSided => 1.0,
+        _ if mean == 0.0 => 0.5,
+        Alternative::Greater if mean > 0.0 => 0.0,
+        Alternative::Less if mean < 0.0 => 0.0,
+        Alternative::TwoSided => 0.0,
+        _ => 1.0,
     }
 }
 
@@ -756,6 +755,15 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn differences_without_variance_are_shown_on_their_side_and_zero_says_nothing() {
+        let h = paired("x", "paired-t", ("C3", "none"), ("C4", "none"), "greater");
+        let p = |rows: &[Vec<f64>]| statistics(&h, &levels(), rows, 0).unwrap().p;
+        assert_eq!(p(&[vec![0.49, 0.49], vec![0.49, 0.49]]), 0.5);
+        assert_eq!(p(&[vec![0.5, 0.49], vec![0.5, 0.49]]), 0.0);
+        assert_eq!(p(&[vec![0.49, 0.5], vec![0.49, 0.5]]), 1.0);
     }
 
     #[test]

@@ -2,20 +2,23 @@
 //! metrics into SQLite, incremental summaries and the study's figures.
 //!
 //! Shape (axum examples'): [`router`] builds the whole HTTP surface from an [`AppState`],
-//! layers are composed in one place, [`serve`] binds, runs background tasks (lease expiry,
-//! progress events) and shuts down on SIGINT/SIGTERM. Errors are one [`ApiError`] enum.
+//! layers are composed in one place, [`start`] binds, runs background tasks (lease expiry,
+//! progress events) and shuts down on SIGINT/SIGTERM, leaving the database file whole (its WAL
+//! checkpointed into it). Errors are one [`ApiError`] enum.
 //!
 //! **Architecture Invariant:** the SQL lives in [`store`], which knows nothing of HTTP;
 //! handlers in [`routes`] only translate HTTP to store calls, and a `StoreError` becomes an
 //! [`ApiError`] only there. Worker endpoints never return another trial's data. The worker
 //! protocol's messages are `experiment::protocol`'s, shared with the worker.
 
+pub mod backup;
 pub mod csv;
 pub mod dblock;
 pub mod error;
 pub mod events;
 pub mod extract;
 pub mod guard;
+pub mod looks;
 pub mod model;
 pub mod reads;
 pub mod routes;
@@ -59,6 +62,8 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/api/sweeps/{id}/trials"),
     ("get", "/api/sweeps/{id}/episodes.csv"),
     ("get", "/api/sweeps/{id}/summary"),
+    ("get", "/api/sweeps/{id}/claims"),
+    ("get", "/api/sweeps/{id}/claims.md"),
     ("get", "/api/sweeps/{id}/figures/{name}"),
     ("get", "/api/trials/{id}"),
     ("get", "/api/trials/{id}/episodes"),
@@ -78,6 +83,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/api/leases/{id}/release"),
     ("post", "/api/leases/{id}/fail"),
     ("post", "/api/leases/{id}/refuse"),
+    ("post", "/api/backup"),
 ];
 
 /// How the coordinator runs.
@@ -155,6 +161,8 @@ pub struct AppState {
     pub heavy: reads::HeavyReads,
     /// Flips to true when the server shuts down, so long-lived streams end.
     pub shutdown: watch::Receiver<bool>,
+    /// The one backup at a time ([`backup`]).
+    pub backups: backup::Backups,
 }
 
 /// The whole HTTP surface.
@@ -173,6 +181,8 @@ pub fn router(state: AppState) -> Router {
         .route("/api/sweeps/{id}/trials", get(sweep_trials))
         .route("/api/sweeps/{id}/episodes.csv", get(episodes_csv))
         .route("/api/sweeps/{id}/summary", get(summary))
+        .route("/api/sweeps/{id}/claims", get(sweep_claims))
+        .route("/api/sweeps/{id}/claims.md", get(sweep_claims_md))
         .route("/api/sweeps/{id}/figures/{name}", get(figure))
         .route("/api/trials/{id}", get(trial))
         .route("/api/trials/{id}/episodes", get(trial_episodes))
@@ -191,6 +201,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/leases/{id}/release", post(release))
         .route("/api/leases/{id}/fail", post(fail))
         .route("/api/leases/{id}/refuse", post(refuse))
+        .route(backup::PATH, post(backup::backup))
         .route("/api", any(no_route))
         .route("/api/{*rest}", any(no_route))
         .method_not_allowed_fallback(method_not_allowed)
@@ -246,13 +257,15 @@ pub struct Running {
 }
 
 impl Running {
-    /// Stops accepting, ends event streams, waits for in-flight requests.
+    /// Stops accepting, ends event streams, waits for in-flight requests, then checkpoints the
+    /// WAL into the database file and closes it ([`store::Store::close_at_rest`]): after a
+    /// clean stop the `.db` alone holds the study.
     pub async fn shutdown(self) -> std::io::Result<()> {
         let _ = self.stop.send(true);
         self.task.await.unwrap_or_else(|e| Err(std::io::Error::other(e)))
     }
 
-    /// Waits until the server stops by itself (a signal).
+    /// Waits until the server stops by itself (a signal), as cleanly as [`Running::shutdown`].
     pub async fn wait(self) -> std::io::Result<()> {
         self.task.await.unwrap_or_else(|e| Err(std::io::Error::other(e)))
     }
@@ -273,13 +286,23 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     let addr = listener.local_addr().map_err(|e| ApiError::Internal(e.to_string()))?;
     let (stop, shutdown) = watch::channel(false);
     let events = Events::new().with_workers(workers::Workers::new(config.lease_ttl.as_secs_f64()));
-    let state =
-        AppState { store: store.clone(), config: Arc::new(config), events: events.clone(), heavy: Default::default(), shutdown: shutdown.clone() };
+    let state = AppState {
+        store: store.clone(),
+        config: Arc::new(config),
+        events: events.clone(),
+        heavy: Default::default(),
+        shutdown: shutdown.clone(),
+        backups: Default::default(),
+    };
 
     tokio::spawn(expiry_loop(state.clone()));
+    // A look reached while no coordinator was serving is taken now.
+    let for_looks = store.clone();
+    tokio::spawn(async move { looks::advance_all(&for_looks, store::now_s()).await });
     tokio::spawn(events::progress_loop(state.clone()));
 
     let header_read_timeout = state.config.header_read_timeout;
+    let db = state.config.db.clone();
     let app = router(state);
     let mut on_stop = shutdown.clone();
     let stop_for_signal = stop.clone();
@@ -289,7 +312,24 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
             _ = on_stop.wait_for(|s| *s) => {}
         }
     });
-    let task = tokio::spawn(serve_http1(listener, app, header_read_timeout, shutdown));
+    let task = tokio::spawn(async move {
+        let served = serve_http1(listener, app, header_read_timeout, shutdown).await;
+        // Nothing is served any more: leave the .db file whole.
+        let mut wal = db.clone().into_os_string();
+        wal.push("-wal");
+        let wal_bytes = std::fs::metadata(&wal).map_or(0, |m| m.len());
+        match store.close_at_rest().await {
+            Ok(r) if r.busy => tracing::warn!(
+                db = %db.display(),
+                wal_frames = r.wal_frames,
+                checkpointed = r.checkpointed,
+                "another connection kept the WAL from being checkpointed whole at the stop; copy the -wal file with the .db"
+            ),
+            Ok(_) => tracing::info!(db = %db.display(), wal_bytes, "WAL checkpointed at the stop: the .db file alone holds the study"),
+            Err(e) => tracing::warn!(db = %db.display(), error = %e, "the WAL checkpoint at the stop failed; copy the -wal file with the .db"),
+        }
+        served
+    });
     tracing::info!(%addr, "coordinator listening");
     Ok(Running { addr, stop, task, _lock: lock })
 }
@@ -349,11 +389,15 @@ async fn stopped(stop: &mut watch::Receiver<bool>) {
 }
 
 /// How long a request may take before it is answered 503 `timeout` (streamed bodies — the
-/// CSV export, the event stream — only need their headers out within it).
+/// CSV export, the event stream — only need their headers out within it; a backup, one at a
+/// time, is not timed: see [`backup::PATH`]).
 pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
 
 async fn request_timeout(req: axum::extract::Request, next: axum::middleware::Next) -> axum::response::Response {
     use axum::response::IntoResponse;
+    if req.uri().path() == backup::PATH {
+        return next.run(req).await;
+    }
     match tokio::time::timeout(REQUEST_TIMEOUT, next.run(req)).await {
         Ok(response) => response,
         Err(_) => ApiError::Timeout(REQUEST_TIMEOUT.as_secs()).into_response(),

@@ -127,6 +127,7 @@ pub async fn validate_sweep(
         "core_hours": samples_simulated as f64 / ESTIMATED_SAMPLES_PER_CORE_S / 3600.0,
         "trial_list": listed,
         "trial_list_truncated": trials.len() > MAX_VALIDATED_TRIALS,
+        "design": crate::looks::preview(&def),
         "definition": def,
     })))
 }
@@ -334,6 +335,19 @@ pub async fn summary(
     let data = summary::load(&state.store, SweepId(id), q.every).await?;
     let summarised = tokio::task::spawn_blocking(move || summary::summarise(&data)).await.map_err(|e| ApiError::Internal(e.to_string()))?;
     Ok(Json(summarised))
+}
+
+/// The registered hypotheses' claims, computed from the rows (404 when the sweep registers none).
+pub async fn sweep_claims(State(state): State<AppState>, ApiPath(id): ApiPath<i64>, _: NoQuery) -> ApiResult<Json<crate::looks::SweepClaims>> {
+    let _permit = state.heavy.permit().await?;
+    Ok(Json(crate::looks::claims(&state.store, SweepId(id)).await?))
+}
+
+/// The same claims as a Markdown table.
+pub async fn sweep_claims_md(State(state): State<AppState>, ApiPath(id): ApiPath<i64>, _: NoQuery) -> ApiResult<Response> {
+    let _permit = state.heavy.permit().await?;
+    let claims = crate::looks::claims(&state.store, SweepId(id)).await?;
+    Ok(([(header::CONTENT_TYPE, "text/markdown; charset=utf-8")], crate::looks::markdown(&claims)).into_response())
 }
 
 #[derive(Debug, Deserialize)]
@@ -710,6 +724,13 @@ pub async fn complete(
         r => r?,
     };
     tracing::info!(trial = end.reply.trial_id.0, lease = id, "trial done");
+    // The last trial of a sweep with hypotheses may reach a look: evaluate it off the worker's path.
+    let (store, sweep) = (state.store.clone(), end.sweep_id);
+    tokio::spawn(async move {
+        if let Err(e) = crate::looks::advance(&store, sweep, now_s()).await {
+            tracing::warn!(sweep = sweep.0, error = %e, "could not evaluate the sweep's look");
+        }
+    });
     Ok(ended(&state, end))
 }
 

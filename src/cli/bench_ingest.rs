@@ -1,9 +1,13 @@
 //! `waddington bench ingest`: episode-row ingestion rate and summary latency on a synthetic
 //! sweep, through the same store calls the HTTP handlers make (claim, batched ingest,
 //! complete), with several concurrent "workers" contending for the one SQLite writer; with
-//! `--http`, through a real coordinator on a loopback port instead (ureq, keep-alive).
+//! `--http`, through a real coordinator on a loopback port instead (ureq, keep-alive). With
+//! `--backup`, a copy of the database (`POST /api/backup`'s `VACUUM INTO`) is made half-way
+//! through, and what the ingesting writers waited meanwhile is printed.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context};
@@ -41,6 +45,11 @@ pub struct BenchIngestArgs {
     /// Only time the summary of this sweep id in `--db` (kept from an earlier run).
     #[arg(long, requires = "db")]
     pub summary_of: Option<i64>,
+    /// Also copy the database as `POST /api/backup` does (`VACUUM INTO`) once half the rows are
+    /// in, while the workers go on ingesting; prints the copy's time and size, and the ingest
+    /// calls' latencies during the copy and outside it.
+    #[arg(long, conflicts_with = "http")]
+    pub backup: bool,
 }
 
 struct BenchReport {
@@ -51,6 +60,29 @@ struct BenchReport {
     summary_ms_median: f64,
     summary_ms_max: f64,
     summary_groups: usize,
+    backup: Option<BackupReport>,
+}
+
+/// `--backup`: every ingest call's start and duration, and the rows stored so far.
+#[derive(Default)]
+struct Probe {
+    calls: Mutex<Vec<(Instant, Duration)>>,
+    rows: AtomicU64,
+}
+
+struct BackupReport {
+    ms: f64,
+    bytes: u64,
+    rows_at_start: u64,
+    /// Ingest calls that overlapped the copy, and their latencies (ms, sorted).
+    during: Vec<f64>,
+    /// The others.
+    outside: Vec<f64>,
+}
+
+/// The median and the largest of sorted latencies (0 when there are none).
+fn p50_max(sorted: &[f64]) -> (f64, f64) {
+    (sorted.get(sorted.len() / 2).copied().unwrap_or(0.0), sorted.last().copied().unwrap_or(0.0))
 }
 
 /// The store's errors as the binary reports them.
@@ -82,6 +114,17 @@ pub fn run(args: BenchIngestArgs) -> anyhow::Result<()> {
     println!("trials={} episodes_per_trial={} batch={} workers={} path={path}", r.trials, args.episodes, args.batch, args.workers);
     println!("rows={} ingest_s={:.2} rows_per_s={:.0}", r.rows, r.ingest_s, r.rows_per_s);
     println!("summary_groups={} summary_ms_median={:.1} summary_ms_max={:.1}", r.summary_groups, r.summary_ms_median, r.summary_ms_max);
+    if let Some(b) = &r.backup {
+        let ((p50_during, max_during), (p50_outside, max_outside)) = (p50_max(&b.during), p50_max(&b.outside));
+        println!(
+            "backup_ms={:.0} backup_bytes={} rows_at_backup={} ingest_calls_during={} ingest_ms_p50_during={p50_during:.1} \
+             ingest_ms_max_during={max_during:.1} ingest_ms_p50_outside={p50_outside:.1} ingest_ms_max_outside={max_outside:.1}",
+            b.ms,
+            b.bytes,
+            b.rows_at_start,
+            b.during.len()
+        );
+    }
     Ok(())
 }
 
@@ -142,9 +185,18 @@ async fn bench(args: &BenchIngestArgs, db: &Path) -> anyhow::Result<BenchReport>
     };
     let def = req.resolve().map_err(|e| anyhow!("{e:?}"))?;
     let sweep = store.create_sweep(&def, now_s()).await.map_err(store_err)?;
+    let probe = args.backup.then(|| Arc::new(Probe::default()));
+    let copy = probe.clone().map(|p| tokio::spawn(backup_half_way(store.clone(), db.to_path_buf(), def.trial_count() * args.episodes as u64, p)));
     let started = Instant::now();
-    let rows = if args.http { ingest_over_http(args, db).await? } else { ingest_direct(args, &store).await? };
+    let rows = if args.http { ingest_over_http(args, db).await? } else { ingest_direct(args, &store, probe.clone()).await? };
     let ingest_s = started.elapsed().as_secs_f64();
+    let backup = match (copy, probe) {
+        (Some(copy), Some(probe)) => {
+            let (window, bytes, rows_at_start) = copy.await??;
+            Some(backup_report(&probe, window, bytes, rows_at_start))
+        }
+        _ => None,
+    };
 
     let mut times = Vec::new();
     let mut groups = 0;
@@ -171,7 +223,40 @@ async fn bench(args: &BenchIngestArgs, db: &Path) -> anyhow::Result<BenchReport>
         summary_ms_median: ms(times[times.len() / 2]),
         summary_ms_max: ms(*times.last().unwrap_or(&Duration::ZERO)),
         summary_groups: groups,
+        backup,
     })
+}
+
+/// Once half of `total` rows are in, copies the database to a file beside it (removed after);
+/// returns the copy's start and duration, its size and the rows stored when it began.
+async fn backup_half_way(store: Store, db: PathBuf, total: u64, probe: Arc<Probe>) -> anyhow::Result<((Instant, Duration), u64, u64)> {
+    while probe.rows.load(Ordering::Relaxed) < total / 2 {
+        tokio::time::sleep(Duration::from_millis(1)).await;
+    }
+    let file = server::backup::temp_path(&db);
+    let _ = std::fs::remove_file(&file);
+    let rows_at_start = probe.rows.load(Ordering::Relaxed);
+    let start = Instant::now();
+    let bytes = store.backup_into(&file).await.map_err(store_err);
+    let window = (start, start.elapsed());
+    let _ = std::fs::remove_file(&file);
+    Ok((window, bytes?, rows_at_start))
+}
+
+fn backup_report(probe: &Probe, (start, took): (Instant, Duration), bytes: u64, rows_at_start: u64) -> BackupReport {
+    let end = start + took;
+    let (mut during, mut outside) = (Vec::new(), Vec::new());
+    for &(t, d) in probe.calls.lock().unwrap_or_else(|e| e.into_inner()).iter() {
+        let ms = d.as_secs_f64() * 1e3;
+        if t < end && t + d > start {
+            during.push(ms);
+        } else {
+            outside.push(ms);
+        }
+    }
+    during.sort_by(f64::total_cmp);
+    outside.sort_by(f64::total_cmp);
+    BackupReport { ms: took.as_secs_f64() * 1e3, bytes, rows_at_start, during, outside }
 }
 
 /// Times only the summary of an existing sweep (e.g. a database kept by an earlier run).
@@ -187,18 +272,24 @@ async fn time_summary(db: &Path, sweep: SweepId, runs: u32) -> anyhow::Result<Ve
     Ok(out)
 }
 
-async fn ingest_direct(args: &BenchIngestArgs, store: &Store) -> anyhow::Result<u64> {
+async fn ingest_direct(args: &BenchIngestArgs, store: &Store, probe: Option<Arc<Probe>>) -> anyhow::Result<u64> {
     let (total, batch) = (args.episodes, args.batch);
     let mut tasks = Vec::new();
     for w in 0..args.workers.max(1) {
-        let store = store.clone();
+        let (store, probe) = (store.clone(), probe.clone());
         tasks.push(tokio::spawn(async move {
             let mut rows = 0u64;
             loop {
                 let (grant, _) = store.claim(&format!("bench-{w}"), 0, now_s()).await?;
                 let Some(g) = grant else { return Ok::<u64, server::store::StoreError>(rows) };
                 for episodes in batches(g.trial.id.0, total, batch) {
-                    rows += store.ingest(g.lease.id, &g.lease.token, &episodes, now_s()).await?.reply.inserted;
+                    let t = Instant::now();
+                    let inserted = store.ingest(g.lease.id, &g.lease.token, &episodes, now_s()).await?.reply.inserted;
+                    if let Some(p) = &probe {
+                        p.calls.lock().unwrap_or_else(|e| e.into_inner()).push((t, t.elapsed()));
+                        p.rows.fetch_add(inserted, Ordering::Relaxed);
+                    }
+                    rows += inserted;
                 }
                 store.complete(g.lease.id, &g.lease.token, now_s()).await?;
             }

@@ -1,7 +1,8 @@
-//! `waddington sweep …` and `waddington workers`: a command-line client of a coordinator over
-//! HTTP, for what the dashboard does — submit, validate, watch, cancel, resume, extend, delete
-//! and download sweeps, and list the workers. Output is for people; `--json` prints the
-//! coordinator's answer as it came.
+//! `waddington sweep …`, `waddington workers` and `waddington backup`: a command-line client of
+//! a coordinator over HTTP, for what the dashboard does — submit, validate, watch, cancel,
+//! resume, extend, delete and download sweeps, and list the workers — and for copying its
+//! database while it serves. Output is for people; `--json` prints the coordinator's answer as
+//! it came.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -17,8 +18,8 @@ pub struct ServerArgs {
     /// The coordinator's URL.
     #[arg(long, env = "WADDINGTON_SERVER", default_value = "http://127.0.0.1:8080")]
     pub server: String,
-    /// Admin token: needed to submit, validate, label, cancel, resume, extend and delete when
-    /// the coordinator sets one; it also reads.
+    /// Admin token: needed to submit, validate, label, cancel, resume, extend, delete and back
+    /// up when the coordinator sets one; it also reads.
     #[arg(long, env = "WADDINGTON_ADMIN_TOKEN", hide_env_values = true)]
     pub admin_token: Option<String>,
     /// Read token, when the coordinator sets one (`WADDINGTON_READ_TOKEN`).
@@ -131,6 +132,20 @@ pub enum SweepCommand {
         server: ServerArgs,
     },
 }
+
+/// `waddington backup`: a consistent copy of a running coordinator's database.
+#[derive(Args)]
+pub struct BackupArgs {
+    /// The file to write (through `FILE.partial`, renamed once whole; an existing FILE is
+    /// replaced only then).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub server: ServerArgs,
+}
+
+/// The first 16 bytes of every SQLite database file.
+const SQLITE_MAGIC: &[u8; 16] = b"SQLite format 3\0";
 
 /// The coordinator, as this client calls it.
 struct Coordinator {
@@ -315,6 +330,31 @@ pub fn run(cmd: SweepCommand) -> Result<()> {
                     v["core_hours"].as_f64().unwrap_or(0.0),
                     v["samples_per_core_s"]
                 );
+                if let Some(d) = v["design"].as_object() {
+                    let looks: Vec<String> = d["looks"]
+                        .as_array()
+                        .into_iter()
+                        .flatten()
+                        .map(|l| {
+                            format!(
+                                "{} seeds: z {:.3} (p {:.4})",
+                                l["seeds_per_cell"],
+                                l["boundary_z"].as_f64().unwrap_or(f64::NAN),
+                                l["boundary_p"].as_f64().unwrap_or(f64::NAN)
+                            )
+                        })
+                        .collect();
+                    println!(
+                        "design: {} hypotheses, two-sided α {} ({} correction, {} spending), futility below {}; looks {}; at most {} trials",
+                        d["hypotheses"],
+                        d["alpha"],
+                        d["correction"].as_str().unwrap_or("?"),
+                        d["spending"].as_str().unwrap_or("?"),
+                        d["futility_below"],
+                        looks.join(", "),
+                        d["trials_at_most"]
+                    );
+                }
             }
         }
         SweepCommand::List { state, tag, server } => {
@@ -490,6 +530,57 @@ fn file_name_for(variant: &str) -> String {
     } else {
         name
     }
+}
+
+/// `waddington backup`: `POST /api/backup` into `FILE.partial`, checked (an SQLite file, every
+/// byte the coordinator announced), synced and renamed to FILE. On any error nothing is left
+/// at either name but what FILE was before.
+pub fn backup(args: BackupArgs) -> Result<()> {
+    let c = Coordinator::new(&args.server);
+    let mut partial = args.out.clone().into_os_string();
+    partial.push(".partial");
+    let partial = PathBuf::from(partial);
+    let bytes = match fetch_backup(&c, &partial) {
+        Ok(bytes) => bytes,
+        Err(e) => {
+            let _ = std::fs::remove_file(&partial);
+            return Err(e);
+        }
+    };
+    if let Err(e) = std::fs::rename(&partial, &args.out) {
+        let _ = std::fs::remove_file(&partial);
+        return Err(e).with_context(|| format!("rename {} to {}", partial.display(), args.out.display()));
+    }
+    if args.server.json {
+        return print_json(&serde_json::json!({ "out": args.out, "bytes": bytes }));
+    }
+    println!("wrote {}: {bytes} bytes ({:.1} MB), a copy of the coordinator's database", args.out.display(), bytes as f64 / 1e6);
+    Ok(())
+}
+
+/// The backup's bytes into `file`; their count.
+fn fetch_backup(c: &Coordinator, file: &Path) -> Result<u64> {
+    let path = "/api/backup";
+    let mut resp = c.send("POST", &c.url(path), None, &[]).with_context(|| format!("cannot reach the coordinator at {}", c.args.server))?;
+    let status = resp.status().as_u16();
+    if !(200..300).contains(&status) {
+        let text = resp.body_mut().read_to_string().unwrap_or_default();
+        bail!("POST {path}: {status} {}", explain(status, &serde_json::from_str(&text).unwrap_or(Value::String(text))));
+    }
+    let announced = resp.headers().get("content-length").and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<u64>().ok());
+    let mut out = std::fs::File::create(file).with_context(|| format!("create {}", file.display()))?;
+    let bytes = std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), &mut out)
+        .with_context(|| format!("POST {path}: the copy was cut off while writing {}", file.display()))?;
+    out.sync_all().with_context(|| format!("sync {}", file.display()))?;
+    if let Some(n) = announced.filter(|n| *n != bytes) {
+        bail!("POST {path}: the coordinator announced {n} bytes and sent {bytes}");
+    }
+    let mut head = Vec::with_capacity(SQLITE_MAGIC.len());
+    std::io::Read::read_to_end(&mut std::io::Read::take(std::fs::File::open(file)?, SQLITE_MAGIC.len() as u64), &mut head)?;
+    if head != SQLITE_MAGIC {
+        bail!("POST {path}: the answer is not an SQLite database (it begins {:?})", String::from_utf8_lossy(&head));
+    }
+    Ok(bytes)
 }
 
 /// `waddington workers`: the workers the coordinator has heard from.

@@ -9,7 +9,8 @@ use anyhow::Context;
 
 #[derive(clap::Args)]
 pub struct ServeArgs {
-    /// SQLite database file (created if missing; WAL journal beside it).
+    /// SQLite database file (created if missing; WAL journal beside it, checkpointed into it at
+    /// a clean stop).
     #[arg(long, default_value = "waddington.db")]
     pub db: PathBuf,
     /// Address to listen on. A non-loopback address needs both tokens.
@@ -19,7 +20,7 @@ pub struct ServeArgs {
     #[arg(long, env = "WADDINGTON_WORKER_TOKEN", hide_env_values = true)]
     pub worker_token: Option<String>,
     /// Bearer token needed to change sweeps: create, validate, label, cancel, resume, extend,
-    /// delete and prune.
+    /// delete and prune; and to back up the database (`POST /api/backup`).
     #[arg(long, env = "WADDINGTON_ADMIN_TOKEN", hide_env_values = true)]
     pub admin_token: Option<String>,
     /// Bearer token (or `waddington_read` cookie) every read of `/api/…` needs, when set;

@@ -4,6 +4,7 @@
 mod common;
 
 mod api_contract;
+mod backup;
 mod cli_client;
 mod compose_file;
 mod dashboard_browser;
@@ -12,6 +13,7 @@ mod demo;
 mod demo_signals;
 mod deploy_files;
 mod e2e_workers;
+mod hypotheses;
 mod policy_replay;
 mod server_e2e;
 mod train_profiles;

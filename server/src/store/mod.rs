@@ -4,7 +4,7 @@
 //! Split by concern: [`sweeps`] (create, status, cancel), [`trials`] (reads of trials and
 //! episodes), [`points`] (the summary's aggregates), [`leases`] (claim, heartbeat, the three
 //! endings, expiry), [`ingest`] (episode rows and checkpoints), [`forks`] (branches that start
-//! from another trial's checkpoint), [`start_from`] (trials that start from another sweep's) and [`replays`] (evaluation replays and the final policy). Rows are read into
+//! from another trial's checkpoint), [`start_from`] (trials that start from another sweep's), [`replays`] (evaluation replays and the final policy) and [`backup`] (a copy while serving, the files left whole at a clean stop). Rows are read into
 //! `sqlx::FromRow` structs by column name.
 //!
 //! Writes that must be atomic (claims, lease calls, ingestion) run inside `BEGIN IMMEDIATE`,
@@ -26,6 +26,7 @@ use thiserror::Error;
 
 use crate::model::LeaseState;
 
+mod backup;
 mod forks;
 mod ingest;
 mod leases;
@@ -37,6 +38,7 @@ mod tokens;
 mod trials;
 
 pub use crate::model::{LeaseId, SweepId, TrialChange, TrialId};
+pub use backup::AtRest;
 pub use ingest::{IngestJob, Ingested, MAX_BATCH, MAX_GROUP};
 pub use leases::{LeaseEnded, NotCurrent};
 pub use replays::{check_policy_file, PolicyTrial, POLICY_TRIAL_SPEC_KEY};

@@ -385,14 +385,41 @@ impl Store {
         Ok((added, seeds))
     }
 
-    /// Appends `block` to a sweep's seed blocks (a look's seeds for the cells still needed) and
-    /// queues their trials, in the caller's transaction; the trials added.
-    pub(crate) async fn add_seed_block(&self, tx: &mut WriteTx, id: SweepId, block: SeedBlock, now: f64) -> StoreResult<u64> {
-        let definition: String = sqlx::query_scalar("SELECT definition FROM sweeps WHERE id = ?").bind(id).fetch_one(&mut **tx).await?;
+    /// Appends `block` to a sweep's seed blocks (a look's seeds for the cells an open hypothesis
+    /// still needs) and queues their trials — only if the sweep has exactly `blocks_before`
+    /// blocks and is done, so two callers deciding the same look add it once. The trials added.
+    pub async fn add_seed_block(&self, id: SweepId, blocks_before: usize, block: SeedBlock, now: f64) -> StoreResult<u64> {
+        let mut tx = self.begin_immediate().await?;
+        let row: Option<(SweepState, String)> =
+            sqlx::query_as("SELECT state, definition FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
+        let (state, definition) = row.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
         let mut def: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        if state != SweepState::Done || def.seed_blocks.len() != blocks_before {
+            return Ok(0);
+        }
         let first = def.expand().len();
         def.seed_blocks.push(block);
-        self.append_trials(tx, id, &def, first, now).await
+        let added = self.append_trials(&mut tx, id, &def, first, now).await?;
+        tx.commit().await?;
+        Ok(added)
+    }
+
+    /// A sweep's state and its stored definition.
+    pub async fn sweep_definition(&self, id: SweepId) -> StoreResult<(SweepState, SweepDef)> {
+        let row: Option<(SweepState, String)> =
+            sqlx::query_as("SELECT state, definition FROM sweeps WHERE id = ?").bind(id).fetch_optional(&self.reads).await?;
+        let (state, definition) = row.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
+        Ok((state, serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?))
+    }
+
+    /// The sweeps that register hypotheses and are done (the looks the coordinator may owe).
+    pub async fn done_sweeps_with_design(&self) -> StoreResult<Vec<SweepId>> {
+        let ids: Vec<i64> =
+            sqlx::query_scalar("SELECT id FROM sweeps WHERE state = ? AND json_extract(definition, '$.design') IS NOT NULL ORDER BY id")
+                .bind(SweepState::Done)
+                .fetch_all(&self.reads)
+                .await?;
+        Ok(ids.into_iter().map(SweepId).collect())
     }
 
     /// Stores `def` (grown from `first` trials) as the sweep's definition, inserts its trials

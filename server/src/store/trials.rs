@@ -135,6 +135,18 @@ impl Store {
         Ok(out)
     }
 
+    /// The sweep's finished trials (`done`) with their specs, in queue order.
+    pub async fn done_trial_specs(&self, sweep: SweepId) -> StoreResult<Vec<(TrialId, experiment::TrialSpec)>> {
+        let rows: Vec<(i64, String)> = sqlx::query_as("SELECT id, spec FROM trials WHERE sweep_id = ? AND state = ? ORDER BY idx")
+            .bind(sweep)
+            .bind(TrialState::Done)
+            .fetch_all(&self.reads)
+            .await?;
+        rows.into_iter()
+            .map(|(id, spec)| Ok((TrialId(id), serde_json::from_str(&spec).map_err(|e| StoreError::Corrupt(format!("trial {id}'s spec: {e}")))?)))
+            .collect()
+    }
+
     /// Episodes `from..=to` of one trial, in order.
     pub async fn episodes_between(&self, id: TrialId, from: u32, to: u32) -> StoreResult<Vec<EpisodeMetrics>> {
         let sql = format!("SELECT {} FROM episodes WHERE trial_id = ? AND episode BETWEEN ? AND ? ORDER BY episode", episode_columns());

@@ -588,6 +588,12 @@ fn api_yaml_and_router_agree_route_by_route() {
             assert_eq!(resp.status().as_u16(), 200);
             continue;
         }
+        if concrete == "/api/backup" {
+            // Its answer is a database file, not text.
+            let resp = s.agent.post(format!("{}{concrete}", s.base)).header("content-type", "application/json").send(&b"{}"[..]).unwrap();
+            assert_eq!(resp.status().as_u16(), 200);
+            continue;
+        }
         let (status, v) = match *method {
             "get" => s.get(&concrete, &[]),
             "post" => s.send("POST", &concrete, &[], "application/json", b"{}"),
