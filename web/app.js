@@ -608,7 +608,10 @@ async function viewSweep(id, gen) {
   const filters = trialFilters(status, () => applyTrialFilters(trialRows, filters));
   // With two or more variants, the variants side by side per curriculum × tactile mode.
   const comparison = variantNames.length > 1 ? h("section", { class: "comparison", id: "variant-comparison" }) : null;
-  app.replaceChildren(head, running, h("h2", {}, "Which curriculum?"), ranking,
+  // A sweep that registers hypotheses: what the coordinator has decided of them.
+  const hasClaims = ((status.definition && status.definition.hypotheses) || []).length > 0;
+  const claimsBox = h("section", { class: "claims", id: "claims" });
+  app.replaceChildren(head, running, ...(hasClaims ? [h("h2", {}, "What does it show?"), claimsBox] : []), h("h2", {}, "Which curriculum?"), ranking,
     ...(comparison ? [h("h2", {}, "Which variant?"), comparison] : []),
     h("h2", {}, "Figures"), figures, h("h2", {}, "Trials"), filters.bar, trials);
 
@@ -638,6 +641,7 @@ async function viewSweep(id, gen) {
     try {
       const [summary, list] = await Promise.all([api(`/api/sweeps/${id}/summary`), api(`/api/sweeps/${id}/trials`)]);
       current(gen);
+      if (hasClaims) drawClaims(claimsBox, await api(`/api/sweeps/${id}/claims`), id);
       drawRanking(ranking, summary, status);
       if (comparison) drawComparison(comparison, summary, status);
       trialRows = drawTrials(trials, list.trials, status);
@@ -693,6 +697,37 @@ async function viewSweep(id, gen) {
       refresh();
     }
   });
+}
+
+const VERDICTS = {
+  holds: "holds", opposite: "the other way", equivalent: "equivalent", not_equivalent: "not equivalent",
+  futile: "cannot be decided", undecided: "open",
+};
+
+/** The registered hypotheses' claims: registration, looks, and one row per hypothesis. */
+function drawClaims(section, c, id) {
+  const num = (x) => (x === null || x === undefined || !Number.isFinite(x) ? "–" : Math.abs(x) < 1e-3 && x !== 0 ? x.toExponential(1) : x.toFixed(3));
+  const reg = c.registration;
+  const looks = c.looks.map((l) => `${l.seeds_per_cell} seeds (z ${num(l.boundary_z)})${l.reached ? " ✓" : ""}`).join(", ");
+  const rows = c.claims.map((k) => h("tr", { "data-verdict": k.verdict, "data-id": k.id },
+    h("td", {}, h("code", {}, k.id)),
+    h("td", {}, k.says),
+    h("td", { class: `verdict verdict-${k.verdict}` }, VERDICTS[k.verdict] || k.verdict, k.interim ? " (interim figures)" : ""),
+    h("td", {}, k.decided_at_look ? String(k.decided_at_look) : "–"),
+    h("td", {}, k.n === undefined ? "0" : String(k.n)),
+    h("td", {}, num(k.effect), k.interval ? ` [${num(k.interval[0])}, ${num(k.interval[1])}]` : ""),
+    h("td", {}, num(k.p)),
+    h("td", {}, num(k.p_adjusted)),
+    h("td", {}, k.boundary_z === null || k.boundary_z === undefined ? `${num(k.z)} / –` : `${num(k.z)} / ${num(k.boundary_z)}`),
+    h("td", {}, k.seeds_for_80pct_power === null || k.seeds_for_80pct_power === undefined ? "–" : String(k.seeds_for_80pct_power))));
+  section.replaceChildren(
+    h("p", { class: "muted" },
+      reg ? `Registered ${new Date(reg.registered_at * 1000).toISOString().slice(0, 16).replace("T", " ")} UTC, SHA-256 ${reg.sha256.slice(0, 12)}…. ` : "",
+      `Looks: ${looks}. ${c.open} of ${c.claims.length} open; ${c.trials_done} trials used. `,
+      h("a", { href: `/api/sweeps/${id}/claims.md` }, "claims.md"), " · ", h("a", { href: `/api/sweeps/${id}/claims` }, "claims.json")),
+    h("table", { class: "claims-table" },
+      h("thead", {}, h("tr", {}, ...["id", "says", "verdict", "look", "n", "effect [interval]", "p", "p (Holm)", "z / boundary", "seeds for 80 %"].map((t) => h("th", {}, t)))),
+      h("tbody", {}, ...rows)));
 }
 
 function schedulesOf(status) {

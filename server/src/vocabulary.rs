@@ -15,13 +15,14 @@ use experiment::ObjectSpec;
 use serde::Serialize;
 
 /// The presets in the order the form offers them, each with its one-line description.
-pub const PRESET_SUMMARIES: [(&str, &str); 6] = [
+pub const PRESET_SUMMARIES: [(&str, &str); 7] = [
     ("quick", "C1 and C2, one seed: a few minutes on 2 cores"),
     ("paper", "the full study (2,400 trials), the paper's text"),
     ("paper-lift", "the full study in the lift profile"),
     ("paper-lift-norm", "the full study in the lift-norm profile"),
     ("paper-lift-kl", "the full study in the lift-kl profile"),
     ("paper-lift-wide", "the full study in the lift-wide profile (the learner that holds the ball most often)"),
+    ("paper-claims", "the paper's claims as registered hypotheses over its O1 core, decided in looks of 10 to 40 seeds"),
 ];
 
 #[derive(Debug, Clone, Serialize)]

@@ -9,7 +9,8 @@
 // page must show, computed in Rust from figures::palette and experiment's presets:
 // {colours: {id: "#rrggbb"}, labels: {id: label}, tactile_labels: {mode: label},
 // band_colour, presets: [{id, name, curricula, tactile, objects, seeds, episodes,
-// steps_per_episode, lr_schedule, checkpoint_every}]}).
+// steps_per_episode, lr_schedule, checkpoint_every}]}), EXPECT_CLAIM ("id=verdict": a registered
+// hypothesis the claims panel must show with that verdict).
 // Protocol with the caller: prints "READY" once the sweep list is shown (the caller then
 // starts the worker), and lines "CHECK <what>" as checks pass; exits 1 with "FAIL <why>".
 "use strict";
@@ -146,6 +147,15 @@ async function main() {
     }
     const rows = await page.locator("#trials-table tbody tr").count();
     check(rows === total, `the trials table has every trial (${rows})`);
+    // A sweep with registered hypotheses shows what the coordinator decided of them.
+    if (process.env.EXPECT_CLAIM) {
+      const [claimId, verdict] = process.env.EXPECT_CLAIM.split("=");
+      const row = page.locator(`#claims tr[data-id="${claimId}"]`);
+      await row.waitFor({ timeout: 30000 });
+      check((await row.getAttribute("data-verdict")) === verdict, `the claims panel shows ${claimId} as ${verdict} (${(await row.innerText()).replace(/\s+/g, " ")})`);
+      const note = await page.locator("#claims p").first().innerText();
+      check(/Registered .* SHA-256 [0-9a-f]{12}/.test(note), `the claims panel shows the registration (${note.slice(0, 120)})`);
+    }
 
     // 3b. The page draws in the figures' colours and names (served by GET /api/vocabulary).
     const swatches = async (selector) => page.$$eval(selector, (trs) => trs.map((tr) => {

@@ -211,6 +211,11 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
             "steps_per_episode": 100,
             "lr_schedule": "piecewise",
             "checkpoint_every": 4,
+            // One registered hypothesis the rows decide: C3 rewards rotation in its first
+            // phase (c_r 0.51), C1 does not (0). The page must show it holding.
+            "hypotheses": [{"id": "c3-rotation-reward", "says": "C3 rewards rotation in phase 1, C1 does not", "test": "paired-t",
+                "metric": "c_r", "episodes": [1, 4], "compare": [{"curriculum": "C3", "tactile": "none"}, {"curriculum": "C1", "tactile": "none"}],
+                "expect": "greater"}],
         }),
         None,
     );
@@ -229,6 +234,7 @@ fn dashboard_shows_live_progress_waddington_paths_per_curriculum_and_form_errors
         .env("EXPECT_CURRICULA", CURRICULA.join(","))
         .env("EXPECT_TACTILE", TACTILE.join(","))
         .env("DONE_TIMEOUT_S", "600")
+        .env("EXPECT_CLAIM", "c3-rotation-reward=holds")
         .env("QUICK_PRESET_JSON", serde_json::to_string(&experiment::sweep::SweepRequest::quick()).unwrap())
         .env("EXPECT_VOCABULARY", expected_vocabulary().to_string())
         .current_dir(&browser_dir)
