@@ -1925,6 +1925,36 @@ components:
               b: {type: string}
               difference: {$ref: '#/components/schemas/Describe'}
               p: {type: [number, 'null']}
+        reliable:
+          type: array
+          description: 'per variant × object × tactile × lr schedule × curriculum, for final lift success and rotations: the interquartile mean of the finished trials with a 95 % percentile bootstrap interval (1,000 resamples, ChaCha8 seed 1), as rliable reports'
+          items:
+            type: object
+            properties:
+              variant: {type: string}
+              object: {type: string}
+              tactile: {type: string}
+              lr_schedule: {type: string}
+              metric: {type: string, enum: [lift_success_pct, rotations]}
+              curriculum: {type: string}
+              n: {type: integer}
+              iqm: {type: [number, 'null']}
+              interval: {type: [array, 'null'], items: {type: number}}
+        improvement:
+          type: array
+          description: 'per cell and pair of curricula (a, b), for final lift success and rotations: P(a trial of a ends above one of b), ties half, with a 95 % bootstrap interval'
+          items:
+            type: object
+            properties:
+              variant: {type: string}
+              object: {type: string}
+              tactile: {type: string}
+              lr_schedule: {type: string}
+              metric: {type: string, enum: [lift_success_pct, rotations]}
+              a: {type: string}
+              b: {type: string}
+              probability: {type: [number, 'null'], minimum: 0, maximum: 1}
+              interval: {type: [array, 'null'], items: {type: number}}
     Vocabulary:
       type: object
       additionalProperties: false

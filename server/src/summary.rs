@@ -35,6 +35,46 @@ pub struct Summary {
     pub anova2: Vec<Anova2>,
     /// No-tactile minus each other tactile mode, paired by seed, per curriculum.
     pub tactile_paired: Vec<TactilePaired>,
+    /// Per curriculum of each cell, the interquartile mean of the final values with a 95 %
+    /// bootstrap interval (rliable's aggregate for few runs).
+    pub reliable: Vec<Reliable>,
+    /// Per pair of curricula of each cell, the probability that a trial of A ends above one of B
+    /// (ties count half), with a 95 % bootstrap interval.
+    pub improvement: Vec<Improvement>,
+}
+
+/// Resamples of the reliable aggregates' bootstrap intervals, and its generator's seed (ChaCha8).
+pub const RELIABLE_RESAMPLES: usize = 1_000;
+pub const RELIABLE_SEED: u64 = 1;
+/// The metrics the reliable aggregates are given for.
+const RELIABLE_METRICS: [&str; 2] = ["lift_success_pct", "rotations"];
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Reliable {
+    pub variant: String,
+    pub object: String,
+    pub tactile: String,
+    pub lr_schedule: String,
+    pub metric: &'static str,
+    pub curriculum: String,
+    /// Trials finished.
+    pub n: usize,
+    pub iqm: Option<f64>,
+    pub interval: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Improvement {
+    pub variant: String,
+    pub object: String,
+    pub tactile: String,
+    pub lr_schedule: String,
+    pub metric: &'static str,
+    pub a: String,
+    pub b: String,
+    /// P(X_a > X_b) + ½ P(X_a = X_b) over the finished trials of each.
+    pub probability: Option<f64>,
+    pub interval: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -210,6 +250,7 @@ pub fn summarise(data: &SweepData) -> Summary {
 
     let (anova, paired) = tests_at_last_episode(data);
     let (anova2, tactile_paired) = tactile_tests_at_last_episode(data);
+    let (reliable, improvement) = reliable_aggregates(data);
     Summary {
         sweep_id: meta.id,
         name: meta.name.clone(),
@@ -226,7 +267,63 @@ pub fn summarise(data: &SweepData) -> Summary {
         paired,
         anova2,
         tactile_paired,
+        reliable,
+        improvement,
     }
+}
+
+/// IQM per curriculum and probability of improvement per pair of curricula, per cell, of the
+/// final lift success and rotations (clipped at 0, as everywhere in the summary).
+fn reliable_aggregates(data: &SweepData) -> (Vec<Reliable>, Vec<Improvement>) {
+    use inference::aggregates::{iqm_interval, probability_of_improvement};
+    let mut cells: BTreeMap<CellKey, Vec<(String, BySeed)>> = BTreeMap::new();
+    for (t, m) in finished(data) {
+        let f = &t.factors;
+        let cell = cells.entry((f.variant.clone(), f.object.clone(), f.tactile.clone(), f.lr_schedule.clone())).or_default();
+        let (_, seeds) = find_or_push(cell, |(c, _)| *c == f.curriculum, || (f.curriculum.clone(), BTreeMap::new()));
+        seeds.insert(f.seed, m);
+    }
+    let (mut reliable, mut improvement) = (Vec::new(), Vec::new());
+    for ((variant, object, tactile, lr), curricula) in &cells {
+        for metric in RELIABLE_METRICS {
+            let mi = SummaryMetrics::NAMES.iter().position(|n| *n == metric).unwrap_or(0);
+            let values: Vec<Vec<f64>> = curricula
+                .iter()
+                .map(|(_, seeds)| seeds.values().filter_map(|v| v.values()[mi]).map(|v| if metric == "rotations" { v.max(0.0) } else { v }).collect())
+                .collect();
+            for ((curriculum, _), v) in curricula.iter().zip(&values) {
+                let r = iqm_interval(v, RELIABLE_RESAMPLES, RELIABLE_SEED, 0.95);
+                reliable.push(Reliable {
+                    variant: variant.clone(),
+                    object: object.clone(),
+                    tactile: tactile.clone(),
+                    lr_schedule: lr.clone(),
+                    metric,
+                    curriculum: curriculum.clone(),
+                    n: v.len(),
+                    iqm: r.map(|r| r.0),
+                    interval: r.map(|r| [r.1, r.2]),
+                });
+            }
+            for i in 0..curricula.len() {
+                for j in i + 1..curricula.len() {
+                    let p = probability_of_improvement(&values[i], &values[j], RELIABLE_RESAMPLES, RELIABLE_SEED, 0.95);
+                    improvement.push(Improvement {
+                        variant: variant.clone(),
+                        object: object.clone(),
+                        tactile: tactile.clone(),
+                        lr_schedule: lr.clone(),
+                        metric,
+                        a: curricula[i].0.clone(),
+                        b: curricula[j].0.clone(),
+                        probability: p.map(|p| p.0),
+                        interval: p.map(|p| [p.1, p.2]),
+                    });
+                }
+            }
+        }
+    }
+    (reliable, improvement)
 }
 
 /// One curriculum's trials in a cell: seed → the summary's metrics at the last episode.

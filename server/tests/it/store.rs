@@ -367,6 +367,41 @@ fn summary_describes_each_group_over_trials_and_clips_negative_rotations_and_gra
 }
 
 #[test]
+fn summary_has_the_interquartile_mean_and_probability_of_improvement_per_curriculum() {
+    let dir = tempfile::tempdir().unwrap();
+    rt().block_on(async {
+        let s = store(&dir).await;
+        let req: SweepRequest = serde_json::from_value(serde_json::json!({
+            "name": "iqm", "curricula": ["C1", "C5"], "tactile": ["none"], "objects": ["O1"], "seeds": 4, "episodes": 2
+        }))
+        .unwrap();
+        let sw = s.create_sweep(&req.resolve().unwrap(), 1000.0).await.unwrap();
+        while let Some(g) = s.claim("a", 0, 1000.0).await.unwrap().0 {
+            let (row, _) = s.trial(g.trial.id).await.unwrap();
+            let f = &row.factors;
+            let lift = 10.0 * f.seed as f64 + if f.curriculum == "C5" { 40.0 } else { 0.0 };
+            let batch: Vec<_> =
+                (1..=2).map(|e| EpisodeMetrics { episode: e, lift_success_pct: lift, rotations: -1.0, ..Default::default() }).collect();
+            s.ingest(g.lease.id, &g.lease.token, &batch, 1001.0).await.unwrap();
+            s.complete(g.lease.id, &g.lease.token, 1002.0).await.unwrap();
+        }
+        let sum = summary::summarise(&summary::load(&s, sw, None).await.unwrap());
+        // C1 ends at 10, 20, 30, 40: its interquartile mean is the mean of 20 and 30 (rliable's
+        // IQM, scipy.stats.trim_mean(x, 0.25)); C5 at 50 … 80.
+        let iqm = |c: &str| sum.reliable.iter().find(|r| r.metric == "lift_success_pct" && r.curriculum == c).unwrap().clone();
+        assert_eq!((iqm("C1").iqm, iqm("C1").n), (Some(25.0), 4));
+        assert_eq!(iqm("C5").iqm, Some(65.0));
+        let [lo, hi] = iqm("C1").interval.unwrap();
+        assert!((10.0..=25.0).contains(&lo) && (25.0..=40.0).contains(&hi), "[{lo}, {hi}]");
+        // Every C5 trial ends above every C1 trial; rotations, clipped at 0, all tie.
+        let poi = |m: &str| sum.improvement.iter().find(|p| p.metric == m).unwrap().clone();
+        assert_eq!((poi("lift_success_pct").a.as_str(), poi("lift_success_pct").b.as_str()), ("C1", "C5"));
+        assert_eq!(poi("lift_success_pct").probability, Some(0.0));
+        assert_eq!(poi("rotations").probability, Some(0.5));
+    });
+}
+
+#[test]
 fn summary_has_the_two_way_anova_of_curriculum_and_touch_matching_statsmodels() {
     let dir = tempfile::tempdir().unwrap();
     rt().block_on(async {
