@@ -352,21 +352,12 @@ pub fn statistics(h: &Hypothesis, levels: &Levels, rows: &[Vec<f64>], resamples:
         Test::Wilcoxon => {
             let (mean, sd) = standardised(&diffs);
             let w = wilcoxon_signed_rank(&diffs, alternative)?;
-            let median = |v: &mut Vec<f64>| {
-                v.sort_by(f64::total_cmp);
-                let k = v.len();
-                if k % 2 == 1 {
-                    v[k / 2]
-                } else {
-                    (v[k / 2 - 1] + v[k / 2]) / 2.0
-                }
-            };
             let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
             let mut sample = Vec::with_capacity(n);
             let mut medians: Vec<f64> = (0..resamples)
                 .map(|_| {
                     resample_into(&diffs, &mut sample, &mut rng);
-                    median(&mut sample)
+                    crate::htest::median(&sample)
                 })
                 .collect();
             Statistics {

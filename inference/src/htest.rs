@@ -439,11 +439,11 @@ fn all_equal(values: &[f64]) -> bool {
 }
 
 /// Median (mean of the two middle values for an even count); `values` non-empty and finite.
-fn median(values: &[f64]) -> f64 {
+pub(crate) fn median(values: &[f64]) -> f64 {
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
     let mid = v.len() / 2;
-    if v.len() % 2 == 0 {
+    if v.len().is_multiple_of(2) {
         (v[mid - 1] + v[mid]) / 2.0
     } else {
         v[mid]
