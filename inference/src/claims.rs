@@ -938,6 +938,7 @@ mod tests {
         }
         let rate = erred as f64 / STUDIES as f64;
         let se = (0.05f64 * 0.95 / STUDIES as f64).sqrt();
+        eprintln!("family-wise error over {STUDIES} null studies: {rate} (bound {:.4})", 0.05 + 3.0 * se);
         assert!(rate <= 0.05 + 3.0 * se, "family-wise error {rate} over {STUDIES} null studies (bound {})", 0.05 + 3.0 * se);
         assert!(rate > 0.0, "a design that never rejects is not tested by this");
     }
