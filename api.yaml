@@ -533,7 +533,7 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/figures/{name}:
     get:
-      summary: One figure of specification §6, or the hold-vs-juggle plane, as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg`, `scheduler.svg` or `hold.svg` (final lift success vs grasp per trial; 409 until some final has a measured grasp).
+      summary: One figure of specification §6, the hold-vs-juggle plane, or the reliable aggregates, as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg`, `scheduler.svg`, `hold.svg` (final lift success vs grasp per trial; 409 until some final has a measured grasp) or `reliable.svg` (interquartile mean of final lift success and rotations per curriculum with 95 % bootstrap intervals; 409 until a trial has finished).
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
         - name: name

@@ -578,6 +578,9 @@ const FIGURES = [
   { name: "hold", title: "Hold or juggle? Lift success vs grasp per trial",
     caption: "Each trial at its last episode: lift success vs grasp (steps in the band with two fingers on the ball), one panel per tactile condition. A held ball sits top right; one batted or juggled through the band sits high on the left. Guides at grasp 50 % and lift success 85 %, the screens' thresholds. Trials whose rows did not measure the grasp are left out, and the figure says how many.",
     noData: "No trial of this sweep has a measured grasp yet (rows of workers older than the measure have none)." },
+  { name: "reliable", title: "Reliable aggregates: interquartile mean per curriculum",
+    caption: "Per curriculum, the interquartile mean of the finished trials' final lift success and rotations (clipped at 0), with a 95 % bootstrap interval (rliable's aggregate: the best and worst quarter of the trials dropped, so one seed moves it little). The summary adds the probability of improvement between curricula.",
+    noData: "No trial of this sweep has finished yet." },
 ];
 
 async function viewSweep(id, gen) {

@@ -18,6 +18,7 @@ mod canvas;
 mod hold;
 mod joint;
 pub mod palette;
+mod reliable;
 mod scheduler;
 mod violins;
 mod waddington;
@@ -130,13 +131,17 @@ pub enum Figure {
     /// Not in the paper: the hold-vs-juggle plane, final lift success vs grasp per trial, a
     /// panel per tactile mode.
     Hold,
+    /// Not in the paper: the interquartile mean of final lift success and rotations per
+    /// curriculum with 95 % bootstrap intervals (rliable's aggregate), a panel per tactile mode.
+    Reliable,
 }
 
 impl Figure {
-    pub const ALL: [Figure; 6] = [Figure::Waddington, Figure::Joint, Figure::RewardBoxplots, Figure::Violins, Figure::Scheduler, Figure::Hold];
+    pub const ALL: [Figure; 7] =
+        [Figure::Waddington, Figure::Joint, Figure::RewardBoxplots, Figure::Violins, Figure::Scheduler, Figure::Hold, Figure::Reliable];
 
     /// The file stem used in URLs: `waddington`, `joint`, `reward-boxplots`, `violins`,
-    /// `scheduler`, `hold`.
+    /// `scheduler`, `hold`, `reliable`.
     pub fn name(self) -> &'static str {
         match self {
             Figure::Waddington => "waddington",
@@ -145,6 +150,7 @@ impl Figure {
             Figure::Violins => "violins",
             Figure::Scheduler => "scheduler",
             Figure::Hold => "hold",
+            Figure::Reliable => "reliable",
         }
     }
 
@@ -177,5 +183,6 @@ pub fn render(figure: Figure, data: &FigureData) -> Result<String, FigureError> 
         Figure::Violins => violins::render(data),
         Figure::Scheduler => scheduler::render(data),
         Figure::Hold => hold::render(data),
+        Figure::Reliable => reliable::render(data),
     }
 }

@@ -371,3 +371,47 @@ fn hold_without_a_measured_grasp_is_no_data() {
     let data = FigureData { finals: Vec::new(), ..sweep(true) };
     assert!(matches!(render(Figure::Hold, &data), Err(FigureError::NoData)));
 }
+
+#[test]
+fn reliable_has_the_interquartile_mean_and_its_interval_per_curriculum_of_finished_trials() {
+    let mut data = sweep(false);
+    // One trial of C1 · none is still running: it is left out.
+    let running = data.finals.iter_mut().find(|p| p.curriculum == "C1" && p.tactile == "none").unwrap();
+    running.episode = 1500;
+    let running_id = running.trial_id;
+    let svg = render(Figure::Reliable, &data).unwrap();
+    assert_svg(&svg, "reliable");
+    assert_eq!(svg.matches("class=\"reliable-panel\"").count(), 4, "two metrics × two tactile modes");
+    assert_eq!(svg.matches("class=\"iqm\"").count(), 20);
+    for metric in ["lift_success_pct", "rotations"] {
+        for t in TACTILE {
+            for c in CURRICULA {
+                let mut v: Vec<(u64, f64)> = data
+                    .finals
+                    .iter()
+                    .filter(|p| p.curriculum == c && p.tactile == t && p.trial_id != running_id)
+                    .map(|p| (p.seed, if metric == "rotations" { p.rotations.max(0.0) } else { p.lift_success_pct }))
+                    .collect();
+                v.sort_by_key(|(s, _)| *s);
+                let values: Vec<f64> = v.into_iter().map(|(_, x)| x).collect();
+                let (iqm, lo, hi) = inference::aggregates::iqm_interval(&values, 1_000, 1, 0.95).unwrap();
+                let panel =
+                    svg.split("class=\"reliable-panel\"").find(|s| s.contains(&format!("data-tactile=\"{t}\" data-metric=\"{metric}\""))).unwrap();
+                let marker = format!("class=\"iqm\" data-curriculum=\"{c}\"");
+                let at = panel.find(&marker).unwrap_or_else(|| panic!("{metric} {t} {c}"));
+                let tag = &panel[at..at + panel[at..].find('>').unwrap()];
+                assert!(tag.contains(&format!("data-trials=\"{}\"", values.len())), "{tag}");
+                assert!(
+                    tag.contains(&format!("data-iqm=\"{iqm}\""))
+                        && tag.contains(&format!("data-lo=\"{lo}\""))
+                        && tag.contains(&format!("data-hi=\"{hi}\"")),
+                    "{tag}"
+                );
+            }
+        }
+    }
+    assert!(svg.contains("data so far (running)") && svg.contains("C1 [L | L+R]"));
+    let mut none_finished = sweep(true);
+    none_finished.finals.iter_mut().for_each(|p| p.episode = 10);
+    assert!(matches!(render(Figure::Reliable, &none_finished), Err(FigureError::NoData)));
+}

@@ -13,6 +13,11 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::htest::valid_level;
 
+/// Resamples of the intervals the coordinator reports (summary and figure), and their
+/// generator's seed (ChaCha8): the same finals give the same intervals everywhere.
+pub const REPORTED_RESAMPLES: usize = 1_000;
+pub const REPORTED_SEED: u64 = 1;
+
 /// Interquartile mean: the mean of the middle 50 % of values, as rliable's `metrics.aggregate_iqm`
 /// (scipy.stats.trim_mean(values, 0.25) on the flattened scores): ⌊n/4⌋ values are cut from each
 /// end of the sorted sample, so fewer than 4 values give their plain mean. In the values' unit.

@@ -497,18 +497,10 @@ fn group_label(c: &Cells, across: Option<Factor>) -> String {
     only.unwrap_or_else(|| c.label())
 }
 
-/// Holm's step-down adjustment of `ps` (monotone, clamped to 1), in the input's order.
+/// Holm's step-down adjustment ([`experiment::stats::holm`]) of p values that are all present.
 pub fn holm(ps: &[f64]) -> Vec<f64> {
-    let m = ps.len();
-    let mut order: Vec<usize> = (0..m).collect();
-    order.sort_by(|&a, &b| ps[a].total_cmp(&ps[b]));
-    let mut out = vec![f64::NAN; m];
-    let mut running: f64 = 0.0;
-    for (rank, &i) in order.iter().enumerate() {
-        running = running.max(((m - rank) as f64 * ps[i]).min(1.0));
-        out[i] = running;
-    }
-    out
+    let some: Vec<Option<f64>> = ps.iter().map(|&p| Some(p)).collect();
+    experiment::stats::holm(&some).into_iter().map(|q| q.unwrap_or(f64::NAN)).collect()
 }
 
 /// Whether a test's z is one-sided: every expectation but `differ`.

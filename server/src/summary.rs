@@ -43,9 +43,7 @@ pub struct Summary {
     pub improvement: Vec<Improvement>,
 }
 
-/// Resamples of the reliable aggregates' bootstrap intervals, and its generator's seed (ChaCha8).
-pub const RELIABLE_RESAMPLES: usize = 1_000;
-pub const RELIABLE_SEED: u64 = 1;
+use inference::aggregates::{REPORTED_RESAMPLES as RELIABLE_RESAMPLES, REPORTED_SEED as RELIABLE_SEED};
 /// The metrics the reliable aggregates are given for.
 const RELIABLE_METRICS: [&str; 2] = ["lift_success_pct", "rotations"];
 

@@ -114,10 +114,10 @@ async function main() {
     }
     const visible = await page.locator("#figure-waddington svg.wadd-figure").boundingBox();
     check(visible && visible.width > 400 && visible.height > 200, `the Waddington figure is drawn large enough to read (${visible && Math.round(visible.width)}×${visible && Math.round(visible.height)})`);
-    for (const name of ["joint", "reward-boxplots", "violins", "hold"]) {
+    for (const name of ["joint", "reward-boxplots", "violins", "hold", "reliable"]) {
       await page.locator(`#figure-${name} svg.wadd-figure`).waitFor();
     }
-    check(true, "the joint, reward boxplot, violin and hold figures are shown");
+    check(true, "the joint, reward boxplot, violin, hold and reliable figures are shown");
     // The worker measures the grasp: every trial is a dot of the hold figure, in its tactile panel.
     const dots = await page.$$eval("#figure-hold g.hold-panel", (gs) => gs.map((g) => ({
       tactile: g.getAttribute("data-tactile"),

@@ -38,7 +38,7 @@ fn demo_runs_a_sweep_to_the_end_and_saves_csv_summary_and_figures() {
     assert!(summary.is_object());
     let waddington = std::fs::read_to_string(out_dir.join("figures/waddington.svg")).unwrap();
     assert!(waddington.starts_with("<svg") || waddington.contains("<svg"));
-    for name in ["waddington.svg", "joint.svg", "reward-boxplots.svg", "violins.svg", "hold.svg"] {
+    for name in ["waddington.svg", "joint.svg", "reward-boxplots.svg", "violins.svg", "hold.svg", "reliable.svg"] {
         assert!(stdout.contains(name), "the demo should say where {name} is:\n{stdout}");
     }
 
