@@ -489,6 +489,11 @@ fn download(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
         ("episodes.csv".into(), format!("/api/sweeps/{id}/episodes.csv"), None),
         ("summary.json".into(), format!("/api/sweeps/{id}/summary"), None),
     ];
+    // A sweep with registered hypotheses: what the coordinator has decided of them.
+    if status["definition"]["hypotheses"].as_array().is_some_and(|h| !h.is_empty()) {
+        files.push(("claims.json".into(), format!("/api/sweeps/{id}/claims"), None));
+        files.push(("claims.md".into(), format!("/api/sweeps/{id}/claims.md"), None));
+    }
     // A figure draws one variant; with several, each gets its own folder of figures.
     let variants: Vec<&str> = status["definition"]["variants"].as_array().into_iter().flatten().filter_map(|v| v["name"].as_str()).collect();
     for f in figures::Figure::ALL {

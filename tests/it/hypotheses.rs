@@ -118,4 +118,15 @@ fn a_sequential_sweep_extends_only_the_open_cells_and_stops_at_its_last_look() {
     assert!(md.contains("| rot-reward |") && md.contains("**holds**"), "{md}");
     let s = c.wait_sweep_end(id, Duration::from_secs(60), &mut [&mut a, &mut b]);
     assert_eq!(s["state"], "done");
+
+    // `sweep download` keeps the claims with the rows.
+    let out = dir.join("download");
+    let done = std::process::Command::new(crate::common::BIN)
+        .args(["sweep", "download", &id.to_string(), "--out", out.to_str().unwrap(), "--server", &c.base])
+        .output()
+        .unwrap();
+    assert!(done.status.success(), "{}", String::from_utf8_lossy(&done.stderr));
+    let downloaded: Value = serde_json::from_str(&std::fs::read_to_string(out.join("claims.json")).unwrap()).unwrap();
+    assert_eq!(downloaded["claims"], claims["claims"], "the same claims from the same rows");
+    assert_eq!(std::fs::read_to_string(out.join("claims.md")).unwrap(), md);
 }
