@@ -644,13 +644,14 @@ async function viewSweep(id, gen) {
     try {
       const [summary, list] = await Promise.all([api(`/api/sweeps/${id}/summary`), api(`/api/sweeps/${id}/trials`)]);
       current(gen);
-      if (hasClaims) drawClaims(claimsBox, await api(`/api/sweeps/${id}/claims`), id);
       drawRanking(ranking, summary, status);
       if (comparison) drawComparison(comparison, summary, status);
       trialRows = drawTrials(trials, list.trials, status);
       applyTrialFilters(trialRows, filters);
       if (Date.now() - lastFigures >= FIGURE_EVERY_MS || status.state !== "running") {
         lastFigures = Date.now();
+        // The claims read every finished trial's windows: as seldom as the figures.
+        if (hasClaims) drawClaims(claimsBox, await api(`/api/sweeps/${id}/claims`), id);
         await drawFigures(id, figureBoxes, summary, figureVariant(), gen);
       }
     } catch (err) {

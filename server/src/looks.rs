@@ -43,9 +43,15 @@ pub async fn claims(store: &Store, id: SweepId) -> StoreResult<SweepClaims> {
     let Some(design) = def.design.clone() else {
         return Err(StoreError::NotFound(format!("claims of sweep {id}: it registers no hypotheses")));
     };
+    // Only the episodes some hypothesis reads: its windows (or, for episodes to the band, all
+    // after the first switch), merged into ranges.
+    let ranges = episode_ranges(&def);
     let mut finished = Vec::new();
     for (trial, spec) in store.done_trial_specs(id).await? {
-        let rows = store.trial_episodes(trial).await?;
+        let mut rows = Vec::new();
+        for &(first, last) in &ranges {
+            rows.extend(store.episodes_between(trial, first, last).await?);
+        }
         finished.push(Finished { cell: Cells::of(&spec), seed: spec.seed, values: trial_values(&def.hypotheses, &spec, &rows) });
     }
     let trials_done = finished.len();
@@ -58,6 +64,27 @@ pub async fn claims(store: &Store, id: SweepId) -> StoreResult<SweepClaims> {
     .await
     .map_err(|e| StoreError::Corrupt(format!("evaluating the claims: {e}")))?;
     Ok(SweepClaims { sweep_id: id, name, state, registration, design, trials_done, claims })
+}
+
+/// The episode ranges the sweep's hypotheses read, merged and sorted.
+fn episode_ranges(def: &SweepDef) -> Vec<(u32, u32)> {
+    let switch = def.switch_after_episodes().first().copied().unwrap_or(0);
+    let mut ranges: Vec<(u32, u32)> = Vec::new();
+    for h in &def.hypotheses {
+        if h.metric == experiment::hypothesis::EPISODES_TO_BAND {
+            ranges.push((switch + 1, def.episodes));
+        }
+        ranges.extend(h.episodes.iter().chain(&h.baseline_episodes).map(|w| (w[0], w[1])));
+    }
+    ranges.sort_unstable();
+    let mut merged: Vec<(u32, u32)> = Vec::new();
+    for (first, last) in ranges {
+        match merged.last_mut() {
+            Some(m) if first <= m.1.saturating_add(1) => m.1 = m.1.max(last),
+            _ => merged.push((first, last)),
+        }
+    }
+    merged
 }
 
 /// If sweep `id` is done, registers hypotheses and one is still open before its last look: adds
