@@ -14,15 +14,16 @@ use experiment::trial::TactileMode;
 use experiment::ObjectSpec;
 use serde::Serialize;
 
-/// The presets in the order the form offers them, each with its one-line description.
-pub const PRESET_SUMMARIES: [(&str, &str); 7] = [
+/// The presets in the order the form offers them, each with its one-line description. A preset
+/// that registers hypotheses (`paper-claims`) is not among them: the form's fields cannot carry
+/// a registration, so it is submitted as JSON, `{"preset": "paper-claims"}`.
+pub const PRESET_SUMMARIES: [(&str, &str); 6] = [
     ("quick", "C1 and C2, one seed: a few minutes on 2 cores"),
     ("paper", "the full study (2,400 trials), the paper's text"),
     ("paper-lift", "the full study in the lift profile"),
     ("paper-lift-norm", "the full study in the lift-norm profile"),
     ("paper-lift-kl", "the full study in the lift-kl profile"),
     ("paper-lift-wide", "the full study in the lift-wide profile (the learner that holds the ball most often)"),
-    ("paper-claims", "the paper's claims as registered hypotheses over its O1 core, decided in looks of 10 to 40 seeds"),
 ];
 
 #[derive(Debug, Clone, Serialize)]
@@ -128,7 +129,10 @@ mod tests {
     fn the_form_offers_every_preset_once_with_seeds_one_to_n() {
         let mut offered: Vec<&str> = PRESET_SUMMARIES.iter().map(|(id, _)| *id).collect();
         offered.sort_unstable();
-        assert_eq!(offered, experiment::sweep::PRESETS);
+        let registers = |id: &str| !SweepRequest::preset_named(id).unwrap().resolve().unwrap().hypotheses.is_empty();
+        let formable: Vec<&str> = experiment::sweep::PRESETS.into_iter().filter(|id| !registers(id)).collect();
+        assert_eq!(offered, formable, "every preset the form can carry, and only those");
+        assert!(registers("paper-claims"));
         for (id, _) in PRESET_SUMMARIES {
             let def = SweepRequest::preset_named(id).unwrap().resolve().unwrap();
             let n = def.seeds.len() as u64;

@@ -121,10 +121,12 @@ fn expected_vocabulary() -> Value {
         figures::CURRICULUM_COLOURS.iter().map(|(id, _)| (id.to_string(), json!(figures::curriculum_label(id)))).collect();
     let tactile_labels: serde_json::Map<String, Value> =
         experiment::TactileMode::ALL.iter().map(|m| (m.as_str().to_string(), json!(figures::tactile_label(m.as_str())))).collect();
+    // The form's presets: those without registered hypotheses (which it cannot carry).
     let presets: Vec<Value> = experiment::sweep::PRESETS
         .iter()
-        .map(|id| {
-            let def = experiment::sweep::SweepRequest::preset_named(id).unwrap().resolve().unwrap();
+        .map(|id| (id, experiment::sweep::SweepRequest::preset_named(id).unwrap().resolve().unwrap()))
+        .filter(|(_, def)| def.hypotheses.is_empty())
+        .map(|(id, def)| {
             json!({
                 "id": id,
                 "name": def.name,

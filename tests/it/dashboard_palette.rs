@@ -44,7 +44,11 @@ fn vocabulary_presets_show_what_the_coordinator_applies() {
     let mut offered = ids(&presets);
     assert_eq!(offered[0], "quick", "the form starts on the quick preset");
     offered.sort_unstable();
-    assert_eq!(offered, experiment::sweep::PRESETS, "the form offers every preset once");
+    let formable: Vec<&str> = experiment::sweep::PRESETS
+        .into_iter()
+        .filter(|id| experiment::sweep::SweepRequest::preset_named(id).unwrap().resolve().unwrap().hypotheses.is_empty())
+        .collect();
+    assert_eq!(offered, formable, "the form offers every preset once, but those registering hypotheses (submitted as JSON)");
 
     for p in presets.as_array().unwrap() {
         // A sweep that names only the preset: the coordinator's own resolution of it.
