@@ -58,6 +58,9 @@ pub(crate) fn render(data: &FigureData) -> Result<String, FigureError> {
     })
 }
 
+/// A curriculum's place on the x axis, its id, its trial count and its (IQM, lo, hi).
+type Estimate<'a> = (usize, &'a String, usize, (f64, f64, f64));
+
 fn draw_panel(
     area: &Area,
     marks: &mut Marks,
@@ -70,7 +73,7 @@ fn draw_panel(
         area,
         &[("class", "reliable-panel"), ("data-object", object), ("data-lr-schedule", schedule), ("data-tactile", tactile), ("data-metric", metric)],
     )?;
-    let estimates: Vec<(usize, &String, usize, (f64, f64, f64))> = curricula
+    let estimates: Vec<Estimate> = curricula
         .iter()
         .enumerate()
         .filter_map(|(i, c)| {
