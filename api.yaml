@@ -496,8 +496,8 @@ paths:
         undecided), the look that decided it, n (seeds per cell), effect and interval, p and the
         Holm-adjusted p, z and the boundary it was held against, the conditional power and the
         seeds for 80 % power; every look's test; the design's looks and their boundaries; what the
-        next look adds. Between looks the figures of open hypotheses are interim (`interim`). 404
-        when the sweep registers no hypotheses.
+        next look adds. Between looks the figures of open hypotheses are interim (`interim`). 409
+        when the sweep registers no hypotheses; 404 when there is no such sweep.
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
       responses:
@@ -510,6 +510,7 @@ paths:
         '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '403': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
@@ -528,6 +529,7 @@ paths:
         '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '403': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
+        '409': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}

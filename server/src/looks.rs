@@ -37,11 +37,11 @@ pub fn levels_of(def: &SweepDef) -> Levels {
     Levels::new(&def.curricula, &def.tactile, &def.objects, &def.lr_schedules, &variants)
 }
 
-/// The claims of sweep `id` from its rows (404 when it registers no hypotheses).
+/// The claims of sweep `id` from its rows (409 when it registers no hypotheses; 404 when there is no such sweep).
 pub async fn claims(store: &Store, id: SweepId) -> StoreResult<SweepClaims> {
     let (state, def) = store.sweep_definition(id).await?;
     let Some(design) = def.design.clone() else {
-        return Err(StoreError::NotFound(format!("claims of sweep {id}: it registers no hypotheses")));
+        return Err(StoreError::Conflict(format!("sweep {id} registers no hypotheses: it has no claims")));
     };
     // Only the episodes some hypothesis reads: its windows (or, for episodes to the band, all
     // after the first switch), merged into ranges.

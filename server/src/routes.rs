@@ -337,7 +337,7 @@ pub async fn summary(
     Ok(Json(summarised))
 }
 
-/// The registered hypotheses' claims, computed from the rows (404 when the sweep registers none).
+/// The registered hypotheses' claims, computed from the rows (409 when the sweep registers none).
 pub async fn sweep_claims(State(state): State<AppState>, ApiPath(id): ApiPath<i64>, _: NoQuery) -> ApiResult<Json<crate::looks::SweepClaims>> {
     let _permit = state.heavy.permit().await?;
     Ok(Json(crate::looks::claims(&state.store, SweepId(id)).await?))
