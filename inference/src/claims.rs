@@ -313,10 +313,10 @@ pub fn statistics(h: &Hypothesis, levels: &Levels, rows: &[Vec<f64>], resamples:
     };
     // z of a p: one-sided towards the expectation, or the two-sided p's half for `differ`.
     let z_of = |p: f64| if alternative == Alternative::TwoSided { z_of_p(p / 2.0) } else { z_of_p(p) };
+    // Mean and sample sd (n − 1), as every test here reads them.
     let standardised = |d: &[f64]| {
-        let m = d.iter().sum::<f64>() / d.len() as f64;
-        let sd = (d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (d.len() as f64 - 1.0)).sqrt();
-        (m, sd)
+        let d = experiment::stats::Describe::of(d);
+        (d.mean, d.sd)
     };
     let empty = Statistics {
         n,

@@ -274,13 +274,7 @@ pub fn summarise(data: &SweepData) -> Summary {
 /// final lift success and rotations (clipped at 0, as everywhere in the summary).
 fn reliable_aggregates(data: &SweepData) -> (Vec<Reliable>, Vec<Improvement>) {
     use inference::aggregates::{iqm_interval, probability_of_improvement};
-    let mut cells: BTreeMap<CellKey, Vec<(String, BySeed)>> = BTreeMap::new();
-    for (t, m) in finished(data) {
-        let f = &t.factors;
-        let cell = cells.entry((f.variant.clone(), f.object.clone(), f.tactile.clone(), f.lr_schedule.clone())).or_default();
-        let (_, seeds) = find_or_push(cell, |(c, _)| *c == f.curriculum, || (f.curriculum.clone(), BTreeMap::new()));
-        seeds.insert(f.seed, m);
-    }
+    let cells = curricula_by_cell(data);
     let (mut reliable, mut improvement) = (Vec::new(), Vec::new());
     for ((variant, object, tactile, lr), curricula) in &cells {
         for metric in RELIABLE_METRICS {
@@ -360,7 +354,9 @@ type CellKey = (String, String, String, String);
 /// One-way ANOVA of curriculum and paired-by-seed differences between curricula, per
 /// object × tactile × lr schedule and metric, over trials that reached the last episode (for the
 /// grasp, those of them that measured it).
-fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
+/// The finished trials' last-episode metrics by cell (variant, object, tactile, schedule), then
+/// by curriculum in queue order, then by seed.
+fn curricula_by_cell(data: &SweepData) -> BTreeMap<CellKey, Vec<(String, BySeed)>> {
     let mut cells: BTreeMap<CellKey, Vec<(String, BySeed)>> = BTreeMap::new();
     for (t, m) in finished(data) {
         let f = &t.factors;
@@ -368,6 +364,11 @@ fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
         let (_, seeds) = find_or_push(cell, |(c, _)| *c == f.curriculum, || (f.curriculum.clone(), BTreeMap::new()));
         seeds.insert(f.seed, m);
     }
+    cells
+}
+
+fn tests_at_last_episode(data: &SweepData) -> (Vec<Anova>, Vec<Paired>) {
+    let cells = curricula_by_cell(data);
     let mut anova = Vec::new();
     let mut paired = Vec::new();
     for (key, curricula) in &cells {
