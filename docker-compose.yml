@@ -1,8 +1,35 @@
-# A coordinator with its SQLite volume and a scalable worker service:
+# A coordinator with its SQLite volume, its continuous replica (Litestream) and a scalable
+# worker service:
 #   WADDINGTON_WORKER_TOKEN=... WADDINGTON_ADMIN_TOKEN=... docker compose up --scale worker=8
-# Both services run the one image built by the Dockerfile. tests/compose_file.rs checks that the
-# commands below use the binary's real flags.
+# The coordinator and the workers run the one image built by the Dockerfile; Litestream its own.
+# tests/it/compose_file.rs checks that the commands below use the binaries' real flags and that
+# the replica's services share the coordinator's volume.
 services:
+  # On a data volume without the study (a new machine), restores it from the replica before the
+  # coordinator starts; on one that has it, or with no replica yet, does nothing.
+  restore:
+    image: litestream/litestream:0.5.17
+    command: [restore, -if-db-not-exists, -if-replica-exists, -config, /etc/litestream.yml, /data/waddington.db]
+    volumes:
+      - waddington-data:/data
+      - waddington-replica:/replica
+      - ./deploy/litestream.yml:/etc/litestream.yml:ro
+
+  # Copies every change of the coordinator's WAL to the replica within 1 s and runs the WAL's
+  # checkpoints (the coordinator runs none: --external-checkpoints). The replica is a volume
+  # here; for one that survives the host, use an object store (deploy/litestream.yml says how).
+  litestream:
+    image: litestream/litestream:0.5.17
+    command: [replicate, -config, /etc/litestream.yml]
+    volumes:
+      - waddington-data:/data
+      - waddington-replica:/replica
+      - ./deploy/litestream.yml:/etc/litestream.yml:ro
+    depends_on:
+      restore:
+        condition: service_completed_successfully
+    restart: unless-stopped
+
   coordinator:
     build: .
     image: waddington:latest
@@ -14,6 +41,7 @@ services:
       - 0.0.0.0:8080
       - --web-dir
       - /usr/share/waddington/web
+      - --external-checkpoints
     environment:
       WADDINGTON_WORKER_TOKEN: ${WADDINGTON_WORKER_TOKEN:?set WADDINGTON_WORKER_TOKEN}
       WADDINGTON_ADMIN_TOKEN: ${WADDINGTON_ADMIN_TOKEN:?set WADDINGTON_ADMIN_TOKEN}
@@ -26,6 +54,10 @@ services:
       interval: 10s
       timeout: 3s
       retries: 5
+    # Started after Litestream, so stopped before it: the replica gets the last writes.
+    depends_on:
+      litestream:
+        condition: service_started
     restart: unless-stopped
 
   worker:
@@ -45,3 +77,4 @@ services:
 
 volumes:
   waddington-data:
+  waddington-replica:

@@ -70,7 +70,11 @@ impl Drop for TempCopy {
     }
 }
 
-pub async fn backup(_: AdminAuth, _: NotCrossSite, State(state): State<AppState>) -> Result<Response, ApiError> {
+/// `_body` (`{}`, or nothing) is read whole before anything is answered: a connection closed
+/// with request bytes still unread in it is reset, and the reset discards the end of the copy
+/// on its way to the client (the `{}` of `waddington backup`, arriving in a packet after the
+/// headers, cut off 5 of 100 copies on loopback before this read).
+pub async fn backup(_: AdminAuth, _: NotCrossSite, State(state): State<AppState>, _body: bytes::Bytes) -> Result<Response, ApiError> {
     let turn = state
         .backups
         .0

@@ -115,6 +115,9 @@ pub struct Config {
     /// How long a client may take to send a request's headers before its connection is closed
     /// (a slow-loris client holds no more than a socket for this long).
     pub header_read_timeout: Duration,
+    /// Who checkpoints the WAL: the coordinator, or a replicator such as Litestream
+    /// ([`store::WalCheckpoints`]).
+    pub wal_checkpoints: store::WalCheckpoints,
 }
 
 impl Config {
@@ -134,6 +137,7 @@ impl Config {
             max_event_streams_per_client: 8,
             event_stream_max: Duration::from_secs(600),
             header_read_timeout: Duration::from_secs(10),
+            wal_checkpoints: store::WalCheckpoints::Coordinator,
         }
     }
 
@@ -259,7 +263,8 @@ pub struct Running {
 impl Running {
     /// Stops accepting, ends event streams, waits for in-flight requests, then checkpoints the
     /// WAL into the database file and closes it ([`store::Store::close_at_rest`]): after a
-    /// clean stop the `.db` alone holds the study.
+    /// clean stop the `.db` alone holds the study (unless a replicator checkpoints, as
+    /// `Config::wal_checkpoints` says).
     pub async fn shutdown(self) -> std::io::Result<()> {
         let _ = self.stop.send(true);
         self.task.await.unwrap_or_else(|e| Err(std::io::Error::other(e)))
@@ -277,7 +282,7 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
     config.check_exposure()?;
     let lock = dblock::DbLock::acquire(&config.db, config.listen)?;
     let policy = LeasePolicy { ttl_s: config.lease_ttl.as_secs_f64(), max_attempts: config.max_attempts.max(1) as i64 };
-    let store = Store::open(&config.db, policy).await?;
+    let store = Store::open_with(&config.db, policy, config.wal_checkpoints).await?;
     let extended = store.extend_active_leases(store::now_s()).await?;
     if extended > 0 {
         tracing::info!(leases = extended, "gave active leases a fresh TTL after start-up");
@@ -319,13 +324,18 @@ pub async fn start(config: Config) -> Result<Running, ApiError> {
         wal.push("-wal");
         let wal_bytes = std::fs::metadata(&wal).map_or(0, |m| m.len());
         match store.close_at_rest().await {
-            Ok(r) if r.busy => tracing::warn!(
+            Ok(None) => tracing::info!(
+                db = %db.display(),
+                wal_bytes,
+                "WAL left to the replicator at the stop (external checkpoints): restore from the replica, or copy the .db with its -wal"
+            ),
+            Ok(Some(r)) if r.busy => tracing::warn!(
                 db = %db.display(),
                 wal_frames = r.wal_frames,
                 checkpointed = r.checkpointed,
                 "another connection kept the WAL from being checkpointed whole at the stop; copy the -wal file with the .db"
             ),
-            Ok(_) => tracing::info!(db = %db.display(), wal_bytes, "WAL checkpointed at the stop: the .db file alone holds the study"),
+            Ok(Some(_)) => tracing::info!(db = %db.display(), wal_bytes, "WAL checkpointed at the stop: the .db file alone holds the study"),
             Err(e) => tracing::warn!(db = %db.display(), error = %e, "the WAL checkpoint at the stop failed; copy the -wal file with the .db"),
         }
         served

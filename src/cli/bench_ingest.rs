@@ -14,7 +14,7 @@ use anyhow::{anyhow, Context};
 use experiment::protocol::{ClaimRequest, EpisodeBatch, IngestReply, LeaseGrant, PROTOCOL_HEADER, PROTOCOL_VERSION};
 use experiment::sweep::{CurriculumRef, ObjectRef, Seeds, SweepRequest};
 use experiment::EpisodeMetrics;
-use server::store::{now_s, LeasePolicy, Store, SweepId};
+use server::store::{now_s, LeasePolicy, Store, SweepId, WalCheckpoints};
 use server::summary;
 
 use super::serve::runtime;
@@ -50,6 +50,10 @@ pub struct BenchIngestArgs {
     /// calls' latencies during the copy and outside it.
     #[arg(long, conflicts_with = "http")]
     pub backup: bool,
+    /// Run no WAL checkpoint, as `serve --external-checkpoints` (to time ingestion while
+    /// Litestream replicates `--db` and checkpoints it).
+    #[arg(long)]
+    pub external_checkpoints: bool,
 }
 
 struct BenchReport {
@@ -165,12 +169,20 @@ pub(super) fn batches(trial: i64, total: u32, batch: u32) -> impl Iterator<Item 
     })
 }
 
-fn open_store(db: &Path) -> impl std::future::Future<Output = Result<Store, server::store::StoreError>> + '_ {
-    Store::open(db, LeasePolicy { ttl_s: 3600.0, max_attempts: 3 })
+fn checkpoints(args: &BenchIngestArgs) -> WalCheckpoints {
+    if args.external_checkpoints {
+        WalCheckpoints::External
+    } else {
+        WalCheckpoints::Coordinator
+    }
+}
+
+fn open_store(db: &Path, checkpoints: WalCheckpoints) -> impl std::future::Future<Output = Result<Store, server::store::StoreError>> + '_ {
+    Store::open_with(db, LeasePolicy { ttl_s: 3600.0, max_attempts: 3 }, checkpoints)
 }
 
 async fn bench(args: &BenchIngestArgs, db: &Path) -> anyhow::Result<BenchReport> {
-    let store = open_store(db).await.map_err(store_err)?;
+    let store = open_store(db, checkpoints(args)).await.map_err(store_err)?;
     let seeds = args.trials.div_ceil(40).max(1) as u64;
     let req = SweepRequest {
         name: Some("bench-ingest".into()),
@@ -261,7 +273,7 @@ fn backup_report(probe: &Probe, (start, took): (Instant, Duration), bytes: u64, 
 
 /// Times only the summary of an existing sweep (e.g. a database kept by an earlier run).
 async fn time_summary(db: &Path, sweep: SweepId, runs: u32) -> anyhow::Result<Vec<f64>> {
-    let store = open_store(db).await.map_err(store_err)?;
+    let store = open_store(db, WalCheckpoints::Coordinator).await.map_err(store_err)?;
     let mut out = Vec::new();
     for _ in 0..runs.max(1) {
         let t = Instant::now();
@@ -307,6 +319,7 @@ async fn ingest_direct(args: &BenchIngestArgs, store: &Store, probe: Option<Arc<
 async fn ingest_over_http(args: &BenchIngestArgs, db: &Path) -> anyhow::Result<u64> {
     let mut config = server::Config::new(PathBuf::from(db), "127.0.0.1:0".parse()?);
     config.lease_ttl = Duration::from_secs(3600);
+    config.wal_checkpoints = checkpoints(args);
     let running = server::start(config).await.map_err(|e| anyhow!("{e}"))?;
     let base = format!("http://{}", running.addr);
     let mut tasks = Vec::new();

@@ -10,7 +10,7 @@ use anyhow::Context;
 #[derive(clap::Args)]
 pub struct ServeArgs {
     /// SQLite database file (created if missing; WAL journal beside it, checkpointed into it at
-    /// a clean stop).
+    /// a clean stop unless --external-checkpoints).
     #[arg(long, default_value = "waddington.db")]
     pub db: PathBuf,
     /// Address to listen on. A non-loopback address needs both tokens.
@@ -48,6 +48,12 @@ pub struct ServeArgs {
     /// Seconds after which an event stream is ended (browsers' EventSource reconnects at once).
     #[arg(long, default_value_t = 600)]
     pub event_stream_max_s: u64,
+    /// Leave the WAL's checkpoints to a replicator that runs them, such as Litestream: SQLite's
+    /// automatic checkpoint is turned off and the clean stop runs none (so the `.db` alone is
+    /// no longer the whole study after it). Run it only with the replicator: without one the
+    /// `-wal` file grows until the coordinator stops.
+    #[arg(long)]
+    pub external_checkpoints: bool,
 }
 
 pub(super) fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
@@ -67,6 +73,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     config.max_body_bytes = args.max_body_bytes;
     config.max_checkpoint_bytes = args.max_checkpoint_bytes;
     config.event_stream_max = std::time::Duration::from_secs(args.event_stream_max_s);
+    if args.external_checkpoints {
+        config.wal_checkpoints = server::store::WalCheckpoints::External;
+    }
     config.web_dir = args.web_dir.or_else(|| {
         let repo_web = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/web"));
         repo_web.is_dir().then_some(repo_web)

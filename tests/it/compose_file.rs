@@ -1,11 +1,15 @@
 //! No Docker engine runs on the build machines, so this checks docker-compose.yml against the
-//! binary itself: every flag a service passes must be one the subcommand really accepts, the
-//! ports, volume and health check must agree with the coordinator's `--listen` and `--db`, and
-//! workers must point at the coordinator's service name and port.
+//! binaries themselves: every flag a service passes must be one the subcommand really accepts
+//! (ours, and Litestream's), the ports, volume and health check must agree with the
+//! coordinator's `--listen` and `--db`, workers must point at the coordinator's service name and
+//! port, and Litestream must replicate the coordinator's file, restore it before it starts and
+//! stop after it.
 
 use std::process::Command;
 
 use yaml_serde::Value;
+
+use crate::common::assert_litestream_flags_accepted;
 
 fn compose() -> Value {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docker-compose.yml")).unwrap();
@@ -98,4 +102,56 @@ fn dockerfile_builds_the_binary_and_ships_the_dashboard() {
     let web = flag_value(&command_of(&c["services"]["coordinator"]), "--web-dir").unwrap().to_string();
     assert!(text.contains(&format!("/src/web {web}")), "the image must hold web/ at {web}");
     assert!(text.contains("curl"), "the health check uses curl, so the image must have it");
+}
+
+/// deploy/litestream.yml, which both Litestream services read.
+pub(crate) fn litestream_config() -> (String, Value) {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/litestream.yml")).unwrap();
+    let config = yaml_serde::from_str(&text).unwrap();
+    (text, config)
+}
+
+fn strings(v: &Value) -> Vec<&str> {
+    v.as_sequence().unwrap_or_else(|| panic!("not a list: {v:?}")).iter().map(|v| v.as_str().unwrap()).collect()
+}
+
+#[test]
+fn litestream_replicates_the_coordinators_file_restores_it_before_the_coordinator_starts_and_stops_after_it() {
+    let c = compose();
+    let services = &c["services"];
+    let coordinator = command_of(&services["coordinator"]);
+    assert!(coordinator.iter().any(|a| a == "--external-checkpoints"), "Litestream runs the checkpoints: {coordinator:?}");
+    let db = flag_value(&coordinator, "--db").unwrap();
+    let data = strings(&services["coordinator"]["volumes"])[0];
+    let (_, config) = litestream_config();
+    let replicated = &config["dbs"][0];
+    assert_eq!(replicated["path"].as_str(), Some(db), "Litestream replicates the coordinator's --db");
+    let replica = replicated["replica"]["path"].as_str().expect("a file replica");
+
+    let image = services["litestream"]["image"].as_str().unwrap();
+    assert!(image.starts_with("litestream/litestream:0.5."), "a pinned Litestream 0.5 (the version the tests run): {image}");
+    for name in ["restore", "litestream"] {
+        let svc = &services[name];
+        assert_eq!(svc["image"].as_str(), Some(image), "{name}");
+        let args = command_of(svc);
+        assert_litestream_flags_accepted(&args);
+        assert_eq!(flag_value(&args, "-config"), Some("/etc/litestream.yml"), "{name}");
+        let volumes = strings(&svc["volumes"]);
+        assert!(volumes.contains(&data), "{name} mounts the coordinator's volume as it does ({data}): {volumes:?}");
+        assert!(volumes.contains(&"./deploy/litestream.yml:/etc/litestream.yml:ro"), "{name}: {volumes:?}");
+        let on_replica = volumes.iter().find_map(|v| v.split_once(':').filter(|(_, m)| replica.starts_with(&format!("{m}/"))));
+        let (volume, _) = on_replica.unwrap_or_else(|| panic!("{name}: the replica {replica} is on no mounted volume: {volumes:?}"));
+        assert!(c["volumes"].get(volume).is_some() && !data.starts_with(&format!("{volume}:")), "the replica has a volume of its own: {volume}");
+    }
+    let restore = command_of(&services["restore"]);
+    assert_eq!(restore[0], "restore");
+    assert!(
+        restore.iter().any(|a| a == "-if-db-not-exists") && restore.iter().any(|a| a == "-if-replica-exists"),
+        "never over a study, nor failing on a first start: {restore:?}"
+    );
+    assert_eq!(restore.last().map(String::as_str), Some(db));
+    assert_eq!(command_of(&services["litestream"])[0], "replicate");
+    // Compose starts a service after those it depends on and stops it before them.
+    assert_eq!(services["litestream"]["depends_on"]["restore"]["condition"], "service_completed_successfully");
+    assert!(services["coordinator"]["depends_on"].get("litestream").is_some(), "the coordinator stops before Litestream");
 }

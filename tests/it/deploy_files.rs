@@ -1,12 +1,15 @@
 //! No Slurm or Kubernetes runs on the build machines, so this checks `deploy/` against the
 //! binary itself, as `compose_file.rs` does for docker-compose.yml: every flag a command passes
 //! must be one the subcommand accepts, workers must take their token from the environment and
-//! use one slot per core they are given, and the Kubernetes coordinator's port, volume, probes
-//! and Service must agree with its `--listen` and `--db`.
+//! use one slot per core they are given, the Kubernetes coordinator's port, volume, probes
+//! and Service must agree with its `--listen` and `--db`, and its Litestream containers must
+//! restore onto its volume before it starts and replicate it beside it, with the configuration
+//! of deploy/litestream.yml.
 
 use yaml_serde::Value;
 
-use crate::compose_file::{assert_flags_accepted, flag_value};
+use crate::common::assert_litestream_flags_accepted;
+use crate::compose_file::{assert_flags_accepted, flag_value, litestream_config};
 
 fn read(path: &str) -> String {
     std::fs::read_to_string(format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap()
@@ -114,4 +117,65 @@ fn kubernetes_workers_point_at_the_service_with_one_slot_per_requested_core() {
     let secret = manifests("deploy/k8s/secret.example.yaml");
     let keys = of_kind(&secret, "Secret")["stringData"].as_mapping().unwrap().keys().map(|k| k.as_str().unwrap().to_string()).collect::<Vec<_>>();
     assert_eq!(keys, ["worker-token", "admin-token"], "the keys both manifests read");
+}
+
+fn mount_path<'a>(container: &'a Value, volume: &str) -> Option<&'a str> {
+    container["volumeMounts"].as_sequence()?.iter().find(|m| m["name"] == volume).and_then(|m| m["mountPath"].as_str())
+}
+
+#[test]
+fn kubernetes_litestream_restores_onto_the_coordinators_volume_before_it_starts_and_replicates_it_beside_it() {
+    let docs = manifests("deploy/k8s/coordinator.yaml");
+    let set = of_kind(&docs, "StatefulSet");
+    let pod = &set["spec"]["template"]["spec"];
+    let coordinator = &pod["containers"][0];
+    let args = args_of(coordinator);
+    assert!(args.iter().any(|a| a == "--external-checkpoints"), "Litestream runs the checkpoints: {args:?}");
+    let db = flag_value(&args, "--db").unwrap();
+    let data = coordinator["volumeMounts"][0]["name"].as_str().unwrap();
+
+    // The configuration is deploy/litestream.yml's, to the byte, from the pod's ConfigMap.
+    let config_map = of_kind(&docs, "ConfigMap");
+    let (text, config) = litestream_config();
+    // (Its last newline is the one before the next document's `---`.)
+    assert_eq!(
+        config_map["data"]["litestream.yml"].as_str().map(str::trim_end),
+        Some(text.trim_end()),
+        "the ConfigMap holds deploy/litestream.yml as it is"
+    );
+    let volume = pod["volumes"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .find(|v| v["configMap"]["name"] == config_map["metadata"]["name"])
+        .expect("the ConfigMap as a volume");
+    let replica = config["dbs"][0]["replica"]["path"].as_str().expect("a file replica");
+    assert_eq!(config["dbs"][0]["path"].as_str(), Some(db));
+
+    // An init container that restores, then a native sidecar (restartPolicy: Always, so it
+    // starts before the coordinator and stops after it) that replicates.
+    let init = pod["initContainers"].as_sequence().expect("init containers");
+    let (restore, sidecar) = (&init[0], &init[1]);
+    assert!(restore.get("restartPolicy").is_none(), "the restore runs to its end before the rest starts");
+    assert_eq!(sidecar["restartPolicy"], "Always");
+    let restore_args = args_of(restore);
+    assert_eq!(restore_args[0], "restore");
+    assert!(restore_args.iter().any(|a| a == "-if-db-not-exists") && restore_args.iter().any(|a| a == "-if-replica-exists"), "{restore_args:?}");
+    assert_eq!(restore_args.last().map(String::as_str), Some(db));
+    assert_eq!(args_of(sidecar)[0], "replicate");
+    let claims = set["spec"]["volumeClaimTemplates"].as_sequence().unwrap();
+    for c in [restore, sidecar] {
+        let args = args_of(c);
+        assert_litestream_flags_accepted(&args);
+        assert_eq!(c["image"], init[1]["image"]);
+        assert!(c["image"].as_str().unwrap().starts_with("litestream/litestream:0.5."), "{:?}", c["image"]);
+        assert_eq!(mount_path(c, data), mount_path(coordinator, data), "the coordinator's volume where it has it");
+        let config_at = c["volumeMounts"].as_sequence().unwrap().iter().find(|m| m["name"] == volume["name"]).expect("the configuration mounted");
+        assert_eq!(flag_value(&args, "-config"), config_at["mountPath"].as_str());
+        assert_eq!(config_at["subPath"], "litestream.yml");
+        let on_replica =
+            c["volumeMounts"].as_sequence().unwrap().iter().find(|m| replica.starts_with(&format!("{}/", m["mountPath"].as_str().unwrap())));
+        let replica_volume = on_replica.unwrap_or_else(|| panic!("the replica {replica} is on no mounted volume"))["name"].as_str().unwrap();
+        assert!(replica_volume != data && claims.iter().any(|t| t["metadata"]["name"] == replica_volume), "the replica has a claim of its own");
+    }
 }

@@ -8,33 +8,6 @@ use std::time::{Duration, Instant};
 use crate::common::*;
 use serde_json::{json, Value};
 
-/// Metric columns of the CSV keyed by (curriculum, tactile, object, seed, episode), so two
-/// coordinators' exports compare whatever their trial ids.
-fn rows_by_key(csv: &str) -> BTreeMap<(String, String, String, String, u32), Vec<String>> {
-    let (header, rows) = parse_csv(csv);
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"));
-    let (cur, tac, obj, seed, ep) = (col("curriculum"), col("tactile"), col("object"), col("seed"), col("episode"));
-    let mut out = BTreeMap::new();
-    for r in rows {
-        let key = (r[cur].clone(), r[tac].clone(), r[obj].clone(), r[seed].clone(), r[ep].parse().unwrap());
-        // Everything but the trial id (coordinators number trials independently).
-        let metrics = r[1..].to_vec();
-        assert!(out.insert(key.clone(), metrics).is_none(), "duplicate row for {key:?}");
-    }
-    out
-}
-
-/// Runs `sweep` on a fresh coordinator with one undisturbed worker; returns its CSV.
-fn undisturbed_csv(name: &str, sweep: &Value) -> String {
-    let dir = temp_dir(name);
-    let c = Coordinator::start(&dir, free_port(), &[]);
-    let id = c.post_sweep(sweep);
-    let mut w = c.worker("calm", &[]);
-    let s = c.wait_sweep_end(id, Duration::from_secs(300), &mut [&mut w]);
-    assert_eq!(s["state"], "done", "{s}");
-    c.get_text(&format!("/api/sweeps/{id}/episodes.csv"))
-}
-
 fn trial_of(c: &Coordinator, sweep: i64) -> Value {
     let trials = c.get(&format!("/api/sweeps/{sweep}/trials"));
     let list = trials.as_array().or_else(|| trials["trials"].as_array()).expect("trial list").clone();

@@ -38,7 +38,7 @@ mod tokens;
 mod trials;
 
 pub use crate::model::{LeaseId, SweepId, TrialChange, TrialId};
-pub use backup::AtRest;
+pub use backup::{AtRest, WalCheckpoints};
 pub use ingest::{IngestJob, Ingested, MAX_BATCH, MAX_GROUP};
 pub use leases::{LeaseEnded, NotCurrent};
 pub use replays::{check_policy_file, PolicyTrial, POLICY_TRIAL_SPEC_KEY};
@@ -71,6 +71,8 @@ pub struct Store {
     ingests: Option<ingest::IngestQueue>,
     /// The writer's turn, shared by every handle (see [`Store::begin_immediate`]).
     turn: Arc<tokio::sync::Mutex<()>>,
+    /// Who checkpoints the WAL (see [`backup`]).
+    checkpoints: WalCheckpoints,
 }
 
 /// Why the store refused or failed a call.
@@ -114,9 +116,15 @@ pub fn now_s() -> f64 {
 }
 
 impl Store {
-    /// Opens (creating if missing) the database at `path` and applies the migrations.
+    /// Opens (creating if missing) the database at `path` and applies the migrations; the
+    /// coordinator checkpoints the WAL.
     pub async fn open(path: &Path, policy: LeasePolicy) -> StoreResult<Store> {
-        let options = SqliteConnectOptions::from_str("sqlite:")?
+        Self::open_with(path, policy, WalCheckpoints::Coordinator).await
+    }
+
+    /// [`Store::open`], with the WAL checkpointed as `checkpoints` says.
+    pub async fn open_with(path: &Path, policy: LeasePolicy, checkpoints: WalCheckpoints) -> StoreResult<Store> {
+        let mut options = SqliteConnectOptions::from_str("sqlite:")?
             .filename(path)
             .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
@@ -129,6 +137,10 @@ impl Store {
             // Rows cross from SQLite's thread in batches of this many; the default (50) costs a
             // thread hand-off per 50 rows, which dominates a summary on a busy machine.
             .row_buffer_size(4096);
+        if checkpoints == WalCheckpoints::External {
+            // Litestream's advice for a server that writes all the time: only it checkpoints.
+            options = options.pragma("wal_autocheckpoint", "0");
+        }
         let pool = SqlitePoolOptions::new().max_connections(8).connect_with(options.clone()).await?;
         sqlx::migrate!("../migrations").run(&pool).await?;
         // The public reads (summaries, figures, CSV, listings) get connections of their own:
@@ -142,7 +154,15 @@ impl Store {
         let lease_reads = SqlitePoolOptions::new().max_connections(2).connect_with(options.read_only(true)).await?;
         let (queue, inbox) = tokio::sync::mpsc::channel(ingest::QUEUE_DEPTH);
         let turn = Arc::new(tokio::sync::Mutex::new(()));
-        let writer = Store { pool: pool.clone(), reads: reads.clone(), lease_reads: lease_reads.clone(), policy, ingests: None, turn: turn.clone() };
+        let writer = Store {
+            pool: pool.clone(),
+            reads: reads.clone(),
+            lease_reads: lease_reads.clone(),
+            policy,
+            ingests: None,
+            turn: turn.clone(),
+            checkpoints,
+        };
         // The group writer runs on a thread and runtime of its own: it awaits each of its
         // statements in turn, and on the server's runtime every await queued behind hundreds of
         // request tasks (`bench fleet` at 2,000 slots: a group of 64 batches took 0.6 s, with
@@ -154,7 +174,7 @@ impl Store {
                 Err(e) => tracing::error!("the ingestion writer's runtime did not start ({e}); batches are stored one by one"),
             })
             .map_err(|e| StoreError::Corrupt(format!("starting the ingestion writer: {e}")))?;
-        Ok(Store { pool, reads, lease_reads, policy, ingests: Some(queue), turn })
+        Ok(Store { pool, reads, lease_reads, policy, ingests: Some(queue), turn, checkpoints })
     }
 
     pub fn pool(&self) -> &SqlitePool {

@@ -1,6 +1,8 @@
 //! The study's files: a clean stop leaves the whole study in the `.db` file alone, and
 //! `POST /api/backup` copies it while the coordinator serves — admin only, one at a time, a
-//! database that `serve` reads back with every row.
+//! database that `serve` reads back with every row; with external checkpoints (a replicator
+//! such as Litestream runs them) the coordinator runs none, and a replicator's open read
+//! transaction does not hold up its stop.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -160,4 +162,80 @@ fn a_backup_made_while_serving_is_the_whole_study_admin_only_and_one_at_a_time()
     let trial = original.1.iter().find(|t| t[2] == 3).expect("the running trial")[0].as_i64().unwrap();
     let (_, t) = restored.get(&format!("/api/trials/{trial}"), &[]);
     assert_eq!(t["checkpoint_episode"], 3, "{t}");
+}
+
+fn file_len(path: &Path) -> u64 {
+    std::fs::metadata(path).map(|m| m.len()).unwrap_or(0)
+}
+
+#[test]
+fn with_external_checkpoints_the_coordinator_checkpoints_nothing_and_a_replicators_reader_does_not_hold_its_stop() {
+    // The coordinator's own checkpoints: SQLite's automatic one moves a large write into the .db.
+    let own = TestServer::start();
+    sweep_with_rows(&own, &[], &[], 24 << 20);
+    assert!(file_len(&own.db) > 24 << 20, "an automatic checkpoint ran: the .db holds {} bytes", file_len(&own.db));
+
+    // Left to a replicator (Litestream): the write stays in the WAL for it to copy and checkpoint.
+    let mut s = TestServer::start_with(|c| c.wal_checkpoints = server::store::WalCheckpoints::External);
+    let id = sweep_with_rows(&s, &[], &[], 24 << 20);
+    let before = study(&s, id, &[]);
+    assert!(
+        file_len(&s.db) < 1 << 20 && file_len(&wal_of(&s.db)) > 24 << 20,
+        "no automatic checkpoint: .db {} bytes, -wal {}",
+        file_len(&s.db),
+        file_len(&wal_of(&s.db))
+    );
+
+    // A read transaction held open across the stop, as Litestream holds one between its
+    // checkpoints: a TRUNCATE would wait for it for the whole busy timeout (10 s), and fail.
+    let options = sqlx::sqlite::SqliteConnectOptions::new().filename(&s.db).read_only(true);
+    let (reader, tx) = s.rt.block_on(async {
+        let pool = sqlx::sqlite::SqlitePoolOptions::new().max_connections(1).connect_with(options).await.unwrap();
+        let mut tx = pool.begin().await.unwrap();
+        let rows: i64 = sqlx::query_scalar("SELECT count(*) FROM episodes").fetch_one(&mut *tx).await.unwrap();
+        assert_eq!(rows, 9);
+        (pool, tx)
+    });
+    let stopping = Instant::now();
+    s.stop();
+    assert!(stopping.elapsed() < Duration::from_secs(5), "the stop waited {:?} for the reader", stopping.elapsed());
+    assert!(file_len(&wal_of(&s.db)) > 24 << 20, "the WAL is left to the replicator");
+
+    // The .db with its -wal, copied together, is the whole study.
+    let elsewhere = tempfile::tempdir().unwrap();
+    let copy = elsewhere.path().join("with-wal.db");
+    std::fs::copy(&s.db, &copy).unwrap();
+    std::fs::copy(wal_of(&s.db), wal_of(&copy)).unwrap();
+    s.rt.block_on(async {
+        tx.rollback().await.unwrap();
+        reader.close().await;
+    });
+    let restored = TestServer::start_with(|c| c.db = copy);
+    assert_eq!(study(&restored, id, &[]), before);
+}
+
+#[test]
+fn a_backup_whose_request_body_comes_after_its_headers_is_sent_whole() {
+    let s = TestServer::start_with(|c| c.admin_token = Some("a-secret".into()));
+    sweep_with_rows(&s, &ADMIN, &[], 1 << 20);
+    let addr = s.base.trim_start_matches("http://").to_string();
+    // As `waddington backup` sends it: the headers, then `{}` in a packet of its own. Unread,
+    // those two bytes made the closing connection a reset, which cut off the copy in flight.
+    for _ in 0..5 {
+        let mut c = std::net::TcpStream::connect(&addr).unwrap();
+        c.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+        c.set_nodelay(true).unwrap();
+        write!(c, "POST /api/backup HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer a-secret\r\nContent-Type: application/json\r\nContent-Length: 2\r\nConnection: close\r\n\r\n").unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        c.write_all(b"{}").unwrap();
+        let mut answer = Vec::new();
+        let read = std::io::Read::read_to_end(&mut c, &mut answer);
+        let split = answer.windows(4).position(|w| w == b"\r\n\r\n").expect("an answer's head") + 4;
+        let head = String::from_utf8_lossy(&answer[..split]).to_lowercase();
+        assert!(head.starts_with("http/1.1 200"), "{head}");
+        let length: usize = head.lines().find_map(|l| l.strip_prefix("content-length: ")).unwrap().trim().parse().unwrap();
+        assert!(read.is_ok(), "{read:?} after {} of {length} bytes", answer.len() - split);
+        assert_eq!(answer.len() - split, length, "the whole copy");
+        assert!(answer[split..].starts_with(b"SQLite format 3\0"));
+    }
 }
