@@ -109,18 +109,19 @@ pub async fn backup(_: AdminAuth, _: NotCrossSite, State(state): State<AppState>
             (header::CONTENT_DISPOSITION, "attachment; filename=\"waddington-backup.db\"".to_string()),
             (header::CACHE_CONTROL, "no-store".to_string()),
         ],
-        Body::from_stream(chunks(file, copy)),
+        Body::from_stream(chunks(file, copy, "backup sent")),
     )
         .into_response())
 }
 
-/// The copy's bytes; `copy` is dropped (the file deleted) at the end or when the answer is.
-fn chunks(file: tokio::fs::File, copy: TempCopy) -> impl Stream<Item = std::io::Result<bytes::Bytes>> {
-    futures_util::stream::try_unfold((file, copy), |(mut file, copy)| async move {
+/// A file's bytes, for an answer's body; `guard` (which deletes the file) is dropped at the end
+/// or when the answer is, and `sent` logged once the last byte has gone.
+pub(crate) fn chunks<G: Send + 'static>(file: tokio::fs::File, guard: G, sent: &'static str) -> impl Stream<Item = std::io::Result<bytes::Bytes>> {
+    futures_util::stream::try_unfold((file, guard), move |(mut file, copy)| async move {
         let mut buf = vec![0; CHUNK_BYTES];
         let n = file.read(&mut buf).await?;
         if n == 0 {
-            tracing::info!("backup sent");
+            tracing::info!("{sent}");
             return Ok(None);
         }
         buf.truncate(n);

@@ -11,6 +11,7 @@
 //! [`ApiError`] only there. Worker endpoints never return another trial's data. The worker
 //! protocol's messages are `experiment::protocol`'s, shared with the worker.
 
+pub mod archive;
 pub mod backup;
 pub mod csv;
 pub mod dblock;
@@ -105,6 +106,8 @@ pub struct Config {
     pub max_body_bytes: usize,
     /// Largest checkpoint accepted.
     pub max_checkpoint_bytes: usize,
+    /// Largest sweep archive `POST /api/sweeps/import` accepts.
+    pub max_archive_bytes: u64,
     /// Most open event streams (`GET /api/events`); more are answered 503 `busy`.
     pub max_event_subscribers: usize,
     /// Most open event streams from one client address; more are answered 429.
@@ -133,6 +136,7 @@ impl Config {
             web_dir: None,
             max_body_bytes: 4 << 20,
             max_checkpoint_bytes: 64 << 20,
+            max_archive_bytes: 16 << 30,
             max_event_subscribers: 64,
             max_event_streams_per_client: 8,
             event_stream_max: Duration::from_secs(600),
@@ -177,6 +181,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/vocabulary", get(vocabulary))
         .route("/api/sweeps", get(list_sweeps).post(create_sweep))
         .route("/api/sweeps/validate", post(validate_sweep))
+        .route(archive::routes::IMPORT_PATH, post(archive::routes::import))
         .route("/api/sweeps/{id}", get(sweep_status).delete(delete_sweep).patch(label_sweep))
         .route("/api/sweeps/{id}/resume", post(resume_sweep))
         .route("/api/sweeps/{id}/seeds", post(extend_sweep))
@@ -187,6 +192,7 @@ pub fn router(state: AppState) -> Router {
         .route("/api/sweeps/{id}/summary", get(summary))
         .route("/api/sweeps/{id}/claims", get(sweep_claims))
         .route("/api/sweeps/{id}/claims.md", get(sweep_claims_md))
+        .route("/api/sweeps/{id}/archive", get(archive::routes::export))
         .route("/api/sweeps/{id}/figures/{name}", get(figure))
         .route("/api/trials/{id}", get(trial))
         .route("/api/trials/{id}/episodes", get(trial_episodes))
@@ -405,7 +411,7 @@ pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
 
 async fn request_timeout(req: axum::extract::Request, next: axum::middleware::Next) -> axum::response::Response {
     use axum::response::IntoResponse;
-    if req.uri().path() == backup::PATH {
+    if req.uri().path() == backup::PATH || archive::routes::is_archive_path(req.uri().path()) {
         return next.run(req).await;
     }
     match tokio::time::timeout(REQUEST_TIMEOUT, next.run(req)).await {

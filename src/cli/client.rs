@@ -131,6 +131,24 @@ pub enum SweepCommand {
         #[command(flatten)]
         server: ServerArgs,
     },
+    /// Write one sweep, whole, into one file (its definition, trials, every episode row,
+    /// replays, policies and each unfinished trial's checkpoint; gzip), for `sweep import` on
+    /// another coordinator.
+    Export {
+        id: i64,
+        /// The file to write (through `FILE.partial`, renamed once whole and checked).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
+    /// Store a file `sweep export` wrote as a new sweep on this coordinator (new ids; trials
+    /// that were running resume from their checkpoints). A bad file stores nothing.
+    Import {
+        file: PathBuf,
+        #[command(flatten)]
+        server: ServerArgs,
+    },
 }
 
 /// `waddington backup`: a consistent copy of a running coordinator's database.
@@ -415,6 +433,8 @@ pub fn run(cmd: SweepCommand) -> Result<()> {
             format!("deleted sweep {}: {} trials, {} episode rows", v["deleted"], v["trials"], v["episodes"])
         })?,
         SweepCommand::Download { id, out, server } => download(&Coordinator::new(&server), id, &out)?,
+        SweepCommand::Export { id, out, server } => export(&Coordinator::new(&server), id, &out)?,
+        SweepCommand::Import { file, server } => import(&Coordinator::new(&server), &file)?,
     }
     Ok(())
 }
@@ -609,5 +629,80 @@ pub fn workers(server: ServerArgs) -> Result<()> {
             if trials.is_empty() { String::new() } else { format!("; holds {}", trials.join(", ")) }
         );
     }
+    Ok(())
+}
+
+/// `waddington sweep export`: `GET /api/sweeps/{id}/archive` into `FILE.partial`, checked (as
+/// many bytes as announced, gzip), then renamed to `out`.
+fn export(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
+    let path = format!("/api/sweeps/{id}/archive");
+    let mut partial = out.as_os_str().to_owned();
+    partial.push(".partial");
+    let partial = PathBuf::from(partial);
+    let fetched = (|| -> Result<(u64, String)> {
+        let mut resp =
+            with_auth(c.agent.get(&c.url(&path)), c.bearer()).call().with_context(|| format!("cannot reach the coordinator at {}", c.args.server))?;
+        let status = resp.status().as_u16();
+        if !(200..300).contains(&status) {
+            let text = resp.body_mut().read_to_string().unwrap_or_default();
+            bail!("GET {path}: {status} {}", explain(status, &serde_json::from_str(&text).unwrap_or(Value::String(text))));
+        }
+        let header = |name: &str| resp.headers().get(name).and_then(|v| v.to_str().ok()).map(str::to_string);
+        let announced = header("content-length").and_then(|v| v.parse::<u64>().ok());
+        let sha256 = header("x-waddington-archive-sha256").unwrap_or_default();
+        let mut file = std::fs::File::create(&partial).with_context(|| format!("create {}", partial.display()))?;
+        let bytes = std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), &mut file)
+            .with_context(|| format!("GET {path}: the archive was cut off while writing {}", partial.display()))?;
+        file.sync_all().with_context(|| format!("sync {}", partial.display()))?;
+        if let Some(n) = announced.filter(|n| *n != bytes) {
+            bail!("GET {path}: the coordinator announced {n} bytes and sent {bytes}");
+        }
+        let mut head = [0u8; 2];
+        std::io::Read::read_exact(&mut std::fs::File::open(&partial)?, &mut head).context("the archive is empty")?;
+        if head != [0x1f, 0x8b] {
+            bail!("GET {path}: the answer is not gzip");
+        }
+        Ok((bytes, sha256))
+    })();
+    let (bytes, sha256) = match fetched {
+        Ok(f) => f,
+        Err(e) => {
+            let _ = std::fs::remove_file(&partial);
+            return Err(e);
+        }
+    };
+    if let Err(e) = std::fs::rename(&partial, out) {
+        let _ = std::fs::remove_file(&partial);
+        return Err(e).with_context(|| format!("rename {} to {}", partial.display(), out.display()));
+    }
+    if c.args.json {
+        return print_json(&serde_json::json!({ "out": out, "bytes": bytes, "sha256": sha256 }));
+    }
+    println!("wrote {}: sweep {id}, {bytes} bytes ({:.1} MB), content SHA-256 {sha256}", out.display(), bytes as f64 / 1e6);
+    Ok(())
+}
+
+/// `waddington sweep import`: the file as `POST /api/sweeps/import`'s body.
+fn import(c: &Coordinator, file: &Path) -> Result<()> {
+    let path = "/api/sweeps/import";
+    let body = std::fs::read(file).with_context(|| format!("read {}", file.display()))?;
+    let resp = with_auth(c.agent.post(&c.url(path)), c.bearer())
+        .header("Content-Type", "application/gzip")
+        .header("X-Requested-With", "waddington-cli")
+        .send(&body[..]);
+    let v = c.answer("POST", path, resp)?;
+    if c.args.json {
+        return print_json(&v);
+    }
+    println!(
+        "imported {} as sweep {} ({:?}): {} trials, {} episode rows; {} to run ({} resume from their checkpoints)",
+        file.display(),
+        v["id"],
+        v["name"].as_str().unwrap_or_default(),
+        v["rows"]["trials"],
+        v["rows"]["episodes"].as_u64().unwrap_or(0),
+        v["unfinished"],
+        v["requeued"],
+    );
     Ok(())
 }

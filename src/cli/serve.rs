@@ -45,6 +45,10 @@ pub struct ServeArgs {
     /// Largest checkpoint upload, in bytes.
     #[arg(long, default_value_t = 64 << 20)]
     pub max_checkpoint_bytes: usize,
+    /// Largest sweep archive `sweep import` may upload, in bytes (it is spooled to disk beside
+    /// the database, then checked whole before anything is stored).
+    #[arg(long, default_value_t = 16 << 30)]
+    pub max_archive_bytes: u64,
     /// Seconds after which an event stream is ended (browsers' EventSource reconnects at once).
     #[arg(long, default_value_t = 600)]
     pub event_stream_max_s: u64,
@@ -72,6 +76,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     config.max_attempts = args.max_attempts.max(1);
     config.max_body_bytes = args.max_body_bytes;
     config.max_checkpoint_bytes = args.max_checkpoint_bytes;
+    config.max_archive_bytes = args.max_archive_bytes;
     config.event_stream_max = std::time::Duration::from_secs(args.event_stream_max_s);
     if args.external_checkpoints {
         config.wal_checkpoints = server::store::WalCheckpoints::External;

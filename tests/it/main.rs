@@ -4,6 +4,7 @@
 mod common;
 
 mod api_contract;
+mod archive;
 mod backup;
 mod cli_client;
 mod compose_file;

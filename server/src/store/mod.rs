@@ -26,6 +26,7 @@ use thiserror::Error;
 
 use crate::model::LeaseState;
 
+pub mod archive;
 mod backup;
 mod forks;
 mod ingest;

@@ -84,7 +84,7 @@ struct StateCount {
 
 /// The query for the id a new row of `table` (`sweeps` or `trials`) gets: past every row there
 /// is and every one deleted (migrations/0015).
-fn next_id_query(table: &str) -> String {
+pub(super) fn next_id_query(table: &str) -> String {
     format!("SELECT MAX(COALESCE((SELECT MAX(id) FROM {table}), 0), COALESCE((SELECT max_id FROM retired_ids WHERE tbl = '{table}'), 0)) + 1")
 }
 
