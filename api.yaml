@@ -140,6 +140,65 @@ paths:
         '403': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /api/sweeps/import:
+    post:
+      summary: Store an archive (`GET /api/sweeps/{id}/archive`) as a new sweep (`waddington sweep import`).
+      description: |
+        The body is the archive's bytes. It is spooled to a temporary file beside the database (at
+        most `serve --max-archive-bytes`, 16 GiB by default), checked whole — format and
+        database schema no newer than this coordinator's, its SHA-256 and counts, every table,
+        column and value type, every reference to a trial inside it, its definition and trial
+        specs — and only then stored, in one transaction: a refused archive stores nothing. The
+        sweep and its trials get new ids (never one a deleted sweep had; `trials` maps them);
+        trials that were running are queued again (`requeued`) and resume from their archived
+        checkpoints. A done sweep whose hypotheses are open at a look gets its next seeds, as
+        after any look. The 30 s request timeout does not apply.
+      security: [{admin: []}]
+      requestBody:
+        required: true
+        content:
+          application/gzip:
+            schema: {type: string, contentEncoding: binary}
+          application/octet-stream:
+            schema: {type: string, contentEncoding: binary}
+      responses:
+        '201':
+          description: The new sweep
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, name, from, bytes, rows, unfinished, requeued, trials]
+                properties:
+                  id: {type: integer, description: the new sweep's id}
+                  name: {type: string}
+                  from:
+                    type: object
+                    required: [sweep_id, coordinator, exported_at, format, schema]
+                    properties:
+                      sweep_id: {type: integer, description: its id on the exporting coordinator}
+                      coordinator: {type: string, description: the exporting coordinator's version}
+                      exported_at: {type: number, description: unix seconds}
+                      format: {type: integer}
+                      schema: {type: integer, description: the exporting database's latest migration}
+                  bytes: {type: integer, description: the archive's size}
+                  rows: {type: object, additionalProperties: {type: integer}, description: rows stored per table}
+                  unfinished: {type: integer, description: trials queued or running in the archive; they run here}
+                  requeued: {type: integer, description: of those, the ones that were running}
+                  trials:
+                    type: array
+                    items:
+                      type: object
+                      required: [from, id]
+                      properties:
+                        from: {type: integer, description: the trial's id in the archive}
+                        id: {type: integer, description: its id here}
+        '401': {$ref: '#/components/responses/Error', description: 'with an admin token set: no or another bearer token'}
+        '403': {$ref: '#/components/responses/Error', description: 'without an admin token: a request with neither Content-Type application/json nor X-Requested-With (a cross-site form), or from a host that is not this machine'}
+        '413': {$ref: '#/components/responses/Error', description: larger than --max-archive-bytes}
+        '415': {$ref: '#/components/responses/Error', description: 'a Content-Type other than application/gzip, application/x-gzip or application/octet-stream'}
+        '422': {$ref: '#/components/responses/Error', description: 'field `archive`: not an archive, cut short, changed after it was written, of a newer format or schema, or inconsistent; the message says which'}
+        '500': {$ref: '#/components/responses/Error'}
   /api/sweeps/validate:
     post:
       summary: Check a sweep definition and report what it would cost, storing nothing.
@@ -533,9 +592,40 @@ paths:
         '422': {$ref: '#/components/responses/Error'}
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
+  /api/sweeps/{id}/archive:
+    get:
+      summary: The whole sweep as one portable file, for `POST /api/sweeps/import` on another coordinator (`waddington sweep export`).
+      description: |
+        Everything stored for the sweep: its definition (with its hypotheses' registration),
+        trials, every episode row, summary points, builds, evaluation replays and policies, and
+        the latest checkpoint of each trial not done. Read in one read transaction (one snapshot:
+        rows written meanwhile are in it for every trial or for none) into a temporary file beside
+        the database, then sent with its `Content-Length`, so an answer shorter than announced
+        is a failed download. The file is gzip of JSON lines: a header (`archive`, `format`,
+        `schema`, `coordinator`, `exported_at`, `sweep_id`, `name`), one line per block of rows
+        (`table`, `columns`, `rows`; reals bit for bit, blobs as `{"base64": …}`), and an end
+        line with the count of lines and rows per table and the SHA-256 of every line before it
+        (also sent as `X-Waddington-Archive-SHA256`). The 30 s request timeout does not apply.
+      parameters:
+        - {$ref: '#/components/parameters/SweepId'}
+      responses:
+        '200':
+          description: The archive
+          headers:
+            Content-Length: {schema: {type: integer}, description: the archive's size in bytes}
+            X-Waddington-Archive-SHA256: {schema: {type: string}, description: the SHA-256 its end line records}
+          content:
+            application/gzip:
+              schema: {type: string, contentEncoding: binary}
+        '400': {$ref: '#/components/responses/Error'}
+        '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
+        '403': {$ref: '#/components/responses/Error'}
+        '404': {$ref: '#/components/responses/Error'}
+        '500': {$ref: '#/components/responses/Error'}
+        '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/figures/{name}:
     get:
-      summary: One figure of specification §6, the hold-vs-juggle plane, or the reliable aggregates, as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg`, `scheduler.svg`, `hold.svg` (final lift success vs grasp per trial; 409 until some final has a measured grasp) or `reliable.svg` (interquartile mean of final lift success and rotations per curriculum with 95 % bootstrap intervals; 409 until a trial has finished).
+      summary: One of the paper's figures, the hold-vs-juggle plane, or the reliable aggregates, as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg`, `scheduler.svg`, `hold.svg` (final lift success vs grasp per trial; 409 until some final has a measured grasp) or `reliable.svg` (interquartile mean of final lift success and rotations per curriculum with 95 % bootstrap intervals; 409 until a trial has finished).
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
         - name: name

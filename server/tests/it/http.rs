@@ -588,6 +588,13 @@ fn api_yaml_and_router_agree_route_by_route() {
             assert_eq!(resp.status().as_u16(), 200);
             continue;
         }
+        if concrete == "/api/sweeps/1/archive" {
+            // Its answer is gzip, not text.
+            let resp = s.agent.get(format!("{}{concrete}", s.base)).call().unwrap();
+            assert_eq!(resp.status().as_u16(), 200);
+            assert_eq!(resp.headers()["content-type"], "application/gzip");
+            continue;
+        }
         if concrete == "/api/backup" {
             // Its answer is a database file, not text.
             let resp = s.agent.post(format!("{}{concrete}", s.base)).header("content-type", "application/json").send(&b"{}"[..]).unwrap();
