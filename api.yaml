@@ -411,7 +411,7 @@ paths:
                 seeds:
                   oneOf:
                     - {type: integer, minimum: 1, maximum: 10000}
-                    - {type: array, minItems: 1, maxItems: 10000, items: {type: integer, minimum: 0, maximum: 1099511627776}}
+                    - {type: array, minItems: 1, maxItems: 10000, items: {type: integer, minimum: 1, maximum: 1099511627776}}
       responses:
         '200':
           description: The trials added, the seeds, and the sweep's status.
@@ -1328,7 +1328,7 @@ components:
         seeds:
           oneOf:
             - {type: integer, minimum: 1, description: 'n: seeds 1..=n'}
-            - {type: array, items: {type: integer, minimum: 0}}
+            - {type: array, items: {type: integer, minimum: 1}, description: 'seeds, each 1 or more, none twice'}
         episodes: {type: integer, minimum: 1}
         steps_per_episode: {type: integer, minimum: 1}
         lr_schedule:

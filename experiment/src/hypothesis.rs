@@ -384,8 +384,11 @@ pub fn resolve_hypotheses(
         } else if given[..i].iter().any(|o| o.id == h.id) {
             e("id", format!("{:?} is used by an earlier hypothesis", h.id));
         }
-        if h.says.trim().is_empty() || h.says.chars().count() > 500 || h.says.chars().any(char::is_control) {
-            e("says", "must be a sentence of 1 to 500 characters without control characters".to_string());
+        if h.says.trim().is_empty() || h.says.chars().count() > 500 || !crate::names::is_printable_text(&h.says) {
+            e(
+                "says",
+                "must be a sentence of 1 to 500 characters without control, line-separator, bidirectional or zero-width characters".to_string(),
+            );
         }
         let columns = &EpisodeMetrics::COLUMNS[1..];
         let to_band = h.metric == EPISODES_TO_BAND;

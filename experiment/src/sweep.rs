@@ -204,8 +204,8 @@ impl Labels {
         if let Some(note) = &self.note {
             if note.chars().count() > MAX_NOTE_CHARS {
                 err("note".into(), format!("at most {MAX_NOTE_CHARS} characters, got {}", note.chars().count()));
-            } else if note.chars().any(|c| c.is_control() && c != '\n' && c != '\t') {
-                err("note".into(), "no control characters other than newline and tab".into());
+            } else if note.chars().any(|c| !crate::names::is_printable_char(c) && c != '\n' && c != '\t') {
+                err("note".into(), "no control, line-separator, bidirectional or zero-width characters other than newline and tab".into());
             }
         }
         errors
@@ -460,8 +460,8 @@ impl SweepRequest {
 fn resolve_name(name: Option<&str>, err: &mut impl FnMut(&str, String)) -> String {
     match name {
         None => err("name", "is required".to_string()),
-        Some(n) if n.trim().is_empty() || n.chars().count() > 100 || n.chars().any(char::is_control) => {
-            err("name", "must be 1 to 100 printable characters".to_string())
+        Some(n) if n.trim().is_empty() || n.chars().count() > 100 || !crate::names::is_printable_text(n) => {
+            err("name", "must be 1 to 100 printable characters (no control, line-separator, bidirectional or zero-width characters)".to_string())
         }
         Some(_) => {}
     }
@@ -637,7 +637,9 @@ fn resolve_seeds(given: Option<&Seeds>, err: &mut impl FnMut(&str, String)) -> V
         }
         Some(Seeds::List(list)) => {
             for (i, &s) in list.iter().enumerate() {
-                if s > MAX_SEED {
+                if s == 0 {
+                    err(&format!("seeds[{i}]"), "seeds start at 1 (a count n gives seeds 1 to n), got 0".to_string());
+                } else if s > MAX_SEED {
                     err(&format!("seeds[{i}]"), format!("must be at most {MAX_SEED}, got {s}"));
                 } else if seeds.contains(&s) {
                     err(&format!("seeds[{i}]"), format!("seed {s} appears twice"));
@@ -971,6 +973,17 @@ mod tests {
         assert_eq!(fields(at(4, 6)), ["start_from.episode", "start_from.episode"], "a trial's end is not a boundary to start from");
         let unknown: Result<SweepRequest, _> = serde_json::from_str(r#"{"start_from": {"sweep": 1, "episode": 3, "trial": 2}}"#);
         assert!(unknown.unwrap_err().to_string().contains("unknown field"));
+    }
+
+    #[test]
+    fn seed_zero_is_refused_by_name_as_counts_start_at_one() {
+        let req: SweepRequest =
+            serde_json::from_str(r#"{"name": "z", "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": [3, 0], "episodes": 2}"#)
+                .unwrap();
+        let errors = req.resolve().unwrap_err();
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        assert_eq!(errors[0].field, "seeds[1]");
+        assert!(errors[0].message.contains("start at 1"), "{errors:?}");
     }
 
     #[test]

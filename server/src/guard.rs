@@ -24,8 +24,12 @@ use crate::AppState;
 /// True when `authority` (`host[:port]`) names this machine.
 pub fn is_loopback_authority(authority: &str) -> bool {
     let host = match authority.strip_prefix('[') {
-        // [::1]:8080
-        Some(rest) => rest.split(']').next().unwrap_or(""),
+        // [::1]:8080; anything after the bracket but a port (`[::1]evil.example`) is not this machine.
+        Some(rest) => match rest.split_once(']') {
+            Some((ip, "")) => ip,
+            Some((ip, port)) if port.strip_prefix(':').is_some_and(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit())) => ip,
+            _ => return false,
+        },
         None => authority.rsplit_once(':').map_or(authority, |(h, port)| if port.bytes().all(|b| b.is_ascii_digit()) { h } else { authority }),
     };
     let host = host.trim_end_matches('.').to_ascii_lowercase();
@@ -44,6 +48,10 @@ pub async fn check_host_and_origin(State(state): State<AppState>, req: Request, 
         let headers = req.headers();
         // An absolute-form request line (`GET http://name/… HTTP/1.1`) names a host too: the
         // first of it and `Host` that is not this machine is refused.
+        // Two Host headers (a loopback one first, another after it) are refused, not read as the first.
+        if headers.get_all(header::HOST).iter().count() > 1 {
+            return ApiError::Forbidden("a request names its Host twice; this coordinator answers one Host, this machine's".into()).into_response();
+        }
         let target = req.uri().authority().map(|a| a.as_str());
         let host = target.filter(|t| !is_loopback_authority(t)).or_else(|| headers.get(header::HOST).and_then(|v| v.to_str().ok())).or(target);
         if !host.is_some_and(is_loopback_authority) {
@@ -105,7 +113,19 @@ mod tests {
         for ok in ["localhost", "localhost:8080", "127.0.0.1:3000", "127.3.4.5", "[::1]:80", "app.localhost:1", "LOCALHOST."] {
             assert!(is_loopback_authority(ok), "{ok}");
         }
-        for bad in ["evil.example", "evil.example:8080", "10.0.0.1:80", "localhost.evil.example", "", "[::2]:80", "127.0.0.1.evil:80"] {
+        for bad in [
+            "evil.example",
+            "evil.example:8080",
+            "10.0.0.1:80",
+            "localhost.evil.example",
+            "",
+            "[::2]:80",
+            "127.0.0.1.evil:80",
+            "[::1]evil.example",
+            "[::1]:",
+            "[::1]:80x",
+            "[::1",
+        ] {
             assert!(!is_loopback_authority(bad), "{bad}");
         }
         assert_eq!(origin_authority("http://127.0.0.1:8080"), Some("127.0.0.1:8080"));

@@ -488,7 +488,12 @@ pub async fn events_stream(
 fn worker_headers(headers: &axum::http::HeaderMap) -> (Option<String>, Option<String>) {
     use experiment::protocol::{BUILD_HEADER, WORKER_HEADER};
     let text = |name: &str| {
-        headers.get(name).and_then(|v| v.to_str().ok()).map(str::trim).filter(|v| !v.is_empty() && v.chars().count() <= 128).map(str::to_string)
+        headers
+            .get(name)
+            .and_then(|v| v.to_str().ok())
+            .map(str::trim)
+            .filter(|v| !v.is_empty() && v.chars().count() <= 128 && experiment::names::is_printable_text(v))
+            .map(str::to_string)
     };
     (text(WORKER_HEADER), text(BUILD_HEADER))
 }
@@ -501,14 +506,13 @@ pub async fn note_worker(State(state): State<AppState>, req: axum::extract::Requ
     let lease = lease_call.then(|| req.uri().path().split('/').nth(3).and_then(|id| id.parse::<i64>().ok())).flatten();
     let resp = next.run(req).await;
     if let Some(name) = name.filter(|_| resp.status().is_success()) {
-        // A name not heard before counts only if the lease was claimed under it (a worker
-        // after the coordinator's restart), not whatever a header says.
-        let known = state.events.workers.knows(&name)
-            || match lease {
-                Some(id) => state.store.lease_worker(LeaseId(id)).await.ok().flatten().is_some_and(|w| w == name),
-                None => false,
-            };
-        if known {
+        // A lease call speaks for the worker the lease was claimed under, and for no other: a
+        // header naming another worker (known or not) changes nothing of that worker's entry.
+        let own = match lease {
+            Some(id) => state.store.lease_worker(LeaseId(id)).await.ok().flatten().is_some_and(|w| w == name),
+            None => false,
+        };
+        if own {
             state.events.workers.contact(&name, None, protocol, build.as_deref(), now_s());
         }
     }
@@ -569,8 +573,11 @@ pub async fn claim_lease(
     if !accepts_worker_protocol(protocol) {
         return Err(ApiError::ProtocolMismatch { worker: protocol, oldest: OLDEST_WORKER_PROTOCOL, current: PROTOCOL_VERSION });
     }
-    if req.worker.trim().is_empty() || req.worker.chars().count() > 128 || req.worker.chars().any(char::is_control) {
-        return Err(ApiError::field("worker", "must be 1 to 128 printable characters"));
+    if req.worker.trim().is_empty() || req.worker.chars().count() > 128 || !experiment::names::is_printable_text(&req.worker) {
+        return Err(ApiError::field(
+            "worker",
+            "must be 1 to 128 printable characters (no control, line-separator, bidirectional or zero-width characters)",
+        ));
     }
     if req.slot > 1023 {
         return Err(ApiError::field("slot", format!("must be 0 to 1023, got {}", req.slot)));

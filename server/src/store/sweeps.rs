@@ -366,6 +366,9 @@ impl Store {
                 (largest + 1..=largest + n).collect()
             }
         };
+        if seeds.contains(&0) {
+            return Err(field("seeds start at 1 (a count n gives seeds 1 to n), got 0".to_string()));
+        }
         if let Some(s) = seeds.iter().find(|&&s| s > MAX_SEED) {
             return Err(field(format!("a seed must be at most {MAX_SEED}, got {s}")));
         }

@@ -125,6 +125,23 @@ fn workers_lists_idle_and_busy_workers_and_status_counts_them() {
     let bad = [("x-lease-token", "wrong"), ("x-waddington-worker", "stranger")];
     assert_eq!(s.post(&format!("/api/leases/{lease}/heartbeat"), &bad, &json!({})).0, 409);
     assert!(s.get("/api/workers", &[]).1["workers"].as_array().unwrap().iter().all(|w| w["name"] != "stranger"));
+    // A lease call on its own lease cannot speak for another (known) worker: idle-a's entry keeps
+    // its build, protocol and last contact (hardening round four).
+    let before = s.get("/api/workers", &[]).1["workers"].as_array().unwrap().iter().find(|w| w["name"] == "idle-a").cloned().unwrap();
+    let forged =
+        [("x-lease-token", token.as_str()), ("x-waddington-worker", "idle-a"), ("x-waddington-build", "6.6.6"), ("x-waddington-protocol", "1")];
+    assert_eq!(s.post(&format!("/api/leases/{lease}/heartbeat"), &forged, &json!({})).0, 200);
+    let after = s.get("/api/workers", &[]).1["workers"].as_array().unwrap().iter().find(|w| w["name"] == "idle-a").cloned().unwrap();
+    assert_eq!((after["build"].clone(), after["protocol"].clone()), (before["build"].clone(), before["protocol"].clone()), "{after}");
+    assert!(after["last_contact_s_ago"].as_f64() >= before["last_contact_s_ago"].as_f64(), "{before} {after}");
+    // Names that would forge log lines or read in another order are refused by name.
+    for name in ["w\u{2028}INFO forged", "\u{202E}kcatta", "a\u{200B}b"] {
+        let (st, v) = s.post("/api/leases", &[], &json!({"worker": name, "slot": 0}));
+        assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("worker")), "{name:?}: {v}");
+        let (st, v) =
+            s.post("/api/sweeps", &[], &json!({"name": name, "curricula": ["C1"], "tactile": ["3d"], "objects": ["O1"], "seeds": 1, "episodes": 1}));
+        assert_eq!((st, v["fields"][0]["field"].as_str()), (422, Some("name")), "{name:?}: {v}");
+    }
 }
 
 #[test]

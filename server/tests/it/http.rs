@@ -951,6 +951,11 @@ fn without_tokens_foreign_hosts_origins_and_cross_site_posts_are_refused() {
     assert_eq!(get("evil.example:8080", ""), 403);
     assert_eq!(get(&addr, "Origin: http://evil.example\r\n"), 403);
     assert_eq!(get(&addr, "Origin: http://localhost:5173\r\n"), 200);
+    // A bracketed loopback address with a foreign name glued on, and a second Host after a
+    // loopback one (hardening round four).
+    assert_eq!(get("[::1]evil.example", ""), 403);
+    assert_eq!(get("[::1]:8080", ""), 200);
+    assert_eq!(get(&addr, "Host: evil.example\r\n"), 403);
     let r = raw(&addr, "GET /api/sweeps HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n");
     assert!(r.contains("\"forbidden\""), "{r}");
     // An absolute-form request line names the host as well as Host does.
