@@ -777,7 +777,12 @@ pub async fn refuse(
 /// characters other than newline and tab shown as U+FFFD (no forged log lines or terminal
 /// escapes in the log or on the trial page).
 async fn end_with_reason(state: &AppState, id: i64, token: &str, req: &FailRequest, how: LeaseEnding) -> ApiResult<Json<LeaseEnd>> {
-    let reason: String = req.reason.chars().take(2000).map(|c| if c.is_control() && c != '\n' && c != '\t' { '\u{FFFD}' } else { c }).collect();
+    let reason: String = req
+        .reason
+        .chars()
+        .take(2000)
+        .map(|c| if !experiment::names::is_printable_char(c) && c != '\n' && c != '\t' { '\u{FFFD}' } else { c })
+        .collect();
     let end = match how {
         LeaseEnding::Refuse => state.store.refuse(LeaseId(id), token, &reason, now_s()).await?,
         _ => state.store.fail(LeaseId(id), token, &reason, now_s()).await?,
