@@ -184,6 +184,27 @@ pub struct LeasedTrial {
     pub attempt: i64,
 }
 
+/// The largest checkpoint header [`checkpoint_episodes_done`] reads (a worker's is < 1 kB).
+pub const MAX_CHECKPOINT_HEADER_BYTES: u64 = 1 << 20;
+
+/// The episodes a checkpoint says it was taken after. A checkpoint is laid out as the worker
+/// writes it (`worker::trial::Checkpoint`): an 8-byte little-endian length, a JSON header of
+/// that length with `episodes_done` among its fields, then the learner's state. The coordinator
+/// reads only this, to refuse a checkpoint uploaded under another episode than its own (a
+/// worker resuming from it would skip or repeat episodes). None when `bytes` is not so laid out.
+pub fn checkpoint_episodes_done(bytes: &[u8]) -> Option<u32> {
+    #[derive(Deserialize)]
+    struct Peek {
+        episodes_done: u32,
+    }
+    let len = u64::from_le_bytes(bytes.get(..8)?.try_into().ok()?);
+    if len > MAX_CHECKPOINT_HEADER_BYTES {
+        return None;
+    }
+    let header = bytes.get(8..8 + len as usize)?;
+    serde_json::from_slice::<Peek>(header).ok().map(|p| p.episodes_done)
+}
+
 /// The trial's latest checkpoint, to resume from.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CheckpointInfo {

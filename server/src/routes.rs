@@ -637,6 +637,17 @@ pub async fn put_checkpoint(
     req: axum::extract::Request,
 ) -> ApiResult<Json<CheckpointReply>> {
     let bytes = lease_then_body(&state, id, &token, req).await?;
+    // A checkpoint stored under another episode than its own would be offered to the next
+    // worker as that episode's, which then skips or repeats episodes and fails the trial.
+    match experiment::protocol::checkpoint_episodes_done(&bytes) {
+        None if !bytes.is_empty() => {
+            return Err(ApiError::field("body", "not a checkpoint: no readable header (an 8-byte length, then JSON with episodes_done)"))
+        }
+        Some(own) if own != q.episode => {
+            return Err(ApiError::field("episode", format!("the checkpoint was taken after episode {own}, not {}", q.episode)));
+        }
+        _ => {}
+    }
     let reply = state.store.put_checkpoint(LeaseId(id), &token, q.episode, &bytes, now_s()).await?;
     if let Some(why) = reply.ignored {
         tracing::warn!(lease = id, episode = q.episode, ?why, "checkpoint not kept");

@@ -359,7 +359,7 @@ fn serve_calls(base: &str, slots: &[Mutex<Slot>], schedule: &Schedule, stop: &At
                     .put(&format!("{base}/api/leases/{id}/checkpoint?episode={episode}"))
                     .header("X-Lease-Token", &token)
                     .header("Content-Type", "application/octet-stream")
-                    .send(&checkpoint[..]);
+                    .send(&laid_out_checkpoint(episode, &checkpoint)[..]);
                 let status = r.map(|r| r.status().as_u16()).unwrap_or(0);
                 tally.checkpoint_ms.lock().unwrap().push(t.elapsed().as_secs_f64() * 1e3);
                 if status == 200 {
@@ -425,4 +425,12 @@ fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64, steady_ro
         tally.expired.load(Ordering::Relaxed),
         acked.saturating_sub(stored)
     );
+}
+
+/// `state` as a checkpoint taken after `episode` episodes is laid out (an 8-byte length, the JSON
+/// header naming its episodes, then the learner's state; `experiment::protocol::checkpoint_episodes_done`),
+/// so the coordinator stores it as it stores a real worker's.
+fn laid_out_checkpoint(episode: u32, state: &[u8]) -> Vec<u8> {
+    let header = format!(r#"{{"format":"waddington-trial-checkpoint/1","episodes_done":{episode}}}"#);
+    [&(header.len() as u64).to_le_bytes()[..], header.as_bytes(), state].concat()
 }

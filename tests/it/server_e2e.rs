@@ -106,7 +106,7 @@ fn expired_trial_resumes_from_checkpoint_and_survives_a_coordinator_restart() {
     assert_eq!(st, 201, "{dead}");
     let (dl, dt) = (dead["lease"]["id"].as_i64().unwrap(), dead["lease"]["token"].as_str().unwrap().to_string());
     assert_eq!(post(&a, format!("{b}/api/leases/{dl}/episodes"), Some(&dt), rows(1..=2)).0, 200);
-    let mut resp = a.put(format!("{b}/api/leases/{dl}/checkpoint?episode=2")).header("x-lease-token", &dt).send(&b"after-two"[..]).unwrap();
+    let mut resp = a.put(format!("{b}/api/leases/{dl}/checkpoint?episode=2")).header("x-lease-token", &dt).send(&checkpoint_after_two()[..]).unwrap();
     assert_eq!(resp.status().as_u16(), 200, "{}", resp.body_mut().read_to_string().unwrap());
     std::thread::sleep(Duration::from_millis(2500));
 
@@ -119,7 +119,7 @@ fn expired_trial_resumes_from_checkpoint_and_survives_a_coordinator_restart() {
     assert_eq!(alive["episodes_stored"], 2);
     let (al, at) = (alive["lease"]["id"].as_i64().unwrap(), alive["lease"]["token"].as_str().unwrap().to_string());
     let mut ck = a.get(format!("{b}/api/leases/{al}/checkpoint")).header("x-lease-token", &at).call().unwrap();
-    assert_eq!(ck.body_mut().read_to_vec().unwrap(), b"after-two");
+    assert_eq!(ck.body_mut().read_to_vec().unwrap(), checkpoint_after_two());
 
     // The silent worker wakes up: every call on its old lease is refused.
     let (st, e) = post(&a, format!("{b}/api/leases/{dl}/heartbeat"), Some(&dt), json!({}));
@@ -235,4 +235,11 @@ fn a_large_wrong_shaped_replay_costs_less_than_twice_its_size_and_a_stale_lease_
     // The issue's bound is 2x; 1.5x also fails if the frames are kept again.
     assert!(raised < 3 * body.len() as u64 / 2, "the upload of {} bytes raised the peak by {raised} bytes", body.len());
     eprintln!("a {} byte wrong-shaped replay raised the coordinator's peak by {raised} bytes", body.len());
+}
+
+/// A checkpoint after two episodes as a worker lays it out (an 8-byte length, the JSON header,
+/// then the learner's state: here a few bytes).
+fn checkpoint_after_two() -> Vec<u8> {
+    let header = br#"{"format":"waddington-trial-checkpoint/1","episodes_done":2}"#;
+    [&(header.len() as u64).to_le_bytes()[..], header, b"after-two"].concat()
 }

@@ -85,6 +85,9 @@ fn resumed_trial_emits_the_same_metrics_as_an_uninterrupted_one() {
     // Through bytes, as the checkpoint travels over HTTP and into SQLite.
     let ck = Checkpoint::from_bytes(&straight.checkpoints[0].to_bytes()).unwrap();
     assert_eq!(ck.episodes_done(), 2);
+    // The coordinator reads the same count from the bytes, through the protocol's reader.
+    let counts: Vec<Option<u32>> = straight.checkpoints.iter().map(|c| experiment::protocol::checkpoint_episodes_done(c.as_bytes())).collect();
+    assert_eq!(counts, [Some(2), Some(4), Some(6)]);
     let resumed = run(&spec, Some(&ck));
     assert_eq!(resumed.metrics.first().map(|m| m.episode), Some(3));
     assert_eq!(resumed.metrics, straight.metrics[2..]);

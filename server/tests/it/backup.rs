@@ -28,7 +28,14 @@ fn sweep_with_rows(s: &TestServer, admin: &[(&str, &str)], worker: &[(&str, &str
     let rows: Vec<Value> = (1..=6).map(|e| episode(e, 10.0 + e as f64, 50.0, 0.5, -100.0 + e as f64)).collect();
     assert_eq!(s.post(&format!("/api/leases/{done}/episodes"), &with_lease(worker, &token), &json!({"episodes": rows})).0, 200);
     assert_eq!(
-        s.send("PUT", &format!("/api/leases/{done}/checkpoint?episode=6"), &with_lease(worker, &token), "application/octet-stream", &[7; 1000]).0,
+        s.send(
+            "PUT",
+            &format!("/api/leases/{done}/checkpoint?episode=6"),
+            &with_lease(worker, &token),
+            "application/octet-stream",
+            &crate::common::checkpoint(6, &[7; 1000])
+        )
+        .0,
         200
     );
     assert_eq!(s.post(&format!("/api/leases/{done}/complete"), &with_lease(worker, &token), &json!({})).0, 200);
@@ -40,7 +47,7 @@ fn sweep_with_rows(s: &TestServer, admin: &[(&str, &str)], worker: &[(&str, &str
         &format!("/api/leases/{running}/checkpoint?episode=3"),
         &with_lease(worker, &token),
         "application/octet-stream",
-        &vec![9; checkpoint_bytes],
+        &crate::common::checkpoint(3, &vec![9; checkpoint_bytes]),
     );
     assert_eq!(st, 200, "{v}");
     id

@@ -84,11 +84,11 @@ fn worker_protocol_runs_a_sweep_to_done_over_http() {
         // The answer was "lost": the worker re-sends with more.
         let (st, r) = s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &eps(1..=6));
         assert_eq!((st, r["inserted"].as_i64(), r["duplicates"].as_i64(), r["episodes_stored"].as_i64()), (200, Some(2), Some(4), Some(6)));
-        let ck =
-            s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=6"), &lease_hdr(&token), "application/octet-stream", b"\x00\x01weights");
+        let weights = common::checkpoint(6, b"\x00\x01weights");
+        let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=6"), &lease_hdr(&token), "application/octet-stream", &weights);
         assert_eq!(ck.0, 200, "{}", ck.1);
         let (st, bytes, ep) = s.get_bytes(&format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token));
-        assert_eq!((st, bytes.as_slice(), ep.as_deref()), (200, &b"\x00\x01weights"[..], Some("6")));
+        assert_eq!((st, bytes.as_slice(), ep.as_deref()), (200, &weights[..], Some("6")));
         let (st, end) = s.post(&format!("/api/leases/{lease}/complete"), &lease_hdr(&token), &json!({}));
         assert_eq!((st, end["trial_state"].as_str()), (200, Some("done")), "{end}");
         // The lease is spent: every further call is a 409 telling the worker to drop it.
@@ -394,8 +394,27 @@ fn bad_worker_calls_are_refused_and_change_nothing() {
     assert_eq!(s.post("/api/leases/abc/episodes", &lease_hdr(&token), &good).1["code"], "bad_request");
     assert_eq!(s.post("/api/leases", &[], &json!({"worker": "", "slot": 0})).1["fields"][0]["field"], "worker");
     assert_eq!(s.post("/api/leases", &[], &json!({"worker": "w", "slot": -1})).1["fields"][0]["field"], "slot");
-    let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=99"), &lease_hdr(&token), "application/octet-stream", b"x");
+    let ck = s.send(
+        "PUT",
+        &format!("/api/leases/{lease}/checkpoint?episode=99"),
+        &lease_hdr(&token),
+        "application/octet-stream",
+        &common::checkpoint(99, b"x"),
+    );
     assert_eq!(ck.1["fields"][0]["field"], "episode");
+    // A checkpoint labelled with another episode than its own, or one with no header, is refused
+    // and never stored (hardening round four: a worker resuming from it failed the trial).
+    let ck = s.send(
+        "PUT",
+        &format!("/api/leases/{lease}/checkpoint?episode=1"),
+        &lease_hdr(&token),
+        "application/octet-stream",
+        &common::checkpoint(2, b"x"),
+    );
+    assert_eq!((ck.0, ck.1["fields"][0]["field"].as_str()), (422, Some("episode")), "{}", ck.1);
+    assert!(ck.1["fields"][0]["message"].as_str().unwrap().contains("taken after episode 2"), "{}", ck.1);
+    let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=1"), &lease_hdr(&token), "application/octet-stream", b"x");
+    assert_eq!((ck.0, ck.1["fields"][0]["field"].as_str()), (422, Some("body")), "{}", ck.1);
     let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token), "application/octet-stream", b"x");
     assert_eq!(ck.0, 400);
     assert_eq!(snapshot(&s), before, "refused worker calls changed the database");
@@ -625,14 +644,14 @@ fn checkpoints_have_their_own_size_limit() {
     let rows: Vec<Value> = (1..=3).map(|e| episode(e, 1.0, 1.0, 1.0, 1.0)).collect();
     assert_eq!(s.post(&format!("/api/leases/{lease}/episodes"), &lease_hdr(&token), &json!({"episodes": rows})).0, 200);
     let path = format!("/api/leases/{lease}/checkpoint?episode=3");
-    let big = vec![7u8; 200 << 10];
+    let big = common::checkpoint(3, &vec![7u8; 200 << 10]);
     let (st, v) = s.send("PUT", &path, &lease_hdr(&token), "application/octet-stream", &big);
-    assert_eq!((st, v["bytes"].as_u64()), (200, Some(200 << 10)), "a checkpoint above the JSON limit is accepted: {v}");
+    assert_eq!((st, v["bytes"].as_u64()), (200, Some(big.len() as u64)), "a checkpoint above the JSON limit is accepted: {v}");
     let too_big = vec![7u8; 300 << 10];
     let (st, v) = s.send("PUT", &path, &lease_hdr(&token), "application/octet-stream", &too_big);
     assert_eq!((st, v["code"].as_str()), (413, Some("payload_too_large")), "{v}");
     let (_, bytes, episode) = s.get_bytes(&format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token));
-    assert_eq!((bytes.len(), episode.as_deref()), (200 << 10, Some("3")), "the refused upload left the stored checkpoint alone");
+    assert_eq!((bytes.len(), episode.as_deref()), (big.len(), Some("3")), "the refused upload left the stored checkpoint alone");
 }
 
 #[test]
@@ -1210,7 +1229,7 @@ fn pruning_deletes_only_done_trials_checkpoints() {
     let id = create_tiny(&s);
     let checkpoint = |lease: i64, token: &str, episode: u32| {
         let path = format!("/api/leases/{lease}/checkpoint?episode={episode}");
-        let (st, v) = s.send("PUT", &path, &lease_hdr(token), "application/octet-stream", &[7u8; 1000]);
+        let (st, v) = s.send("PUT", &path, &lease_hdr(token), "application/octet-stream", &common::checkpoint(episode, &[7u8; 1000]));
         assert_eq!((st, v["stored"].as_bool()), (200, Some(true)), "{v}");
     };
     // One trial runs to the end with a checkpoint; another is running with one.
@@ -1227,12 +1246,16 @@ fn pruning_deletes_only_done_trials_checkpoints() {
     checkpoint(running, &running_token, 1);
 
     let (st, v) = s.post(&format!("/api/sweeps/{id}/prune"), &[], &json!({}));
-    assert_eq!((st, v["checkpoints_deleted"].as_u64(), v["bytes_freed"].as_u64()), (200, Some(1), Some(1000)), "{v}");
+    assert_eq!(
+        (st, v["checkpoints_deleted"].as_u64(), v["bytes_freed"].as_u64()),
+        (200, Some(1), Some(common::checkpoint(6, &[7u8; 1000]).len() as u64)),
+        "{v}"
+    );
     assert_eq!(s.post(&format!("/api/sweeps/{id}/prune"), &[], &json!({})).1["checkpoints_deleted"], 0, "pruning twice deletes nothing more");
     let (_, trial) = s.get(&format!("/api/trials/{}", grant["trial"]["id"]), &[]);
     assert_eq!(trial["checkpoint_episode"], Value::Null, "{trial}");
     let (st, ck, _) = s.get_bytes(&format!("/api/leases/{running}/checkpoint"), &lease_hdr(&running_token));
-    assert_eq!((st, ck.len()), (200, 1000), "the running trial's checkpoint is kept");
+    assert_eq!((st, ck.len()), (200, common::checkpoint(1, &[7u8; 1000]).len()), "the running trial's checkpoint is kept");
     // Cancelled, the running trial keeps its checkpoint too: resume goes on from it.
     assert_eq!(s.post(&format!("/api/sweeps/{id}/cancel"), &[("x-requested-with", "t")], &json!({})).0, 200);
     assert_eq!(s.post(&format!("/api/sweeps/{id}/prune"), &[], &json!({})).1["checkpoints_deleted"], 0, "a cancelled trial's checkpoint is kept");
