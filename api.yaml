@@ -433,6 +433,21 @@ paths:
         `EpisodeMetrics::COLUMNS` (`c_r,c_l,lr_mult,cumulative_reward,…,clip_frac,minibatch_steps`).
         Rows ordered by trial id, then episode. Filters keep the trials that match every one given;
         a filter no trial of the sweep matches is a 422 naming it and the values the sweep has.
+
+        One snapshot: the trials are listed when the request arrives, and each trial's rows are
+        sent up to the last episode it had stored then, so rows stored while the body streams are
+        left out of every trial alike. The body is chunked; it ends with its last (empty) chunk
+        only when every row of that listing was sent. When that cannot be done — the sweep was
+        deleted while it streamed, a read failed, the client took no data for 60 s — the
+        coordinator closes the connection without the last chunk: an incomplete body is a failed
+        download, never a shorter file (clients report it as an error: curl exits 18, ureq and
+        browsers fail the read).
+
+        With `Accept-Encoding: gzip` the body is gzip (`Content-Encoding: gzip`, `Vary:
+        accept-encoding`), about 30 % of the CSV's size; a compressed body cut off is cut off
+        the same way (and its gzip stream lacks its end). `…/trials`, `…/summary`,
+        `…/figures/{name}` and `/api/trials/{id}/episodes` are compressed the same way for a
+        client that asks; the event stream, checkpoints, policies and backups never are.
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
         - {name: trial, in: query, required: false, schema: {type: integer}, description: one trial's rows}
@@ -445,7 +460,11 @@ paths:
       responses:
         '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '200':
-          description: CSV
+          description: CSV, whole only when the chunked body ends with its last chunk (see above)
+          headers:
+            Content-Encoding:
+              description: '`gzip` when the request accepted it (`Accept-Encoding: gzip`); absent otherwise'
+              schema: {type: string, enum: [gzip]}
           content:
             text/csv:
               schema: {type: string}

@@ -182,14 +182,14 @@ pub fn router(state: AppState) -> Router {
         .route("/api/sweeps/{id}/seeds", post(extend_sweep))
         .route("/api/sweeps/{id}/cancel", post(cancel_sweep))
         .route("/api/sweeps/{id}/prune", post(prune_sweep))
-        .route("/api/sweeps/{id}/trials", get(sweep_trials))
-        .route("/api/sweeps/{id}/episodes.csv", get(episodes_csv))
-        .route("/api/sweeps/{id}/summary", get(summary))
+        .route("/api/sweeps/{id}/trials", get(sweep_trials).layer(gzip()))
+        .route("/api/sweeps/{id}/episodes.csv", get(episodes_csv).layer(gzip()))
+        .route("/api/sweeps/{id}/summary", get(summary).layer(gzip()))
         .route("/api/sweeps/{id}/claims", get(sweep_claims))
         .route("/api/sweeps/{id}/claims.md", get(sweep_claims_md))
-        .route("/api/sweeps/{id}/figures/{name}", get(figure))
+        .route("/api/sweeps/{id}/figures/{name}", get(figure).layer(gzip()))
         .route("/api/trials/{id}", get(trial))
-        .route("/api/trials/{id}/episodes", get(trial_episodes))
+        .route("/api/trials/{id}/episodes", get(trial_episodes).layer(gzip()))
         .route("/api/trials/{id}/replays", get(trial_replays))
         .route("/api/trials/{id}/replays/{episode}", get(trial_replay))
         .route("/api/trials/{id}/policy.safetensors", get(trial_policy))
@@ -223,6 +223,16 @@ pub fn router(state: AppState) -> Router {
     catch_panics(app.layer(axum::middleware::from_fn_with_state(state.clone(), guard::check_host_and_origin)))
         .layer(TraceLayer::new_for_http())
         .with_state(state)
+}
+
+/// gzip, for a client that accepts it, on the large text answers: the CSV export (a study's
+/// 29.7 MB as 8.6 MB at this level, in the same 1.5 s; the default level saves another 7 % for
+/// four times the CPU), a sweep's trials and summary, a trial's rows, figures. Not on
+/// the event stream (each event must reach the browser as it happens), checkpoints, policies
+/// and backups (binary, and a backup announces its length). A body cut off stays cut off: the
+/// encoder passes the error on, and the gzip stream is left without its end.
+fn gzip() -> tower_http::compression::CompressionLayer {
+    tower_http::compression::CompressionLayer::new().quality(tower_http::CompressionLevel::Fastest)
 }
 
 /// The longest file name (bytes) of the usual file systems (ext4, XFS, APFS, NTFS: 255).

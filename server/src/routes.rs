@@ -3,7 +3,6 @@
 use std::convert::Infallible;
 use std::time::Duration;
 
-use axum::body::Body;
 use axum::extract::State;
 use axum::http::{header, StatusCode, Uri};
 use axum::response::sse::{Event as SseEvent, KeepAlive, Sse};
@@ -305,17 +304,16 @@ impl CsvQuery {
     }
 }
 
+/// The sweep's rows as CSV, streamed: every row of the trials as listed now, or a body cut off
+/// ([`crate::csv::body`]).
 pub async fn episodes_csv(State(state): State<AppState>, ApiPath(id): ApiPath<i64>, ApiQuery(q): ApiQuery<CsvQuery>) -> ApiResult<Response> {
     let trials = q.select(state.store.trials_of(SweepId(id)).await?)?;
-    let (tx, rx) = tokio::sync::mpsc::channel::<Result<String, std::io::Error>>(4);
-    tokio::spawn(crate::csv::stream(state.store.clone(), state.heavy.clone(), trials, tx));
-    let stream = futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) });
     Ok((
         [
             (header::CONTENT_TYPE, "text/csv; charset=utf-8".to_string()),
             (header::CONTENT_DISPOSITION, format!("attachment; filename=\"sweep-{id}-episodes.csv\"")),
         ],
-        Body::from_stream(stream),
+        crate::csv::body(state.store.clone(), state.heavy.clone(), SweepId(id), trials),
     )
         .into_response())
 }

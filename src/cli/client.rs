@@ -123,9 +123,13 @@ pub enum SweepCommand {
     },
     /// Write a sweep's episodes.csv, summary.json, trials.json, status.json and its figures
     /// (SVG) into a directory; a sweep of several variants gets a folder of figures per variant.
+    /// Each file is written through NAME.partial and renamed once whole: an answer cut off
+    /// (the coordinator stopped, the sweep deleted meanwhile) fails the command and leaves no
+    /// partial file.
     Download {
         id: i64,
-        /// The directory to write into (created if missing; files in it are replaced).
+        /// The directory to write into (created if missing; files in it are replaced once the
+        /// new one is whole).
         #[arg(long)]
         out: PathBuf,
         #[command(flatten)]
@@ -203,8 +207,9 @@ impl Coordinator {
         bail!("{method} {path}: {status} {}", explain(status, &value))
     }
 
-    /// Streams a GET's body into `file`; false when the coordinator has nothing there (404,
-    /// or a sweep with no rows yet).
+    /// Streams a GET's body into `file` (through [`write_whole`]: a body cut off is an error
+    /// and leaves no file); false when the coordinator has nothing there (404, or a sweep with
+    /// no rows yet).
     fn download(&self, path: &str, query: &[(&str, &str)], file: &Path) -> Result<bool> {
         let mut resp = with_auth(self.agent.get(&self.url(path)), self.bearer())
             .query_pairs(query.iter().copied())
@@ -219,10 +224,31 @@ impl Coordinator {
             let text = resp.body_mut().read_to_string().unwrap_or_default();
             bail!("GET {path}: {status} {}", explain(status, &serde_json::from_str(&text).unwrap_or(Value::String(text))));
         }
-        let mut out = std::fs::File::create(file).with_context(|| format!("create {}", file.display()))?;
-        std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), &mut out).with_context(|| format!("write {}", file.display()))?;
+        write_whole(file, |out| {
+            std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), out)
+                .with_context(|| format!("GET {path}: the answer was cut off while writing {}", file.display()))?;
+            Ok(())
+        })?;
         Ok(true)
     }
+}
+
+/// Writes `file` through `FILE.partial`, renamed to FILE only once `write` succeeded: on any
+/// error nothing is left at either name but what FILE was before.
+fn write_whole<T>(file: &Path, write: impl FnOnce(&mut std::fs::File) -> Result<T>) -> Result<T> {
+    let mut partial = file.as_os_str().to_owned();
+    partial.push(".partial");
+    let partial = PathBuf::from(partial);
+    let opened = std::fs::OpenOptions::new().read(true).write(true).create(true).truncate(true).open(&partial);
+    let written = opened.with_context(|| format!("create {}", partial.display())).and_then(|mut out| write(&mut out));
+    let renamed = written.and_then(|value| {
+        std::fs::rename(&partial, file).with_context(|| format!("rename {} to {}", partial.display(), file.display()))?;
+        Ok(value)
+    });
+    if renamed.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    renamed
 }
 
 fn with_auth<B>(r: ureq::RequestBuilder<B>, auth: Option<String>) -> ureq::RequestBuilder<B> {
@@ -481,8 +507,10 @@ fn download(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("create {}", out.display()))?;
     let status = c.call("GET", &format!("/api/sweeps/{id}"), None)?;
     let trials = c.call("GET", &format!("/api/sweeps/{id}/trials"), None)?;
-    std::fs::write(out.join("status.json"), serde_json::to_string_pretty(&status)?)?;
-    std::fs::write(out.join("trials.json"), serde_json::to_string_pretty(&trials)?)?;
+    for (name, value) in [("status.json", &status), ("trials.json", &trials)] {
+        let text = serde_json::to_string_pretty(value)?;
+        write_whole(&out.join(name), |f| f.write_all(text.as_bytes()).with_context(|| format!("write {name}")))?;
+    }
     let mut written = vec!["status.json".to_string(), "trials.json".to_string()];
     let mut skipped = Vec::new();
     let mut files: Vec<(PathBuf, String, Option<&str>)> = vec![
@@ -538,24 +566,11 @@ fn file_name_for(variant: &str) -> String {
 }
 
 /// `waddington backup`: `POST /api/backup` into `FILE.partial`, checked (an SQLite file, every
-/// byte the coordinator announced), synced and renamed to FILE. On any error nothing is left
-/// at either name but what FILE was before.
+/// byte the coordinator announced), synced and renamed to FILE ([`write_whole`]). On any error
+/// nothing is left at either name but what FILE was before.
 pub fn backup(args: BackupArgs) -> Result<()> {
     let c = Coordinator::new(&args.server);
-    let mut partial = args.out.clone().into_os_string();
-    partial.push(".partial");
-    let partial = PathBuf::from(partial);
-    let bytes = match fetch_backup(&c, &partial) {
-        Ok(bytes) => bytes,
-        Err(e) => {
-            let _ = std::fs::remove_file(&partial);
-            return Err(e);
-        }
-    };
-    if let Err(e) = std::fs::rename(&partial, &args.out) {
-        let _ = std::fs::remove_file(&partial);
-        return Err(e).with_context(|| format!("rename {} to {}", partial.display(), args.out.display()));
-    }
+    let bytes = write_whole(&args.out, |out| fetch_backup(&c, out)).with_context(|| format!("back up into {}", args.out.display()))?;
     if args.server.json {
         return print_json(&serde_json::json!({ "out": args.out, "bytes": bytes }));
     }
@@ -563,8 +578,8 @@ pub fn backup(args: BackupArgs) -> Result<()> {
     Ok(())
 }
 
-/// The backup's bytes into `file`; their count.
-fn fetch_backup(c: &Coordinator, file: &Path) -> Result<u64> {
+/// The backup's bytes into `out`; their count.
+fn fetch_backup(c: &Coordinator, out: &mut std::fs::File) -> Result<u64> {
     let path = "/api/backup";
     let mut resp = c.send("POST", &c.url(path), None, &[]).with_context(|| format!("cannot reach the coordinator at {}", c.args.server))?;
     let status = resp.status().as_u16();
@@ -573,15 +588,15 @@ fn fetch_backup(c: &Coordinator, file: &Path) -> Result<u64> {
         bail!("POST {path}: {status} {}", explain(status, &serde_json::from_str(&text).unwrap_or(Value::String(text))));
     }
     let announced = resp.headers().get("content-length").and_then(|v| v.to_str().ok()).and_then(|v| v.parse::<u64>().ok());
-    let mut out = std::fs::File::create(file).with_context(|| format!("create {}", file.display()))?;
-    let bytes = std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), &mut out)
-        .with_context(|| format!("POST {path}: the copy was cut off while writing {}", file.display()))?;
-    out.sync_all().with_context(|| format!("sync {}", file.display()))?;
+    let bytes = std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), out)
+        .with_context(|| format!("POST {path}: the copy was cut off while writing it"))?;
+    out.sync_all().context("sync the copy")?;
     if let Some(n) = announced.filter(|n| *n != bytes) {
         bail!("POST {path}: the coordinator announced {n} bytes and sent {bytes}");
     }
     let mut head = Vec::with_capacity(SQLITE_MAGIC.len());
-    std::io::Read::read_to_end(&mut std::io::Read::take(std::fs::File::open(file)?, SQLITE_MAGIC.len() as u64), &mut head)?;
+    std::io::Seek::rewind(out)?;
+    std::io::Read::read_to_end(&mut std::io::Read::take(&mut *out, SQLITE_MAGIC.len() as u64), &mut head)?;
     if head != SQLITE_MAGIC {
         bail!("POST {path}: the answer is not an SQLite database (it begins {:?})", String::from_utf8_lossy(&head));
     }

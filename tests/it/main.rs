@@ -7,6 +7,7 @@ mod api_contract;
 mod backup;
 mod cli_client;
 mod compose_file;
+mod csv_reads;
 mod dashboard_browser;
 mod dashboard_palette;
 mod demo;

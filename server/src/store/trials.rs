@@ -61,14 +61,19 @@ struct TrialWithSpec {
 }
 
 impl Store {
-    /// The sweep's trials in queue order (404 when the sweep does not exist).
+    /// The sweep's trials in queue order (404 when the sweep does not exist), read in one
+    /// transaction: one snapshot of the sweep, never a sweep deleted between the two reads
+    /// listed as one without trials.
     pub async fn trials_of(&self, sweep: SweepId) -> StoreResult<Vec<TrialRow>> {
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?").bind(sweep).fetch_optional(&self.reads).await?;
+        let mut tx = self.reads.begin().await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM sweeps WHERE id = ?").bind(sweep).fetch_optional(&mut *tx).await?;
         if exists.is_none() {
             return Err(StoreError::NotFound(format!("sweep {sweep}")));
         }
         let sql = format!("SELECT {TRIAL_COLUMNS} FROM trials WHERE sweep_id = ? ORDER BY idx");
-        Ok(sqlx::query_as(&sql).bind(sweep).fetch_all(&self.reads).await?)
+        let trials = sqlx::query_as(&sql).bind(sweep).fetch_all(&mut *tx).await?;
+        tx.commit().await?;
+        Ok(trials)
     }
 
     /// One trial and its spec.
