@@ -8,6 +8,7 @@ mod archive;
 mod backup;
 mod cli_client;
 mod compose_file;
+mod csv_reads;
 mod dashboard_browser;
 mod dashboard_palette;
 mod demo;
