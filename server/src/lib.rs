@@ -21,6 +21,7 @@ pub mod extract;
 pub mod guard;
 pub mod looks;
 pub mod model;
+pub mod planning;
 pub mod reads;
 pub mod routes;
 pub mod store;

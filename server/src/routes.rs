@@ -58,7 +58,7 @@ pub async fn create_sweep(
 ) -> ApiResult<(StatusCode, Json<serde_json::Value>)> {
     crate::extract::refuse_duplicate_keys(text.as_bytes())?;
     let labels = req.labels();
-    let def = req.resolve().map_err(ApiError::Invalid)?;
+    let def = crate::planning::off_runtime(move || req.resolve()).await.map_err(ApiError::Invalid)?;
     let id = state.store.create_labelled_sweep(&def, &labels, now_s()).await?;
     state.events.definition_changed(id);
     // As the store planned the forks: the status reads them back.
@@ -87,9 +87,14 @@ pub async fn validate_sweep(
 ) -> ApiResult<Json<serde_json::Value>> {
     use experiment::sweep::ESTIMATED_SAMPLES_PER_CORE_S;
     crate::extract::refuse_duplicate_keys(text.as_bytes())?;
-    let def = req.resolve().map_err(ApiError::Invalid)?;
-    let trials = def.expand();
-    let forks = def.forks(&trials);
+    let (def, trials, forks) = crate::planning::off_runtime(move || {
+        let def = req.resolve()?;
+        let trials = def.expand();
+        let forks = def.forks(&trials);
+        Ok((def, trials, forks))
+    })
+    .await
+    .map_err(ApiError::Invalid)?;
     // Trials that start from another sweep's: which, or the refusal creating it would give.
     let starts = match def.start_from {
         Some(from) => Some(state.store.plan_start(from, &trials).await?),

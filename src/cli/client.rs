@@ -547,8 +547,8 @@ fn download(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
     for f in figures::Figure::ALL {
         let figure = format!("/api/sweeps/{id}/figures/{}.svg", f.name());
         if variants.len() > 1 {
-            for v in &variants {
-                files.push((Path::new(&file_name_for(v)).join(format!("{}.svg", f.name())), figure.clone(), Some(v)));
+            for (v, folder) in variants.iter().zip(folder_names(&variants)) {
+                files.push((Path::new(&folder).join(format!("{}.svg", f.name())), figure.clone(), Some(v)));
             }
         } else {
             files.push((format!("{}.svg", f.name()).into(), figure, None));
@@ -573,6 +573,16 @@ fn download(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
         writeln!(stdout, "not yet there (no rows to draw or count): {}", skipped.join(", "))?;
     }
     Ok(())
+}
+
+/// Each variant's folder: its name as a folder name ([`file_name_for`]), and where two variants'
+/// names would give the same folder (`link 0.05` and `link_0.05`; or the same but for case, on a
+/// file system that ignores case) each of them gets `~N` after it, N its position among the
+/// sweep's variants, so no variant's figures overwrite another's.
+fn folder_names(variants: &[&str]) -> Vec<String> {
+    let plain: Vec<String> = variants.iter().map(|v| file_name_for(v)).collect();
+    let shared = |name: &String| plain.iter().filter(|o| o.eq_ignore_ascii_case(name)).count() > 1;
+    plain.iter().enumerate().map(|(i, name)| if shared(name) { format!("{name}~{}", i + 1) } else { name.clone() }).collect()
 }
 
 /// A variant's name as a folder name: letters, digits, `-`, `_` and `.` kept, anything else `_`.
@@ -720,4 +730,17 @@ fn import(c: &Coordinator, file: &Path) -> Result<()> {
         v["requeued"],
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn variants_whose_names_give_the_same_folder_get_folders_of_their_own() {
+        assert_eq!(folder_names(&["link 0.05", "link_0.05", "base"]), ["link_0.05~1", "link_0.05~2", "base"]);
+        assert_eq!(folder_names(&["Fast", "fast", "slow"]), ["Fast~1", "fast~2", "slow"]);
+        assert_eq!(folder_names(&["a", "b"]), ["a", "b"]);
+        assert_eq!(folder_names(&["..", "x"]), ["variant-..", "x"]);
+    }
 }

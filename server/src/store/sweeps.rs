@@ -88,6 +88,30 @@ pub(super) fn next_id_query(table: &str) -> String {
     format!("SELECT MAX(COALESCE((SELECT MAX(id) FROM {table}), 0), COALESCE((SELECT max_id FROM retired_ids WHERE tbl = '{table}'), 0)) + 1")
 }
 
+/// A sweep grown by seeds: its new definition, all its trials expanded with their forks, and
+/// where the new trials begin.
+struct Growth {
+    def: SweepDef,
+    trials: Vec<experiment::TrialSpec>,
+    forks: Vec<Option<experiment::fork::Fork>>,
+    first: usize,
+}
+
+/// Expands `after` (the sweep `before` with seeds added) and plans its forks, off the runtime
+/// and before any writer's turn is taken (`crate::planning`).
+async fn plan_growth(before: SweepDef, after: SweepDef) -> StoreResult<Growth> {
+    crate::planning::off_runtime(move || {
+        let first = before.expand().len();
+        let trials = after.expand();
+        if trials.len() as u64 > MAX_TRIALS {
+            return Err(StoreError::field("seeds", format!("the sweep would have {} trials; at most {MAX_TRIALS} are allowed", trials.len())));
+        }
+        let forks = after.forks(&trials);
+        Ok(Growth { def: after, trials, forks, first })
+    })
+    .await
+}
+
 /// `def` with its hypotheses' registration stamped (their SHA-256 and `now`), if it has any
 /// and was not stamped before.
 fn registered(def: &SweepDef, now: f64) -> SweepDef {
@@ -108,9 +132,16 @@ impl Store {
 
     /// A new sweep with its tags and note (checked by the caller: `Labels::validate`).
     pub async fn create_labelled_sweep(&self, def: &SweepDef, labels: &Labels, now: f64) -> StoreResult<SweepId> {
-        let def = &registered(def, now);
-        let trials = def.expand();
-        let forks = def.forks(&trials);
+        // Expanded and planned off the runtime, before the writer's turn is taken (`planning`).
+        let given = def.clone();
+        let (def, trials, forks) = crate::planning::off_runtime(move || {
+            let def = registered(&given, now);
+            let trials = def.expand();
+            let forks = def.forks(&trials);
+            (def, trials, forks)
+        })
+        .await;
+        let def = &def;
         let point_every = (def.episodes / 40).max(1);
         let definition = json_text(def)?;
         let switch_after = serde_json::to_string(&def.switch_after_episodes()).unwrap_or_else(|_| "[]".into());
@@ -336,15 +367,14 @@ impl Store {
     /// creation), its definition lists them, and a finished sweep is open again. Returns the
     /// trials added and the seeds.
     pub async fn extend_sweep(&self, id: SweepId, given: &Seeds, now: f64) -> StoreResult<(u64, Vec<u64>)> {
-        let mut tx = self.begin_immediate().await?;
-        let row: Option<(SweepState, String)> =
-            sqlx::query_as("SELECT state, definition FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
-        let (state, definition) = row.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
+        // Read and checked without the writer's turn, planned off the runtime, then stored in
+        // one transaction that first makes sure the definition is still the one planned from.
+        let (state, definition) = self.definition_text(id).await?;
         if state == SweepState::Cancelled {
             return Err(StoreError::Conflict(format!("sweep {id} is cancelled: resume it before adding seeds")));
         }
-        let mut def: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
-        if def.design.is_some() {
+        let before: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        if before.design.is_some() {
             return Err(StoreError::Conflict(format!(
                 "sweep {id} registers hypotheses: its design adds seeds at its looks, to the cells an open hypothesis needs"
             )));
@@ -357,7 +387,7 @@ impl Store {
             }
             Seeds::List(list) => list.clone(),
             Seeds::Count(n) => {
-                let largest = def.all_seeds().into_iter().max().unwrap_or(0);
+                let largest = before.all_seeds().into_iter().max().unwrap_or(0);
                 if largest.saturating_add(*n) > MAX_SEED {
                     return Err(field(format!(
                         "{n} seeds after the sweep's largest, {largest}, would pass the largest allowed, {MAX_SEED}; give a list of seeds instead"
@@ -372,7 +402,7 @@ impl Store {
         if let Some(s) = seeds.iter().find(|&&s| s > MAX_SEED) {
             return Err(field(format!("a seed must be at most {MAX_SEED}, got {s}")));
         }
-        if let Some(s) = seeds.iter().find(|s| def.all_seeds().contains(s)) {
+        if let Some(s) = seeds.iter().find(|s| before.all_seeds().contains(s)) {
             return Err(field(format!("seed {s} is already in the sweep")));
         }
         let mut unique = seeds.to_vec();
@@ -381,9 +411,18 @@ impl Store {
         if unique.len() != seeds.len() {
             return Err(field("a seed is listed twice".into()));
         }
-        let first = def.expand().len();
-        def.seeds.extend_from_slice(&seeds);
-        let added = self.append_trials(&mut tx, id, &def, first, now).await?;
+        let mut after = before.clone();
+        after.seeds.extend_from_slice(&seeds);
+        let planned = plan_growth(before, after).await?;
+        let mut tx = self.begin_immediate().await?;
+        match self.definition_in(&mut tx, id).await? {
+            (SweepState::Cancelled, _) => return Err(StoreError::Conflict(format!("sweep {id} is cancelled: resume it before adding seeds"))),
+            (_, now_stored) if now_stored != definition => {
+                return Err(StoreError::Conflict(format!("sweep {id} changed while its new trials were planned (seeds added meanwhile); try again")))
+            }
+            _ => {}
+        }
+        let added = self.append_trials(&mut tx, id, planned, now).await?;
         tx.commit().await?;
         Ok((added, seeds))
     }
@@ -392,19 +431,36 @@ impl Store {
     /// still needs) and queues their trials — only if the sweep has exactly `blocks_before`
     /// blocks and is done, so two callers deciding the same look add it once. The trials added.
     pub async fn add_seed_block(&self, id: SweepId, blocks_before: usize, block: SeedBlock, now: f64) -> StoreResult<u64> {
-        let mut tx = self.begin_immediate().await?;
-        let row: Option<(SweepState, String)> =
-            sqlx::query_as("SELECT state, definition FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut *tx).await?;
-        let (state, definition) = row.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))?;
-        let mut def: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
-        if state != SweepState::Done || def.seed_blocks.len() != blocks_before {
+        let (state, definition) = self.definition_text(id).await?;
+        let before: SweepDef = serde_json::from_str(&definition).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        if state != SweepState::Done || before.seed_blocks.len() != blocks_before {
             return Ok(0);
         }
-        let first = def.expand().len();
-        def.seed_blocks.push(block);
-        let added = self.append_trials(&mut tx, id, &def, first, now).await?;
+        let mut after = before.clone();
+        after.seed_blocks.push(block);
+        let planned = plan_growth(before, after).await?;
+        let mut tx = self.begin_immediate().await?;
+        // Another caller added this look's block meanwhile (or the sweep changed): nothing to do.
+        if self.definition_in(&mut tx, id).await? != (SweepState::Done, definition) {
+            return Ok(0);
+        }
+        let added = self.append_trials(&mut tx, id, planned, now).await?;
         tx.commit().await?;
         Ok(added)
+    }
+
+    /// A sweep's state and its stored definition's text, read without the writer's turn.
+    async fn definition_text(&self, id: SweepId) -> StoreResult<(SweepState, String)> {
+        let row: Option<(SweepState, String)> =
+            sqlx::query_as("SELECT state, definition FROM sweeps WHERE id = ?").bind(id).fetch_optional(&self.pool).await?;
+        row.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))
+    }
+
+    /// The same, inside a write transaction.
+    async fn definition_in(&self, tx: &mut WriteTx, id: SweepId) -> StoreResult<(SweepState, String)> {
+        let row: Option<(SweepState, String)> =
+            sqlx::query_as("SELECT state, definition FROM sweeps WHERE id = ?").bind(id).fetch_optional(&mut **tx).await?;
+        row.ok_or_else(|| StoreError::NotFound(format!("sweep {id}")))
     }
 
     /// A sweep's state and its stored definition.
@@ -425,14 +481,10 @@ impl Store {
         Ok(ids.into_iter().map(SweepId).collect())
     }
 
-    /// Stores `def` (grown from `first` trials) as the sweep's definition, inserts its trials
-    /// from index `first` with their forks, and opens the sweep again if it had ended.
-    async fn append_trials(&self, tx: &mut WriteTx, id: SweepId, def: &SweepDef, first: usize, now: f64) -> StoreResult<u64> {
-        let trials = def.expand();
-        if trials.len() as u64 > MAX_TRIALS {
-            return Err(StoreError::field("seeds", format!("the sweep would have {} trials; at most {MAX_TRIALS} are allowed", trials.len())));
-        }
-        let forks = def.forks(&trials);
+    /// Stores the planned definition as the sweep's, inserts its trials from index `first` with
+    /// their forks, and opens the sweep again if it had ended.
+    async fn append_trials(&self, tx: &mut WriteTx, id: SweepId, planned: Growth, now: f64) -> StoreResult<u64> {
+        let Growth { def, trials, forks, first } = planned;
         insert_trials(tx, id, &trials, &forks, first, now).await?;
         if let Some(from) = def.start_from {
             self.start_trials(tx, id, from, &trials, first, now).await?;
@@ -442,7 +494,7 @@ impl Store {
                  state = CASE WHEN state IN (?, ?) THEN ? ELSE state END
              WHERE id = ?",
         )
-        .bind(json_text(def)?)
+        .bind(json_text(&def)?)
         .bind(trials.len() as i64)
         .bind(SweepState::Done)
         .bind(SweepState::Failed)

@@ -1468,3 +1468,59 @@ fn careless_clients_get_small_answers_and_cannot_mislabel_or_misfile_data() {
     assert_eq!((st, fields(&v)), (422, vec!["seeds".to_string()]), "{v}");
     assert!(v["message"].as_str().unwrap().contains("give a list of seeds"), "{v}");
 }
+
+/// 16 custom curricula of 16 phases × 625 seeds: 10,000 trials from 12 kB of JSON.
+fn heaviest_definition() -> Value {
+    let curricula: Vec<Value> = (1..=16)
+        .map(|k| {
+            let phases: Vec<Value> = (0..16).map(|p| json!({"c_l": 0.49, "c_r": ((k + p) % 3) as f64 * 0.25, "episodes": 1})).collect();
+            json!({"id": format!("K{k}"), "phases": phases})
+        })
+        .collect();
+    json!({"name": "heavy", "curricula": curricula, "tactile": ["3d"], "objects": ["O1"], "seeds": 625, "episodes": 16, "steps_per_episode": 10})
+}
+
+/// Round four: expanding and planning 10,000 trials took about a second of CPU (4–7 s on the
+/// machine of the probe) on the async runtime, and two such validations at once held both its
+/// threads, so a health check (and every heartbeat and row upload) waited for them. They run
+/// off the runtime now, one at a time. The check is relative, within one run: the health check
+/// sent while both are being planned is answered in well under a quarter of the time one
+/// validation takes (before the mend it waited for most of it).
+#[test]
+fn heavy_validations_leave_the_runtime_free() {
+    use std::time::Instant;
+    let s = TestServer::start();
+    let body = serde_json::to_vec(&heaviest_definition()).unwrap();
+    assert!(body.len() < 16 << 10, "{} bytes", body.len());
+    let validations: Vec<_> = (0..2)
+        .map(|_| {
+            let (base, body) = (s.base.clone(), body.clone());
+            std::thread::spawn(move || {
+                let agent = ureq::Agent::new_with_config(
+                    ureq::Agent::config_builder().http_status_as_error(false).timeout_global(Some(Duration::from_secs(120))).build(),
+                );
+                let sent = Instant::now();
+                let mut r = agent.post(format!("{base}/api/sweeps/validate")).header("content-type", "application/json").send(&body[..]).unwrap();
+                let took = sent.elapsed();
+                let v: Value = r.body_mut().with_config().limit(1 << 30).read_json().unwrap();
+                (r.status().as_u16(), v["trials"].as_u64(), took)
+            })
+        })
+        .collect();
+    // Both requests are in (their bodies are small) and being planned.
+    std::thread::sleep(Duration::from_millis(100));
+    let sent = Instant::now();
+    let (st, _) = s.get("/healthz", &[]);
+    let health = sent.elapsed();
+    assert_eq!(st, 200);
+    let taken: Vec<Duration> = validations
+        .into_iter()
+        .map(|v| {
+            let (st, trials, took) = v.join().unwrap();
+            assert_eq!((st, trials), (200, Some(10_000)));
+            took
+        })
+        .collect();
+    let fastest = taken.iter().min().unwrap();
+    assert!(health * 4 < *fastest, "the health check took {health:?} while validations took {taken:?}: it waited for them");
+}
