@@ -710,11 +710,12 @@ fn export(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
 /// `waddington sweep import`: the file as `POST /api/sweeps/import`'s body.
 fn import(c: &Coordinator, file: &Path) -> Result<()> {
     let path = "/api/sweeps/import";
-    let body = std::fs::read(file).with_context(|| format!("read {}", file.display()))?;
+    // Streamed from the file, never held whole: an archive may be gigabytes.
+    let mut body = std::fs::File::open(file).with_context(|| format!("read {}", file.display()))?;
     let resp = with_auth(c.agent.post(&c.url(path)), c.bearer())
         .header("Content-Type", "application/gzip")
         .header("X-Requested-With", "waddington-cli")
-        .send(&body[..]);
+        .send(ureq::SendBody::from_reader(&mut body));
     let v = c.answer("POST", path, resp)?;
     if c.args.json {
         return print_json(&v);
