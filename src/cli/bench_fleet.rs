@@ -58,9 +58,15 @@ pub struct BenchFleetArgs {
     /// Client threads serving the slots' calls.
     #[arg(long, default_value_t = 64)]
     pub threads: usize,
-    /// Database file (default: a fresh file in the temp directory, removed afterwards).
+    /// Database file (default: a fresh file in the temp directory, removed afterwards). Give a
+    /// copy of a study's to measure `--backups` on a database of that size.
     #[arg(long)]
     pub db: Option<PathBuf>,
+    /// Take backups (`POST /api/backup`, read to the end) one after another from the run's first
+    /// quarter to its end, and report the heartbeats sent while one was being made or sent
+    /// apart from the others.
+    #[arg(long)]
+    pub backups: bool,
 }
 
 /// One slot's lease and progress.
@@ -86,7 +92,10 @@ enum Call {
 
 #[derive(Default)]
 struct Tally {
-    heartbeat_ms: Mutex<Vec<f64>>,
+    /// When each heartbeat was sent, and how long it took.
+    heartbeats: Mutex<Vec<(Instant, f64)>>,
+    /// When each backup began and ended.
+    backups: Mutex<Vec<(Instant, Instant)>>,
     batch_ms: Mutex<Vec<f64>>,
     checkpoint_ms: Mutex<Vec<f64>>,
     /// How late the client pool started each call (ms after it was due).
@@ -215,6 +224,10 @@ fn fleet(args: &BenchFleetArgs, db: &std::path::Path) -> anyhow::Result<()> {
     let run = Duration::from_secs(args.seconds);
     thread::sleep(run / 4);
     let (steady_from, acked_before) = (Instant::now(), tally.rows_acked.load(Ordering::Relaxed));
+    let backups = args.backups.then(|| {
+        let (base, stop, tally) = (base.clone(), stop.clone(), tally.clone());
+        thread::spawn(move || back_up_until(&base, &stop, &tally))
+    });
     thread::sleep(run - run / 4);
     let steady_rows_per_s = (tally.rows_acked.load(Ordering::Relaxed) - acked_before) as f64 / steady_from.elapsed().as_secs_f64().max(1e-9);
     stop.store(true, Ordering::Relaxed);
@@ -228,6 +241,9 @@ fn fleet(args: &BenchFleetArgs, db: &std::path::Path) -> anyhow::Result<()> {
         .sum();
     schedule.wake.notify_all();
     for h in pool {
+        let _ = h.join();
+    }
+    if let Some(h) = backups {
         let _ = h.join();
     }
 
@@ -322,7 +338,7 @@ fn serve_calls(base: &str, slots: &[Mutex<Slot>], schedule: &Schedule, stop: &At
             Call::Heartbeat => {
                 let r = http.post(&format!("{base}/api/leases/{id}/heartbeat")).header("X-Lease-Token", &token).send_json(json!({}));
                 let status = r.map(|r| r.status().as_u16()).unwrap_or(0);
-                tally.heartbeat_ms.lock().unwrap().push(t.elapsed().as_secs_f64() * 1e3);
+                tally.heartbeats.lock().unwrap().push((t, t.elapsed().as_secs_f64() * 1e3));
                 schedule.push(due + timing.heartbeat, i, Call::Heartbeat);
                 status
             }
@@ -381,6 +397,27 @@ fn serve_calls(base: &str, slots: &[Mutex<Slot>], schedule: &Schedule, stop: &At
     }
 }
 
+/// Backups one after another until `stop`; each one's start and end in the tally.
+fn back_up_until(base: &str, stop: &AtomicBool, tally: &Tally) {
+    let http = agent();
+    while !stop.load(Ordering::Relaxed) {
+        let began = Instant::now();
+        let copied = http
+            .post(&format!("{base}/api/backup"))
+            .header("Content-Type", "application/json")
+            .send(&b"{}"[..])
+            .ok()
+            .filter(|r| r.status() == 200)
+            .and_then(|mut r| std::io::copy(&mut r.body_mut().with_config().limit(u64::MAX).reader(), &mut std::io::sink()).ok());
+        if copied.is_none() {
+            tally.errors.fetch_add(1, Ordering::Relaxed);
+            thread::sleep(Duration::from_millis(100));
+            continue;
+        }
+        tally.backups.lock().unwrap().push((began, Instant::now()));
+    }
+}
+
 fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64, steady_rows_per_s: f64) {
     let sorted = |m: &Mutex<Vec<f64>>| {
         let mut v = m.lock().unwrap().clone();
@@ -388,7 +425,16 @@ fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64, steady_ro
         v
     };
     let pct = |v: &[f64], p: f64| if v.is_empty() { f64::NAN } else { v[((v.len() - 1) as f64 * p).round() as usize] };
-    let (hb, batch, ck, lag) = (sorted(&tally.heartbeat_ms), sorted(&tally.batch_ms), sorted(&tally.checkpoint_ms), sorted(&tally.lag_ms));
+    let heartbeats = tally.heartbeats.lock().unwrap().clone();
+    let backups = tally.backups.lock().unwrap().clone();
+    let during = |at: Instant| backups.iter().any(|(from, to)| (*from..*to).contains(&at));
+    let ms_sorted = |keep: &dyn Fn(Instant) -> bool| {
+        let mut v: Vec<f64> = heartbeats.iter().filter(|(at, _)| keep(*at)).map(|(_, ms)| *ms).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    let hb = ms_sorted(&|_| true);
+    let (batch, ck, lag) = (sorted(&tally.batch_ms), sorted(&tally.checkpoint_ms), sorted(&tally.lag_ms));
     let acked = tally.rows_acked.load(Ordering::Relaxed);
     let wanted = args.slots as f64 * args.episodes_per_s;
     println!(
@@ -416,6 +462,25 @@ fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64, steady_ro
         pct(&lag, 0.99),
         pct(&lag, 1.0)
     );
+    if args.backups {
+        // Outside: from the first backup's start on, so both sets share the run's steady part.
+        let first = backups.first().map(|b| b.0);
+        let (inside, outside) = (ms_sorted(&|at| during(at)), ms_sorted(&|at| !during(at) && first.is_some_and(|f| at >= f)));
+        let mut took: Vec<f64> = backups.iter().map(|(from, to)| (*to - *from).as_secs_f64() * 1e3).collect();
+        took.sort_by(f64::total_cmp);
+        println!(
+            "backups={} backup_p50_ms={:.0} backup_max_ms={:.0}; heartbeats during a backup={} p99_ms={:.1} max_ms={:.1}; outside={} p99_ms={:.1} max_ms={:.1}",
+            took.len(),
+            pct(&took, 0.5),
+            pct(&took, 1.0),
+            inside.len(),
+            pct(&inside, 0.99),
+            pct(&inside, 1.0),
+            outside.len(),
+            pct(&outside, 0.99),
+            pct(&outside, 1.0)
+        );
+    }
     println!(
         "slots={} rows_per_s={:.0} heartbeat_p99_ms={:.1} heartbeat_max_ms={:.1} expired={} lost={}",
         args.slots,
