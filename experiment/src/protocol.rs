@@ -184,6 +184,12 @@ pub struct LeasedTrial {
     pub attempt: i64,
 }
 
+/// A checkpoint's bytes: the 8-byte little-endian length of `header` (JSON), `header`, then the
+/// learner's `state` — the layout [`checkpoint_episodes_done`] reads.
+pub fn lay_out_checkpoint(header: &[u8], state: &[u8]) -> Vec<u8> {
+    [&(header.len() as u64).to_le_bytes()[..], header, state].concat()
+}
+
 /// The largest checkpoint header [`checkpoint_episodes_done`] reads (a worker's is < 1 kB).
 pub const MAX_CHECKPOINT_HEADER_BYTES: u64 = 1 << 20;
 

@@ -497,5 +497,5 @@ fn report(args: &BenchFleetArgs, tally: &Tally, stored: u64, due: u64, steady_ro
 /// so the coordinator stores it as it stores a real worker's.
 fn laid_out_checkpoint(episode: u32, state: &[u8]) -> Vec<u8> {
     let header = format!(r#"{{"format":"waddington-trial-checkpoint/1","episodes_done":{episode}}}"#);
-    [&(header.len() as u64).to_le_bytes()[..], header.as_bytes(), state].concat()
+    experiment::protocol::lay_out_checkpoint(header.as_bytes(), state)
 }

@@ -657,14 +657,11 @@ pub fn workers(server: ServerArgs) -> Result<()> {
     Ok(())
 }
 
-/// `waddington sweep export`: `GET /api/sweeps/{id}/archive` into `FILE.partial`, checked (as
-/// many bytes as announced, gzip), then renamed to `out`.
+/// `waddington sweep export`: `GET /api/sweeps/{id}/archive` into `out` through [`write_whole`],
+/// checked (as many bytes as announced, gzip).
 fn export(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
     let path = format!("/api/sweeps/{id}/archive");
-    let mut partial = out.as_os_str().to_owned();
-    partial.push(".partial");
-    let partial = PathBuf::from(partial);
-    let fetched = (|| -> Result<(u64, String)> {
+    let (bytes, sha256) = write_whole(out, |file| {
         let mut resp =
             with_auth(c.agent.get(&c.url(&path)), c.bearer()).call().with_context(|| format!("cannot reach the coordinator at {}", c.args.server))?;
         let status = resp.status().as_u16();
@@ -675,31 +672,20 @@ fn export(c: &Coordinator, id: i64, out: &Path) -> Result<()> {
         let header = |name: &str| resp.headers().get(name).and_then(|v| v.to_str().ok()).map(str::to_string);
         let announced = header("content-length").and_then(|v| v.parse::<u64>().ok());
         let sha256 = header("x-waddington-archive-sha256").unwrap_or_default();
-        let mut file = std::fs::File::create(&partial).with_context(|| format!("create {}", partial.display()))?;
-        let bytes = std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), &mut file)
-            .with_context(|| format!("GET {path}: the archive was cut off while writing {}", partial.display()))?;
-        file.sync_all().with_context(|| format!("sync {}", partial.display()))?;
+        let bytes = std::io::copy(&mut resp.body_mut().with_config().limit(u64::MAX).reader(), file)
+            .with_context(|| format!("GET {path}: the archive was cut off while writing {}", out.display()))?;
+        file.sync_all().with_context(|| format!("sync {}", out.display()))?;
         if let Some(n) = announced.filter(|n| *n != bytes) {
             bail!("GET {path}: the coordinator announced {n} bytes and sent {bytes}");
         }
         let mut head = [0u8; 2];
-        std::io::Read::read_exact(&mut std::fs::File::open(&partial)?, &mut head).context("the archive is empty")?;
+        std::io::Seek::rewind(file)?;
+        std::io::Read::read_exact(file, &mut head).context("the archive is empty")?;
         if head != [0x1f, 0x8b] {
             bail!("GET {path}: the answer is not gzip");
         }
         Ok((bytes, sha256))
-    })();
-    let (bytes, sha256) = match fetched {
-        Ok(f) => f,
-        Err(e) => {
-            let _ = std::fs::remove_file(&partial);
-            return Err(e);
-        }
-    };
-    if let Err(e) = std::fs::rename(&partial, out) {
-        let _ = std::fs::remove_file(&partial);
-        return Err(e).with_context(|| format!("rename {} to {}", partial.display(), out.display()));
-    }
+    })?;
     if c.args.json {
         return print_json(&serde_json::json!({ "out": out, "bytes": bytes, "sha256": sha256 }));
     }

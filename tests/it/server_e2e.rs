@@ -241,5 +241,5 @@ fn a_large_wrong_shaped_replay_costs_less_than_twice_its_size_and_a_stale_lease_
 /// then the learner's state: here a few bytes).
 fn checkpoint_after_two() -> Vec<u8> {
     let header = br#"{"format":"waddington-trial-checkpoint/1","episodes_done":2}"#;
-    [&(header.len() as u64).to_le_bytes()[..], header, b"after-two"].concat()
+    experiment::protocol::lay_out_checkpoint(header, b"after-two")
 }

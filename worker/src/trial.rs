@@ -172,11 +172,7 @@ pub struct Checkpoint {
 impl Checkpoint {
     fn new(header: Header, agent_state: &[u8]) -> Self {
         let json = serde_json::to_vec(&header).expect("header serialises");
-        let mut bytes = Vec::with_capacity(8 + json.len() + agent_state.len());
-        bytes.extend_from_slice(&(json.len() as u64).to_le_bytes());
-        bytes.extend_from_slice(&json);
-        bytes.extend_from_slice(agent_state);
-        Checkpoint { header, bytes }
+        Checkpoint { header, bytes: experiment::protocol::lay_out_checkpoint(&json, agent_state) }
     }
 
     /// Episodes 1..=k are done; resuming emits k+1.. exactly as an uninterrupted run would.

@@ -146,10 +146,7 @@ pub fn episode(n: u32, lift_mm: f64, success: f64, rotations: f64, reward: f64) 
 /// episodes it was taken after, then the learner's state: here `payload`).
 pub fn checkpoint(episodes_done: u32, payload: &[u8]) -> Vec<u8> {
     let header = format!(r#"{{"format":"waddington-trial-checkpoint/1","episodes_done":{episodes_done}}}"#);
-    let mut out = (header.len() as u64).to_le_bytes().to_vec();
-    out.extend_from_slice(header.as_bytes());
-    out.extend_from_slice(payload);
-    out
+    experiment::protocol::lay_out_checkpoint(header.as_bytes(), payload)
 }
 
 pub const TINY: &str = r#"{"name": "tiny", "curricula": ["C1", "C3"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 2, "episodes": 6, "steps_per_episode": 50, "lr_schedule": "piecewise"}"#;

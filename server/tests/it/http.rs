@@ -394,26 +394,17 @@ fn bad_worker_calls_are_refused_and_change_nothing() {
     assert_eq!(s.post("/api/leases/abc/episodes", &lease_hdr(&token), &good).1["code"], "bad_request");
     assert_eq!(s.post("/api/leases", &[], &json!({"worker": "", "slot": 0})).1["fields"][0]["field"], "worker");
     assert_eq!(s.post("/api/leases", &[], &json!({"worker": "w", "slot": -1})).1["fields"][0]["field"], "slot");
-    let ck = s.send(
-        "PUT",
-        &format!("/api/leases/{lease}/checkpoint?episode=99"),
-        &lease_hdr(&token),
-        "application/octet-stream",
-        &common::checkpoint(99, b"x"),
-    );
+    let put_checkpoint = |episode: u32, body: &[u8]| {
+        s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode={episode}"), &lease_hdr(&token), "application/octet-stream", body)
+    };
+    let ck = put_checkpoint(99, &common::checkpoint(99, b"x"));
     assert_eq!(ck.1["fields"][0]["field"], "episode");
     // A checkpoint labelled with another episode than its own, or one with no header, is refused
     // and never stored (hardening round four: a worker resuming from it failed the trial).
-    let ck = s.send(
-        "PUT",
-        &format!("/api/leases/{lease}/checkpoint?episode=1"),
-        &lease_hdr(&token),
-        "application/octet-stream",
-        &common::checkpoint(2, b"x"),
-    );
+    let ck = put_checkpoint(1, &common::checkpoint(2, b"x"));
     assert_eq!((ck.0, ck.1["fields"][0]["field"].as_str()), (422, Some("episode")), "{}", ck.1);
     assert!(ck.1["fields"][0]["message"].as_str().unwrap().contains("taken after episode 2"), "{}", ck.1);
-    let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint?episode=1"), &lease_hdr(&token), "application/octet-stream", b"x");
+    let ck = put_checkpoint(1, b"x");
     assert_eq!((ck.0, ck.1["fields"][0]["field"].as_str()), (422, Some("body")), "{}", ck.1);
     let ck = s.send("PUT", &format!("/api/leases/{lease}/checkpoint"), &lease_hdr(&token), "application/octet-stream", b"x");
     assert_eq!(ck.0, 400);
