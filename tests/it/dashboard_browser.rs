@@ -77,7 +77,7 @@ fn browser_tools() -> (PathBuf, PathBuf) {
     if !browser_dir.join("node_modules/playwright-core/package.json").exists() {
         missing.push("playwright-core in tests/browser/node_modules (npm ci --prefix tests/browser)".to_string());
     }
-    assert!(missing.is_empty(), "the dashboard browser test cannot run; missing: {}", missing.join("; "));
+    assert!(missing.is_empty(), "the dashboard browser test cannot run; missing: {} (`cargo xtask test` installs them all)", missing.join("; "));
     (chromium, browser_dir)
 }
 
