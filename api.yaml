@@ -45,9 +45,17 @@ info:
       `max_attempts` (default 3) failed attempts the trial is failed with the reason.
 servers:
   - url: http://127.0.0.1:8080
+tags:
+  - {name: sweeps, description: 'Create, watch, change, extend, cancel, export and import sweeps'}
+  - {name: results, description: 'What a sweep found: episode rows as CSV, the summary, the claims, figures'}
+  - {name: trials, description: 'One trial: its spec, rows, replays and policy'}
+  - {name: leases, description: 'The worker protocol (the worker token)'}
+  - {name: service, description: 'Health, vocabulary, workers, live events, backup'}
 paths:
   /healthz:
     get:
+      operationId: health
+      tags: [service]
       summary: Liveness and database check.
       responses:
         '200':
@@ -67,6 +75,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/vocabulary:
     get:
+      operationId: get_vocabulary
+      tags: [service]
       summary: The study's names, colours and presets, as the dashboard and the figures show them.
       description: |
         The curricula C1–C5, tactile modes, objects and learning-rate schedules with their
@@ -85,6 +95,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps:
     get:
+      operationId: list_sweeps
+      tags: [sweeps]
       summary: Every sweep, newest first, with its status; optionally only those in one state and/or with one tag.
       parameters:
         - {name: state, in: query, required: false, schema: {type: string, enum: [queued, running, done, failed, cancelled]}, description: 'only sweeps in this state (another value: 422 naming state)'}
@@ -107,6 +119,8 @@ paths:
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
     post:
+      operationId: create_sweep
+      tags: [sweeps]
       summary: Create a sweep from a definition; expands it into trials.
       security: [{admin: []}]
       requestBody:
@@ -142,6 +156,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/import:
     post:
+      operationId: import_sweep
+      tags: [sweeps]
       summary: Store an archive (`GET /api/sweeps/{id}/archive`) as a new sweep (`waddington sweep import`).
       description: |
         The body is the archive's bytes. It is spooled to a temporary file beside the database (at
@@ -201,6 +217,8 @@ paths:
         '500': {$ref: '#/components/responses/Error'}
   /api/sweeps/validate:
     post:
+      operationId: validate_sweep
+      tags: [sweeps]
       summary: Check a sweep definition and report what it would cost, storing nothing.
       description: |
         The same checks and errors as creating it (400 for malformed JSON or repeated keys, 422
@@ -288,6 +306,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}:
     get:
+      operationId: get_sweep
+      tags: [sweeps]
       summary: One sweep's status.
       parameters: [{$ref: '#/components/parameters/SweepId'}]
       responses:
@@ -303,6 +323,8 @@ paths:
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
     patch:
+      operationId: update_sweep
+      tags: [sweeps]
       summary: Set a sweep's tags and/or note (a field left out stays as it is).
       description: Tags replace the old ones. Without an admin token set, the call needs an `X-Requested-With` header (403 otherwise), as cancel does. A refused body changes nothing.
       security: [{admin: []}]
@@ -328,6 +350,8 @@ paths:
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
     delete:
+      operationId: delete_sweep
+      tags: [sweeps]
       summary: Delete a sweep that is done, failed or cancelled, with its trials, rows, checkpoints and replays.
       description: An open sweep (queued or running) answers 409; cancel it first. Without an admin token set, the call needs an `X-Requested-With` header (403 otherwise), as cancel does. SQLite reuses the freed pages.
       security: [{admin: []}]
@@ -353,6 +377,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/resume:
     post:
+      operationId: resume_sweep
+      tags: [sweeps]
       summary: Requeue a sweep's cancelled and failed trials (attempts reset; each resumes from its latest checkpoint).
       description: The sweep is open again. 409 when it has no cancelled or failed trial. A trial a worker refused stays refused by that worker.
       security: [{admin: []}]
@@ -377,6 +403,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/cancel:
     post:
+      operationId: cancel_sweep
+      tags: [sweeps]
       summary: Cancel a sweep. Queued and running trials become cancelled; their leases stop being current.
       security: [{admin: []}]
       parameters: [{$ref: '#/components/parameters/SweepId'}]
@@ -395,6 +423,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/seeds:
     post:
+      operationId: add_seeds
+      tags: [sweeps]
       summary: Add seeds to a sweep that is not cancelled; their trials join its queue (forks planned among them as at creation).
       description: '`seeds` is a list of new seeds, or a count of seeds after the sweep''s largest. A seed already in the sweep, a repeated seed, or a sweep past 10,000 trials is a 422 naming `seeds`; a cancelled sweep answers 409 (resume it first), as does a sweep that registers hypotheses (its looks add its seeds). A finished sweep is open again.'
       security: [{admin: []}]
@@ -436,6 +466,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/prune:
     post:
+      operationId: prune_sweep
+      tags: [sweeps]
       summary: Delete the checkpoints of the sweep's done trials.
       description: |
         A done trial is never resumed, and its final policy is kept with its last replay, so
@@ -465,6 +497,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/trials:
     get:
+      operationId: list_trials
+      tags: [sweeps]
       summary: The sweep's trials with factors, state, attempts, worker, last episode, latest metrics.
       parameters: [{$ref: '#/components/parameters/SweepId'}]
       responses:
@@ -486,6 +520,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/episodes.csv:
     get:
+      operationId: get_episodes_csv
+      tags: [results]
       summary: Every stored episode row of the sweep with its trial's factors (streamed CSV).
       description: |
         Header: `trial_id,curriculum,tactile,object,seed,episode,lr_schedule,variant,` then the rest of
@@ -535,6 +571,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/summary:
     get:
+      operationId: get_summary
+      tags: [results]
       summary: Waddington trajectories (specification §6), final per-trial points and tests of curriculum.
       description: |
         For each object × tactile × curriculum × lr schedule group, at checkpoint episodes
@@ -568,6 +606,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/claims:
     get:
+      operationId: get_claims
+      tags: [results]
       summary: The registered hypotheses' claims, computed from the finished trials' rows (docs/statistics.md).
       description: |
         Per hypothesis: the verdict (holds, opposite, equivalent, not_equivalent, futile,
@@ -594,6 +634,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/claims.md:
     get:
+      operationId: get_claims_markdown
+      tags: [results]
       summary: The same claims as a Markdown table, one row per hypothesis.
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
@@ -613,6 +655,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/archive:
     get:
+      operationId: export_sweep
+      tags: [sweeps]
       summary: The whole sweep as one portable file, for `POST /api/sweeps/import` on another coordinator (`waddington sweep export`).
       description: |
         Everything stored for the sweep: its definition (with its hypotheses' registration),
@@ -635,7 +679,7 @@ paths:
             X-Waddington-Archive-SHA256: {schema: {type: string}, description: the SHA-256 its end line records}
           content:
             application/gzip:
-              schema: {type: string, contentEncoding: binary}
+              schema: {type: string, format: binary}
         '400': {$ref: '#/components/responses/Error'}
         '401': {$ref: '#/components/responses/Error', description: 'with a read token set (WADDINGTON_READ_TOKEN): no read or admin token as bearer or waddington_read cookie'}
         '403': {$ref: '#/components/responses/Error'}
@@ -644,6 +688,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/sweeps/{id}/figures/{name}:
     get:
+      operationId: get_figure
+      tags: [results]
       summary: One of the paper's figures, the hold-vs-juggle plane, or the reliable aggregates, as SVG. `name` is `waddington.svg`, `joint.svg`, `reward-boxplots.svg`, `violins.svg`, `scheduler.svg`, `hold.svg` (final lift success vs grasp per trial; 409 until some final has a measured grasp) or `reliable.svg` (interquartile mean of final lift success and rotations per curriculum with 95 % bootstrap intervals; 409 until a trial has finished).
       parameters:
         - {$ref: '#/components/parameters/SweepId'}
@@ -662,7 +708,7 @@ paths:
           description: SVG
           content:
             image/svg+xml:
-              schema: {type: string}
+              schema: {type: string, format: binary, description: an SVG document (UTF-8)}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
         '422': {$ref: '#/components/responses/Error'}
@@ -672,6 +718,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/trials/{id}:
     get:
+      operationId: get_trial
+      tags: [trials]
       summary: One trial, with its full spec.
       parameters: [{$ref: '#/components/parameters/TrialId'}]
       responses:
@@ -707,6 +755,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/trials/{id}/episodes:
     get:
+      operationId: get_trial_episodes
+      tags: [trials]
       summary: Every stored episode of one trial, in order.
       parameters: [{$ref: '#/components/parameters/TrialId'}]
       responses:
@@ -730,6 +780,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/trials/{id}/replays:
     get:
+      operationId: list_replays
+      tags: [trials]
       summary: The trial's evaluation replays (one every `replay_every` episodes and one at the end), by episode.
       parameters: [{$ref: '#/components/parameters/TrialId'}]
       responses:
@@ -750,6 +802,8 @@ paths:
         '404': {$ref: '#/components/responses/Error'}
   /api/trials/{id}/replays/{episode}:
     get:
+      operationId: get_replay
+      tags: [trials]
       summary: One replay, the evaluation episode of the policy after `episode` training episodes.
       parameters: [{$ref: '#/components/parameters/TrialId'}, {$ref: '#/components/parameters/ReplayEpisode'}]
       responses:
@@ -763,6 +817,8 @@ paths:
         '404': {$ref: '#/components/responses/Error'}
   /api/trials/{id}/policy.safetensors:
     get:
+      operationId: get_policy
+      tags: [trials]
       summary: >-
         The trial's final policy (ppo's safetensors, `waddington sim --controller policy --policy FILE`),
         the one that played its last replay. Header `X-Policy-Episode` gives that episode.
@@ -774,11 +830,13 @@ paths:
           description: Bytes
           content:
             application/octet-stream:
-              schema: {type: string, contentEncoding: binary}
+              schema: {type: string, format: binary}
         '400': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
   /api/events:
     get:
+      operationId: stream_events
+      tags: [service]
       summary: Server-sent events for the dashboard.
       description: |
         `event: sweep` with a `SweepStatus` as data, at most once a second per sweep that changed,
@@ -835,6 +893,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/workers:
     get:
+      operationId: list_workers
+      tags: [service]
       summary: The workers the coordinator has heard from since it started, and the trials they hold.
       description: |
         A claim (an idle worker claims every few seconds) or a successful lease call naming its
@@ -882,6 +942,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/backup:
     post:
+      operationId: backup
+      tags: [service]
       summary: A consistent copy of the whole database, made while the coordinator serves (`waddington backup`).
       description: |
         The coordinator writes the copy with SQLite's `VACUUM INTO` to a temporary file beside its
@@ -898,13 +960,15 @@ paths:
           description: The copy, an SQLite database file (it begins with `SQLite format 3\0`).
           content:
             application/vnd.sqlite3:
-              schema: {type: string, contentEncoding: binary}
+              schema: {type: string, format: binary}
         '401': {$ref: '#/components/responses/Error', description: 'with an admin token set: no or another bearer token'}
         '403': {$ref: '#/components/responses/Error', description: 'without an admin token: a request with neither Content-Type application/json nor X-Requested-With (a cross-site form), or from a host that is not this machine'}
         '409': {$ref: '#/components/responses/Error', description: another backup is being made or sent}
         '500': {$ref: '#/components/responses/Error'}
   /api/leases:
     post:
+      operationId: claim_lease
+      tags: [leases]
       summary: Claim the next queued trial (atomically) for one worker slot.
       description: |
         The worker sends its lease-protocol version in `X-Waddington-Protocol` (no header means
@@ -953,6 +1017,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/heartbeat:
     post:
+      operationId: heartbeat
+      tags: [leases]
       summary: Renew the lease for another `ttl_s` seconds.
       security: [{worker: []}]
       parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
@@ -981,6 +1047,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/episodes:
     post:
+      operationId: post_episodes
+      tags: [leases]
       summary: Store a batch of episode metrics (idempotent per trial and episode). Also renews the lease.
       security: [{worker: []}]
       parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
@@ -1019,6 +1087,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/checkpoint:
     put:
+      operationId: put_checkpoint
+      tags: [leases]
       summary: Upload the trial's checkpoint (opaque bytes, `worker::trial::Checkpoint::to_bytes`) after `episode` episodes.
       security: [{worker: []}]
       parameters:
@@ -1062,6 +1132,8 @@ paths:
         '500': {$ref: '#/components/responses/Error'}
         '503': {$ref: '#/components/responses/Error'}
     get:
+      operationId: get_checkpoint
+      tags: [leases]
       summary: Download the trial's latest checkpoint. Header `X-Checkpoint-Episode` gives its episode.
       security: [{worker: []}]
       parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
@@ -1070,7 +1142,7 @@ paths:
           description: Bytes
           content:
             application/octet-stream:
-              schema: {type: string, contentEncoding: binary}
+              schema: {type: string, format: binary}
         '401': {$ref: '#/components/responses/Error'}
         '404': {$ref: '#/components/responses/Error'}
         '409': {$ref: '#/components/responses/Error'}
@@ -1080,6 +1152,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/replays/{episode}:
     put:
+      operationId: put_replay
+      tags: [leases]
       summary: >-
         Upload the replay of the evaluation episode after `episode` training episodes. Idempotent:
         a re-sent replay replaces the stored one (and keeps its policy).
@@ -1113,6 +1187,8 @@ paths:
         '422': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/replays/{episode}/policy:
     put:
+      operationId: put_replay_policy
+      tags: [leases]
       summary: >-
         Upload the policy that played the replay of `episode` (ppo's safetensors), the trial's
         last episode (else 422 naming `episode`). The replay must be stored first (else 404); a
@@ -1147,6 +1223,8 @@ paths:
         '422': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/complete:
     post:
+      operationId: complete_lease
+      tags: [leases]
       summary: The trial is finished. Refused with 422 `incomplete_trial` while some episode is not stored.
       security: [{worker: []}]
       parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
@@ -1166,6 +1244,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/release:
     post:
+      operationId: release_lease
+      tags: [leases]
       summary: Give the trial back (worker shutting down). Back to the queue without counting an attempt.
       security: [{worker: []}]
       parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
@@ -1184,6 +1264,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/fail:
     post:
+      operationId: fail_lease
+      tags: [leases]
       summary: The trial failed on the worker. Counts an attempt; requeued, or failed after max attempts.
       security: [{worker: []}]
       parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
@@ -1213,6 +1295,8 @@ paths:
         '503': {$ref: '#/components/responses/Error'}
   /api/leases/{id}/refuse:
     post:
+      operationId: refuse_lease
+      tags: [leases]
       summary: This worker cannot run the trial (its build cannot read the spec). Counts an attempt; requeued for other workers and never leased to this worker again; failed after max attempts, naming every attempt's reason.
       security: [{worker: []}]
       parameters: [{$ref: '#/components/parameters/LeaseId'}, {$ref: '#/components/parameters/LeaseToken'}]
@@ -1304,45 +1388,27 @@ components:
       description: |
         Every field is optional when `preset` is given (the preset's values, overridden by the
         fields present). Without a preset: `name`, `curricula`, `tactile`, `objects`, `seeds` are
-        required; `episodes` defaults to 2000, `steps_per_episode` to 1000, `lr_schedule` to
+        required (a 422 names each one missing); `episodes` defaults to 2000, `steps_per_episode` to 1000, `lr_schedule` to
         piecewise. Limits: ≤ 10,000 trials, ≤ 100,000 episodes per trial, ≤ 100,000 steps,
         ≤ 10^8 episodes in all.
-      anyOf:
-        - required: [preset]
-        - required: [name, curricula, tactile, objects, seeds]
       properties:
         name: {type: string, minLength: 1, maxLength: 100}
-        preset: {type: string, enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, paper-lift-wide, quick, paper-claims]}
+        preset: {$ref: '#/components/schemas/Preset'}
         curricula:
           type: array
           minItems: 1
           items:
             oneOf:
-              - {type: string, enum: [C1, C2, C3, C4, C5, C1a, C5a], description: 'C1a, C5a: C1 and C5 whose first phase ends on its skill (C1a: lift success ≥ 85 % averaged over the last 50 episodes; C5a: the return''s last three 50-episode means within 50 of each other, not before episode 250), at the latest at the middle episode'}
-              - type: object
-                required: [id, phases]
-                additionalProperties: false
-                properties:
-                  id: {type: string, description: '1 to 32 printable characters, not starting with = + - @; a preset''s id (C1 … C5a) only when the phases are that preset''s exactly'}
-                  phases:
-                    type: array
-                    items:
-                      type: object
-                      required: [episodes, c_r, c_l]
-                      additionalProperties: false
-                      properties:
-                        episodes: {type: integer, minimum: 1, description: 'the phase''s length; with until, its longest (the last phase takes the episodes left)'}
-                        c_r: {type: number}
-                        c_l: {type: number}
-                        until: {$ref: '#/components/schemas/Criterion'}
+              - {$ref: '#/components/schemas/CurriculumPreset'}
+              - {$ref: '#/components/schemas/Curriculum'}
         tactile:
           type: array
-          items: {type: string, enum: [none, 3d, normal, binary]}
+          items: {$ref: '#/components/schemas/Tactile'}
         objects:
           type: array
           items:
             oneOf:
-              - {type: string, enum: [O1, O2, O3, O4]}
+              - {$ref: '#/components/schemas/BallPreset'}
               - {$ref: '#/components/schemas/ObjectSpec'}
         seeds:
           oneOf:
@@ -1352,11 +1418,10 @@ components:
         steps_per_episode: {type: integer, minimum: 1}
         lr_schedule:
           oneOf:
-            - {type: string, enum: [constant, linear, piecewise]}
-            - {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
+            - {$ref: '#/components/schemas/LrSchedule'}
+            - {type: array, items: {$ref: '#/components/schemas/LrSchedule'}}
         profile:
-          type: string
-          enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide]
+          $ref: '#/components/schemas/Profile'
           description: |
             The study profile: the world and learner every trial starts from (docs/profiles.md).
             `paper` (default) is the paper's text; `authors` the authors' released code as it ran;
@@ -1380,7 +1445,7 @@ components:
             required: [name]
             properties:
               name: {type: string, minLength: 1, maxLength: 64, description: 'printable; not starting with = + - @'}
-              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide]}
+              profile: {$ref: '#/components/schemas/Profile'}
               world: {$ref: '#/components/schemas/WorldOverrides'}
               ppo: {$ref: '#/components/schemas/PpoOverrides'}
         checkpoint_every: {type: integer, minimum: 0, description: the worker checkpoints after every this many episodes (default 10)}
@@ -1433,9 +1498,9 @@ components:
       description: a selection of cells; the factors named are fixed
       properties:
         curriculum: {type: string}
-        tactile: {type: string, enum: [none, 3d, normal, binary]}
+        tactile: {$ref: '#/components/schemas/Tactile'}
         object: {type: string}
-        lr_schedule: {type: string, enum: [constant, linear, piecewise]}
+        lr_schedule: {$ref: '#/components/schemas/LrSchedule'}
         variant: {type: string}
     Hypothesis:
       type: object
@@ -1468,7 +1533,7 @@ components:
           properties:
             sha256: {type: string}
             registered_at: {type: number, description: Unix seconds}
-        design: {type: object}
+        design: {$ref: '#/components/schemas/Design'}
         trials_done: {type: integer}
         looks:
           type: array
@@ -1510,9 +1575,9 @@ components:
               conditional_power: {type: [number, 'null']}
               seeds_for_80pct_power: {type: [integer, 'null']}
               look: {type: integer}
-              pairs: {type: array, items: {type: object}}
-              two_way: {type: object}
-              looks: {type: array, items: {type: object}}
+              pairs: {type: array, items: {$ref: '#/components/schemas/ClaimPair'}, description: 'anova: the Holm-corrected pairwise comparisons'}
+              two_way: {$ref: '#/components/schemas/TwoWay'}
+              looks: {type: array, items: {$ref: '#/components/schemas/ClaimLook'}, description: 'the hypothesis''s test at each look it was open at'}
         open: {type: integer}
         looks_reached: {type: integer}
         next:
@@ -1522,6 +1587,49 @@ components:
             seeds_per_cell: {type: integer}
             cells: {type: array, items: {$ref: '#/components/schemas/Cells'}}
         decided: {type: boolean}
+    Design:
+      type: object
+      description: the sequential design of a sweep's hypotheses
+      properties:
+        alpha: {type: number, description: two-sided family-wise α}
+        correction: {type: string, enum: [holm, none]}
+        looks: {type: array, items: {type: integer}, description: seeds per cell at each look}
+        spending: {type: string, enum: [obrien-fleming, pocock]}
+        futility_below: {type: [number, 'null'], description: 'a hypothesis open at a look is futile when its conditional power at the last look is below this'}
+    ClaimPair:
+      type: object
+      description: one pair of an ANOVA's levels
+      properties:
+        a: {type: string}
+        b: {type: string}
+        mean_difference: {type: number, description: mean of a minus mean of b, in the metric's units}
+        p: {type: [number, 'null']}
+        p_holm: {type: [number, 'null'], description: p after Holm's step-down correction within its family}
+    TwoWay:
+      type: object
+      description: 'two-way ANOVA: the first factor, the second and their interaction'
+      properties:
+        partial_eta_sq: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+        p: {type: array, items: {type: [number, 'null']}, minItems: 3, maxItems: 3}
+    ClaimLook:
+      type: object
+      description: a hypothesis's test at one look
+      properties:
+        look: {type: integer}
+        alpha: {type: number, description: the hypothesis's share of α at this look}
+        boundary_z: {type: [number, 'null']}
+        boundary_p: {type: [number, 'null']}
+        conditional_power: {type: [number, 'null']}
+        n: {type: integer, description: seeds per cell}
+        effect: {type: [number, 'null']}
+        interval: {type: [array, 'null'], items: {type: number}}
+        interval_level: {type: number}
+        p: {type: [number, 'null']}
+        z: {type: [number, 'null']}
+        z_against: {type: [number, 'null']}
+        seeds_for_80pct_power: {type: [integer, 'null']}
+        pairs: {type: array, items: {$ref: '#/components/schemas/ClaimPair'}}
+        two_way: {$ref: '#/components/schemas/TwoWay'}
     WorldOverrides:
       type: object
       description: |
@@ -1565,6 +1673,21 @@ components:
         desired_centre_height_m: {type: number}
         lift_penalty_scale_per_m: {type: number}
         lift_band_half_width_mm: {type: number}
+        knuckle_radius_m: {type: number, description: 'radius of the knuckle cylinder at every hinge; 0 = no knuckles'}
+        knuckle_length_m: {type: number}
+        knuckle_mass_kg: {type: number}
+        pad_mass_kg: {type: number, description: extra mass of each fingertip pad, at the pad's centre}
+        slide_frictionloss_n: {type: number, description: 'dry friction of the slide (the largest force it applies); 0 = none'}
+        slide_friction_damping_ns_per_m: {type: number, description: regularisation of the slide's dry friction (the viscous slope below the cap)}
+        finger_frictionloss_nm: {type: number, description: 'dry friction of every finger hinge; 0 = none'}
+        mcp_friction_damping_nms_per_rad: {type: number}
+        pip_friction_damping_nms_per_rad: {type: number}
+        action_mapping: {type: string, enum: [normalized, physical], description: 'what an action means: [−1, 1] mapped onto each actuator''s range (normalized), or the servo''s target in physical units (physical)'}
+        reset_ball_noise_m: {type: number}
+        reset_ball_angle_noise_rad: {type: number}
+        reset_linear_velocity_noise_m_s: {type: number}
+        reset_angular_velocity_noise_rad_s: {type: number}
+        steps_per_episode: {type: integer, minimum: 1, description: 'the world''s own episode length; a sweep''s and a trial spec''s `steps_per_episode` win over it (what runs)'}
     PpoOverrides:
       type: object
       description: |
@@ -1601,13 +1724,13 @@ components:
       description: the definition after presets and defaults, as stored
       properties:
         name: {type: string}
-        curricula: {type: array, items: {type: object}}
-        tactile: {type: array, items: {type: string}}
+        curricula: {type: array, items: {$ref: '#/components/schemas/Curriculum'}}
+        tactile: {type: array, items: {$ref: '#/components/schemas/Tactile'}}
         objects: {type: array, items: {$ref: '#/components/schemas/ObjectSpec'}}
         seeds: {type: array, items: {type: integer}}
         episodes: {type: integer}
         steps_per_episode: {type: integer}
-        lr_schedules: {type: array, items: {type: string}}
+        lr_schedules: {type: array, items: {$ref: '#/components/schemas/LrSchedule'}}
         variants:
           type: array
           description: one per variant (a single one named "" when the sweep lists none), fully resolved
@@ -1615,17 +1738,15 @@ components:
             type: object
             properties:
               name: {type: string}
-              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide]}
-              world: {type: object}
-              ppo: {type: object}
+              profile: {$ref: '#/components/schemas/Profile'}
+              world: {$ref: '#/components/schemas/WorldOverrides', description: every parameter of the variant's world}
+              ppo: {$ref: '#/components/schemas/PpoOverrides', description: every PPO setting of the variant}
         checkpoint_every: {type: integer}
         replay_every: {type: integer, description: absent only in definitions stored before the field existed (their trials replay at every checkpoint)}
         fork: {type: boolean, description: whether shared first phases run once (false in definitions stored before forks existed)}
         start_from: {$ref: '#/components/schemas/StartFrom'}
         hypotheses: {type: array, items: {$ref: '#/components/schemas/Hypothesis'}, description: 'the registered hypotheses, resolved (windows filled in)'}
-        design:
-          type: object
-          description: 'the sequential design: alpha, correction, looks, spending, futility_below'
+        design: {$ref: '#/components/schemas/Design', description: 'the sequential design (present with hypotheses)'}
         registration:
           type: object
           properties:
@@ -1775,18 +1896,69 @@ components:
         attempts: {type: integer}
     TrialSpec:
       type: object
-      description: experiment::TrialSpec as serde serialises it
+      description: 'Everything a worker needs to run the trial: the same spec and seed give the same rows, bit for bit, on the same build'
+      required: [curriculum, tactile, object, seed, episodes, steps_per_episode, ppo, lr_schedule, checkpoint_every, profile, world]
       properties:
-        curriculum: {type: object, properties: {id: {type: string}, phases: {type: array}}}
-        tactile: {type: string}
+        curriculum: {$ref: '#/components/schemas/Curriculum'}
+        tactile: {$ref: '#/components/schemas/Tactile'}
         object: {$ref: '#/components/schemas/ObjectSpec'}
-        seed: {type: integer}
-        episodes: {type: integer}
-        steps_per_episode: {type: integer}
-        ppo: {type: object}
-        lr_schedule: {type: string}
-        checkpoint_every: {type: integer}
-        replay_every: {type: integer}
+        seed: {type: integer, minimum: 1}
+        episodes: {type: integer, minimum: 1, description: 'episodes in the trial (its curriculum''s total)'}
+        steps_per_episode: {type: integer, minimum: 1, description: 'control steps of 10 ms per episode; wins over the world''s own'}
+        ppo: {$ref: '#/components/schemas/PpoOverrides', description: 'every PPO setting (each field present)'}
+        lr_schedule: {$ref: '#/components/schemas/LrSchedule'}
+        checkpoint_every: {type: integer, minimum: 0, description: 'a checkpoint after every this many episodes (0: never)'}
+        replay_every: {type: integer, minimum: 0, description: 'an evaluation replay after every this many episodes and at the end (0: at the end only); absent on specs stored before the field (a replay at every checkpoint)'}
+        lr_phase_scales: {type: array, items: {type: number}, description: 'scale of the piecewise LR scheduler in each curriculum phase; absent (or missing entries) means 1'}
+        profile: {$ref: '#/components/schemas/Profile', description: 'the profile the world and learner started from (for display: `world` and `ppo` are what runs)'}
+        variant: {type: string, description: 'the sweep variant the trial belongs to; absent when the sweep has none'}
+        world: {$ref: '#/components/schemas/WorldOverrides', description: 'every parameter of the world (each field present)'}
+    Curriculum:
+      type: object
+      description: a custom curriculum (or, in a trial's spec, the curriculum the trial runs)
+      required: [id, phases]
+      additionalProperties: false
+      properties:
+        id: {type: string, description: '1 to 32 printable characters, not starting with = + - @; a preset''s id (C1 … C5a) only when the phases are that preset''s exactly'}
+        phases:
+          type: array
+          minItems: 1
+          items: {$ref: '#/components/schemas/Phase'}
+    Phase:
+      type: object
+      required: [c_l, c_r, episodes]
+      additionalProperties: false
+      description: 'one phase of a curriculum: the reward''s lift and rotation weights for this many episodes'
+      properties:
+        c_l: {type: number, description: weight of the lift term}
+        c_r: {type: number, description: weight of the rotation term}
+        episodes: {type: integer, minimum: 1, description: 'the phase''s length; with until, its longest (the last phase takes the episodes left)'}
+        until: {$ref: '#/components/schemas/Criterion'}
+    CurriculumPreset:
+      type: string
+      enum: [C1, C2, C3, C4, C5, C1a, C5a]
+      description: 'C1 [L | L+R], C2 [R | L+R], C3 [L+R | L+R], C4 [L+R | R], C5 [L+R | L] (what is rewarded, lift L and rotation R, in each half); C1a, C5a: C1 and C5 whose first phase ends on its skill (C1a: lift success ≥ 85 % averaged over the last 50 episodes; C5a: the return''s last three 50-episode means within 50 of each other, not before episode 250), at the latest at the middle episode'
+    Tactile:
+      type: string
+      enum: [none, 3d, normal, binary]
+      x-enum-varnames: [NONE, FORCE_3D, NORMAL, BINARY]
+      description: 'what the fingertips sense: nothing (No-tactile), the 3D contact force, its normal component, or contact yes/no'
+    BallPreset:
+      type: string
+      enum: [O1, O2, O3, O4]
+      description: the paper's four balls
+    LrSchedule:
+      type: string
+      enum: [constant, linear, piecewise]
+      description: 'the learning rate over training: constant, linear decay, or the curriculum-based piecewise scheduler'
+    Profile:
+      type: string
+      enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide]
+      description: the study profile, the world and learner every trial starts from
+    Preset:
+      type: string
+      enum: [paper, paper-lift, paper-lift-norm, paper-lift-kl, paper-lift-wide, quick, paper-claims]
+      description: a named sweep definition whose values the fields given override
     ObjectSpec:
       type: object
       required: [id, mass_kg, radius_m, x_stiffness_n_per_m, x_damping_ns_per_m, z_damping_ns_per_m, rot_damping_nms_per_rad]
@@ -2117,9 +2289,9 @@ components:
               seeds: {type: integer, minimum: 1, description: 'n: seeds 1..=n'}
               episodes: {type: integer, minimum: 1}
               steps_per_episode: {type: integer, minimum: 1}
-              lr_schedule: {type: array, items: {type: string, enum: [constant, linear, piecewise]}}
+              lr_schedule: {type: array, items: {$ref: '#/components/schemas/LrSchedule'}}
               checkpoint_every: {type: integer, minimum: 0}
-              profile: {type: string, enum: [paper, authors, lift, lift-norm, lift-batch, lift-kl, lift-wide], description: the study profile its trials run in}
+              profile: {$ref: '#/components/schemas/Profile', description: the study profile its trials run in}
     VocabularyEntry:
       type: object
       additionalProperties: false

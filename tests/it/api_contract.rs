@@ -47,3 +47,38 @@ fn api_yaml_names_every_figure_and_every_metric_the_summary_tests() {
         .collect();
     assert_eq!(metrics, server::model::SummaryMetrics::NAMES);
 }
+
+/// The property names of a schema in api.yaml's components.
+fn schema_properties(doc: &Value, name: &str) -> BTreeSet<String> {
+    let properties = doc["components"]["schemas"][name]["properties"].as_mapping().unwrap_or_else(|| panic!("api.yaml's {name} has no properties"));
+    properties.keys().map(|k| k.as_str().unwrap().to_string()).collect()
+}
+
+/// The keys of a value as the server serialises it.
+fn served_keys(value: impl serde::Serialize) -> BTreeSet<String> {
+    serde_json::to_value(value).unwrap().as_object().unwrap().keys().cloned().collect()
+}
+
+#[test]
+fn api_yaml_declares_every_field_of_the_world_the_learner_and_the_trial_spec() {
+    let doc = api();
+    // Every field a trial's spec carries (`replay_every`, `lr_phase_scales` and `variant` are
+    // left out of the JSON when unset, so one spec with them set).
+    let mut spec = experiment::TrialSpec::paper("C1", experiment::TactileMode::None, experiment::ObjectSpec::o1(), 1, 10).unwrap();
+    spec.replay_every = Some(5);
+    spec.lr_phase_scales = vec![1.0, 0.5];
+    spec.variant = "v".into();
+    assert_eq!(schema_properties(&doc, "TrialSpec"), served_keys(&spec), "TrialSpec in api.yaml against experiment::TrialSpec");
+    assert_eq!(
+        schema_properties(&doc, "WorldOverrides"),
+        served_keys(experiment::SimConfig::default()),
+        "WorldOverrides in api.yaml against SimConfig"
+    );
+    assert_eq!(schema_properties(&doc, "PpoOverrides"), served_keys(experiment::PpoConfig::default()), "PpoOverrides in api.yaml against PpoConfig");
+    assert_eq!(schema_properties(&doc, "ObjectSpec"), served_keys(experiment::ObjectSpec::o1()), "ObjectSpec in api.yaml");
+    assert_eq!(
+        schema_properties(&doc, "Phase"),
+        served_keys(&spec.curriculum.phases[0]).into_iter().chain(["until".to_string()]).collect(),
+        "Phase in api.yaml"
+    );
+}

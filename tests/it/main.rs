@@ -17,6 +17,7 @@ mod deploy_files;
 mod e2e_workers;
 mod hypotheses;
 mod policy_replay;
+mod python_client;
 mod server_e2e;
 mod train_profiles;
 mod worker_skew;
