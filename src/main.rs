@@ -57,8 +57,19 @@ enum BenchCommand {
     Fleet(cli::bench_fleet::BenchFleetArgs),
 }
 
-fn main() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+/// An error ends the process with its message and causes on one line (`Error: a: b`) and exit
+/// status 1, never a stack backtrace, whatever RUST_BACKTRACE says.
+fn main() -> std::process::ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Demo(args) => cli::demo::run(args),
         Command::Sim(args) => cli::sim::run(args),

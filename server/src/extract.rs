@@ -11,6 +11,8 @@ use crate::error::ApiError;
 use crate::store::same_secret;
 use crate::AppState;
 
+mod words;
+
 /// A JSON body: 415 without a JSON content type, 413 when too large, 400 when not JSON,
 /// 422 naming the field when JSON of the wrong shape.
 pub struct ApiJson<T>(pub T);
@@ -154,14 +156,7 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
         // last, so the slow path checks for repeats first.
         refuse_duplicate_keys(bytes)?;
         integral_floats_to_integers(&mut value);
-        return match serde_path_to_error::deserialize::<_, T>(value) {
-            Ok(v) => Ok(v),
-            Err(e) => {
-                let path = e.path().to_string();
-                let field = if path == "." || path.is_empty() { "body".to_string() } else { path };
-                Err(ApiError::field(field, e.into_inner().to_string()))
-            }
-        };
+        return every_field_error::<T>(value);
     }
     let de = &mut serde_json::Deserializer::from_slice(bytes);
     match serde_path_to_error::deserialize::<_, T>(&mut *de) {
@@ -172,13 +167,74 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
             let inner = e.into_inner();
             match inner.classify() {
                 serde_json::error::Category::Data => {
-                    let field = if path == "." || path.is_empty() { "body".to_string() } else { path };
-                    Err(ApiError::field(field, inner.to_string()))
+                    let (field, message) = field_and_words(&path, &inner.to_string(), None);
+                    Err(ApiError::field(field, message))
                 }
                 _ => Err(ApiError::MalformedJson(inner.to_string())),
             }
         }
     }
+}
+
+/// Reads `body` as `T`; when it cannot, names every field it can that is wrong, not only the
+/// first: after each error the value at its path is taken out and the body read again, so a
+/// wrong type no longer hides the errors after it (at most 100). A missing field takes its
+/// object out with it, reported only if it was missing from the body itself.
+fn every_field_error<T: DeserializeOwned>(mut body: serde_json::Value) -> Result<T, ApiError> {
+    use experiment::sweep::FieldError;
+    let original = body.clone();
+    let mut errors: Vec<FieldError> = Vec::new();
+    let mut taken_out: Vec<String> = Vec::new();
+    while errors.len() < 100 {
+        let e = match serde_path_to_error::deserialize::<_, T>(&body) {
+            Ok(v) if errors.is_empty() => return Ok(v),
+            Ok(_) => break,
+            Err(e) => e,
+        };
+        let (field, message) = field_and_words(&e.path().to_string(), &e.into_inner().to_string(), Some(&original));
+        if message == "is required" {
+            // A field taken out for its own error is missing now: its object goes too, unreported.
+            let ours = taken_out.contains(&field);
+            if !ours {
+                errors.push(FieldError { field: field.clone(), message });
+            }
+            match words::parent_of(&field).and_then(|parent| words::remove_at(&mut body, parent)) {
+                Some(removed) => taken_out.push(removed),
+                None => break,
+            }
+            continue;
+        }
+        errors.push(FieldError { field: field.clone(), message });
+        match words::remove_at(&mut body, &field) {
+            Some(removed) => taken_out.push(removed),
+            None => break,
+        }
+    }
+    Err(ApiError::Invalid(errors))
+}
+
+/// The field a serde error names and its message in the house's words: a missing field is
+/// named itself (`curricula[0].id`), not its object; a custom curriculum's error carries the
+/// path inside it (`phases[0].c_l: …`), which joins the field's.
+fn field_and_words(path: &str, message: &str, body: Option<&serde_json::Value>) -> (String, String) {
+    let child = |parent: &str, inner: &str| if parent == "body" { inner.to_string() } else { format!("{parent}.{inner}") };
+    let is_path = |p: &str| !p.is_empty() && p.chars().all(|c| c.is_ascii_alphanumeric() || "_.[]".contains(c));
+    let at = if path == "." || path.is_empty() { "body" } else { path };
+    let (field, message) = match message.split_once(": ") {
+        Some((inner, rest)) if is_path(inner) => (child(at, inner), rest),
+        _ => (at.to_string(), message),
+    };
+    if let Some(name) = message.strip_prefix("missing field `").and_then(|m| m.strip_suffix('`')) {
+        return (child(&field, name), "is required".to_string());
+    }
+    // An unknown field is named itself, whether or not the path already ends with it.
+    let unknown = message.strip_prefix("unknown field `").and_then(|m| m.split('`').next());
+    let field = match unknown {
+        Some(name) if field != name && !field.ends_with(&format!(".{name}")) => child(&field, name),
+        _ => field,
+    };
+    let got = body.and_then(|b| words::value_at(b, &field));
+    (field, words::house_words(message, got))
 }
 
 /// 400 when an object of the body repeats a key: JSON leaves the meaning open, and serde's maps

@@ -9,7 +9,7 @@
 
 use std::fmt::Write as _;
 
-use experiment::hypothesis::{Cells, Levels};
+use experiment::hypothesis::{Cells, Correction, Levels, Spending};
 use experiment::sweep::{SeedBlock, SweepDef};
 use inference::claims::{evaluate, trial_values, Claims, Finished, Verdict};
 use serde::Serialize;
@@ -165,10 +165,16 @@ pub fn markdown(c: &SweepClaims) -> String {
         .collect();
     let _ = writeln!(
         out,
-        "Design: two-sided α {}, {:?} correction, {:?} spending, futility below conditional power {}; looks {}. {} trials used; {} of {} hypotheses open.\n",
+        "Design: two-sided α {}, {} correction, {} spending, futility below conditional power {}; looks {}. {} trials used; {} of {} hypotheses open.\n",
         d.alpha,
-        d.correction,
-        d.spending,
+        match d.correction {
+            Correction::Holm => "Holm",
+            Correction::None => "no",
+        },
+        match d.spending {
+            Spending::OBrienFleming => "O'Brien–Fleming",
+            Spending::Pocock => "Pocock",
+        },
         d.futility_below,
         looks.join(", "),
         c.trials_done,

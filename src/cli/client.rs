@@ -16,7 +16,7 @@ use serde_json::Value;
 #[derive(Args, Clone)]
 pub struct ServerArgs {
     /// The coordinator's URL.
-    #[arg(long, env = "WADDINGTON_SERVER", default_value = "http://127.0.0.1:8080")]
+    #[arg(long, env = "WADDINGTON_SERVER", hide_env_values = true, default_value = "http://127.0.0.1:8080")]
     pub server: String,
     /// Admin token: needed to submit, validate, label, cancel, resume, extend, delete and back
     /// up when the coordinator sets one; it also reads.

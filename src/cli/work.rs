@@ -9,7 +9,7 @@ use worker::client::{self, WorkerConfig};
 #[derive(clap::Args)]
 pub struct WorkArgs {
     /// Base URL of the coordinator.
-    #[arg(long, env = "WADDINGTON_SERVER", default_value = "http://127.0.0.1:8080")]
+    #[arg(long, env = "WADDINGTON_SERVER", hide_env_values = true, default_value = "http://127.0.0.1:8080")]
     pub server: String,
     /// Bearer token the coordinator expects from workers.
     #[arg(long, env = "WADDINGTON_WORKER_TOKEN", hide_env_values = true)]

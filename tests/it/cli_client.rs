@@ -70,6 +70,23 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--admin-token"), "{}", String::from_utf8_lossy(&refused.stderr));
     assert_eq!(ok(&cli(&b, None, &["sweep", "list"])), "", "nothing was stored");
+    // A refused definition is one line naming the field, never a stack backtrace.
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, json!({"name": "bad", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": -2}).to_string()).unwrap();
+    let refused = Command::new(BIN)
+        .args(["sweep", "validate", bad.to_str().unwrap()])
+        .env("WADDINGTON_SERVER", &b)
+        .env("WADDINGTON_ADMIN_TOKEN", ADMIN)
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1), "{said}");
+    assert!(said.starts_with("Error: ") && said.contains("seeds") && said.contains("not -2"), "{said}");
+    assert!(!said.to_lowercase().contains("backtrace") && said.trim_end().lines().count() <= 3, "{said}");
+    // Help names the environment variable without a dangling `=`.
+    let help = ok(&cli(&b, None, &["sweep", "list", "--help"]));
+    assert!(help.contains("[env: WADDINGTON_SERVER]"), "{help}");
 
     // Submit, watch to the end (exit 0), download.
     let id = ok(&cli(&b, Some(ADMIN), &["sweep", "submit", def])).trim().to_string();

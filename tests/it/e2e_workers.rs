@@ -247,7 +247,7 @@ fn a_sweep_started_from_another_sweeps_final_states_gives_the_rows_of_the_whole_
     for (from, field, says) in [
         (json!({"sweep": 999, "episode": 4}), "start_from.sweep", "does not exist"),
         (json!({"sweep": halves, "episode": 3}), "start_from.episode", "does not switch after episode 3"),
-        (json!({"sweep": halves, "episode": 4, "trial": 1}), "", "unknown field"),
+        (json!({"sweep": halves, "episode": 4, "trial": 1}), "start_from.trial", "is not a field here"),
     ] {
         let (status, v) = post(&c, "/api/sweeps", &whole(Some(from.clone())));
         assert_eq!(status, 422, "{from}: {v}");

@@ -343,8 +343,31 @@ fn bad_sweep_definitions_get_json_errors_naming_the_field_and_change_nothing() {
         json!([{"id": "m", "phases": [{"episodes": 3, "c_r": 0.0, "c_l": 0.49, "untill": {}}, {"episodes": 3, "c_r": 0.5, "c_l": 0.49}]}]),
     );
     let (_, v) = s.send("POST", "/api/sweeps", &[], "application/json", typo.as_bytes());
+    assert_eq!(v["fields"][0]["field"], "curricula[0].phases[0].untill", "{v}");
     let says = v["fields"][0]["message"].as_str().unwrap_or_default();
-    assert!(says.contains("phases[0]") && says.contains("unknown field `untill`"), "{v}");
+    assert!(says.starts_with("is not a field here; the fields are ") && says.contains("until"), "{v}");
+    // Refusals say what the field accepts and what it got, never serde's type names.
+    for (field, value, says) in [
+        ("episodes", json!(-6), "must be a whole number from 0 to 4294967295, not -6"),
+        ("seeds", json!(-2), "must be a number of seeds (a whole number, 1 or more) or an array of distinct seeds, each 1 or more, not -2"),
+        ("steps_per_episode", json!("many"), "must be a whole number from 0 to 4294967295, not the string \"many\""),
+        ("tactile", json!("none"), "must be an array, not the string \"none\""),
+        ("fork", json!("yes"), "must be true or false, not the string \"yes\""),
+    ] {
+        let (got, v) = s.send("POST", "/api/sweeps", &[], "application/json", with(field, value.clone()).as_bytes());
+        assert_eq!(got, 422, "{field}: {value} → {v}");
+        assert_eq!((v["fields"][0]["field"].as_str(), v["fields"][0]["message"].as_str()), (Some(field), Some(says)), "{v}");
+    }
+    // A wrong type does not hide the body's other errors.
+    let mut many: Value = serde_json::from_str(TINY).unwrap();
+    many["episodes"] = json!("six");
+    many["seeds"] = json!(-2);
+    many["curricula"] = json!([{"id": "mine", "phases": [{"episodes": "3", "c_r": 0.0, "c_l": 0.49}]}]);
+    let (got, v) = s.send("POST", "/api/sweeps", &[], "application/json", many.to_string().as_bytes());
+    assert_eq!(got, 422, "{v}");
+    let fields: BTreeSet<&str> = v["fields"].as_array().unwrap().iter().filter_map(|f| f["field"].as_str()).collect();
+    assert_eq!(fields, BTreeSet::from(["curricula[0].phases[0].episodes", "episodes", "seeds"]), "{v}");
+    assert!(!v.to_string().contains("u32") && !v.to_string().contains("untagged"), "{v}");
     // Not JSON at all, a wrong content type, an oversized body.
     let (got, v) = s.send("POST", "/api/sweeps", &[], "text/plain", TINY.as_bytes());
     assert_eq!((got, v["code"].as_str()), (415, Some("unsupported_media_type")));
@@ -378,7 +401,7 @@ fn bad_worker_calls_are_refused_and_change_nothing() {
         (json!({"episodes": [episode(0, 1.0, 1.0, 1.0, 1.0)]}), 422, "episodes[0].episode"),
         (json!({"episodes": [nan_row]}), 422, "episodes[0].rotations"),
         (json!({"episodes": [{"episode": -1}]}), 422, "episodes[0].episode"),
-        (json!({"rows": []}), 422, "body"),
+        (json!({"rows": []}), 422, "episodes"),
     ];
     for (body, status, field) in cases {
         let (got, v) = s.post(&path, &lease_hdr(&token), &body);
