@@ -1801,7 +1801,7 @@ components:
         episodes_simulated: {type: integer, description: 'episodes its trials simulate: episodes_total less the prefixes forked trials take from their parents'}
         episodes_per_trial: {type: integer}
         throughput_episodes_per_s: {type: number, description: over the last minute}
-        eta_s: {type: [number, 'null']}
+        eta_s: {type: [number, 'null'], description: 'seconds left at the last minute''s rate; null while no worker holds one of its trials (or before any rate), 0 once it ended'}
         workers_connected: {type: integer, description: 'workers the coordinator heard from within the lease TTL, idle ones included (GET /api/workers), and at least workers_running'}
         workers_running: {type: integer, description: distinct workers holding a lease on this sweep}
         definition: {$ref: '#/components/schemas/ResolvedSweep'}

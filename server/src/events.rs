@@ -155,8 +155,8 @@ impl Events {
         total as f64 / span
     }
 
-    /// Fills in throughput, ETA and the workers connected to the coordinator (at least those
-    /// running this sweep's trials).
+    /// Fills in throughput, ETA (none while no worker runs the sweep's trials) and the workers
+    /// connected to the coordinator (at least those running this sweep's trials).
     pub fn with_rates(&self, mut status: SweepStatus) -> SweepStatus {
         let heard = self.workers.connected(crate::store::now_s()) as i64;
         status.workers_connected = status.workers_running.max(heard);
@@ -164,7 +164,9 @@ impl Events {
         status.throughput_episodes_per_s = rate;
         let remaining = (status.episodes_total - status.episodes_done).max(0) as f64;
         status.eta_s = match status.state {
-            SweepState::Queued | SweepState::Running if rate > 0.0 => Some(remaining / rate),
+            // No ETA while no worker holds one of its trials: the rate of the last minute is
+            // of workers that may be gone.
+            SweepState::Queued | SweepState::Running if rate > 0.0 && status.workers_running > 0 => Some(remaining / rate),
             SweepState::Queued | SweepState::Running => None,
             SweepState::Done | SweepState::Failed | SweepState::Cancelled => Some(0.0),
         };

@@ -324,7 +324,18 @@ fn status_line(s: &Value) -> String {
         total,
         if total > 0.0 { 100.0 * done / total } else { 0.0 },
         s["eta_s"].as_f64().filter(|e| *e > 0.0).map(|e| format!(", ETA {:.0} s", e)).unwrap_or_default(),
-    ) + &tags_text(s)
+    ) + &waiting_text(s)
+        + &tags_text(s)
+}
+
+/// "; no worker connected: …" while an open sweep has no worker to run it.
+fn waiting_text(s: &Value) -> String {
+    let open = matches!(s["state"].as_str(), Some("queued" | "running"));
+    if open && s["workers_connected"].as_i64() == Some(0) {
+        "; no worker connected: the sweep waits for one (`waddington work --server URL`)".to_string()
+    } else {
+        String::new()
+    }
 }
 
 /// "; tags a, b" when the sweep has tags.
@@ -481,6 +492,7 @@ fn watch_sweep(c: &Coordinator, id: i64, interval_s: f64) -> Result<()> {
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} episodes {msg}").unwrap_or_else(|_| ProgressStyle::default_bar()));
     let interval = Duration::from_secs_f64(interval_s.clamp(0.1, 3600.0));
     let mut misses = 0;
+    let mut said_waiting = false;
     loop {
         let s = match c.call("GET", &format!("/api/sweeps/{id}"), None) {
             Ok(s) => {
@@ -496,6 +508,13 @@ fn watch_sweep(c: &Coordinator, id: i64, interval_s: f64) -> Result<()> {
             }
             Err(e) => return Err(e),
         };
+        // Said once, on stdout, so that a watch without a terminal is not silent.
+        let waiting = waiting_text(&s);
+        if !waiting.is_empty() && !said_waiting {
+            bar.suspend(|| println!("sweep {id}{waiting}"));
+            said_waiting = true;
+        }
+        said_waiting &= !waiting.is_empty();
         bar.set_length(s["episodes_total"].as_u64().unwrap_or(0));
         bar.set_position(s["episodes_done"].as_u64().unwrap_or(0));
         let t = &s["trials"];

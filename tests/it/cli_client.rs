@@ -161,3 +161,32 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
         assert!(!log.contains("Some(") && !log.contains("None"), "a Rust debug form in a log:\n{log}");
     }
 }
+
+#[test]
+fn status_and_watch_say_when_no_worker_is_there_to_run_a_sweep() {
+    let dir = temp_dir("cli-idle");
+    let c = Coordinator::start(&dir, free_port(), &["--admin-token", ADMIN]);
+    let def = dir.join("sweep.json");
+    std::fs::write(
+        &def,
+        json!({"name": "idle", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 50})
+            .to_string(),
+    )
+    .unwrap();
+    let id = ok(&cli(&c.base, Some(ADMIN), &["sweep", "submit", def.to_str().unwrap()])).trim().to_string();
+    let status = ok(&cli(&c.base, None, &["sweep", "status", &id]));
+    assert!(status.contains("no worker connected") && !status.contains("ETA"), "{status}");
+    assert_eq!(c.get(&format!("/api/sweeps/{id}"))["eta_s"], Value::Null);
+    // watch, without a terminal, says so at once rather than nothing.
+    let mut watch = Command::new(BIN)
+        .args(["sweep", "watch", &id, "--interval-s", "0.2"])
+        .env("WADDINGTON_SERVER", &c.base)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    watch.kill().unwrap();
+    let out = watch.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains(&format!("sweep {id}; no worker connected")), "{said}");
+}
