@@ -1331,11 +1331,14 @@ fn two_stalled_csv_downloads_leave_summaries_answering() {
         })
         .collect();
     std::thread::sleep(Duration::from_secs(2));
+    // A read queued behind the stalled downloads would wait for the coordinator's 30 s request
+    // timeout and answer 503; half of that is far above any loaded machine's time for these
+    // small reads, so the bound does not depend on how fast the machine is.
     for path in [format!("/api/sweeps/{id}/summary"), format!("/api/sweeps/{id}/figures/waddington.svg")] {
         let t = std::time::Instant::now();
         let (st, _) = s.get_text(&path, &[]);
         assert_eq!(st, 200, "{path}");
-        assert!(t.elapsed() < Duration::from_secs(2), "{path} took {:?} behind two stalled CSV downloads", t.elapsed());
+        assert!(t.elapsed() < server::REQUEST_TIMEOUT / 2, "{path} took {:?} behind two stalled CSV downloads", t.elapsed());
     }
     drop(stalled);
 }
