@@ -22,6 +22,13 @@ fn cli(base: &str, token: Option<&str>, args: &[&str]) -> Output {
     cmd.output().unwrap()
 }
 
+/// Writes a sweep definition to `dir/file` and returns its path.
+fn definition_file(dir: &std::path::Path, file: &str, definition: Value) -> String {
+    let path = dir.join(file);
+    std::fs::write(&path, definition.to_string()).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
 fn ok(out: &Output) -> String {
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "exit {}: {text}\nstderr: {}", out.status, String::from_utf8_lossy(&out.stderr));
@@ -54,19 +61,16 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
     );
     assert!(ok(&cli(&b, None, &["workers"])).starts_with("2 connected"));
 
-    let def = dir.join("sweep.json");
-    std::fs::write(
-        &def,
-        json!({"name": "cli", "curricula": ["C1"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 50})
-            .to_string(),
-    )
-    .unwrap();
-    let def = def.to_str().unwrap();
+    let def = definition_file(
+        &dir,
+        "sweep.json",
+        json!({"name": "cli", "curricula": ["C1"], "tactile": ["none", "3d"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 50}),
+    );
 
     // Validate: the count and cost, nothing stored; without the admin token a clear refusal.
-    let said = ok(&cli(&b, Some(ADMIN), &["sweep", "validate", def]));
+    let said = ok(&cli(&b, Some(ADMIN), &["sweep", "validate", &def]));
     assert!(said.starts_with("valid: 2 trials, 8 episodes (8 simulated), 400 samples simulated"), "{said}");
-    let refused = cli(&b, None, &["sweep", "submit", def]);
+    let refused = cli(&b, None, &["sweep", "submit", &def]);
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--admin-token"), "{}", String::from_utf8_lossy(&refused.stderr));
     assert_eq!(ok(&cli(&b, None, &["sweep", "list"])), "", "nothing was stored");
@@ -89,7 +93,7 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
     assert!(help.contains("[env: WADDINGTON_SERVER]"), "{help}");
 
     // Submit, watch to the end (exit 0), download.
-    let id = ok(&cli(&b, Some(ADMIN), &["sweep", "submit", def])).trim().to_string();
+    let id = ok(&cli(&b, Some(ADMIN), &["sweep", "submit", &def])).trim().to_string();
     let watched = ok(&cli(&b, None, &["sweep", "watch", &id, "--interval-s", "0.3"]));
     assert!(watched.contains(": done;"), "{watched}");
     let out = dir.join("download");
@@ -102,14 +106,12 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
     assert_eq!(status["state"], "done");
 
     // Another, cancelled at once: watch fails; resumed: watch succeeds; then deleted.
-    let long = dir.join("long.json");
-    std::fs::write(
-        &long,
-        json!({"name": "cli-2", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 2, "episodes": 4, "steps_per_episode": 50})
-            .to_string(),
-    )
-    .unwrap();
-    let id2 = ok(&cli(&b, Some(ADMIN), &["sweep", "submit", long.to_str().unwrap()])).trim().to_string();
+    let long = definition_file(
+        &dir,
+        "long.json",
+        json!({"name": "cli-2", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 2, "episodes": 4, "steps_per_episode": 50}),
+    );
+    let id2 = ok(&cli(&b, Some(ADMIN), &["sweep", "submit", &long])).trim().to_string();
     ok(&cli(&b, Some(ADMIN), &["sweep", "cancel", &id2]));
     let failed = cli(&b, None, &["sweep", "watch", &id2]);
     assert!(!failed.status.success() && String::from_utf8_lossy(&failed.stderr).contains("ended cancelled"));
@@ -166,14 +168,12 @@ fn the_cli_validates_submits_watches_downloads_cancels_resumes_and_deletes_and_l
 fn status_and_watch_say_when_no_worker_is_there_to_run_a_sweep() {
     let dir = temp_dir("cli-idle");
     let c = Coordinator::start(&dir, free_port(), &["--admin-token", ADMIN]);
-    let def = dir.join("sweep.json");
-    std::fs::write(
-        &def,
-        json!({"name": "idle", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 50})
-            .to_string(),
-    )
-    .unwrap();
-    let id = ok(&cli(&c.base, Some(ADMIN), &["sweep", "submit", def.to_str().unwrap()])).trim().to_string();
+    let def = definition_file(
+        &dir,
+        "sweep.json",
+        json!({"name": "idle", "curricula": ["C1"], "tactile": ["none"], "objects": ["O1"], "seeds": 1, "episodes": 4, "steps_per_episode": 50}),
+    );
+    let id = ok(&cli(&c.base, Some(ADMIN), &["sweep", "submit", &def])).trim().to_string();
     let status = ok(&cli(&c.base, None, &["sweep", "status", &id]));
     assert!(status.contains("no worker connected") && !status.contains("ETA"), "{status}");
     assert_eq!(c.get(&format!("/api/sweeps/{id}"))["eta_s"], Value::Null);

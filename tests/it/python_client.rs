@@ -3,10 +3,10 @@
 //! clients/python/smoke.py must create a sweep from the typed definition model, watch it end and
 //! read every result through the client's models, with no field the contract leaves undeclared.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 
-use crate::common::{free_port, temp_dir, Coordinator};
+use crate::common::{free_port, repo, temp_dir, Coordinator};
 
 /// `openapi-python-client` on PATH (`cargo xtask test` installs it, pinned, into its virtual
 /// environment, whose python has the client's own dependencies: httpx, attrs, dateutil).
@@ -16,10 +16,6 @@ fn generator() -> PathBuf {
     found.unwrap_or_else(|| {
         panic!("the Python client test needs openapi-python-client on PATH: `cargo xtask test` installs it (or pip install openapi-python-client==0.29.1)")
     })
-}
-
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]

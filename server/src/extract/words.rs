@@ -4,11 +4,10 @@
 use serde_json::Value;
 
 /// What an untagged enum of the definition accepts, by the name serde gives it.
-const UNTAGGED: [(&str, &str); 4] = [
+const UNTAGGED: [(&str, &str); 3] = [
     ("Seeds", "a number of seeds (a whole number, 1 or more) or an array of distinct seeds, each 1 or more"),
     ("ObjectRef", "a ball's id (O1 to O4) or a ball {\"id\", \"mass_kg\", \"radius_m\", …}"),
     ("OneOrMany", "one value or an array of them"),
-    ("CurriculumRef", "a curriculum's id (C1 to C5, C1a, C5a) or a custom curriculum {\"id\", \"phases\"}"),
 ];
 
 /// `message` (serde's, for the value at `field` of `body`) said as what the field accepts and
